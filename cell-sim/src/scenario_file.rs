@@ -1,0 +1,160 @@
+//! A scenario file: a structure of one's own as a text grid of heights.
+//!
+//! One line a row (y = 0 first), one character a cell (x = 0 first):
+//! `.` or `0` free; `1`–`9` an obstacle that high (capped at the ceiling); `#` a
+//! wall to the ceiling; `s` a feeder slot; `p` a pocket slot (roofed from z = 1: the
+//! part is reached at floor level from a free side). Lines starting with `;` are
+//! comments; blank lines are skipped. The rows must match the cell's grid.
+//! Errors read `FILE:LINE:COLUMN: what is wrong`.
+
+use crate::structure::{Slot, Structure};
+use cell_shared::config::CellConfig;
+use cell_shared::frames::MAX_TASKS;
+use std::path::Path;
+
+/// Why a scenario file was refused.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ScenarioFileError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {message}")]
+    Read { file: String, message: String },
+    /// A character, a row or the grid is wrong at a place.
+    #[error("{file}:{line}:{column}: {message}")]
+    At {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+}
+
+/// Reads and checks a scenario file against the cell.
+pub fn load(path: &Path, cell: &CellConfig) -> Result<Structure, ScenarioFileError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioFileError::Read {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    parse(&text, &path.display().to_string(), cell)
+}
+
+/// Parses a scenario file's text; `file` names it in errors.
+pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, ScenarioFileError> {
+    let at = |line: usize, column: usize, message: String| ScenarioFileError::At {
+        file: file.to_string(),
+        line,
+        column,
+        message,
+    };
+    let g = cell.grid;
+    let mut s = Structure::empty(g.width, g.height, g.z_levels);
+    let mut y = 0usize;
+    let mut last_line = 0;
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        last_line = line_no;
+        let line = raw.trim_end();
+        if line.trim().is_empty() || line.starts_with(';') {
+            continue;
+        }
+        if y >= g.height as usize {
+            return Err(at(line_no, 1, format!("more than {} rows (the grid's height)", g.height)));
+        }
+        let chars: Vec<char> = line.chars().collect();
+        if chars.len() != g.width as usize {
+            return Err(at(
+                line_no,
+                chars.len().min(g.width as usize) + 1,
+                format!("row has {} cells, the grid is {} wide", chars.len(), g.width),
+            ));
+        }
+        for (x, &ch) in chars.iter().enumerate() {
+            let (xi, yi) = (x as i32, y as i32);
+            match ch {
+                '.' | '0' => {}
+                '1'..='9' => s.fill(xi, yi, 0, ch as u16 - '0' as u16),
+                '#' => s.fill(xi, yi, 0, g.z_levels),
+                's' | 'p' => {
+                    if s.slots.len() == MAX_TASKS {
+                        return Err(at(line_no, x + 1, format!("more than {MAX_TASKS} slots")));
+                    }
+                    if ch == 'p' {
+                        s.fill(xi, yi, 1, g.z_levels);
+                    }
+                    s.slots.push(Slot { x: x as u16, y: y as u16, pocket: ch == 'p' });
+                }
+                other => {
+                    return Err(at(
+                        line_no,
+                        x + 1,
+                        format!("unknown cell {other:?}: use . 0-9 # s p"),
+                    ))
+                }
+            }
+            let free_needed = cell.robots().any(|r| cell.home_of(r) == [x as u16, y as u16])
+                || (cell.fixture.x as usize, cell.fixture.y as usize) == (x, y);
+            if free_needed && ch != '.' && ch != '0' {
+                return Err(at(
+                    line_no,
+                    x + 1,
+                    format!("cell ({x}, {y}) is a robot home or the fixture and must be free ('.')"),
+                ));
+            }
+        }
+        y += 1;
+    }
+    if y < g.height as usize {
+        return Err(at(last_line + 1, 1, format!("{y} rows, the grid has {}", g.height)));
+    }
+    if s.slots.is_empty() {
+        return Err(at(last_line.max(1), 1, "no feeder slot ('s' or 'p'): nothing to do".into()));
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_shared::config::GridConfig;
+
+    fn small_cell() -> CellConfig {
+        let mut c = CellConfig::default_cell();
+        c.grid = GridConfig { width: 8, height: 8, z_levels: 4 };
+        c.fixture.x = 7;
+        c.fixture.y = 7;
+        c.agents.truncate(1);
+        c.agents[0].home = Some([0, 0]);
+        c
+    }
+
+    const GOOD: &str = "; a wall and a pocket\n........\n..#.....\n..#..3..\n..#.....\n.....#..\n....#p#.\n........\n......s.\n";
+
+    #[test]
+    fn parses_heights_slots_and_pockets() {
+        let s = parse(GOOD, "g.txt", &small_cell()).expect("valid");
+        assert_eq!(s.column(2, 1), s.full_column());
+        assert!(s.is_solid(5, 2, 2) && !s.is_solid(5, 2, 3));
+        assert_eq!(s.slots.len(), 2);
+        assert!(s.slots[0].pocket && !s.is_solid(5, 5, 0) && s.is_solid(5, 5, 1));
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let bad_char = GOOD.replace("..#..3..", "..#..x..");
+        let e = parse(&bad_char, "g.txt", &small_cell()).expect_err("bad char");
+        assert_eq!(e.to_string(), "g.txt:4:6: unknown cell 'x': use . 0-9 # s p");
+        let short = GOOD.replace("..#..3..", "..#..3.");
+        assert!(parse(&short, "g.txt", &small_cell()).expect_err("short").to_string().starts_with("g.txt:4:8:"));
+        let missing_row = GOOD.replace("......s.\n", "");
+        assert!(parse(&missing_row, "g.txt", &small_cell()).expect_err("rows").to_string().contains("7 rows"));
+        let on_home = GOOD.replacen("........", "#.......", 1);
+        assert!(parse(&on_home, "g.txt", &small_cell()).expect_err("home").to_string().starts_with("g.txt:2:1:"));
+        let no_slot = GOOD.replace('s', ".").replace('p', ".");
+        assert!(parse(&no_slot, "g.txt", &small_cell()).expect_err("no slot").to_string().contains("no feeder slot"));
+    }
+
+    #[test]
+    fn missing_file_says_so() {
+        let e = load(Path::new("/nonexistent/s.txt"), &small_cell()).expect_err("missing");
+        assert!(matches!(e, ScenarioFileError::Read { .. }));
+    }
+}

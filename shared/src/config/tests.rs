@@ -1,0 +1,82 @@
+use super::*;
+
+#[test]
+fn embedded_default_cell_is_valid_and_matches_impl_default_values() {
+    let cell = CellConfig::default_cell();
+    assert_eq!(cell.name, "default");
+    assert_eq!(cell.robots().count(), 3);
+    let d = CellConfig::default();
+    assert_eq!(cell.grid, d.grid);
+    assert_eq!(cell.clock, d.clock);
+    assert_eq!(cell.scenario, d.scenario);
+    assert_eq!(cell.ipc, d.ipc);
+    assert_eq!(cell.fixture, d.fixture);
+}
+
+#[test]
+fn round_trips_through_toml() {
+    let cell = CellConfig::default_cell();
+    let again = CellConfig::from_toml_str(&cell.to_toml(), "again").expect("valid");
+    assert_eq!(cell, again);
+}
+
+fn refused(text: &str) -> ConfigError {
+    CellConfig::from_toml_str(text, "bad.toml").expect_err("must be refused")
+}
+
+const ONE_ROBOT: &str = "[[agents]]\nkind = \"robot\"\nid = 1\n";
+
+#[test]
+fn unknown_key_is_named() {
+    let e = refused(&format!("nmae = \"x\"\n{ONE_ROBOT}"));
+    let text = e.to_string();
+    assert!(text.contains("bad.toml") && text.contains("nmae"), "{text}");
+}
+
+#[test]
+fn unknown_nested_key_is_named_with_its_line() {
+    let e = refused(&format!("[grid]\nwidht = 10\n{ONE_ROBOT}"));
+    let text = e.to_string();
+    assert!(text.contains("widht") && text.contains("line 2"), "{text}");
+}
+
+#[test]
+fn out_of_range_values_name_their_key() {
+    let cases = [
+        ("[grid]\nwidth = 4\n", "grid.width"),
+        ("[grid]\nz_levels = 40\n", "grid.z_levels"),
+        ("name = \"a b\"\n", "name"),
+        ("[clock]\nmode = \"realtime\"\nrate_hz = -1.0\n", "clock.rate_hz"),
+        ("[fixture]\nx = 99\n", "fixture"),
+        ("[scenario]\ntasks_per_episode = 0\n", "scenario.tasks_per_episode"),
+        ("[scenario]\npockets = 9\n", "scenario.pockets"),
+        ("[scenario]\nepisodes = 0\n", "scenario.episodes"),
+    ];
+    for (text, key) in cases {
+        match refused(&format!("{text}{ONE_ROBOT}")) {
+            ConfigError::Invalid { key: k, origin, .. } => {
+                assert_eq!(k, key, "for {text}");
+                assert_eq!(origin, "bad.toml");
+            }
+            other => panic!("{text}: expected Invalid, got {other}"),
+        }
+    }
+}
+
+#[test]
+fn agent_errors_name_the_agent() {
+    let two_same = "[[agents]]\nkind = \"robot\"\nid = 1\n[[agents]]\nkind = \"robot\"\nid = 1\n";
+    assert!(matches!(refused(two_same), ConfigError::Invalid { key, .. } if key == "agents[1].id"));
+    let no_robot = "name = \"x\"\n";
+    assert!(matches!(refused(no_robot), ConfigError::Invalid { key, .. } if key == "agents"));
+    let bad_home = "[[agents]]\nkind = \"robot\"\nid = 1\nhome = [40, 0]\n";
+    assert!(matches!(refused(bad_home), ConfigError::Invalid { key, .. } if key == "agents[0].home"));
+    let bad_kind = "[[agents]]\nkind = \"drone\"\nid = 1\n";
+    assert!(refused(bad_kind).to_string().contains("drone"));
+}
+
+#[test]
+fn missing_file_is_a_read_error() {
+    let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).expect_err("no file");
+    assert!(matches!(e, ConfigError::Read { .. }));
+}

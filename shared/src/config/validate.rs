@@ -1,0 +1,189 @@
+//! Checks of a cell file beyond its syntax: every error names the key.
+
+use super::{AgentKind, CellConfig, ClockMode};
+use crate::frames::{MAX_MAP_SIDE, MAX_ROBOTS, MAX_TASKS};
+use std::collections::HashSet;
+
+/// Why a cell file was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read cell file {path}: {message}")]
+    Read { path: String, message: String },
+    /// The TOML is malformed, a key is unknown or a value has the wrong type.
+    #[error("{origin}: {message}")]
+    Parse { origin: String, message: String },
+    /// A value is out of range or inconsistent with another.
+    #[error("{origin}: key `{key}`: {reason}")]
+    Invalid {
+        origin: String,
+        key: String,
+        reason: String,
+    },
+}
+
+impl ConfigError {
+    pub(super) fn with_origin(self, origin: &str) -> Self {
+        match self {
+            ConfigError::Invalid { key, reason, .. } => ConfigError::Invalid {
+                origin: origin.to_string(),
+                key,
+                reason,
+            },
+            other => other,
+        }
+    }
+}
+
+fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        origin: String::new(),
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+/// Most z levels (the sim keeps a column as a bit mask).
+pub const MAX_Z_LEVELS: u16 = 32;
+
+impl CellConfig {
+    /// Checks ranges and consistency. Errors carry the key; the origin is filled in
+    /// by the caller.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let name_ok = !self.name.is_empty()
+            && self.name.len() <= 64
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !name_ok {
+            return Err(invalid(
+                "name",
+                format!(
+                    "{:?} is not a cell name: use 1 to 64 letters, digits, '-' or '_'",
+                    self.name
+                ),
+            ));
+        }
+        let g = &self.grid;
+        for (key, v) in [("grid.width", g.width), ("grid.height", g.height)] {
+            if !(8..=MAX_MAP_SIDE as u16).contains(&v) {
+                return Err(invalid(
+                    key,
+                    format!("{v} is outside 8..={MAX_MAP_SIDE}"),
+                ));
+            }
+        }
+        if !(2..=MAX_Z_LEVELS).contains(&g.z_levels) {
+            return Err(invalid(
+                "grid.z_levels",
+                format!("{} is outside 2..={MAX_Z_LEVELS}", g.z_levels),
+            ));
+        }
+        let c = &self.clock;
+        if c.mode == ClockMode::Realtime && !(c.rate_hz.is_finite() && c.rate_hz > 0.0 && c.rate_hz <= 10_000.0) {
+            return Err(invalid(
+                "clock.rate_hz",
+                format!("{} is not a rate in (0, 10000] Hz", c.rate_hz),
+            ));
+        }
+        if c.stall_timeout_ms == 0 {
+            return Err(invalid("clock.stall_timeout_ms", "must be at least 1"));
+        }
+        if self.fixture.x >= g.width || self.fixture.y >= g.height {
+            return Err(invalid(
+                "fixture",
+                format!(
+                    "({}, {}) is outside the {}x{} grid",
+                    self.fixture.x, self.fixture.y, g.width, g.height
+                ),
+            ));
+        }
+        self.validate_scenario()?;
+        self.validate_agents()
+    }
+
+    fn validate_scenario(&self) -> Result<(), ConfigError> {
+        let s = &self.scenario;
+        if !(1..=MAX_TASKS as u32).contains(&s.tasks_per_episode) {
+            return Err(invalid(
+                "scenario.tasks_per_episode",
+                format!("{} is outside 1..={MAX_TASKS}", s.tasks_per_episode),
+            ));
+        }
+        for (key, v) in [
+            ("scenario.pockets", s.pockets),
+            ("scenario.misaligned", s.misaligned),
+            ("scenario.tight", s.tight),
+        ] {
+            if v > s.tasks_per_episode {
+                return Err(invalid(
+                    key,
+                    format!("{v} is more than tasks_per_episode ({})", s.tasks_per_episode),
+                ));
+            }
+        }
+        if s.max_ticks_per_episode == 0 {
+            return Err(invalid("scenario.max_ticks_per_episode", "must be at least 1"));
+        }
+        if s.file.is_none() && s.sequence_len() == 0 {
+            return Err(invalid(
+                "scenario",
+                "the sequence is empty: set families and sequence, or unrelated",
+            ));
+        }
+        if s.file.is_none() && s.families > 0 && s.sequence.is_empty() {
+            return Err(invalid("scenario.sequence", "is empty while families > 0"));
+        }
+        if s.episodes == Some(0) {
+            return Err(invalid("scenario.episodes", "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    fn validate_agents(&self) -> Result<(), ConfigError> {
+        let robots = self.robots().count();
+        if robots == 0 {
+            return Err(invalid("agents", "the cell needs at least one robot"));
+        }
+        if robots > MAX_ROBOTS {
+            return Err(invalid(
+                "agents",
+                format!("{robots} robots, at most {MAX_ROBOTS}"),
+            ));
+        }
+        let mut ids = HashSet::new();
+        let mut homes = HashSet::new();
+        for (i, agent) in self.agents.iter().enumerate() {
+            let key = format!("agents[{i}]");
+            if agent.id == 0 || agent.id >= crate::frames::TOOL_SENDER_BASE {
+                return Err(invalid(
+                    format!("{key}.id"),
+                    format!("{} is outside 1..{}", agent.id, crate::frames::TOOL_SENDER_BASE),
+                ));
+            }
+            if !ids.insert(agent.id) {
+                return Err(invalid(format!("{key}.id"), format!("id {} is used twice", agent.id)));
+            }
+            if agent.kind == AgentKind::Robot {
+                let home = self.home_of(agent);
+                if home[0] >= self.grid.width || home[1] >= self.grid.height {
+                    return Err(invalid(
+                        format!("{key}.home"),
+                        format!("({}, {}) is outside the grid", home[0], home[1]),
+                    ));
+                }
+                if home == [self.fixture.x, self.fixture.y] {
+                    return Err(invalid(format!("{key}.home"), "is the fixture's cell"));
+                }
+                if !homes.insert(home) {
+                    return Err(invalid(
+                        format!("{key}.home"),
+                        format!("({}, {}) is another robot's home", home[0], home[1]),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,19 @@
+//! Frame types of the contract. Fixed-size `#[repr(C)]` types travel as they are;
+//! maps and other variable payloads travel as `[u8]` slices with a user header.
+//! Serde is for tools and the recorder, never for transport.
+
+mod actuator;
+mod collab;
+mod header;
+mod map;
+mod state;
+mod truth;
+mod vision_agent;
+
+pub use actuator::*;
+pub use collab::*;
+pub use header::*;
+pub use map::*;
+pub use state::*;
+pub use truth::*;
+pub use vision_agent::*;

@@ -1,0 +1,319 @@
+//! iceoryx2 plumbing shared by every process: the iceoryx2 config (passed
+//! explicitly, so no config file is looked for), nodes named after the cell, ports
+//! paired with their companion events, and dead-node cleanup.
+
+use crate::services::{CellServices, EventService, FixedService, SliceService, Topic};
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// Environment variable with the iceoryx2 prefix of the cell's resources (tests give
+/// each cell its own; default: iceoryx2's own, so the `iox2` CLI sees the cell).
+pub const PREFIX_ENV: &str = "CELL_IOX2_PREFIX";
+
+/// What went wrong talking to iceoryx2.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The iceoryx2 config could not be made (a bad prefix).
+    #[error("iceoryx2 config: {0}")]
+    Config(String),
+    /// The node could not be created.
+    #[error("cannot create iceoryx2 node {name}: {message}")]
+    Node { name: String, message: String },
+    /// A service could not be opened or created (another QoS or type, or no room).
+    #[error("service {service}: {message}")]
+    Service { service: String, message: String },
+    /// A port (publisher, subscriber, notifier, listener) could not be created.
+    #[error("port on {service}: {message}")]
+    Port { service: String, message: String },
+    /// Sending, receiving or waiting failed.
+    #[error("{service}: {message}")]
+    Transfer { service: String, message: String },
+}
+
+/// The iceoryx2 config of every process: defaults, and the prefix from
+/// [`PREFIX_ENV`] when set.
+pub fn iox_config() -> Result<Config, IpcError> {
+    let mut config = Config::default();
+    if let Ok(prefix) = std::env::var(PREFIX_ENV) {
+        if !prefix.is_empty() {
+            config.global.prefix = FileName::new(prefix.as_bytes())
+                .map_err(|e| IpcError::Config(format!("{PREFIX_ENV}={prefix:?} is not a valid prefix: {e:?}")))?;
+        }
+    }
+    Ok(config)
+}
+
+/// The node name of process `process` of cell `cell`: `cell/<cell>/<process>`.
+pub fn node_name(cell: &str, process: &str) -> String {
+    format!("cell/{cell}/{process}")
+}
+
+/// Creates the node of a process. Signals are left to iceoryx2's handling of
+/// termination requests: a WaitSet wait then returns on SIGINT and SIGTERM.
+pub fn create_node(config: &Config, cell: &str, process: &str) -> Result<Node<ipc::Service>, IpcError> {
+    let name = node_name(cell, process);
+    let node_name = NodeName::new(&name).map_err(|e| IpcError::Node {
+        name: name.clone(),
+        message: format!("{e:?}"),
+    })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(config)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| IpcError::Node {
+            name,
+            message: format!("{e:?}"),
+        })
+}
+
+fn port_err(service: &str, e: impl core::fmt::Debug) -> IpcError {
+    IpcError::Port {
+        service: service.to_string(),
+        message: format!("{e:?}"),
+    }
+}
+
+fn transfer_err(service: &str, e: impl core::fmt::Debug) -> IpcError {
+    IpcError::Transfer {
+        service: service.to_string(),
+        message: format!("{e:?}"),
+    }
+}
+
+/// A publisher and the notifier of its companion event.
+pub struct Outlet<T: ZeroCopySend + core::fmt::Debug + 'static> {
+    pub service: String,
+    pub publisher: Publisher<ipc::Service, T, ()>,
+    pub notifier: Notifier<ipc::Service>,
+}
+
+impl<T: ZeroCopySend + core::fmt::Debug + 'static> core::fmt::Debug for Outlet<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Outlet").field("service", &self.service).finish()
+    }
+}
+
+impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
+    pub fn new(service: &FixedService<T>, event: &EventService, name: String) -> Result<Self, IpcError> {
+        let publisher = service.publisher_builder().create().map_err(|e| port_err(&name, e))?;
+        let notifier = event.notifier_builder().create().map_err(|e| port_err(&name, e))?;
+        Ok(Self {
+            service: name,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Sends `value` and wakes the listeners.
+    pub fn send(&self, value: T) -> Result<(), IpcError> {
+        let sample = self.publisher.loan_uninit().map_err(|e| transfer_err(&self.service, e))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| transfer_err(&self.service, e))?;
+        self.notify()
+    }
+
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.notifier.notify().map(|_| ()).map_err(|e| transfer_err(&self.service, e))
+    }
+
+    /// Delivers history to subscribers that joined since the last send.
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher.update_connections().map_err(|e| transfer_err(&self.service, e))
+    }
+}
+
+/// A `[u8]` publisher with a user header, and the notifier of its companion event.
+pub struct SliceOutlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static> {
+    pub service: String,
+    pub publisher: Publisher<ipc::Service, [u8], H>,
+    pub notifier: Notifier<ipc::Service>,
+}
+
+impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> core::fmt::Debug for SliceOutlet<H> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SliceOutlet").field("service", &self.service).finish()
+    }
+}
+
+impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
+    /// A publisher that can loan slices of up to `max_len` bytes.
+    pub fn new(service: &SliceService<H>, event: &EventService, name: String, max_len: usize) -> Result<Self, IpcError> {
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len(max_len.max(1))
+            .allocation_strategy(AllocationStrategy::Static)
+            .create()
+            .map_err(|e| port_err(&name, e))?;
+        let notifier = event.notifier_builder().create().map_err(|e| port_err(&name, e))?;
+        Ok(Self {
+            service: name,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Sends `payload` with `header` and wakes the listeners.
+    pub fn send(&self, header: H, payload: &[u8]) -> Result<(), IpcError> {
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(payload.len())
+            .map_err(|e| transfer_err(&self.service, e))?;
+        *sample.user_header_mut() = header;
+        sample
+            .write_from_slice(payload)
+            .send()
+            .map_err(|e| transfer_err(&self.service, e))?;
+        self.notify()
+    }
+
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.notifier.notify().map(|_| ()).map_err(|e| transfer_err(&self.service, e))
+    }
+
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher.update_connections().map_err(|e| transfer_err(&self.service, e))
+    }
+}
+
+macro_rules! inlet_type {
+    ($(#[$m:meta])* $name:ident, $payload:ty, $gp:ident, $h:ty) => {
+        $(#[$m])*
+        pub struct $name<$gp: ZeroCopySend + core::fmt::Debug + 'static> {
+            pub service: String,
+            pub subscriber: Subscriber<ipc::Service, $payload, $h>,
+            pub listener: Listener<ipc::Service>,
+        }
+
+        impl<$gp: ZeroCopySend + core::fmt::Debug + 'static> core::fmt::Debug for $name<$gp> {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.debug_struct(stringify!($name)).field("service", &self.service).finish()
+            }
+        }
+
+        impl<$gp: ZeroCopySend + core::fmt::Debug + 'static> $name<$gp> {
+            pub fn new(
+                service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, $payload, $h>,
+                event: &EventService,
+                name: String,
+            ) -> Result<Self, IpcError> {
+                let subscriber = service.subscriber_builder().create().map_err(|e| port_err(&name, e))?;
+                let listener = event.listener_builder().create().map_err(|e| port_err(&name, e))?;
+                Ok(Self { service: name, subscriber, listener })
+            }
+
+            /// Consumes the pending wake-ups of the listener (so a WaitSet does not
+            /// wake again for them).
+            pub fn clear_events(&self) -> Result<(), IpcError> {
+                self.listener.try_wait(|_| {}).map(|_| ()).map_err(|e| transfer_err(&self.service, e))
+            }
+
+            /// Receives one sample, if any.
+            pub fn receive(&self) -> Result<Option<iceoryx2::sample::Sample<ipc::Service, $payload, $h>>, IpcError> {
+                self.subscriber.receive().map_err(|e| transfer_err(&self.service, e))
+            }
+        }
+    };
+}
+
+inlet_type!(
+    /// A subscriber of a fixed-size topic and the listener of its companion event.
+    Inlet, T, T, ()
+);
+inlet_type!(
+    /// A subscriber of a `[u8]` topic and the listener of its companion event.
+    SliceInlet, [u8], H, H
+);
+
+/// Opens the publishing side of a fixed-size topic.
+pub fn fixed_outlet<T: ZeroCopySend + core::fmt::Debug + 'static>(
+    node: &Node<ipc::Service>,
+    services: &CellServices,
+    topic: Topic,
+    service: &FixedService<T>,
+) -> Result<Outlet<T>, IpcError> {
+    Outlet::new(service, &services.event(node, topic)?, services.name(topic))
+}
+
+/// Opens the subscribing side of a fixed-size topic.
+pub fn inlet<T: ZeroCopySend + core::fmt::Debug + 'static>(
+    node: &Node<ipc::Service>,
+    services: &CellServices,
+    topic: Topic,
+    service: &FixedService<T>,
+) -> Result<Inlet<T>, IpcError> {
+    Inlet::new(service, &services.event(node, topic)?, services.name(topic))
+}
+
+/// Opens the subscribing side of a `[u8]` topic.
+pub fn slice_inlet<H: ZeroCopySend + core::fmt::Debug + 'static>(
+    node: &Node<ipc::Service>,
+    services: &CellServices,
+    topic: Topic,
+    service: &SliceService<H>,
+) -> Result<SliceInlet<H>, IpcError> {
+    SliceInlet::new(service, &services.event(node, topic)?, services.name(topic))
+}
+
+/// Opens the publishing side of a `[u8]` topic, for slices up to `max_len`.
+pub fn slice_outlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static>(
+    node: &Node<ipc::Service>,
+    services: &CellServices,
+    topic: Topic,
+    service: &SliceService<H>,
+    max_len: usize,
+) -> Result<SliceOutlet<H>, IpcError> {
+    SliceOutlet::new(service, &services.event(node, topic)?, services.name(topic), max_len)
+}
+
+/// A node seen in the system.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeInfo {
+    pub name: String,
+    pub pid: Option<i32>,
+    pub alive: bool,
+}
+
+/// Lists the nodes whose name starts with `prefix`; dead ones are cleaned up (their
+/// stale resources removed) when `clean_dead` is set. Returns the nodes seen and how
+/// many dead ones were cleaned.
+pub fn list_nodes(config: &Config, prefix: &str, clean_dead: bool) -> Result<(Vec<NodeInfo>, usize), IpcError> {
+    let mut seen = Vec::new();
+    let mut cleaned = 0;
+    Node::<ipc::Service>::list(config, |state| {
+        match state {
+            NodeState::Alive(view) => {
+                let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+                if name.starts_with(prefix) {
+                    let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
+                    seen.push(NodeInfo { name, pid, alive: true });
+                }
+            }
+            NodeState::Dead(view) => {
+                let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+                if name.starts_with(prefix) || name.is_empty() {
+                    let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
+                    seen.push(NodeInfo { name, pid, alive: false });
+                    if clean_dead && view.try_remove_stale_resources().is_ok() {
+                        cleaned += 1;
+                    }
+                }
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IpcError::Transfer {
+        service: "node list".into(),
+        message: format!("{e:?}"),
+    })?;
+    Ok((seen, cleaned))
+}

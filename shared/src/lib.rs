@@ -1,0 +1,12 @@
+//! `cell-shared`: the contract every process of the cell shares. Frame types,
+//! service names and one spec function per service (QoS in one place), the cell
+//! file, ipc helpers, errors and the clock.
+
+pub mod clock;
+pub mod config;
+pub mod frames;
+pub mod ipc;
+pub mod logging;
+pub mod paths;
+pub mod rng;
+pub mod services;

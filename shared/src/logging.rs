@@ -1,0 +1,31 @@
+//! Logging of every process: `tracing` to stderr and, when given, to a log file in
+//! the run folder. `RUST_LOG` filters (default `info`). iceoryx2 logs through
+//! `tracing` too (its `tracing` feature).
+
+use std::path::Path;
+use tracing_subscriber::{fmt, prelude::*, EnvFilter};
+
+/// Installs the subscriber. A log file that cannot be opened is reported on stderr
+/// and logging goes on to stderr alone.
+pub fn init(log_file: Option<&Path>) {
+    let filter = || EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let stderr = fmt::layer().with_writer(std::io::stderr).with_target(false).with_filter(filter());
+    let file = log_file.and_then(|path| {
+        if let Some(parent) = path.parent() {
+            let _ = crate::paths::create_private_dir(parent);
+        }
+        match std::fs::OpenOptions::new().create(true).append(true).open(path) {
+            Ok(f) => Some(
+                fmt::layer()
+                    .with_ansi(false)
+                    .with_writer(std::sync::Mutex::new(f))
+                    .with_filter(filter()),
+            ),
+            Err(e) => {
+                eprintln!("cannot open log file {}: {e}; logging to stderr only", path.display());
+                None
+            }
+        }
+    });
+    let _ = tracing_subscriber::registry().with(stderr).with(file).try_init();
+}

@@ -1,0 +1,275 @@
+//! Service names and one spec function per service: the QoS of every service is
+//! fixed here and nowhere else (the first process to create a service fixes it, and
+//! a later one asking for more fails), sized from the cell file.
+//!
+//! Every pub/sub service has a companion event service of the same name: a
+//! publisher notifies it after each send so that subscribers can block on a
+//! listener in a WaitSet.
+
+use crate::config::CellConfig;
+use crate::frames::*;
+use crate::ipc::IpcError;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+/// The topics of a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    VisionMap,
+    SimState,
+    SimTruth,
+    ActuatorCmd,
+    ActuatorFeedback,
+    VisionAgent,
+    Collab,
+    CollabExperience,
+}
+
+impl Topic {
+    pub const ALL: [Topic; 8] = [
+        Topic::VisionMap,
+        Topic::SimState,
+        Topic::SimTruth,
+        Topic::ActuatorCmd,
+        Topic::ActuatorFeedback,
+        Topic::VisionAgent,
+        Topic::Collab,
+        Topic::CollabExperience,
+    ];
+
+    pub fn path(self) -> &'static str {
+        match self {
+            Topic::VisionMap => "vision/map",
+            Topic::SimState => "sim/state",
+            Topic::SimTruth => "sim/truth",
+            Topic::ActuatorCmd => "actuator/cmd",
+            Topic::ActuatorFeedback => "actuator/feedback",
+            Topic::VisionAgent => "vision/agent",
+            Topic::Collab => "collab",
+            Topic::CollabExperience => "collab/experience",
+        }
+    }
+
+    pub fn from_path(path: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.path() == path)
+    }
+}
+
+/// `cell/<cell>/<topic>`.
+pub fn service_name(cell: &str, topic: Topic) -> String {
+    format!("cell/{cell}/{}", topic.path())
+}
+
+/// Prefix of every service and node name of a cell.
+pub fn cell_prefix(cell: &str) -> String {
+    format!("cell/{cell}/")
+}
+
+/// How many of each participant a cell's services must make room for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizing {
+    /// Agent processes (robots and, later, feeder and fixture).
+    pub agents: usize,
+    /// Inspectors and tools beside the agents, the sim, the recorder and the
+    /// supervisor's monitor.
+    pub inspectors: usize,
+    /// Subscriber buffer in samples (at least enough for one tick of every agent).
+    pub buffer: usize,
+    /// History for late joiners on the map, state and truth services.
+    pub history: usize,
+}
+
+impl Sizing {
+    pub fn from_config(cell: &CellConfig) -> Self {
+        let agents = cell.agents.len();
+        Self {
+            agents,
+            inspectors: cell.ipc.inspectors as usize,
+            buffer: (cell.ipc.buffer as usize).max(2 * agents + 2),
+            history: (cell.ipc.history as usize).max(1),
+        }
+    }
+
+    /// Nodes: agents, sim, recorder, supervisor monitor, inspectors.
+    pub fn nodes(&self) -> usize {
+        self.agents + 3 + self.inspectors
+    }
+
+    /// Every node may hold one subscriber of a service.
+    pub fn subscribers(&self) -> usize {
+        self.nodes()
+    }
+
+    /// Publishers of a topic: its owners plus room for tools (replay, fault fixtures).
+    pub fn publishers(&self, topic: Topic) -> usize {
+        let owners = match topic {
+            Topic::VisionMap | Topic::SimState | Topic::SimTruth | Topic::ActuatorFeedback => 1,
+            Topic::ActuatorCmd | Topic::VisionAgent | Topic::Collab | Topic::CollabExperience => self.agents,
+        };
+        owners + self.inspectors
+    }
+
+    fn history(&self, topic: Topic) -> usize {
+        match topic {
+            Topic::VisionMap | Topic::SimState | Topic::SimTruth => self.history,
+            _ => 0,
+        }
+    }
+}
+
+/// The services of one cell: its name and its sizing.
+#[derive(Debug, Clone)]
+pub struct CellServices {
+    pub cell: String,
+    pub sizing: Sizing,
+}
+
+/// A pub/sub service with a fixed-size payload.
+pub type FixedService<T> = PubSubFactory<ipc::Service, T, ()>;
+/// A pub/sub service with a `[u8]` payload and a user header.
+pub type SliceService<H> = PubSubFactory<ipc::Service, [u8], H>;
+/// A companion event service.
+pub type EventService = EventFactory<ipc::Service>;
+
+impl CellServices {
+    pub fn new(cell: &CellConfig) -> Self {
+        Self {
+            cell: cell.name.clone(),
+            sizing: Sizing::from_config(cell),
+        }
+    }
+
+    pub fn name(&self, topic: Topic) -> String {
+        service_name(&self.cell, topic)
+    }
+
+    fn service_name(&self, topic: Topic) -> Result<ServiceName, IpcError> {
+        let name = self.name(topic);
+        ServiceName::new(&name).map_err(|e| IpcError::Service {
+            service: name.clone(),
+            message: format!("not a valid service name: {e:?}"),
+        })
+    }
+
+    fn fixed<T>(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<FixedService<T>, IpcError>
+    where
+        T: ZeroCopySend + core::fmt::Debug + 'static,
+    {
+        let s = &self.sizing;
+        node.service_builder(&self.service_name(topic)?)
+            .publish_subscribe::<T>()
+            .max_publishers(s.publishers(topic))
+            .max_subscribers(s.subscribers())
+            .max_nodes(s.nodes())
+            .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_borrowed_samples(2)
+            .history_size(s.history(topic))
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| IpcError::Service {
+                service: self.name(topic),
+                message: format!("{e:?}"),
+            })
+    }
+
+    fn slice<H>(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<SliceService<H>, IpcError>
+    where
+        H: ZeroCopySend + core::fmt::Debug + Default + 'static,
+    {
+        let s = &self.sizing;
+        node.service_builder(&self.service_name(topic)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<H>()
+            .max_publishers(s.publishers(topic))
+            .max_subscribers(s.subscribers())
+            .max_nodes(s.nodes())
+            .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_borrowed_samples(2)
+            .history_size(s.history(topic))
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| IpcError::Service {
+                service: self.name(topic),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// The companion event service of `topic`.
+    pub fn event(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<EventService, IpcError> {
+        let s = &self.sizing;
+        node.service_builder(&self.service_name(topic)?)
+            .event()
+            .max_notifiers(s.publishers(topic))
+            .max_listeners(s.subscribers())
+            .max_nodes(s.nodes())
+            .open_or_create()
+            .map_err(|e| IpcError::Service {
+                service: format!("{} (event)", self.name(topic)),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// `vision/map`: `[u8]` cells with a [`MapHeader`].
+    pub fn vision_map(&self, node: &Node<ipc::Service>) -> Result<SliceService<MapHeader>, IpcError> {
+        self.slice(node, Topic::VisionMap)
+    }
+
+    /// `sim/state`: [`SimState`] every tick.
+    pub fn sim_state(&self, node: &Node<ipc::Service>) -> Result<FixedService<SimState>, IpcError> {
+        self.fixed(node, Topic::SimState)
+    }
+
+    /// `sim/truth`: [`SimTruth`] once per episode.
+    pub fn sim_truth(&self, node: &Node<ipc::Service>) -> Result<FixedService<SimTruth>, IpcError> {
+        self.fixed(node, Topic::SimTruth)
+    }
+
+    /// `actuator/cmd`: [`ActuatorCmd`] from every robot to the sim.
+    pub fn actuator_cmd(&self, node: &Node<ipc::Service>) -> Result<FixedService<ActuatorCmd>, IpcError> {
+        self.fixed(node, Topic::ActuatorCmd)
+    }
+
+    /// `actuator/feedback`: [`ActuatorFeedback`] from the sim to every robot.
+    pub fn actuator_feedback(&self, node: &Node<ipc::Service>) -> Result<FixedService<ActuatorFeedback>, IpcError> {
+        self.fixed(node, Topic::ActuatorFeedback)
+    }
+
+    /// `vision/agent`: the shadowed map as `[u8]` with a [`VisionAgentHeader`].
+    pub fn vision_agent(&self, node: &Node<ipc::Service>) -> Result<SliceService<VisionAgentHeader>, IpcError> {
+        self.slice(node, Topic::VisionAgent)
+    }
+
+    /// `collab`: [`Collab`] between agents.
+    pub fn collab(&self, node: &Node<ipc::Service>) -> Result<FixedService<Collab>, IpcError> {
+        self.fixed(node, Topic::Collab)
+    }
+
+    /// `collab/experience`: a plan with its class prototype, `[u8]` with an [`ExperienceHeader`].
+    pub fn collab_experience(&self, node: &Node<ipc::Service>) -> Result<SliceService<ExperienceHeader>, IpcError> {
+        self.slice(node, Topic::CollabExperience)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_follow_the_scheme() {
+        assert_eq!(service_name("default", Topic::VisionMap), "cell/default/vision/map");
+        for t in Topic::ALL {
+            assert_eq!(Topic::from_path(t.path()), Some(t));
+        }
+    }
+
+    #[test]
+    fn sizing_makes_room_for_everyone() {
+        let cell = CellConfig::default_cell();
+        let s = Sizing::from_config(&cell);
+        assert_eq!(s.agents, 3);
+        assert!(s.subscribers() >= 3 + 1 + 1 + 4);
+        assert!(s.publishers(Topic::ActuatorCmd) >= 3);
+        assert!(s.buffer >= 2 * 3);
+    }
+}
