@@ -134,12 +134,18 @@ impl Outcome {
         })
     }
 
-    /// Whether the outcome is a fault the robot is to blame for (and is counted).
-    pub fn is_fault(self) -> bool {
-        matches!(
-            self,
-            Outcome::Collision | Outcome::GraspFailed | Outcome::Jammed
-        )
+    /// Whether an outcome with `detail` is a fault the robot is to blame for (and
+    /// is counted): collisions, failed grasps, misfits. Waiting for one's turn at
+    /// the fixture is no fault.
+    pub fn is_fault(self, detail: u8) -> bool {
+        match self {
+            Outcome::Collision | Outcome::GraspFailed => true,
+            Outcome::Jammed => matches!(
+                JamReason::from_code(detail),
+                Some(JamReason::Misfit) | Some(JamReason::NotAtFixture)
+            ),
+            _ => false,
+        }
     }
 }
 
@@ -195,6 +201,10 @@ pub enum RejectReason {
     WrongTick = 6,
     /// The cell is between episodes or finished.
     NotRunning = 7,
+    /// A command for another robot than the sender.
+    NotOwner = 8,
+    /// A rotation with nothing held.
+    NothingHeld = 9,
 }
 
 macro_rules! code_enum {
@@ -211,7 +221,7 @@ code_enum!(GraspFailure { NoPart = 1, HandFull = 2 });
 code_enum!(JamReason { Misfit = 1, OutOfOrder = 2, NeedsHold = 3, NotAtFixture = 4 });
 code_enum!(RejectReason {
     UnknownCommand = 1, UnknownRobot = 2, OutOfRange = 3, NotRegistered = 4,
-    Duplicate = 5, WrongTick = 6, NotRunning = 7
+    Duplicate = 5, WrongTick = 6, NotRunning = 7, NotOwner = 8, NothingHeld = 9
 });
 
 /// Sentinel for "holds nothing" in [`ActuatorFeedback::holding`].

@@ -1,0 +1,183 @@
+//! The actuator rules: what one command does to the world, and the feedback it
+//! earns. Commands of one tick are applied one robot after the other, in id order.
+
+use crate::optimal::Voxel;
+use crate::world::World;
+use cell_shared::frames::{ActuatorCmd, CollisionWith, CommandKind, GraspFailure, JamReason, Outcome, RejectReason};
+
+/// What became of a command (the feedback frame's body).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Effect {
+    pub outcome: Outcome,
+    /// Detail code (see the detail enums of `cell_shared::frames`).
+    pub detail: u8,
+    /// Robot collided with, or part grasped or inserted.
+    pub other: u32,
+}
+
+impl Effect {
+    fn ok() -> Self {
+        Self { outcome: Outcome::Ok, detail: 0, other: 0 }
+    }
+
+    fn with(outcome: Outcome, detail: u8, other: u32) -> Self {
+        Self { outcome, detail, other }
+    }
+
+    pub fn rejected(reason: RejectReason) -> Self {
+        Self::with(Outcome::Rejected, reason as u8, 0)
+    }
+
+    fn collision(with: CollisionWith, other: u32) -> Self {
+        Self::with(Outcome::Collision, with as u8, other)
+    }
+
+    fn jammed(reason: JamReason) -> Self {
+        Self::with(Outcome::Jammed, reason as u8, 0)
+    }
+}
+
+/// Applies `cmd` of robot number `r` (an index into `world.robots`, already checked
+/// to be the sender's own and registered) and counts it.
+pub fn apply(world: &mut World, r: usize, cmd: &ActuatorCmd, two_robot_insertions: bool) -> Effect {
+    let Some(kind) = CommandKind::from_code(cmd.kind) else {
+        world.robots[r].rejected += 1;
+        return Effect::rejected(RejectReason::UnknownCommand);
+    };
+    let effect = match kind {
+        CommandKind::Noop => Effect::ok(),
+        CommandKind::Move => move_gripper(world, r, [cmd.dx, cmd.dy, cmd.dz]),
+        CommandKind::Grasp => grasp(world, r),
+        CommandKind::Release => release(world, r),
+        CommandKind::Rotate => rotate(world, r, cmd.arg),
+        CommandKind::Insert => insert(world, r, cmd.arg == 1, two_robot_insertions),
+        CommandKind::Hold => hold(world, r),
+        // Registration is the sim's business, not the world's.
+        CommandKind::Register | CommandKind::Deregister => Effect::ok(),
+    };
+    let robot = &mut world.robots[r];
+    robot.holding_fixture = kind == CommandKind::Hold && effect.outcome == Outcome::Ok;
+    match effect.outcome {
+        Outcome::Rejected => robot.rejected += 1,
+        _ if kind == CommandKind::Noop => {}
+        outcome => {
+            robot.actions += 1;
+            if outcome.is_fault(effect.detail) {
+                robot.faults += 1;
+            }
+        }
+    }
+    effect
+}
+
+fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
+    let unit_axes = d.iter().filter(|&&v| v == 1 || v == -1).count();
+    let zeros = d.iter().filter(|&&v| v == 0).count();
+    if unit_axes != 1 || zeros != 2 {
+        return Effect::rejected(RejectReason::OutOfRange);
+    }
+    let (x, y, z) = world.robots[r].pos;
+    let (nx, ny, nz) = (x as i32 + d[0] as i32, y as i32 + d[1] as i32, z as i32 + d[2] as i32);
+    let s = &world.structure;
+    if !s.in_bounds(nx, ny) || nz < 0 || nz >= s.z_levels as i32 {
+        return Effect::collision(CollisionWith::Bounds, 0);
+    }
+    let target: Voxel = (nx as u16, ny as u16, nz as u16);
+    if s.is_solid(target.0, target.1, target.2) {
+        return Effect::collision(CollisionWith::Obstacle, 0);
+    }
+    if target.2 == 0 && (target.0, target.1) == world.fixture {
+        return Effect::collision(CollisionWith::Fixture, 0);
+    }
+    if let Some(other) = world.robots.iter().find(|o| o.pos == target) {
+        return Effect::collision(CollisionWith::Robot, other.id);
+    }
+    world.robots[r].pos = target;
+    Effect::ok()
+}
+
+fn grasp(world: &mut World, r: usize) -> Effect {
+    if world.robots[r].holding.is_some() {
+        return Effect::with(Outcome::GraspFailed, GraspFailure::HandFull as u8, 0);
+    }
+    let here = world.robots[r].pos;
+    let Some(p) = world.parts.iter().position(|p| !p.inserted && p.pos == Some(here)) else {
+        return Effect::with(Outcome::GraspFailed, GraspFailure::NoPart as u8, 0);
+    };
+    let id = world.robots[r].id;
+    world.parts[p].pos = None;
+    world.parts[p].by = id;
+    world.robots[r].holding = Some(p);
+    Effect::with(Outcome::Grasped, 0, p as u32)
+}
+
+fn release(world: &mut World, r: usize) -> Effect {
+    let Some(p) = world.robots[r].holding.take() else {
+        return Effect::rejected(RejectReason::NothingHeld);
+    };
+    // The part drops to the floor or onto what is below it.
+    let (x, y, mut z) = world.robots[r].pos;
+    while z > 0 && !world.structure.is_solid(x, y, z - 1) && !((x, y) == world.fixture && z - 1 == 0) {
+        z -= 1;
+    }
+    world.parts[p].pos = Some((x, y, z));
+    world.parts[p].by = 0;
+    Effect::with(Outcome::Released, 0, p as u32)
+}
+
+fn rotate(world: &mut World, r: usize, turns: i8) -> Effect {
+    if !(1..=3).contains(&turns) {
+        return Effect::rejected(RejectReason::OutOfRange);
+    }
+    let Some(p) = world.robots[r].holding else {
+        return Effect::rejected(RejectReason::NothingHeld);
+    };
+    let part = &mut world.parts[p];
+    part.rot = (part.rot + turns as u8) % 4;
+    Effect::ok()
+}
+
+fn insert(world: &mut World, r: usize, wiggle: bool, two_robot_insertions: bool) -> Effect {
+    let Some(p) = world.robots[r].holding else {
+        return Effect::jammed(JamReason::NotAtFixture);
+    };
+    if world.robots[r].pos != world.insertion_point() {
+        return Effect::jammed(JamReason::NotAtFixture);
+    }
+    let part = &world.parts[p];
+    if part.order != world.next_order {
+        return Effect::jammed(JamReason::OutOfOrder);
+    }
+    if part.rot != part.fits_rot || (part.tight && !wiggle) {
+        return Effect::jammed(JamReason::Misfit);
+    }
+    if two_robot_insertions && part.needs_hold {
+        let id = world.robots[r].id;
+        let held = world.robots.iter().any(|o| o.id != id && o.holding_fixture);
+        if !held {
+            return Effect::jammed(JamReason::NeedsHold);
+        }
+    }
+    let id = world.robots[r].id;
+    let part = &mut world.parts[p];
+    part.inserted = true;
+    part.by = id;
+    world.robots[r].holding = None;
+    world.robots[r].tasks_done += 1;
+    world.next_order += 1;
+    Effect::with(Outcome::Inserted, 0, p as u32)
+}
+
+fn hold(world: &mut World, r: usize) -> Effect {
+    let robot = &world.robots[r];
+    let (fx, fy, fz) = world.insertion_point();
+    let (x, y, z) = robot.pos;
+    let beside = z == fz && (x.abs_diff(fx) + y.abs_diff(fy)) == 1;
+    if !beside || robot.holding.is_some() {
+        return Effect::jammed(JamReason::NotAtFixture);
+    }
+    Effect::ok()
+}
+
+#[cfg(test)]
+mod tests;

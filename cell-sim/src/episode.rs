@@ -1,0 +1,185 @@
+//! The episode manager's pure part: which structure and tasks episode `e` has, the
+//! world it starts from, and its ground truth.
+
+use crate::generator::{self, KeepOut, VariantInfo};
+use crate::optimal::task_optimum;
+use crate::structure::Structure;
+use crate::world::{Part, Robot, World};
+use cell_shared::config::CellConfig;
+use cell_shared::frames::{VariantKind, MAX_TASKS};
+use cell_shared::rng::SplitMix64;
+
+/// Everything about one episode before it runs.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    pub index: u32,
+    pub info: VariantInfo,
+    pub world: World,
+    /// Optimal action count of each task (index = part).
+    pub optimal: Vec<u32>,
+}
+
+/// Builds the episodes of a run from the cell file (and the scenario file's
+/// structure, when the cell names one).
+#[derive(Debug, Clone)]
+pub struct EpisodePlanner {
+    cell: CellConfig,
+    keep: KeepOut,
+    file_structure: Option<Structure>,
+}
+
+impl EpisodePlanner {
+    pub fn new(cell: &CellConfig, file_structure: Option<Structure>) -> Self {
+        Self {
+            cell: cell.clone(),
+            keep: KeepOut::from_config(cell),
+            file_structure,
+        }
+    }
+
+    pub fn episode_count(&self) -> u32 {
+        self.cell.scenario.episode_count()
+    }
+
+    /// Episode `index`; past the sequence's end the sequence repeats, so a repeated
+    /// episode is the same structure with the same tasks.
+    pub fn episode(&self, index: u32) -> Episode {
+        let s = &self.cell.scenario;
+        let step = index % s.sequence_len().max(1);
+        let (structure, info) = match &self.file_structure {
+            Some(st) => (
+                st.clone(),
+                VariantInfo { family: 0, kind: VariantKind::File, shift: (0, 0), angle_deg: 0, reshaped_cells: 0 },
+            ),
+            None => {
+                let per_family = s.sequence.len() as u32;
+                let (layout, info) = if step < s.families * per_family {
+                    generator::family_variant(&self.cell, step / per_family, s.sequence[(step % per_family) as usize])
+                } else {
+                    generator::unrelated(&self.cell, step - s.families * per_family)
+                };
+                (generator::finish(layout, &self.cell, &self.keep), info)
+            }
+        };
+        let mut rng = SplitMix64::new(self.cell.seed).fork(0x7A5C_0000 + step as u64);
+        let parts = self.parts(&structure, &mut rng);
+        let robots: Vec<Robot> = self
+            .cell
+            .robots()
+            .map(|a| {
+                let [x, y] = self.cell.home_of(a);
+                Robot {
+                    id: a.id,
+                    home: (x, y),
+                    pos: (x, y, structure.z_levels - 1),
+                    holding: None,
+                    registered: false,
+                    holding_fixture: false,
+                    actions: 0,
+                    faults: 0,
+                    tasks_done: 0,
+                    rejected: 0,
+                }
+            })
+            .collect();
+        let mut robots = robots;
+        robots.sort_by_key(|r| r.id);
+        let world = World {
+            structure,
+            fixture: self.keep.fixture,
+            robots,
+            parts,
+            next_order: 0,
+        };
+        let homes = self.keep.home_voxels(world.structure.z_levels);
+        let space = world.free_space();
+        let optimal = world
+            .parts
+            .iter()
+            .map(|p| {
+                let pos = p.pos.unwrap_or((0, 0, 0));
+                task_optimum(&space, &homes, pos, p.fits_rot != 0).unwrap_or(0)
+            })
+            .collect();
+        Episode { index, info, world, optimal }
+    }
+
+    /// The parts at the structure's slots: an insertion order, some misaligned, some
+    /// tight, and (when two-robot insertions are on) the last one needing a holder.
+    /// The fixed split gives the part of order k to the k-th robot modulo their count.
+    fn parts(&self, structure: &Structure, rng: &mut SplitMix64) -> Vec<Part> {
+        let s = &self.cell.scenario;
+        let n = structure.slots.len().min(MAX_TASKS);
+        let mut order: Vec<u8> = (0..n as u8).collect();
+        rng.shuffle(&mut order);
+        let mut picks: Vec<usize> = (0..n).collect();
+        rng.shuffle(&mut picks);
+        let misaligned: Vec<usize> = picks.iter().copied().take(s.misaligned as usize).collect();
+        rng.shuffle(&mut picks);
+        let tight: Vec<usize> = picks.iter().copied().take(s.tight as usize).collect();
+        let mut robot_ids: Vec<u32> = self.cell.robots().map(|r| r.id).collect();
+        robot_ids.sort_unstable();
+        structure
+            .slots
+            .iter()
+            .take(n)
+            .enumerate()
+            .map(|(i, slot)| Part {
+                pos: Some((slot.x, slot.y, 0)),
+                rot: 0,
+                fits_rot: if misaligned.contains(&i) { 1 + rng.below(3) as u8 } else { 0 },
+                tight: tight.contains(&i),
+                needs_hold: s.two_robot_insertions && order[i] as usize == n - 1,
+                order: order[i],
+                inserted: false,
+                by: 0,
+                assigned: robot_ids[order[i] as usize % robot_ids.len()],
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn episodes_follow_the_sequence_and_repeat() {
+        let cell = CellConfig::default_cell();
+        let p = EpisodePlanner::new(&cell, None);
+        assert_eq!(p.episode_count(), 12);
+        let kinds: Vec<_> = (0..12).map(|e| p.episode(e).info.kind).collect();
+        use VariantKind::*;
+        assert_eq!(kinds, vec![Base, Shift, Rotate, Reshape, Rot90, Base, Shift, Rotate, Reshape, Rot90, Unrelated, Unrelated]);
+        assert_eq!(p.episode(0).info.family, 0);
+        assert_eq!(p.episode(5).info.family, 1);
+        assert_eq!(p.episode(11).info.family, 3);
+        assert_eq!(p.episode(12).world, p.episode(0).world);
+    }
+
+    #[test]
+    fn every_task_has_an_optimum_and_an_owner() {
+        let cell = CellConfig::default_cell();
+        let p = EpisodePlanner::new(&cell, None);
+        for e in 0..12 {
+            let ep = p.episode(e);
+            assert_eq!(ep.world.parts.len(), 3);
+            assert!(ep.optimal.iter().all(|&o| o > 0), "episode {e}: {:?}", ep.optimal);
+            let mut orders: Vec<_> = ep.world.parts.iter().map(|p| p.order).collect();
+            orders.sort_unstable();
+            assert_eq!(orders, vec![0, 1, 2]);
+            assert_eq!(ep.world.parts.iter().filter(|p| p.fits_rot != 0).count(), 1);
+            assert_eq!(ep.world.parts.iter().filter(|p| p.tight).count(), 1);
+            assert!(ep.world.parts.iter().all(|p| p.assigned != 0 && !p.needs_hold));
+        }
+    }
+
+    #[test]
+    fn two_robot_switch_marks_the_last_insertion() {
+        let mut cell = CellConfig::default_cell();
+        cell.scenario.two_robot_insertions = true;
+        let ep = EpisodePlanner::new(&cell, None).episode(0);
+        let holds: Vec<_> = ep.world.parts.iter().filter(|p| p.needs_hold).map(|p| p.order).collect();
+        assert_eq!(holds, vec![2]);
+    }
+}

@@ -1,0 +1,14 @@
+//! `cell-sim`: the world of the cell and the process that owns it. Pure parts
+//! (structures, generator, actuator rules, episodes, lockstep gate, intake) are
+//! apart from the process plumbing in `process`.
+
+pub mod actuator;
+pub mod episode;
+pub mod generator;
+pub mod intake;
+pub mod layout;
+pub mod optimal;
+pub mod scenario_file;
+pub mod structure;
+pub mod tick_gate;
+pub mod world;
