@@ -12,3 +12,4 @@ pub mod scenario_file;
 pub mod structure;
 pub mod tick_gate;
 pub mod world;
+pub mod process;

@@ -1,1 +1,55 @@
-fn main() {}
+//! `cell-sim`: the process that owns the world and the clock of a cell.
+
+use anyhow::Context;
+use cell_shared::config::CellConfig;
+use cell_shared::paths::CellPaths;
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Runs the world of a cell: publishes work-space maps, state and truth, applies
+/// actuator commands and answers each with feedback. Stops on SIGINT or SIGTERM.
+#[derive(Debug, Parser)]
+#[command(name = "cell-sim", version)]
+struct Args {
+    /// Cell file (TOML); the embedded default cell when left out.
+    #[arg(long)]
+    cell: Option<PathBuf>,
+    /// Run folder for the log and the state digests (default: the cell's run folder).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let cell = match CellConfig::load_or_default(args.cell.as_deref()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("cell-sim: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let run_dir = args.run_dir.unwrap_or_else(|| CellPaths::from_env(&cell.name).run_dir());
+    if let Err(e) = cell_shared::paths::create_private_dir(&run_dir) {
+        eprintln!("cell-sim: cannot create run folder {}: {e}", run_dir.display());
+        return ExitCode::from(1);
+    }
+    cell_shared::logging::init(Some(&run_dir.join("sim.log")));
+    let structure = match &cell.scenario.file {
+        Some(file) => match cell_sim::scenario_file::load(std::path::Path::new(file), &cell) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("cell-sim: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        None => None,
+    };
+    match cell_sim::process::run(cell, structure, &run_dir).context("cell-sim") {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -317,3 +317,14 @@ pub fn list_nodes(config: &Config, prefix: &str, clean_dead: bool) -> Result<(Ve
     })?;
     Ok((seen, cleaned))
 }
+
+/// A WaitSet that returns on SIGINT and SIGTERM (its run result says which).
+pub fn waitset() -> Result<WaitSet<ipc::Service>, IpcError> {
+    WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| IpcError::Transfer {
+            service: "wait set".into(),
+            message: format!("{e:?}"),
+        })
+}

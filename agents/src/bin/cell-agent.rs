@@ -1,0 +1,70 @@
+//! `cell-agent`: one agent of a cell in its own process.
+
+use cell_shared::config::CellConfig;
+use cell_shared::paths::CellPaths;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Runs one agent of a cell. Stops on SIGINT or SIGTERM.
+#[derive(Debug, Parser)]
+#[command(name = "cell-agent", version)]
+struct Args {
+    /// Cell file (TOML); the embedded default cell when left out.
+    #[arg(long, global = true)]
+    cell: Option<PathBuf>,
+    /// Run folder for the log (default: the cell's run folder).
+    #[arg(long, global = true)]
+    run_dir: Option<PathBuf>,
+    /// Root of the cells' state (default: $CELL_STATE_DIR, else $XDG_STATE_HOME/assembly-cell).
+    #[arg(long, global = true)]
+    state_dir: Option<PathBuf>,
+    #[command(subcommand)]
+    kind: Kind,
+}
+
+#[derive(Debug, Subcommand)]
+enum Kind {
+    /// A robot arm: fetches parts, carries them and inserts them into the fixture.
+    Robot {
+        /// The robot's id in the cell file.
+        #[arg(long)]
+        id: u32,
+    },
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let cell = match CellConfig::load_or_default(args.cell.as_deref()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("cell-agent: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let paths = match &args.state_dir {
+        Some(root) => CellPaths::new(root, &cell.name),
+        None => CellPaths::from_env(&cell.name),
+    };
+    let run_dir = args.run_dir.clone().unwrap_or_else(|| paths.run_dir());
+    match args.kind {
+        Kind::Robot { id } => {
+            let Some(agent) = cell.agent(id) else {
+                eprintln!("cell-agent: the cell {:?} has no robot with id {id}", cell.name);
+                return ExitCode::from(2);
+            };
+            let name = agent.name();
+            cell_shared::logging::init(Some(&run_dir.join(format!("{name}.log"))));
+            let span = tracing::info_span!("agent", name = %name);
+            let _enter = span.enter();
+            match cell_agents::robot::process::run(cell.clone(), id, &paths.agent_dir(&name)) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    tracing::error!("{e:#}");
+                    eprintln!("cell-agent {name}: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+    }
+}

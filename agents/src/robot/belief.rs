@@ -1,0 +1,107 @@
+//! What a robot believes of the work-space. It sees the top view (where obstacles
+//! stand, not how high) and learns heights from collisions: a voxel it bumped into
+//! is solid; one it stood in is free.
+
+/// A voxel (x, y, z).
+pub type Voxel = (u16, u16, u16);
+
+#[derive(Debug, Clone)]
+pub struct Belief {
+    pub width: u16,
+    pub height: u16,
+    pub z_levels: u16,
+    /// Top view: 1 where an obstacle stands.
+    map: Vec<u8>,
+    /// Known solid voxels, a bit per z level per cell.
+    solid: Vec<u32>,
+    /// Known free voxels.
+    free: Vec<u32>,
+}
+
+impl Belief {
+    pub fn new(width: u16, height: u16, z_levels: u16, map: &[u8]) -> Self {
+        let n = width as usize * height as usize;
+        let mut map = map.to_vec();
+        map.resize(n, 0);
+        Self {
+            width,
+            height,
+            z_levels,
+            map,
+            solid: vec![0; n],
+            free: vec![0; n],
+        }
+    }
+
+    fn index(&self, x: u16, y: u16) -> usize {
+        y as usize * self.width as usize + x as usize
+    }
+
+    pub fn in_grid(&self, x: i32, y: i32, z: i32) -> bool {
+        x >= 0 && y >= 0 && z >= 0 && x < self.width as i32 && y < self.height as i32 && z < self.z_levels as i32
+    }
+
+    /// Whether the top view shows an obstacle at (x, y).
+    pub fn obstacle_seen(&self, x: u16, y: u16) -> bool {
+        self.map[self.index(x, y)] != 0
+    }
+
+    pub fn known_solid(&self, (x, y, z): Voxel) -> bool {
+        self.solid[self.index(x, y)] & (1 << z) != 0
+    }
+
+    pub fn known_free(&self, (x, y, z): Voxel) -> bool {
+        self.free[self.index(x, y)] & (1 << z) != 0
+    }
+
+    /// The gripper bumped into `v`: it is solid, and (obstacles mostly stand on the
+    /// floor) so is what lies below it, except voxels known to be free.
+    pub fn bumped(&mut self, (x, y, z): Voxel) {
+        let i = self.index(x, y);
+        let below = if z == 31 { u32::MAX } else { (1u32 << (z + 1)) - 1 };
+        self.solid[i] |= below & !self.free[i];
+        self.solid[i] |= 1 << z;
+    }
+
+    /// The gripper is in `v` (or a part is seen lying there): it is free.
+    pub fn visited(&mut self, (x, y, z): Voxel) {
+        let i = self.index(x, y);
+        self.free[i] |= 1 << z;
+        self.solid[i] &= !(1 << z);
+    }
+
+    /// Cost of entering `v`, `None` if believed solid. Voxels over a seen obstacle
+    /// whose height is unknown cost more: the robot prefers open space but will
+    /// try to go over.
+    pub fn cost(&self, v: Voxel) -> Option<u32> {
+        if self.known_solid(v) {
+            None
+        } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
+            Some(1)
+        } else {
+            Some(1 + UNKNOWN_PENALTY)
+        }
+    }
+}
+
+/// Extra cost of a voxel whose freedom is unknown.
+pub const UNKNOWN_PENALTY: u32 = 3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bump_marks_the_column_below_except_known_free_voxels() {
+        let mut map = vec![0u8; 16];
+        map[5] = 1;
+        let mut b = Belief::new(4, 4, 4, &map);
+        b.visited((1, 1, 0));
+        b.bumped((1, 1, 2));
+        assert!(b.known_solid((1, 1, 2)) && b.known_solid((1, 1, 1)));
+        assert!(!b.known_solid((1, 1, 0)), "known free stays free");
+        assert_eq!(b.cost((1, 1, 3)), Some(1 + UNKNOWN_PENALTY));
+        assert_eq!(b.cost((1, 1, 2)), None);
+        assert_eq!(b.cost((0, 0, 0)), Some(1));
+    }
+}

@@ -1,0 +1,224 @@
+//! The robot process: registers with the sim, takes maps, state and feedback, and
+//! answers every tick with one command from its strategy.
+
+use super::strategy::Strategy;
+use crate::lock::FolderLock;
+use anyhow::Result;
+use cell_shared::clock::MonotonicClock;
+use cell_shared::config::CellConfig;
+use cell_shared::frames::*;
+use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet};
+use cell_shared::services::{CellServices, Topic};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::path::Path;
+use std::time::Duration;
+use tracing::{info, warn};
+
+/// How often an unregistered robot asks again.
+const REGISTER_RETRY: Duration = Duration::from_millis(500);
+
+/// Runs robot `id` of `cell` until SIGINT or SIGTERM.
+pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
+    let agent = cell
+        .agent(id)
+        .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?
+        .clone();
+    let _lock = FolderLock::acquire(agent_dir)?;
+    let config = ipc::iox_config()?;
+    let node = ipc::create_node(&config, &cell.name, &agent.name())?;
+    let services = CellServices::new(&cell);
+    let cmd: Outlet<ActuatorCmd> = ipc::fixed_outlet(&node, &services, Topic::ActuatorCmd, &services.actuator_cmd(&node)?)?;
+    let state_in: Inlet<SimState> = ipc::inlet(&node, &services, Topic::SimState, &services.sim_state(&node)?)?;
+    let feedback_in: Inlet<ActuatorFeedback> =
+        ipc::inlet(&node, &services, Topic::ActuatorFeedback, &services.actuator_feedback(&node)?)?;
+    let map_in: SliceInlet<MapHeader> = ipc::slice_inlet(&node, &services, Topic::VisionMap, &services.vision_map(&node)?)?;
+
+    let waitset = ipc::waitset()?;
+    let attach = |l| waitset.attach_notification(l).map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"));
+    let g_state = attach(&state_in.listener)?;
+    let g_feedback = attach(&feedback_in.listener)?;
+    let g_map = attach(&map_in.listener)?;
+    let g_timer = waitset
+        .attach_interval(REGISTER_RETRY)
+        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
+
+    let [hx, hy] = cell.home_of(&agent);
+    let mut robot = Robot {
+        id,
+        z_levels: cell.grid.z_levels,
+        strategy: Strategy::new(id, (hx, hy), cell.seed),
+        cmd,
+        stamp: HeaderStamper::new(id),
+        clock: MonotonicClock,
+        registered: false,
+        register_tries: 0,
+        last_acted: None,
+        latest: None,
+        ignored: 0,
+    };
+    info!(robot = id, cell = %cell.name, "robot up; registering with the sim");
+    robot.register()?;
+    let mut failure = None;
+    let result = waitset.wait_and_process(|att| {
+        let r = if att.has_event_from(&g_timer) {
+            robot.on_timer()
+        } else if att.has_event_from(&g_state) || att.has_event_from(&g_feedback) || att.has_event_from(&g_map) {
+            robot.on_frames(&state_in, &map_in, &feedback_in)
+        } else {
+            Ok(())
+        };
+        match r {
+            Ok(()) => CallbackProgression::Continue,
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+        }
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    // Leaving on purpose: tell the sim so it does not wait for us.
+    let _ = robot.send(CommandKind::Deregister, [0; 3], 0, 0);
+    match result {
+        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) | Ok(_) => {
+            info!(robot = id, "robot stopping on request");
+            Ok(())
+        }
+        Err(e) => Err(anyhow::anyhow!("waiting failed: {e:?}")),
+    }
+}
+
+struct Robot {
+    id: u32,
+    z_levels: u16,
+    strategy: Strategy,
+    cmd: Outlet<ActuatorCmd>,
+    stamp: HeaderStamper,
+    clock: MonotonicClock,
+    registered: bool,
+    register_tries: u32,
+    /// Tick of the last state answered.
+    last_acted: Option<u64>,
+    latest: Option<SimState>,
+    /// Frames ignored (another contract version).
+    ignored: u64,
+}
+
+impl Robot {
+    fn send(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> Result<()> {
+        let mut c = ActuatorCmd::new(self.stamp.next(tick, &self.clock), self.id, kind);
+        c.dx = d[0];
+        c.dy = d[1];
+        c.dz = d[2];
+        c.arg = arg;
+        Ok(self.cmd.send(c)?)
+    }
+
+    fn register(&mut self) -> Result<()> {
+        self.register_tries += 1;
+        if self.register_tries % 20 == 0 {
+            info!(robot = self.id, "still no answer from the sim after {} tries; waiting", self.register_tries);
+        }
+        self.send(CommandKind::Register, [0; 3], 0, 0)
+    }
+
+    fn on_timer(&mut self) -> Result<()> {
+        if !self.registered {
+            self.register()?;
+        }
+        Ok(())
+    }
+
+    fn current<T>(&mut self, header: &Header, what: &str, value: T) -> Option<T> {
+        if header.is_current() {
+            return Some(value);
+        }
+        self.ignored += 1;
+        if self.ignored.is_power_of_two() {
+            warn!(
+                robot = self.id,
+                "ignored {} frame(s); latest a {what} of contract version {} (this robot speaks {CONTRACT_VERSION})",
+                self.ignored,
+                header.contract_version
+            );
+        }
+        None
+    }
+
+    fn on_frames(
+        &mut self,
+        state_in: &Inlet<SimState>,
+        map_in: &SliceInlet<MapHeader>,
+        feedback_in: &Inlet<ActuatorFeedback>,
+    ) -> Result<()> {
+        state_in.clear_events()?;
+        map_in.clear_events()?;
+        feedback_in.clear_events()?;
+        // State first, then map and feedback: whatever the sim sent before the
+        // state is then in hand when the robot decides.
+        while let Some(s) = state_in.receive()? {
+            let s = *s.payload();
+            if let Some(s) = self.current(&s.header, "sim/state", s) {
+                self.latest = Some(s);
+            }
+        }
+        while let Some(m) = map_in.receive()? {
+            let h = *m.user_header();
+            if self.current(&h.header, "vision/map", ()).is_none() {
+                continue;
+            }
+            match h.validate(m.payload()) {
+                Ok(()) => self.strategy.on_map(&h, m.payload(), self.z_levels),
+                Err(e) => warn!(robot = self.id, "ignored a malformed map: {e}"),
+            }
+        }
+        while let Some(f) = feedback_in.receive()? {
+            let f = *f.payload();
+            if f.cmd_sender != self.id || self.current(&f.header, "actuator/feedback", ()).is_none() {
+                continue;
+            }
+            match f.outcome() {
+                Some(Outcome::Registered) => {
+                    if !self.registered {
+                        info!(robot = self.id, "registered with the sim");
+                    }
+                    self.registered = true;
+                    self.last_acted = None;
+                }
+                Some(Outcome::Rejected) if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) => {
+                    warn!(robot = self.id, "the sim no longer counts this robot; registering again");
+                    self.registered = false;
+                    self.register()?;
+                }
+                Some(Outcome::Rejected) => warn!(
+                    robot = self.id,
+                    "command {} rejected: {:?}",
+                    f.cmd_seq,
+                    RejectReason::from_code(f.detail)
+                ),
+                _ => self.strategy.on_feedback(&f),
+            }
+        }
+        self.act()
+    }
+
+    fn act(&mut self) -> Result<()> {
+        let Some(state) = self.latest else { return Ok(()) };
+        if !self.registered || state.phase() != Some(SimPhase::Running) {
+            return Ok(());
+        }
+        let tick = state.header.tick;
+        if self.last_acted == Some(tick) {
+            return Ok(());
+        }
+        if state.robot(self.id).is_some_and(|r| r.registered == 0) {
+            // The state predates our registration; the sim sends a fresh one.
+            return Ok(());
+        }
+        let d = self.strategy.decide(&state);
+        self.last_acted = Some(tick);
+        self.send(d.kind, d.d, d.arg, tick)
+    }
+}

@@ -1,0 +1,231 @@
+//! The robot's problem-solving strategy: simple general procedures tried step by
+//! step. Fetch the part (the path search goes up and over what it believes low,
+//! around what it found reaches the ceiling, and approaches the part from wherever
+//! is open), carry it to the fixture, wait for its turn, insert; when the part jams,
+//! wiggle it, then rotate it a quarter turn and try again. Heights are learned from
+//! collisions. Recognition and learning (their own modules) will sit in front of
+//! this: experience first, these procedures when there is none.
+
+use super::belief::{Belief, Voxel};
+use super::planner::{plan, MOVES};
+use cell_shared::frames::*;
+use cell_shared::rng::SplitMix64;
+
+/// A decided command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Decision {
+    pub kind: CommandKind,
+    pub d: [i8; 3],
+    pub arg: i8,
+}
+
+impl Decision {
+    fn of(kind: CommandKind) -> Self {
+        Self { kind, d: [0; 3], arg: 0 }
+    }
+
+    fn step(d: [i8; 3]) -> Self {
+        Self { kind: CommandKind::Move, d, arg: 0 }
+    }
+}
+
+/// Ticks without progress after which the robot tries a random move.
+const STALL_TICKS: u32 = 12;
+
+/// One robot's decision maker. Pure: feed it feedback and state, it answers with
+/// the next command.
+#[derive(Debug, Clone)]
+pub struct Strategy {
+    pub id: u32,
+    home: (u16, u16),
+    rng: SplitMix64,
+    belief: Option<Belief>,
+    map_seq: u64,
+    last: Option<Decision>,
+    /// Position the last command was issued from.
+    last_from: Option<Voxel>,
+    /// Where the insertion procedure is: plain, wiggle, rotate, …
+    insert_step: u32,
+    /// A robot got in the way: step aside at random next.
+    dodge: bool,
+    stalled: u32,
+}
+
+impl Strategy {
+    pub fn new(id: u32, home: (u16, u16), seed: u64) -> Self {
+        Self {
+            id,
+            home,
+            rng: SplitMix64::new(seed).fork(0x0B07_0000 + id as u64),
+            belief: None,
+            map_seq: 0,
+            last: None,
+            last_from: None,
+            insert_step: 0,
+            dodge: false,
+            stalled: 0,
+        }
+    }
+
+    /// A new work-space map: the belief starts again from its top view.
+    pub fn on_map(&mut self, header: &MapHeader, cells: &[u8], z_levels: u16) {
+        if header.map_seq != self.map_seq || self.belief.is_none() {
+            self.map_seq = header.map_seq;
+            self.belief = Some(Belief::new(header.width, header.height, z_levels, cells));
+            self.insert_step = 0;
+        }
+    }
+
+    pub fn map_seq(&self) -> u64 {
+        self.map_seq
+    }
+
+    /// Learns from the answer to the last command.
+    pub fn on_feedback(&mut self, fb: &ActuatorFeedback) {
+        let Some(outcome) = fb.outcome() else { return };
+        let here = (fb.x, fb.y, fb.z);
+        if let Some(b) = &mut self.belief {
+            if fb.x < b.width && fb.y < b.height && fb.z < b.z_levels {
+                b.visited(here);
+            }
+        }
+        match outcome {
+            Outcome::Collision => {
+                let with = CollisionWith::from_code(fb.detail);
+                if let (Some(last), Some(from)) = (self.last, self.last_from) {
+                    let target = (
+                        from.0 as i32 + last.d[0] as i32,
+                        from.1 as i32 + last.d[1] as i32,
+                        from.2 as i32 + last.d[2] as i32,
+                    );
+                    if let Some(b) = &mut self.belief {
+                        if matches!(with, Some(CollisionWith::Obstacle)) && b.in_grid(target.0, target.1, target.2) {
+                            b.bumped((target.0 as u16, target.1 as u16, target.2 as u16));
+                        }
+                    }
+                }
+                if matches!(with, Some(CollisionWith::Robot)) {
+                    self.dodge = true;
+                }
+            }
+            Outcome::Jammed if JamReason::from_code(fb.detail) == Some(JamReason::Misfit) => self.insert_step += 1,
+            Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => self.insert_step += 1,
+            Outcome::Inserted => self.insert_step = 0,
+            _ => {}
+        }
+    }
+
+    /// The command for the tick of `state`.
+    pub fn decide(&mut self, state: &SimState) -> Decision {
+        let decision = self.choose(state);
+        self.last = Some(decision);
+        self.last_from = state.robot(self.id).map(|r| (r.x, r.y, r.z));
+        decision
+    }
+
+    fn choose(&mut self, state: &SimState) -> Decision {
+        if state.phase() != Some(SimPhase::Running) || state.map_seq != self.map_seq {
+            return Decision::of(CommandKind::Noop);
+        }
+        let Some(me) = state.robot(self.id).copied() else {
+            return Decision::of(CommandKind::Noop);
+        };
+        let here = (me.x, me.y, me.z);
+        let fixture = (state.fixture_x, state.fixture_y);
+        let insertion = (fixture.0, fixture.1, 1);
+        if self.dodge {
+            self.dodge = false;
+            if self.rng.chance(0.5) {
+                return self.random_step(state, here);
+            }
+        }
+        let tasks = state.tasks();
+        if me.holding != NO_PART {
+            let Some(task) = tasks.iter().find(|t| t.part == me.holding) else {
+                return Decision::of(CommandKind::Release);
+            };
+            if task.order != state.next_order {
+                return Decision::of(CommandKind::Noop); // not our turn yet: wait
+            }
+            if here == insertion {
+                return self.insert_procedure();
+            }
+            return self.go(state, here, insertion);
+        }
+        let mine = tasks
+            .iter()
+            .filter(|t| t.assigned == self.id && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting))
+            .min_by_key(|t| t.order);
+        if let Some(task) = mine {
+            let part = (task.part_x, task.part_y, task.part_z);
+            if let Some(b) = &mut self.belief {
+                // The vision system sees the part lying there: its voxel is free.
+                if part.0 < b.width && part.1 < b.height && part.2 < b.z_levels {
+                    b.visited(part);
+                }
+            }
+            if here == part {
+                return Decision::of(CommandKind::Grasp);
+            }
+            return self.go(state, here, part);
+        }
+        let home = (self.home.0, self.home.1, state.z_levels.saturating_sub(1));
+        if here == home {
+            return Decision::of(CommandKind::Noop);
+        }
+        self.go(state, here, home)
+    }
+
+    /// Plain insert, wiggle it in, rotate a quarter turn; and again.
+    fn insert_procedure(&self) -> Decision {
+        match self.insert_step % 3 {
+            0 => Decision::of(CommandKind::Insert),
+            1 => Decision { arg: 1, ..Decision::of(CommandKind::Insert) },
+            _ => Decision { arg: 1, ..Decision::of(CommandKind::Rotate) },
+        }
+    }
+
+    fn go(&mut self, state: &SimState, here: Voxel, goal: Voxel) -> Decision {
+        let Some(belief) = &self.belief else {
+            return Decision::of(CommandKind::Noop);
+        };
+        let mut blocked: Vec<Voxel> = state
+            .robots()
+            .iter()
+            .filter(|r| r.id != self.id)
+            .map(|r| (r.x, r.y, r.z))
+            .collect();
+        blocked.push((state.fixture_x, state.fixture_y, 0));
+        match plan(belief, here, goal, &blocked) {
+            Some(steps) if !steps.is_empty() => {
+                self.stalled = 0;
+                Decision::step(steps[0])
+            }
+            _ => {
+                self.stalled += 1;
+                if self.stalled >= STALL_TICKS {
+                    self.stalled = 0;
+                    return self.random_step(state, here);
+                }
+                Decision::of(CommandKind::Noop)
+            }
+        }
+    }
+
+    fn random_step(&mut self, state: &SimState, here: Voxel) -> Decision {
+        let start = self.rng.below(MOVES.len());
+        for k in 0..MOVES.len() {
+            let d = MOVES[(start + k) % MOVES.len()];
+            let t = (here.0 as i32 + d[0] as i32, here.1 as i32 + d[1] as i32, here.2 as i32 + d[2] as i32);
+            let inside = t.0 >= 0 && t.1 >= 0 && t.2 >= 0 && t.0 < state.width as i32 && t.1 < state.height as i32 && t.2 < state.z_levels as i32;
+            let free = self
+                .belief
+                .as_ref()
+                .is_some_and(|b| inside && b.cost((t.0 as u16, t.1 as u16, t.2 as u16)).is_some());
+            if free {
+                return Decision::step(d);
+            }
+        }
+        Decision::of(CommandKind::Noop)
+    }
+}
