@@ -2,5 +2,4 @@
 //! strategy) apart from the process wrappers. Recognition (AFS), learning and the
 //! social layer get modules of their own beside `robot`.
 
-pub mod lock;
 pub mod robot;

@@ -3,7 +3,9 @@
 
 use crate::optimal::Voxel;
 use crate::world::World;
-use cell_shared::frames::{ActuatorCmd, CollisionWith, CommandKind, GraspFailure, JamReason, Outcome, RejectReason};
+use cell_shared::frames::{
+    ActuatorCmd, CollisionWith, CommandKind, GraspFailure, JamReason, Outcome, RejectReason,
+};
 
 /// What became of a command (the feedback frame's body).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,11 +19,19 @@ pub struct Effect {
 
 impl Effect {
     fn ok() -> Self {
-        Self { outcome: Outcome::Ok, detail: 0, other: 0 }
+        Self {
+            outcome: Outcome::Ok,
+            detail: 0,
+            other: 0,
+        }
     }
 
     fn with(outcome: Outcome, detail: u8, other: u32) -> Self {
-        Self { outcome, detail, other }
+        Self {
+            outcome,
+            detail,
+            other,
+        }
     }
 
     pub fn rejected(reason: RejectReason) -> Self {
@@ -77,7 +87,11 @@ fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
         return Effect::rejected(RejectReason::OutOfRange);
     }
     let (x, y, z) = world.robots[r].pos;
-    let (nx, ny, nz) = (x as i32 + d[0] as i32, y as i32 + d[1] as i32, z as i32 + d[2] as i32);
+    let (nx, ny, nz) = (
+        x as i32 + d[0] as i32,
+        y as i32 + d[1] as i32,
+        z as i32 + d[2] as i32,
+    );
     let s = &world.structure;
     if !s.in_bounds(nx, ny) || nz < 0 || nz >= s.z_levels as i32 {
         return Effect::collision(CollisionWith::Bounds, 0);
@@ -101,7 +115,11 @@ fn grasp(world: &mut World, r: usize) -> Effect {
         return Effect::with(Outcome::GraspFailed, GraspFailure::HandFull as u8, 0);
     }
     let here = world.robots[r].pos;
-    let Some(p) = world.parts.iter().position(|p| !p.inserted && p.pos == Some(here)) else {
+    let Some(p) = world
+        .parts
+        .iter()
+        .position(|p| !p.inserted && p.pos == Some(here))
+    else {
         return Effect::with(Outcome::GraspFailed, GraspFailure::NoPart as u8, 0);
     };
     let id = world.robots[r].id;
@@ -117,7 +135,10 @@ fn release(world: &mut World, r: usize) -> Effect {
     };
     // The part drops to the floor or onto what is below it.
     let (x, y, mut z) = world.robots[r].pos;
-    while z > 0 && !world.structure.is_solid(x, y, z - 1) && !((x, y) == world.fixture && z - 1 == 0) {
+    while z > 0
+        && !world.structure.is_solid(x, y, z - 1)
+        && !((x, y) == world.fixture && z - 1 == 0)
+    {
         z -= 1;
     }
     world.parts[p].pos = Some((x, y, z));

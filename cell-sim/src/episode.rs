@@ -49,12 +49,22 @@ impl EpisodePlanner {
         let (structure, info) = match &self.file_structure {
             Some(st) => (
                 st.clone(),
-                VariantInfo { family: 0, kind: VariantKind::File, shift: (0, 0), angle_deg: 0, reshaped_cells: 0 },
+                VariantInfo {
+                    family: 0,
+                    kind: VariantKind::File,
+                    shift: (0, 0),
+                    angle_deg: 0,
+                    reshaped_cells: 0,
+                },
             ),
             None => {
                 let per_family = s.sequence.len() as u32;
                 let (layout, info) = if step < s.families * per_family {
-                    generator::family_variant(&self.cell, step / per_family, s.sequence[(step % per_family) as usize])
+                    generator::family_variant(
+                        &self.cell,
+                        step / per_family,
+                        s.sequence[(step % per_family) as usize],
+                    )
                 } else {
                     generator::unrelated(&self.cell, step - s.families * per_family)
                 };
@@ -101,7 +111,12 @@ impl EpisodePlanner {
                 task_optimum(&space, &homes, pos, p.fits_rot != 0).unwrap_or(0)
             })
             .collect();
-        Episode { index, info, world, optimal }
+        Episode {
+            index,
+            info,
+            world,
+            optimal,
+        }
     }
 
     /// The parts at the structure's slots: an insertion order, some misaligned, some
@@ -127,7 +142,11 @@ impl EpisodePlanner {
             .map(|(i, slot)| Part {
                 pos: Some((slot.x, slot.y, 0)),
                 rot: 0,
-                fits_rot: if misaligned.contains(&i) { 1 + rng.below(3) as u8 } else { 0 },
+                fits_rot: if misaligned.contains(&i) {
+                    1 + rng.below(3) as u8
+                } else {
+                    0
+                },
                 tight: tight.contains(&i),
                 needs_hold: s.two_robot_insertions && order[i] as usize == n - 1,
                 order: order[i],
@@ -150,7 +169,13 @@ mod tests {
         assert_eq!(p.episode_count(), 12);
         let kinds: Vec<_> = (0..12).map(|e| p.episode(e).info.kind).collect();
         use VariantKind::*;
-        assert_eq!(kinds, vec![Base, Shift, Rotate, Reshape, Rot90, Base, Shift, Rotate, Reshape, Rot90, Unrelated, Unrelated]);
+        assert_eq!(
+            kinds,
+            vec![
+                Base, Shift, Rotate, Reshape, Rot90, Base, Shift, Rotate, Reshape, Rot90,
+                Unrelated, Unrelated
+            ]
+        );
         assert_eq!(p.episode(0).info.family, 0);
         assert_eq!(p.episode(5).info.family, 1);
         assert_eq!(p.episode(11).info.family, 3);
@@ -164,13 +189,21 @@ mod tests {
         for e in 0..12 {
             let ep = p.episode(e);
             assert_eq!(ep.world.parts.len(), 3);
-            assert!(ep.optimal.iter().all(|&o| o > 0), "episode {e}: {:?}", ep.optimal);
+            assert!(
+                ep.optimal.iter().all(|&o| o > 0),
+                "episode {e}: {:?}",
+                ep.optimal
+            );
             let mut orders: Vec<_> = ep.world.parts.iter().map(|p| p.order).collect();
             orders.sort_unstable();
             assert_eq!(orders, vec![0, 1, 2]);
             assert_eq!(ep.world.parts.iter().filter(|p| p.fits_rot != 0).count(), 1);
             assert_eq!(ep.world.parts.iter().filter(|p| p.tight).count(), 1);
-            assert!(ep.world.parts.iter().all(|p| p.assigned != 0 && !p.needs_hold));
+            assert!(ep
+                .world
+                .parts
+                .iter()
+                .all(|p| p.assigned != 0 && !p.needs_hold));
         }
     }
 
@@ -179,7 +212,13 @@ mod tests {
         let mut cell = CellConfig::default_cell();
         cell.scenario.two_robot_insertions = true;
         let ep = EpisodePlanner::new(&cell, None).episode(0);
-        let holds: Vec<_> = ep.world.parts.iter().filter(|p| p.needs_hold).map(|p| p.order).collect();
+        let holds: Vec<_> = ep
+            .world
+            .parts
+            .iter()
+            .filter(|p| p.needs_hold)
+            .map(|p| p.order)
+            .collect();
         assert_eq!(holds, vec![2]);
     }
 }

@@ -33,7 +33,11 @@ pub struct KeepOut {
 impl KeepOut {
     pub fn from_config(cell: &CellConfig) -> Self {
         Self {
-            homes: cell.robots().map(|r| cell.home_of(r)).map(|[x, y]| (x, y)).collect(),
+            homes: cell
+                .robots()
+                .map(|r| cell.home_of(r))
+                .map(|[x, y]| (x, y))
+                .collect(),
             fixture: (cell.fixture.x, cell.fixture.y),
         }
     }
@@ -45,13 +49,20 @@ impl KeepOut {
     }
 
     pub fn home_voxels(&self, z_levels: u16) -> Vec<Voxel> {
-        self.homes.iter().map(|&(x, y)| (x, y, z_levels - 1)).collect()
+        self.homes
+            .iter()
+            .map(|&(x, y)| (x, y, z_levels - 1))
+            .collect()
     }
 }
 
 /// A random base layout.
 pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
-    let (w, h, z) = (cell.grid.width as i32, cell.grid.height as i32, cell.grid.z_levels);
+    let (w, h, z) = (
+        cell.grid.width as i32,
+        cell.grid.height as i32,
+        cell.grid.z_levels,
+    );
     let s = &cell.scenario;
     let margin = 4;
     let mut slots: Vec<SlotSpec> = Vec::new();
@@ -61,13 +72,23 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
         // take what comes (the finishing step separates slots).
         let mut spot = (margin, margin);
         for _ in 0..200 {
-            spot = (rng.range_i32(margin, slot_x_hi), rng.range_i32(margin, h - 1 - margin));
-            if slots.iter().all(|o| (o.x - spot.0).abs().max((o.y - spot.1).abs()) >= 3) {
+            spot = (
+                rng.range_i32(margin, slot_x_hi),
+                rng.range_i32(margin, h - 1 - margin),
+            );
+            if slots
+                .iter()
+                .all(|o| (o.x - spot.0).abs().max((o.y - spot.1).abs()) >= 3)
+            {
                 break;
             }
         }
         let pocket = (i < s.pockets).then(|| Side::ALL[rng.below(4)]);
-        slots.push(SlotSpec { x: spot.0, y: spot.1, pocket });
+        slots.push(SlotSpec {
+            x: spot.0,
+            y: spot.1,
+            pocket,
+        });
     }
     let mut blocks = Vec::new();
     // Walls: straight, half of them to the ceiling.
@@ -75,25 +96,49 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
         let len = rng.range_i32(5, 10);
         let horizontal = rng.chance(0.5);
         let (x0, y0) = (rng.range_i32(3, w - 6), rng.range_i32(3, h - 4));
-        let top = if rng.chance(0.5) { z } else { rng.range_i32(2, z as i32 - 1) as u16 };
+        let top = if rng.chance(0.5) {
+            z
+        } else {
+            rng.range_i32(2, z as i32 - 1) as u16
+        };
         let cells = (0..len)
-            .map(|k| if horizontal { (x0 + k, y0) } else { (x0, y0 + k) })
+            .map(|k| {
+                if horizontal {
+                    (x0 + k, y0)
+                } else {
+                    (x0, y0 + k)
+                }
+            })
             .collect();
-        blocks.push(Block { cells, z_min: 0, z_max: top });
+        blocks.push(Block {
+            cells,
+            z_min: 0,
+            z_max: top,
+        });
     }
     // Boxes, lower than the ceiling: a robot may go over them.
     for _ in 0..3 + rng.below(3) {
         let (bw, bh) = (rng.range_i32(2, 4), rng.range_i32(2, 3));
         let (x0, y0) = (rng.range_i32(3, w - 4 - bw), rng.range_i32(3, h - 3 - bh));
         let top = rng.range_i32(1, (z as i32 - 2).max(1)) as u16;
-        let cells = (0..bh).flat_map(|dy| (0..bw).map(move |dx| (x0 + dx, y0 + dy))).collect();
-        blocks.push(Block { cells, z_min: 0, z_max: top });
+        let cells = (0..bh)
+            .flat_map(|dy| (0..bw).map(move |dx| (x0 + dx, y0 + dy)))
+            .collect();
+        blocks.push(Block {
+            cells,
+            z_min: 0,
+            z_max: top,
+        });
     }
     // A shelf in mid-air: free below and above it.
     if z >= 4 {
         let (x0, y0) = (rng.range_i32(3, w - 10), rng.range_i32(3, h - 4));
         let cells = (0..6).map(|k| (x0 + k, y0)).collect();
-        blocks.push(Block { cells, z_min: z / 2 - 1, z_max: z / 2 + 1 });
+        blocks.push(Block {
+            cells,
+            z_min: z / 2 - 1,
+            z_max: z / 2 + 1,
+        });
     }
     Layout { blocks, slots }
 }
@@ -147,13 +192,28 @@ pub fn family_variant(cell: &CellConfig, family: u32, step: SequenceStep) -> (La
             };
             info.kind = VariantKind::Shift;
             info.shift = (dx, dy);
-            base.transformed(&Transform { dx, dy, ..Default::default() }, w, h)
+            base.transformed(
+                &Transform {
+                    dx,
+                    dy,
+                    ..Default::default()
+                },
+                w,
+                h,
+            )
         }
         SequenceStep::Rotate => {
             let angle = rng.range_i32(5, 20) * if rng.chance(0.5) { 1 } else { -1 };
             info.kind = VariantKind::Rotate;
             info.angle_deg = angle;
-            base.transformed(&Transform { angle_deg: angle as f64, ..Default::default() }, w, h)
+            base.transformed(
+                &Transform {
+                    angle_deg: angle as f64,
+                    ..Default::default()
+                },
+                w,
+                h,
+            )
         }
         SequenceStep::Reshape => {
             let mut l = base;
@@ -164,7 +224,14 @@ pub fn family_variant(cell: &CellConfig, family: u32, step: SequenceStep) -> (La
         SequenceStep::Rot90 => {
             info.kind = VariantKind::Rot90;
             info.angle_deg = 90;
-            base.transformed(&Transform { quarter_turns: 1, ..Default::default() }, w, h)
+            base.transformed(
+                &Transform {
+                    quarter_turns: 1,
+                    ..Default::default()
+                },
+                w,
+                h,
+            )
         }
     };
     (layout, info)
@@ -214,9 +281,14 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
 }
 
 fn all_reachable(s: &Structure, keep: &KeepOut) -> bool {
-    let space = FreeSpace { structure: s, fixture: keep.fixture };
+    let space = FreeSpace {
+        structure: s,
+        fixture: keep.fixture,
+    };
     let homes = keep.home_voxels(s.z_levels);
-    let Some(&first) = homes.first() else { return true };
+    let Some(&first) = homes.first() else {
+        return true;
+    };
     let d = space.distances(first);
     let reach = |v: Voxel| space.distance_in(&d, v).is_some();
     homes.iter().all(|&h| reach(h))
@@ -238,7 +310,9 @@ fn place_slots(layout: &mut Layout, w: u16, h: u16, keep: &KeepOut) {
             && !keep.contains(x + 1, y)
             && !keep.contains(x, y - 1)
             && !keep.contains(x, y + 1)
-            && taken.iter().all(|&(tx, ty)| (tx - x).abs().max((ty - y).abs()) >= 3)
+            && taken
+                .iter()
+                .all(|&(tx, ty)| (tx - x).abs().max((ty - y).abs()) >= 3)
     };
     for slot in &mut layout.slots {
         'search: for r in 0..(w.max(h) as i32) {
@@ -278,7 +352,11 @@ mod tests {
         let mut other = c.clone();
         other.seed += 1;
         let keep2 = KeepOut::from_config(&other);
-        let d = finish(family_variant(&other, 0, SequenceStep::Base).0, &other, &keep2);
+        let d = finish(
+            family_variant(&other, 0, SequenceStep::Base).0,
+            &other,
+            &keep2,
+        );
         assert_ne!(a, d);
     }
 
@@ -289,11 +367,25 @@ mod tests {
         for seed in 0..20 {
             let mut cs = c.clone();
             cs.seed = seed;
-            for step in [SequenceStep::Base, SequenceStep::Shift, SequenceStep::Rotate, SequenceStep::Reshape, SequenceStep::Rot90] {
+            for step in [
+                SequenceStep::Base,
+                SequenceStep::Shift,
+                SequenceStep::Rotate,
+                SequenceStep::Reshape,
+                SequenceStep::Rot90,
+            ] {
                 let (layout, _) = family_variant(&cs, 0, step);
                 let s = finish(layout, &cs, &keep);
-                assert_eq!(s.slots.len(), cs.scenario.tasks_per_episode as usize, "seed {seed} {step:?}");
-                assert!(all_reachable(&s, &keep), "seed {seed} {step:?}\n{}", s.render());
+                assert_eq!(
+                    s.slots.len(),
+                    cs.scenario.tasks_per_episode as usize,
+                    "seed {seed} {step:?}"
+                );
+                assert!(
+                    all_reachable(&s, &keep),
+                    "seed {seed} {step:?}\n{}",
+                    s.render()
+                );
                 for &(x, y) in &keep.homes {
                     assert_eq!(s.column(x, y), 0);
                 }
@@ -310,7 +402,11 @@ mod tests {
         assert_eq!(info.kind, VariantKind::Shift);
         let (dx, dy) = info.shift;
         assert!((1..=3).contains(&dx.abs().max(dy.abs())) && (dx == 0 || dy == 0));
-        let moved: Vec<BTreeSet<_>> = base.blocks.iter().map(|b| b.cells.iter().map(|&(x, y)| (x + dx, y + dy)).collect()).collect();
+        let moved: Vec<BTreeSet<_>> = base
+            .blocks
+            .iter()
+            .map(|b| b.cells.iter().map(|&(x, y)| (x + dx, y + dy)).collect())
+            .collect();
         let got: Vec<_> = shifted.blocks.iter().map(|b| b.cells.clone()).collect();
         assert_eq!(moved, got);
     }
@@ -320,7 +416,11 @@ mod tests {
         let c = cell();
         let keep = KeepOut::from_config(&c);
         let base = finish(family_variant(&c, 0, SequenceStep::Base).0, &c, &keep);
-        for step in [SequenceStep::Shift, SequenceStep::Rotate, SequenceStep::Rot90] {
+        for step in [
+            SequenceStep::Shift,
+            SequenceStep::Rotate,
+            SequenceStep::Rot90,
+        ] {
             let v = finish(family_variant(&c, 0, step).0, &c, &keep);
             assert_ne!(v.top_view(), base.top_view(), "{step:?}");
         }
@@ -330,7 +430,10 @@ mod tests {
             let mut cs = c.clone();
             cs.seed = seed;
             let s = finish(family_variant(&cs, 0, SequenceStep::Base).0, &cs, &keep);
-            ceiling += (0..s.height).flat_map(|y| (0..s.width).map(move |x| (x, y))).filter(|&(x, y)| s.column(x, y) == s.full_column()).count();
+            ceiling += (0..s.height)
+                .flat_map(|y| (0..s.width).map(move |x| (x, y)))
+                .filter(|&(x, y)| s.column(x, y) == s.full_column())
+                .count();
             pockets += s.slots.iter().filter(|sl| sl.pocket).count();
         }
         assert!(ceiling > 0, "some walls reach the ceiling");

@@ -3,7 +3,9 @@
 //! counted); commands for an unknown robot, for another robot than the sender, or
 //! for a stale tick are rejected with feedback.
 
-use cell_shared::frames::{ActuatorCmd, CommandKind, RejectReason, CONTRACT_VERSION, TOOL_SENDER_BASE};
+use cell_shared::frames::{
+    ActuatorCmd, CommandKind, RejectReason, CONTRACT_VERSION, TOOL_SENDER_BASE,
+};
 
 /// Why a frame was ignored without an answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,30 +74,63 @@ mod tests {
     fn other_contract_version_is_ignored() {
         let mut c = cmd(1, 1, CommandKind::Noop, 0);
         c.header.contract_version = 99;
-        assert_eq!(classify(&c, known, Some(0)), Intake::Ignore(Ignored::ContractVersion(99)));
+        assert_eq!(
+            classify(&c, known, Some(0)),
+            Intake::Ignore(Ignored::ContractVersion(99))
+        );
     }
 
     #[test]
     fn unknown_sender_is_ignored_but_a_tool_is_answered() {
-        assert_eq!(classify(&cmd(9, 1, CommandKind::Noop, 0), known, Some(0)), Intake::Ignore(Ignored::UnknownSender(9)));
+        assert_eq!(
+            classify(&cmd(9, 1, CommandKind::Noop, 0), known, Some(0)),
+            Intake::Ignore(Ignored::UnknownSender(9))
+        );
         let tool = TOOL_SENDER_BASE + 1;
-        assert_eq!(classify(&cmd(tool, 7, CommandKind::Noop, 0), known, Some(0)), Intake::Reject(RejectReason::UnknownRobot));
-        assert_eq!(classify(&cmd(tool, 1, CommandKind::Noop, 0), known, Some(0)), Intake::Reject(RejectReason::NotOwner));
+        assert_eq!(
+            classify(&cmd(tool, 7, CommandKind::Noop, 0), known, Some(0)),
+            Intake::Reject(RejectReason::UnknownRobot)
+        );
+        assert_eq!(
+            classify(&cmd(tool, 1, CommandKind::Noop, 0), known, Some(0)),
+            Intake::Reject(RejectReason::NotOwner)
+        );
     }
 
     #[test]
     fn unknown_robot_and_foreign_commands_are_rejected() {
-        assert_eq!(classify(&cmd(1, 8, CommandKind::Noop, 0), known, Some(0)), Intake::Reject(RejectReason::UnknownRobot));
-        assert_eq!(classify(&cmd(1, 2, CommandKind::Noop, 0), known, Some(0)), Intake::Reject(RejectReason::NotOwner));
+        assert_eq!(
+            classify(&cmd(1, 8, CommandKind::Noop, 0), known, Some(0)),
+            Intake::Reject(RejectReason::UnknownRobot)
+        );
+        assert_eq!(
+            classify(&cmd(1, 2, CommandKind::Noop, 0), known, Some(0)),
+            Intake::Reject(RejectReason::NotOwner)
+        );
     }
 
     #[test]
     fn registration_any_time_commands_only_for_the_current_tick() {
-        assert_eq!(classify(&cmd(1, 1, CommandKind::Register, 0), known, None), Intake::Register);
-        assert_eq!(classify(&cmd(1, 1, CommandKind::Deregister, 5), known, Some(2)), Intake::Deregister);
-        assert_eq!(classify(&cmd(1, 1, CommandKind::Move, 0), known, None), Intake::Reject(RejectReason::NotRunning));
-        assert_eq!(classify(&cmd(1, 1, CommandKind::Move, 4), known, Some(5)), Intake::Reject(RejectReason::WrongTick));
-        assert_eq!(classify(&cmd(1, 1, CommandKind::Move, 5), known, Some(5)), Intake::Turn);
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Register, 0), known, None),
+            Intake::Register
+        );
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Deregister, 5), known, Some(2)),
+            Intake::Deregister
+        );
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Move, 0), known, None),
+            Intake::Reject(RejectReason::NotRunning)
+        );
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Move, 4), known, Some(5)),
+            Intake::Reject(RejectReason::WrongTick)
+        );
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Move, 5), known, Some(5)),
+            Intake::Turn
+        );
         let mut garbage = cmd(1, 1, CommandKind::Noop, 5);
         garbage.kind = 77;
         assert_eq!(classify(&garbage, known, Some(5)), Intake::Turn);

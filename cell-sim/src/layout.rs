@@ -85,7 +85,10 @@ impl Transform {
     /// Maps a target cell centre back to the source cell it comes from.
     fn inverse(&self, (x, y): (i32, i32), c: (f64, f64)) -> (i32, i32) {
         let (s, co) = self.radians().sin_cos();
-        let (px, py) = (x as f64 - c.0 - self.dx as f64, y as f64 - c.1 - self.dy as f64);
+        let (px, py) = (
+            x as f64 - c.0 - self.dx as f64,
+            y as f64 - c.1 - self.dy as f64,
+        );
         let rx = co * px + s * py + c.0;
         let ry = -s * px + co * py + c.1;
         (rx.round() as i32, ry.round() as i32)
@@ -195,15 +198,34 @@ mod tests {
                 cells.insert((x, y));
             }
         }
-        Block { cells, z_min: 0, z_max: 3 }
+        Block {
+            cells,
+            z_min: 0,
+            z_max: 3,
+        }
     }
 
     #[test]
     fn shift_moves_every_cell() {
-        let l = Layout { blocks: vec![square_block()], slots: vec![SlotSpec { x: 5, y: 5, pocket: None }] };
-        let t = Transform { dx: 2, dy: -1, ..Default::default() };
+        let l = Layout {
+            blocks: vec![square_block()],
+            slots: vec![SlotSpec {
+                x: 5,
+                y: 5,
+                pocket: None,
+            }],
+        };
+        let t = Transform {
+            dx: 2,
+            dy: -1,
+            ..Default::default()
+        };
         let moved = l.transformed(&t, 32, 32);
-        let expect: BTreeSet<_> = square_block().cells.iter().map(|&(x, y)| (x + 2, y - 1)).collect();
+        let expect: BTreeSet<_> = square_block()
+            .cells
+            .iter()
+            .map(|&(x, y)| (x + 2, y - 1))
+            .collect();
         assert_eq!(moved.blocks[0].cells, expect);
         assert_eq!((moved.slots[0].x, moved.slots[0].y), (7, 4));
     }
@@ -212,9 +234,16 @@ mod tests {
     fn quarter_turn_keeps_cell_count_and_turns_pockets() {
         let l = Layout {
             blocks: vec![square_block()],
-            slots: vec![SlotSpec { x: 8, y: 8, pocket: Some(Side::East) }],
+            slots: vec![SlotSpec {
+                x: 8,
+                y: 8,
+                pocket: Some(Side::East),
+            }],
         };
-        let t = Transform { quarter_turns: 1, ..Default::default() };
+        let t = Transform {
+            quarter_turns: 1,
+            ..Default::default()
+        };
         let turned = l.transformed(&t, 32, 32);
         assert_eq!(turned.blocks[0].cells.len(), 12);
         assert_eq!(turned.slots[0].pocket, Some(Side::South));
@@ -222,8 +251,14 @@ mod tests {
 
     #[test]
     fn small_rotation_leaves_no_holes() {
-        let l = Layout { blocks: vec![square_block()], slots: vec![] };
-        let t = Transform { angle_deg: 15.0, ..Default::default() };
+        let l = Layout {
+            blocks: vec![square_block()],
+            slots: vec![],
+        };
+        let t = Transform {
+            angle_deg: 15.0,
+            ..Default::default()
+        };
         let r = l.transformed(&t, 32, 32);
         let n = r.blocks[0].cells.len() as i32;
         assert!((n - 12).abs() <= 3, "{n} cells after rotating 12");
@@ -231,7 +266,14 @@ mod tests {
 
     #[test]
     fn pocket_is_walled_roofed_and_open_on_one_side() {
-        let l = Layout { blocks: vec![], slots: vec![SlotSpec { x: 5, y: 5, pocket: Some(Side::West) }] };
+        let l = Layout {
+            blocks: vec![],
+            slots: vec![SlotSpec {
+                x: 5,
+                y: 5,
+                pocket: Some(Side::West),
+            }],
+        };
         let s = l.rasterize(16, 16, 4);
         assert!(!s.is_solid(5, 5, 0), "the part's voxel is free");
         assert!(s.is_solid(5, 5, 1) && s.is_solid(5, 5, 3), "roofed");
@@ -239,6 +281,10 @@ mod tests {
         for (x, y) in [(6, 5), (5, 4), (5, 6)] {
             assert_eq!(s.column(x, y), s.full_column(), "wall at ({x},{y})");
         }
-        assert_eq!(s.top_view()[5 * 16 + 5], 1, "the roof shows in the top view");
+        assert_eq!(
+            s.top_view()[5 * 16 + 5],
+            1,
+            "the roof shows in the top view"
+        );
     }
 }

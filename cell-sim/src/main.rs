@@ -29,9 +29,14 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let run_dir = args.run_dir.unwrap_or_else(|| CellPaths::from_env(&cell.name).run_dir());
+    let run_dir = args
+        .run_dir
+        .unwrap_or_else(|| CellPaths::from_env(&cell.name).run_dir());
     if let Err(e) = cell_shared::paths::create_private_dir(&run_dir) {
-        eprintln!("cell-sim: cannot create run folder {}: {e}", run_dir.display());
+        eprintln!(
+            "cell-sim: cannot create run folder {}: {e}",
+            run_dir.display()
+        );
         return ExitCode::from(1);
     }
     cell_shared::logging::init(Some(&run_dir.join("sim.log")));

@@ -64,20 +64,36 @@ impl FreeSpace<'_> {
 
 /// The up to six voxels one move away, inside the grid.
 pub fn neighbours(s: &Structure, (x, y, z): Voxel) -> impl Iterator<Item = Voxel> + '_ {
-    const STEPS: [(i32, i32, i32); 6] = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)];
+    const STEPS: [(i32, i32, i32); 6] = [
+        (1, 0, 0),
+        (-1, 0, 0),
+        (0, 1, 0),
+        (0, -1, 0),
+        (0, 0, 1),
+        (0, 0, -1),
+    ];
     STEPS.iter().filter_map(move |&(dx, dy, dz)| {
         let (nx, ny, nz) = (x as i32 + dx, y as i32 + dy, z as i32 + dz);
-        (s.in_bounds(nx, ny) && nz >= 0 && nz < s.z_levels as i32).then_some((nx as u16, ny as u16, nz as u16))
+        (s.in_bounds(nx, ny) && nz >= 0 && nz < s.z_levels as i32)
+            .then_some((nx as u16, ny as u16, nz as u16))
     })
 }
 
 /// The optimum of one task: from the nearest home (at the top level) to the part,
 /// grasp, carry it to the insertion point above the fixture, the turns it needs (one
 /// command), insert. `None` when the part or the fixture cannot be reached.
-pub fn task_optimum(space: &FreeSpace, homes: &[Voxel], part: Voxel, needs_turn: bool) -> Option<u32> {
+pub fn task_optimum(
+    space: &FreeSpace,
+    homes: &[Voxel],
+    part: Voxel,
+    needs_turn: bool,
+) -> Option<u32> {
     let from_part = space.distances(part);
     let to_fixture = space.distance_in(&from_part, (space.fixture.0, space.fixture.1, 1))?;
-    let to_part = homes.iter().filter_map(|&h| space.distance_in(&from_part, h)).min()?;
+    let to_part = homes
+        .iter()
+        .filter_map(|&h| space.distance_in(&from_part, h))
+        .min()?;
     Some(to_part + 1 + to_fixture + u32::from(needs_turn) + 1)
 }
 
@@ -88,13 +104,19 @@ mod tests {
     #[test]
     fn straight_line_and_around_a_ceiling_wall() {
         let mut s = Structure::empty(8, 8, 3);
-        let space = FreeSpace { structure: &s, fixture: (7, 7) };
+        let space = FreeSpace {
+            structure: &s,
+            fixture: (7, 7),
+        };
         assert_eq!(space.path_length((0, 0, 0), (5, 0, 0)), Some(5));
         // A wall to the ceiling across x = 2 for y in 0..7: go around through y = 7.
         for y in 0..7 {
             s.fill(2, y, 0, 3);
         }
-        let space = FreeSpace { structure: &s, fixture: (7, 7) };
+        let space = FreeSpace {
+            structure: &s,
+            fixture: (7, 7),
+        };
         assert_eq!(space.path_length((0, 0, 0), (4, 0, 0)), Some(4 + 14));
     }
 
@@ -104,7 +126,10 @@ mod tests {
         for y in 0..7 {
             s.fill(2, y, 0, 2);
         }
-        let space = FreeSpace { structure: &s, fixture: (7, 7) };
+        let space = FreeSpace {
+            structure: &s,
+            fixture: (7, 7),
+        };
         // Up 2, across 4, down 2.
         assert_eq!(space.path_length((0, 0, 0), (4, 0, 0)), Some(8));
     }
@@ -112,7 +137,10 @@ mod tests {
     #[test]
     fn fixture_body_is_not_free_but_the_insertion_point_is() {
         let s = Structure::empty(8, 8, 3);
-        let space = FreeSpace { structure: &s, fixture: (4, 4) };
+        let space = FreeSpace {
+            structure: &s,
+            fixture: (4, 4),
+        };
         assert!(!space.is_free((4, 4, 0)));
         assert!(space.is_free((4, 4, 1)));
         let opt = task_optimum(&space, &[(0, 0, 2)], (1, 0, 0), true).expect("reachable");

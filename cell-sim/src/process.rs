@@ -38,16 +38,48 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
     let services = CellServices::new(&cell);
     let cells = cell.grid.width as usize * cell.grid.height as usize;
     let ports = Ports {
-        map: ipc::slice_outlet(&node, &services, Topic::VisionMap, &services.vision_map(&node)?, cells)?,
-        state: ipc::fixed_outlet(&node, &services, Topic::SimState, &services.sim_state(&node)?)?,
-        truth: ipc::fixed_outlet(&node, &services, Topic::SimTruth, &services.sim_truth(&node)?)?,
-        feedback: ipc::fixed_outlet(&node, &services, Topic::ActuatorFeedback, &services.actuator_feedback(&node)?)?,
+        map: ipc::slice_outlet(
+            &node,
+            &services,
+            Topic::VisionMap,
+            &services.vision_map(&node)?,
+            cells,
+        )?,
+        state: ipc::fixed_outlet(
+            &node,
+            &services,
+            Topic::SimState,
+            &services.sim_state(&node)?,
+        )?,
+        truth: ipc::fixed_outlet(
+            &node,
+            &services,
+            Topic::SimTruth,
+            &services.sim_truth(&node)?,
+        )?,
+        feedback: ipc::fixed_outlet(
+            &node,
+            &services,
+            Topic::ActuatorFeedback,
+            &services.actuator_feedback(&node)?,
+        )?,
     };
     // Apart from `Sim`: the wait set borrows its listener for the whole run.
-    let cmd: Inlet<ActuatorCmd> = ipc::inlet(&node, &services, Topic::ActuatorCmd, &services.actuator_cmd(&node)?)?;
+    let cmd: Inlet<ActuatorCmd> = ipc::inlet(
+        &node,
+        &services,
+        Topic::ActuatorCmd,
+        &services.actuator_cmd(&node)?,
+    )?;
     let digest_path = run_dir.join("sim-digests.log");
-    let digests = std::fs::File::create(&digest_path).with_context(|| format!("cannot create {}", digest_path.display()))?;
-    let mut sim = Sim::new(cell, file_structure, ports, std::io::BufWriter::new(digests));
+    let digests = std::fs::File::create(&digest_path)
+        .with_context(|| format!("cannot create {}", digest_path.display()))?;
+    let mut sim = Sim::new(
+        cell,
+        file_structure,
+        ports,
+        std::io::BufWriter::new(digests),
+    );
 
     let waitset = ipc::waitset()?;
     let cmd_guard = waitset
@@ -73,7 +105,9 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
             if last_sweep.elapsed() >= DEAD_NODE_SWEEP {
                 last_sweep = Instant::now();
                 match ipc::list_nodes(&config_for_sweep, &prefix, true) {
-                    Ok((_, cleaned)) if cleaned > 0 => info!("removed the stale resources of {cleaned} dead node(s)"),
+                    Ok((_, cleaned)) if cleaned > 0 => {
+                        info!("removed the stale resources of {cleaned} dead node(s)")
+                    }
                     Ok(_) => {}
                     Err(e) => warn!("cannot list nodes: {e}"),
                 }
@@ -134,7 +168,12 @@ struct Sim {
 }
 
 impl Sim {
-    fn new(cell: CellConfig, file_structure: Option<Structure>, ports: Ports, digests: std::io::BufWriter<std::fs::File>) -> Self {
+    fn new(
+        cell: CellConfig,
+        file_structure: Option<Structure>,
+        ports: Ports,
+        digests: std::io::BufWriter<std::fs::File>,
+    ) -> Self {
         let planner = EpisodePlanner::new(&cell, file_structure);
         let world = planner.episode(0).world;
         let expected = cell.robots().map(|r| r.id).collect();
@@ -208,7 +247,14 @@ impl Sim {
                 if let Some(r) = self.world.robot_index(cmd.robot) {
                     self.world.robots[r].registered = false;
                 }
-                self.answer(&cmd, Effect { outcome: Outcome::Ok, detail: 0, other: 0 })?;
+                self.answer(
+                    &cmd,
+                    Effect {
+                        outcome: Outcome::Ok,
+                        detail: 0,
+                        other: 0,
+                    },
+                )?;
             }
             Intake::Turn => {
                 let result = if self.lockstep() {
@@ -233,10 +279,23 @@ impl Sim {
         if let Some(r) = self.world.robot_index(cmd.robot) {
             self.world.robots[r].registered = true;
         }
-        info!("robot {} registered{}", cmd.robot, if again { " again" } else { "" });
-        self.answer(cmd, Effect { outcome: Outcome::Registered, detail: 0, other: 0 })?;
+        info!(
+            "robot {} registered{}",
+            cmd.robot,
+            if again { " again" } else { "" }
+        );
+        self.answer(
+            cmd,
+            Effect {
+                outcome: Outcome::Registered,
+                detail: 0,
+                other: 0,
+            },
+        )?;
         self.last_progress = Instant::now();
-        if self.phase == SimPhase::Waiting && self.expected.iter().all(|&id| self.gate.is_registered(id)) {
+        if self.phase == SimPhase::Waiting
+            && self.expected.iter().all(|&id| self.gate.is_registered(id))
+        {
             self.start_episode(0)?;
         } else {
             // Late joiners need the current map and the state of the tick to act on.
@@ -257,13 +316,18 @@ impl Sim {
                 let waited = self.started_waiting.elapsed();
                 let any = self.gate.registered().next().is_some();
                 if any && waited >= Duration::from_millis(self.cell.clock.register_timeout_ms) {
-                    let missing: Vec<_> = self.expected.iter().filter(|&&id| !self.gate.is_registered(id)).collect();
+                    let missing: Vec<_> = self
+                        .expected
+                        .iter()
+                        .filter(|&&id| !self.gate.is_registered(id))
+                        .collect();
                     warn!("starting without robots {missing:?}: not registered after {waited:?}");
                     self.start_episode(0)?;
                 }
             }
             SimPhase::Running if self.lockstep() => {
-                let stalled = self.last_progress.elapsed() >= Duration::from_millis(self.cell.clock.stall_timeout_ms);
+                let stalled = self.last_progress.elapsed()
+                    >= Duration::from_millis(self.cell.clock.stall_timeout_ms);
                 if stalled && !self.gate.ready() {
                     for id in self.gate.missing() {
                         warn!(
@@ -302,7 +366,11 @@ impl Sim {
             }
             r.registered = self.gate.is_registered(r.id);
         }
-        self.tasks_done_before += if self.episode.is_some() { self.world.tasks_done() } else { 0 };
+        self.tasks_done_before += if self.episode.is_some() {
+            self.world.tasks_done()
+        } else {
+            0
+        };
         self.tasks_total += world.parts.len() as u32;
         self.world = world;
         self.episode_tick = 0;
@@ -326,7 +394,9 @@ impl Sim {
     fn step(&mut self) -> Result<()> {
         let two_robot = self.cell.scenario.two_robot_insertions;
         for cmd in self.gate.take() {
-            let Some(r) = self.world.robot_index(cmd.robot) else { continue };
+            let Some(r) = self.world.robot_index(cmd.robot) else {
+                continue;
+            };
             let effect = actuator::apply(&mut self.world, r, &cmd, two_robot);
             self.answer(&cmd, effect)?;
         }
@@ -336,16 +406,25 @@ impl Sim {
         let digest = self.world.digest(self.tick);
         let index = self.episode.as_ref().map_or(0, |e| e.index);
         let _ = writeln!(self.digests, "{index} {} {digest:016x}", self.tick);
-        if self.world.all_inserted() || self.episode_tick >= self.cell.scenario.max_ticks_per_episode {
+        if self.world.all_inserted()
+            || self.episode_tick >= self.cell.scenario.max_ticks_per_episode
+        {
             let done = self.world.tasks_done();
-            info!("episode {index} over after {} ticks: {done}/{} tasks done", self.episode_tick, self.world.parts.len());
+            info!(
+                "episode {index} over after {} ticks: {done}/{} tasks done",
+                self.episode_tick,
+                self.world.parts.len()
+            );
             self.flush_digests();
             if index + 1 < self.planner.episode_count() {
                 return self.start_episode(index + 1);
             }
             self.tasks_done_before += done;
             self.phase = SimPhase::Finished;
-            info!("every episode is over: {}/{} tasks done; idle until stopped", self.tasks_done_before, self.tasks_total);
+            info!(
+                "every episode is over: {}/{} tasks done; idle until stopped",
+                self.tasks_done_before, self.tasks_total
+            );
             self.episode = self.episode.take().map(|mut e| {
                 e.world = self.world.clone();
                 e
@@ -355,8 +434,13 @@ impl Sim {
     }
 
     fn answer(&mut self, cmd: &ActuatorCmd, effect: Effect) -> Result<()> {
-        let robot = self.world.robot_index(cmd.robot).map(|r| &self.world.robots[r]);
-        let (pos, holding) = robot.map_or(((0, 0, 0), NO_PART), |r| (r.pos, r.holding.map_or(NO_PART, |p| p as u8)));
+        let robot = self
+            .world
+            .robot_index(cmd.robot)
+            .map(|r| &self.world.robots[r]);
+        let (pos, holding) = robot.map_or(((0, 0, 0), NO_PART), |r| {
+            (r.pos, r.holding.map_or(NO_PART, |p| p as u8))
+        });
         let frame = ActuatorFeedback {
             header: self.feedback_stamp.next(self.tick, &self.clock),
             robot: cmd.robot,
@@ -411,7 +495,9 @@ impl Sim {
     }
 
     fn publish_truth(&mut self) -> Result<()> {
-        let Some(e) = &self.episode else { return Ok(()) };
+        let Some(e) = &self.episode else {
+            return Ok(());
+        };
         let mut optimal = [0u32; MAX_TASKS];
         for (slot, &o) in optimal.iter_mut().zip(&e.optimal) {
             *slot = o;

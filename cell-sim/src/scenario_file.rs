@@ -57,14 +57,22 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
             continue;
         }
         if y >= g.height as usize {
-            return Err(at(line_no, 1, format!("more than {} rows (the grid's height)", g.height)));
+            return Err(at(
+                line_no,
+                1,
+                format!("more than {} rows (the grid's height)", g.height),
+            ));
         }
         let chars: Vec<char> = line.chars().collect();
         if chars.len() != g.width as usize {
             return Err(at(
                 line_no,
                 chars.len().min(g.width as usize) + 1,
-                format!("row has {} cells, the grid is {} wide", chars.len(), g.width),
+                format!(
+                    "row has {} cells, the grid is {} wide",
+                    chars.len(),
+                    g.width
+                ),
             ));
         }
         for (x, &ch) in chars.iter().enumerate() {
@@ -80,7 +88,11 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
                     if ch == 'p' {
                         s.fill(xi, yi, 1, g.z_levels);
                     }
-                    s.slots.push(Slot { x: x as u16, y: y as u16, pocket: ch == 'p' });
+                    s.slots.push(Slot {
+                        x: x as u16,
+                        y: y as u16,
+                        pocket: ch == 'p',
+                    });
                 }
                 other => {
                     return Err(at(
@@ -90,23 +102,35 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
                     ))
                 }
             }
-            let free_needed = cell.robots().any(|r| cell.home_of(r) == [x as u16, y as u16])
+            let free_needed = cell
+                .robots()
+                .any(|r| cell.home_of(r) == [x as u16, y as u16])
                 || (cell.fixture.x as usize, cell.fixture.y as usize) == (x, y);
             if free_needed && ch != '.' && ch != '0' {
                 return Err(at(
                     line_no,
                     x + 1,
-                    format!("cell ({x}, {y}) is a robot home or the fixture and must be free ('.')"),
+                    format!(
+                        "cell ({x}, {y}) is a robot home or the fixture and must be free ('.')"
+                    ),
                 ));
             }
         }
         y += 1;
     }
     if y < g.height as usize {
-        return Err(at(last_line + 1, 1, format!("{y} rows, the grid has {}", g.height)));
+        return Err(at(
+            last_line + 1,
+            1,
+            format!("{y} rows, the grid has {}", g.height),
+        ));
     }
     if s.slots.is_empty() {
-        return Err(at(last_line.max(1), 1, "no feeder slot ('s' or 'p'): nothing to do".into()));
+        return Err(at(
+            last_line.max(1),
+            1,
+            "no feeder slot ('s' or 'p'): nothing to do".into(),
+        ));
     }
     Ok(s)
 }
@@ -118,7 +142,11 @@ mod tests {
 
     fn small_cell() -> CellConfig {
         let mut c = CellConfig::default_cell();
-        c.grid = GridConfig { width: 8, height: 8, z_levels: 4 };
+        c.grid = GridConfig {
+            width: 8,
+            height: 8,
+            z_levels: 4,
+        };
         c.fixture.x = 7;
         c.fixture.y = 7;
         c.agents.truncate(1);
@@ -141,15 +169,30 @@ mod tests {
     fn errors_name_line_and_column() {
         let bad_char = GOOD.replace("..#..3..", "..#..x..");
         let e = parse(&bad_char, "g.txt", &small_cell()).expect_err("bad char");
-        assert_eq!(e.to_string(), "g.txt:4:6: unknown cell 'x': use . 0-9 # s p");
+        assert_eq!(
+            e.to_string(),
+            "g.txt:4:6: unknown cell 'x': use . 0-9 # s p"
+        );
         let short = GOOD.replace("..#..3..", "..#..3.");
-        assert!(parse(&short, "g.txt", &small_cell()).expect_err("short").to_string().starts_with("g.txt:4:8:"));
+        assert!(parse(&short, "g.txt", &small_cell())
+            .expect_err("short")
+            .to_string()
+            .starts_with("g.txt:4:8:"));
         let missing_row = GOOD.replace("......s.\n", "");
-        assert!(parse(&missing_row, "g.txt", &small_cell()).expect_err("rows").to_string().contains("7 rows"));
+        assert!(parse(&missing_row, "g.txt", &small_cell())
+            .expect_err("rows")
+            .to_string()
+            .contains("7 rows"));
         let on_home = GOOD.replacen("........", "#.......", 1);
-        assert!(parse(&on_home, "g.txt", &small_cell()).expect_err("home").to_string().starts_with("g.txt:2:1:"));
+        assert!(parse(&on_home, "g.txt", &small_cell())
+            .expect_err("home")
+            .to_string()
+            .starts_with("g.txt:2:1:"));
         let no_slot = GOOD.replace('s', ".").replace('p', ".");
-        assert!(parse(&no_slot, "g.txt", &small_cell()).expect_err("no slot").to_string().contains("no feeder slot"));
+        assert!(parse(&no_slot, "g.txt", &small_cell())
+            .expect_err("no slot")
+            .to_string()
+            .contains("no feeder slot"));
     }
 
     #[test]

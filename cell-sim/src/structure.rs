@@ -24,7 +24,10 @@ pub struct Structure {
 
 impl Structure {
     pub fn empty(width: u16, height: u16, z_levels: u16) -> Self {
-        assert!(z_levels as u32 <= u32::BITS, "z levels fit a u32 column (validated in the cell file)");
+        assert!(
+            z_levels as u32 <= u32::BITS,
+            "z levels fit a u32 column (validated in the cell file)"
+        );
         Self {
             width,
             height,
@@ -103,7 +106,11 @@ impl Structure {
             for x in 0..self.width {
                 let c = self.column(x, y);
                 let ch = if self.slots.iter().any(|s| s.x == x && s.y == y) {
-                    if c != 0 { 'p' } else { 's' }
+                    if c != 0 {
+                        'p'
+                    } else {
+                        's'
+                    }
                 } else if c == 0 {
                     '.'
                 } else if c == self.full_column() {

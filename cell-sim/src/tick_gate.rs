@@ -49,7 +49,11 @@ impl TickGate {
 
     /// Registered robots whose command is missing.
     pub fn missing(&self) -> Vec<u32> {
-        self.registered.iter().copied().filter(|r| !self.pending.contains_key(r)).collect()
+        self.registered
+            .iter()
+            .copied()
+            .filter(|r| !self.pending.contains_key(r))
+            .collect()
     }
 
     /// The commands of this tick in robot id order; the gate is empty after.

@@ -3,7 +3,9 @@
 
 use crate::optimal::{FreeSpace, Voxel};
 use crate::structure::Structure;
-use cell_shared::frames::{RobotState, SimState, TaskState, TaskStatus, MAX_ROBOTS, MAX_TASKS, NO_PART};
+use cell_shared::frames::{
+    RobotState, SimState, TaskState, TaskStatus, MAX_ROBOTS, MAX_TASKS, NO_PART,
+};
 
 /// A robot's gripper and its counters.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -105,7 +107,9 @@ impl World {
             h.u64(r.tasks_done as u64 | (r.rejected as u64) << 32);
         }
         for p in &self.parts {
-            let pos = p.pos.map_or(u64::MAX, |v| v.0 as u64 | (v.1 as u64) << 16 | (v.2 as u64) << 32);
+            let pos = p.pos.map_or(u64::MAX, |v| {
+                v.0 as u64 | (v.1 as u64) << 16 | (v.2 as u64) << 32
+            });
             h.u64(pos);
             h.u64(p.rot as u64 | (p.inserted as u64) << 8 | (p.by as u64) << 16);
         }

@@ -10,6 +10,9 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+/// The iceoryx2 service flavour of the cell (inter-process, single-threaded ports).
+pub type Ipc = iceoryx2::service::ipc::Service;
+
 /// Environment variable with the iceoryx2 prefix of the cell's resources (tests give
 /// each cell its own; default: iceoryx2's own, so the `iox2` CLI sees the cell).
 pub const PREFIX_ENV: &str = "CELL_IOX2_PREFIX";
@@ -40,8 +43,11 @@ pub fn iox_config() -> Result<Config, IpcError> {
     let mut config = Config::default();
     if let Ok(prefix) = std::env::var(PREFIX_ENV) {
         if !prefix.is_empty() {
-            config.global.prefix = FileName::new(prefix.as_bytes())
-                .map_err(|e| IpcError::Config(format!("{PREFIX_ENV}={prefix:?} is not a valid prefix: {e:?}")))?;
+            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+                IpcError::Config(format!(
+                    "{PREFIX_ENV}={prefix:?} is not a valid prefix: {e:?}"
+                ))
+            })?;
         }
     }
     Ok(config)
@@ -54,7 +60,11 @@ pub fn node_name(cell: &str, process: &str) -> String {
 
 /// Creates the node of a process. Signals are left to iceoryx2's handling of
 /// termination requests: a WaitSet wait then returns on SIGINT and SIGTERM.
-pub fn create_node(config: &Config, cell: &str, process: &str) -> Result<Node<ipc::Service>, IpcError> {
+pub fn create_node(
+    config: &Config,
+    cell: &str,
+    process: &str,
+) -> Result<Node<ipc::Service>, IpcError> {
     let name = node_name(cell, process);
     let node_name = NodeName::new(&name).map_err(|e| IpcError::Node {
         name: name.clone(),
@@ -94,14 +104,26 @@ pub struct Outlet<T: ZeroCopySend + core::fmt::Debug + 'static> {
 
 impl<T: ZeroCopySend + core::fmt::Debug + 'static> core::fmt::Debug for Outlet<T> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Outlet").field("service", &self.service).finish()
+        f.debug_struct("Outlet")
+            .field("service", &self.service)
+            .finish()
     }
 }
 
 impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
-    pub fn new(service: &FixedService<T>, event: &EventService, name: String) -> Result<Self, IpcError> {
-        let publisher = service.publisher_builder().create().map_err(|e| port_err(&name, e))?;
-        let notifier = event.notifier_builder().create().map_err(|e| port_err(&name, e))?;
+    pub fn new(
+        service: &FixedService<T>,
+        event: &EventService,
+        name: String,
+    ) -> Result<Self, IpcError> {
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&name, e))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err(&name, e))?;
         Ok(Self {
             service: name,
             publisher,
@@ -111,7 +133,10 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
 
     /// Sends `value` and wakes the listeners.
     pub fn send(&self, value: T) -> Result<(), IpcError> {
-        let sample = self.publisher.loan_uninit().map_err(|e| transfer_err(&self.service, e))?;
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| transfer_err(&self.service, e))?;
         sample
             .write_payload(value)
             .send()
@@ -120,13 +145,18 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {
-        self.notifier.notify().map(|_| ()).map_err(|e| transfer_err(&self.service, e))
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| transfer_err(&self.service, e))
     }
 
     /// Delivers history to subscribers that joined since the last send.
     pub fn update_connections(&self) -> Result<(), IpcError> {
         use iceoryx2::port::update_connections::UpdateConnections;
-        self.publisher.update_connections().map_err(|e| transfer_err(&self.service, e))
+        self.publisher
+            .update_connections()
+            .map_err(|e| transfer_err(&self.service, e))
     }
 }
 
@@ -139,20 +169,30 @@ pub struct SliceOutlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static> {
 
 impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> core::fmt::Debug for SliceOutlet<H> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("SliceOutlet").field("service", &self.service).finish()
+        f.debug_struct("SliceOutlet")
+            .field("service", &self.service)
+            .finish()
     }
 }
 
 impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
     /// A publisher that can loan slices of up to `max_len` bytes.
-    pub fn new(service: &SliceService<H>, event: &EventService, name: String, max_len: usize) -> Result<Self, IpcError> {
+    pub fn new(
+        service: &SliceService<H>,
+        event: &EventService,
+        name: String,
+        max_len: usize,
+    ) -> Result<Self, IpcError> {
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(max_len.max(1))
             .allocation_strategy(AllocationStrategy::Static)
             .create()
             .map_err(|e| port_err(&name, e))?;
-        let notifier = event.notifier_builder().create().map_err(|e| port_err(&name, e))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err(&name, e))?;
         Ok(Self {
             service: name,
             publisher,
@@ -175,12 +215,17 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {
-        self.notifier.notify().map(|_| ()).map_err(|e| transfer_err(&self.service, e))
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| transfer_err(&self.service, e))
     }
 
     pub fn update_connections(&self) -> Result<(), IpcError> {
         use iceoryx2::port::update_connections::UpdateConnections;
-        self.publisher.update_connections().map_err(|e| transfer_err(&self.service, e))
+        self.publisher
+            .update_connections()
+            .map_err(|e| transfer_err(&self.service, e))
     }
 }
 
@@ -271,7 +316,12 @@ pub fn slice_outlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static>(
     service: &SliceService<H>,
     max_len: usize,
 ) -> Result<SliceOutlet<H>, IpcError> {
-    SliceOutlet::new(service, &services.event(node, topic)?, services.name(topic), max_len)
+    SliceOutlet::new(
+        service,
+        &services.event(node, topic)?,
+        services.name(topic),
+        max_len,
+    )
 }
 
 /// A node seen in the system.
@@ -285,23 +335,43 @@ pub struct NodeInfo {
 /// Lists the nodes whose name starts with `prefix`; dead ones are cleaned up (their
 /// stale resources removed) when `clean_dead` is set. Returns the nodes seen and how
 /// many dead ones were cleaned.
-pub fn list_nodes(config: &Config, prefix: &str, clean_dead: bool) -> Result<(Vec<NodeInfo>, usize), IpcError> {
+pub fn list_nodes(
+    config: &Config,
+    prefix: &str,
+    clean_dead: bool,
+) -> Result<(Vec<NodeInfo>, usize), IpcError> {
     let mut seen = Vec::new();
     let mut cleaned = 0;
     Node::<ipc::Service>::list(config, |state| {
         match state {
             NodeState::Alive(view) => {
-                let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+                let name = view
+                    .details()
+                    .as_ref()
+                    .map(|d| d.name().as_str().to_string())
+                    .unwrap_or_default();
                 if name.starts_with(prefix) {
                     let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
-                    seen.push(NodeInfo { name, pid, alive: true });
+                    seen.push(NodeInfo {
+                        name,
+                        pid,
+                        alive: true,
+                    });
                 }
             }
             NodeState::Dead(view) => {
-                let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+                let name = view
+                    .details()
+                    .as_ref()
+                    .map(|d| d.name().as_str().to_string())
+                    .unwrap_or_default();
                 if name.starts_with(prefix) || name.is_empty() {
                     let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
-                    seen.push(NodeInfo { name, pid, alive: false });
+                    seen.push(NodeInfo {
+                        name,
+                        pid,
+                        alive: false,
+                    });
                     if clean_dead && view.try_remove_stale_resources().is_ok() {
                         cleaned += 1;
                     }

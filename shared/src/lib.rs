@@ -6,6 +6,7 @@ pub mod clock;
 pub mod config;
 pub mod frames;
 pub mod ipc;
+pub mod lock;
 pub mod logging;
 pub mod paths;
 pub mod rng;

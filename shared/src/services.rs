@@ -105,7 +105,9 @@ impl Sizing {
     pub fn publishers(&self, topic: Topic) -> usize {
         let owners = match topic {
             Topic::VisionMap | Topic::SimState | Topic::SimTruth | Topic::ActuatorFeedback => 1,
-            Topic::ActuatorCmd | Topic::VisionAgent | Topic::Collab | Topic::CollabExperience => self.agents,
+            Topic::ActuatorCmd | Topic::VisionAgent | Topic::Collab | Topic::CollabExperience => {
+                self.agents
+            }
         };
         owners + self.inspectors
     }
@@ -211,7 +213,10 @@ impl CellServices {
     }
 
     /// `vision/map`: `[u8]` cells with a [`MapHeader`].
-    pub fn vision_map(&self, node: &Node<ipc::Service>) -> Result<SliceService<MapHeader>, IpcError> {
+    pub fn vision_map(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<SliceService<MapHeader>, IpcError> {
         self.slice(node, Topic::VisionMap)
     }
 
@@ -226,17 +231,26 @@ impl CellServices {
     }
 
     /// `actuator/cmd`: [`ActuatorCmd`] from every robot to the sim.
-    pub fn actuator_cmd(&self, node: &Node<ipc::Service>) -> Result<FixedService<ActuatorCmd>, IpcError> {
+    pub fn actuator_cmd(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<FixedService<ActuatorCmd>, IpcError> {
         self.fixed(node, Topic::ActuatorCmd)
     }
 
     /// `actuator/feedback`: [`ActuatorFeedback`] from the sim to every robot.
-    pub fn actuator_feedback(&self, node: &Node<ipc::Service>) -> Result<FixedService<ActuatorFeedback>, IpcError> {
+    pub fn actuator_feedback(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<FixedService<ActuatorFeedback>, IpcError> {
         self.fixed(node, Topic::ActuatorFeedback)
     }
 
     /// `vision/agent`: the shadowed map as `[u8]` with a [`VisionAgentHeader`].
-    pub fn vision_agent(&self, node: &Node<ipc::Service>) -> Result<SliceService<VisionAgentHeader>, IpcError> {
+    pub fn vision_agent(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<SliceService<VisionAgentHeader>, IpcError> {
         self.slice(node, Topic::VisionAgent)
     }
 
@@ -246,7 +260,10 @@ impl CellServices {
     }
 
     /// `collab/experience`: a plan with its class prototype, `[u8]` with an [`ExperienceHeader`].
-    pub fn collab_experience(&self, node: &Node<ipc::Service>) -> Result<SliceService<ExperienceHeader>, IpcError> {
+    pub fn collab_experience(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<SliceService<ExperienceHeader>, IpcError> {
         self.slice(node, Topic::CollabExperience)
     }
 }
@@ -257,7 +274,10 @@ mod tests {
 
     #[test]
     fn names_follow_the_scheme() {
-        assert_eq!(service_name("default", Topic::VisionMap), "cell/default/vision/map");
+        assert_eq!(
+            service_name("default", Topic::VisionMap),
+            "cell/default/vision/map"
+        );
         for t in Topic::ALL {
             assert_eq!(Topic::from_path(t.path()), Some(t));
         }

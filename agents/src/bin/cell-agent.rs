@@ -50,7 +50,10 @@ fn main() -> ExitCode {
     match args.kind {
         Kind::Robot { id } => {
             let Some(agent) = cell.agent(id) else {
-                eprintln!("cell-agent: the cell {:?} has no robot with id {id}", cell.name);
+                eprintln!(
+                    "cell-agent: the cell {:?} has no robot with id {id}",
+                    cell.name
+                );
                 return ExitCode::from(2);
             };
             let name = agent.name();

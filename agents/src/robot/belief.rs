@@ -38,7 +38,12 @@ impl Belief {
     }
 
     pub fn in_grid(&self, x: i32, y: i32, z: i32) -> bool {
-        x >= 0 && y >= 0 && z >= 0 && x < self.width as i32 && y < self.height as i32 && z < self.z_levels as i32
+        x >= 0
+            && y >= 0
+            && z >= 0
+            && x < self.width as i32
+            && y < self.height as i32
+            && z < self.z_levels as i32
     }
 
     /// Whether the top view shows an obstacle at (x, y).
@@ -58,7 +63,11 @@ impl Belief {
     /// floor) so is what lies below it, except voxels known to be free.
     pub fn bumped(&mut self, (x, y, z): Voxel) {
         let i = self.index(x, y);
-        let below = if z == 31 { u32::MAX } else { (1u32 << (z + 1)) - 1 };
+        let below = if z == 31 {
+            u32::MAX
+        } else {
+            (1u32 << (z + 1)) - 1
+        };
         self.solid[i] |= below & !self.free[i];
         self.solid[i] |= 1 << z;
     }

@@ -5,13 +5,24 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// The six unit moves.
-pub const MOVES: [[i8; 3]; 6] = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]];
+pub const MOVES: [[i8; 3]; 6] = [
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+];
 
 /// Steps from `from` to `to` on `belief`, avoiding `blocked` voxels (other
 /// grippers, the fixture's body). `to` is taken as free. `None` if no path is
 /// believed to exist.
 pub fn plan(belief: &Belief, from: Voxel, to: Voxel, blocked: &[Voxel]) -> Option<Vec<[i8; 3]>> {
-    let (w, h, zl) = (belief.width as usize, belief.height as usize, belief.z_levels as usize);
+    let (w, h, zl) = (
+        belief.width as usize,
+        belief.height as usize,
+        belief.z_levels as usize,
+    );
     let index = |(x, y, z): Voxel| (z as usize * h + y as usize) * w + x as usize;
     let n = w * h * zl;
     let mut dist = vec![u32::MAX; n];
@@ -27,7 +38,11 @@ pub fn plan(belief: &Belief, from: Voxel, to: Voxel, blocked: &[Voxel]) -> Optio
             continue;
         }
         for (m, step) in MOVES.iter().enumerate() {
-            let (nx, ny, nz) = (v.0 as i32 + step[0] as i32, v.1 as i32 + step[1] as i32, v.2 as i32 + step[2] as i32);
+            let (nx, ny, nz) = (
+                v.0 as i32 + step[0] as i32,
+                v.1 as i32 + step[1] as i32,
+                v.2 as i32 + step[2] as i32,
+            );
             if !belief.in_grid(nx, ny, nz) {
                 continue;
             }
@@ -35,7 +50,11 @@ pub fn plan(belief: &Belief, from: Voxel, to: Voxel, blocked: &[Voxel]) -> Optio
             if next != to && blocked.contains(&next) {
                 continue;
             }
-            let cost = if next == to { Some(1) } else { belief.cost(next) };
+            let cost = if next == to {
+                Some(1)
+            } else {
+                belief.cost(next)
+            };
             let Some(c) = cost else { continue };
             let nd = d + c;
             let i = index(next);

@@ -2,12 +2,12 @@
 //! answers every tick with one command from its strategy.
 
 use super::strategy::Strategy;
-use crate::lock::FolderLock;
 use anyhow::Result;
 use cell_shared::clock::MonotonicClock;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
 use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet};
+use cell_shared::lock::FolderLock;
 use cell_shared::services::{CellServices, Topic};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -28,14 +28,37 @@ pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, &agent.name())?;
     let services = CellServices::new(&cell);
-    let cmd: Outlet<ActuatorCmd> = ipc::fixed_outlet(&node, &services, Topic::ActuatorCmd, &services.actuator_cmd(&node)?)?;
-    let state_in: Inlet<SimState> = ipc::inlet(&node, &services, Topic::SimState, &services.sim_state(&node)?)?;
-    let feedback_in: Inlet<ActuatorFeedback> =
-        ipc::inlet(&node, &services, Topic::ActuatorFeedback, &services.actuator_feedback(&node)?)?;
-    let map_in: SliceInlet<MapHeader> = ipc::slice_inlet(&node, &services, Topic::VisionMap, &services.vision_map(&node)?)?;
+    let cmd: Outlet<ActuatorCmd> = ipc::fixed_outlet(
+        &node,
+        &services,
+        Topic::ActuatorCmd,
+        &services.actuator_cmd(&node)?,
+    )?;
+    let state_in: Inlet<SimState> = ipc::inlet(
+        &node,
+        &services,
+        Topic::SimState,
+        &services.sim_state(&node)?,
+    )?;
+    let feedback_in: Inlet<ActuatorFeedback> = ipc::inlet(
+        &node,
+        &services,
+        Topic::ActuatorFeedback,
+        &services.actuator_feedback(&node)?,
+    )?;
+    let map_in: SliceInlet<MapHeader> = ipc::slice_inlet(
+        &node,
+        &services,
+        Topic::VisionMap,
+        &services.vision_map(&node)?,
+    )?;
 
     let waitset = ipc::waitset()?;
-    let attach = |l| waitset.attach_notification(l).map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"));
+    let attach = |l| {
+        waitset
+            .attach_notification(l)
+            .map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"))
+    };
     let g_state = attach(&state_in.listener)?;
     let g_feedback = attach(&feedback_in.listener)?;
     let g_map = attach(&map_in.listener)?;
@@ -63,7 +86,10 @@ pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
     let result = waitset.wait_and_process(|att| {
         let r = if att.has_event_from(&g_timer) {
             robot.on_timer()
-        } else if att.has_event_from(&g_state) || att.has_event_from(&g_feedback) || att.has_event_from(&g_map) {
+        } else if att.has_event_from(&g_state)
+            || att.has_event_from(&g_feedback)
+            || att.has_event_from(&g_map)
+        {
             robot.on_frames(&state_in, &map_in, &feedback_in)
         } else {
             Ok(())
@@ -119,7 +145,10 @@ impl Robot {
     fn register(&mut self) -> Result<()> {
         self.register_tries += 1;
         if self.register_tries % 20 == 0 {
-            info!(robot = self.id, "still no answer from the sim after {} tries; waiting", self.register_tries);
+            info!(
+                robot = self.id,
+                "still no answer from the sim after {} tries; waiting", self.register_tries
+            );
         }
         self.send(CommandKind::Register, [0; 3], 0, 0)
     }
@@ -176,7 +205,8 @@ impl Robot {
         }
         while let Some(f) = feedback_in.receive()? {
             let f = *f.payload();
-            if f.cmd_sender != self.id || self.current(&f.header, "actuator/feedback", ()).is_none() {
+            if f.cmd_sender != self.id || self.current(&f.header, "actuator/feedback", ()).is_none()
+            {
                 continue;
             }
             match f.outcome() {
@@ -187,8 +217,13 @@ impl Robot {
                     self.registered = true;
                     self.last_acted = None;
                 }
-                Some(Outcome::Rejected) if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) => {
-                    warn!(robot = self.id, "the sim no longer counts this robot; registering again");
+                Some(Outcome::Rejected)
+                    if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) =>
+                {
+                    warn!(
+                        robot = self.id,
+                        "the sim no longer counts this robot; registering again"
+                    );
                     self.registered = false;
                     self.register()?;
                 }
@@ -205,7 +240,9 @@ impl Robot {
     }
 
     fn act(&mut self) -> Result<()> {
-        let Some(state) = self.latest else { return Ok(()) };
+        let Some(state) = self.latest else {
+            return Ok(());
+        };
         if !self.registered || state.phase() != Some(SimPhase::Running) {
             return Ok(());
         }

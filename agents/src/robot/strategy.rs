@@ -21,11 +21,19 @@ pub struct Decision {
 
 impl Decision {
     fn of(kind: CommandKind) -> Self {
-        Self { kind, d: [0; 3], arg: 0 }
+        Self {
+            kind,
+            d: [0; 3],
+            arg: 0,
+        }
     }
 
     fn step(d: [i8; 3]) -> Self {
-        Self { kind: CommandKind::Move, d, arg: 0 }
+        Self {
+            kind: CommandKind::Move,
+            d,
+            arg: 0,
+        }
     }
 }
 
@@ -99,7 +107,9 @@ impl Strategy {
                         from.2 as i32 + last.d[2] as i32,
                     );
                     if let Some(b) = &mut self.belief {
-                        if matches!(with, Some(CollisionWith::Obstacle)) && b.in_grid(target.0, target.1, target.2) {
+                        if matches!(with, Some(CollisionWith::Obstacle))
+                            && b.in_grid(target.0, target.1, target.2)
+                        {
                             b.bumped((target.0 as u16, target.1 as u16, target.2 as u16));
                         }
                     }
@@ -108,7 +118,9 @@ impl Strategy {
                     self.dodge = true;
                 }
             }
-            Outcome::Jammed if JamReason::from_code(fb.detail) == Some(JamReason::Misfit) => self.insert_step += 1,
+            Outcome::Jammed if JamReason::from_code(fb.detail) == Some(JamReason::Misfit) => {
+                self.insert_step += 1
+            }
             Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => self.insert_step += 1,
             Outcome::Inserted => self.insert_step = 0,
             _ => {}
@@ -154,7 +166,10 @@ impl Strategy {
         }
         let mine = tasks
             .iter()
-            .filter(|t| t.assigned == self.id && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting))
+            .filter(|t| {
+                t.assigned == self.id
+                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+            })
             .min_by_key(|t| t.order);
         if let Some(task) = mine {
             let part = (task.part_x, task.part_y, task.part_z);
@@ -180,8 +195,14 @@ impl Strategy {
     fn insert_procedure(&self) -> Decision {
         match self.insert_step % 3 {
             0 => Decision::of(CommandKind::Insert),
-            1 => Decision { arg: 1, ..Decision::of(CommandKind::Insert) },
-            _ => Decision { arg: 1, ..Decision::of(CommandKind::Rotate) },
+            1 => Decision {
+                arg: 1,
+                ..Decision::of(CommandKind::Insert)
+            },
+            _ => Decision {
+                arg: 1,
+                ..Decision::of(CommandKind::Rotate)
+            },
         }
     }
 
@@ -216,8 +237,17 @@ impl Strategy {
         let start = self.rng.below(MOVES.len());
         for k in 0..MOVES.len() {
             let d = MOVES[(start + k) % MOVES.len()];
-            let t = (here.0 as i32 + d[0] as i32, here.1 as i32 + d[1] as i32, here.2 as i32 + d[2] as i32);
-            let inside = t.0 >= 0 && t.1 >= 0 && t.2 >= 0 && t.0 < state.width as i32 && t.1 < state.height as i32 && t.2 < state.z_levels as i32;
+            let t = (
+                here.0 as i32 + d[0] as i32,
+                here.1 as i32 + d[1] as i32,
+                here.2 as i32 + d[2] as i32,
+            );
+            let inside = t.0 >= 0
+                && t.1 >= 0
+                && t.2 >= 0
+                && t.0 < state.width as i32
+                && t.1 < state.height as i32
+                && t.2 < state.z_levels as i32;
             let free = self
                 .belief
                 .as_ref()

@@ -21,7 +21,17 @@ fn robot(id: u32, pos: Voxel) -> Robot {
 }
 
 fn part(pos: Voxel, order: u8) -> Part {
-    Part { pos: Some(pos), rot: 0, fits_rot: 0, tight: false, needs_hold: false, order, inserted: false, by: 0, assigned: 1 }
+    Part {
+        pos: Some(pos),
+        rot: 0,
+        fits_rot: 0,
+        tight: false,
+        needs_hold: false,
+        order,
+        inserted: false,
+        by: 0,
+        assigned: 1,
+    }
 }
 
 /// 10×10×4, a low box (z 0..2) at (5, 5), a ceiling wall at (7, 5), fixture at (8, 8).
@@ -70,7 +80,10 @@ fn moves_other_than_unit_steps_are_rejected_not_carried_out() {
 fn obstacle_below_its_height_collides_above_it_passes() {
     let mut w = world();
     let e = apply(&mut w, 0, &mv([1, 0, 0]), false);
-    assert_eq!((e.outcome, e.detail), (Outcome::Collision, CollisionWith::Obstacle as u8));
+    assert_eq!(
+        (e.outcome, e.detail),
+        (Outcome::Collision, CollisionWith::Obstacle as u8)
+    );
     assert_eq!(w.robots[0].faults, 1);
     w.robots[0].pos = (4, 5, 2);
     assert_eq!(apply(&mut w, 0, &mv([1, 0, 0]), false).outcome, Outcome::Ok);
@@ -93,11 +106,17 @@ fn bounds_collide() {
     w.robots[0].pos = (0, 0, 0);
     for d in [[-1, 0, 0], [0, -1, 0], [0, 0, -1]] {
         let e = apply(&mut w, 0, &mv(d), false);
-        assert_eq!((e.outcome, e.detail), (Outcome::Collision, CollisionWith::Bounds as u8));
+        assert_eq!(
+            (e.outcome, e.detail),
+            (Outcome::Collision, CollisionWith::Bounds as u8)
+        );
     }
     w.robots[0].pos = (9, 9, 3);
     for d in [[1, 0, 0], [0, 1, 0], [0, 0, 1]] {
-        assert_eq!(apply(&mut w, 0, &mv(d), false).detail, CollisionWith::Bounds as u8);
+        assert_eq!(
+            apply(&mut w, 0, &mv(d), false).detail,
+            CollisionWith::Bounds as u8
+        );
     }
 }
 
@@ -106,7 +125,10 @@ fn other_robots_collide_and_are_named() {
     let mut w = world();
     w.robots[1].pos = (3, 5, 0);
     let e = apply(&mut w, 0, &mv([-1, 0, 0]), false);
-    assert_eq!((e.outcome, e.detail, e.other), (Outcome::Collision, CollisionWith::Robot as u8, 2));
+    assert_eq!(
+        (e.outcome, e.detail, e.other),
+        (Outcome::Collision, CollisionWith::Robot as u8, 2)
+    );
 }
 
 #[test]
@@ -122,14 +144,20 @@ fn grasp_takes_the_part_here_and_fails_elsewhere_or_when_full() {
     let mut w = world();
     w.robots[0].pos = (3, 3, 0);
     let e = apply(&mut w, 0, &cmd(CommandKind::Grasp), false);
-    assert_eq!((e.outcome, e.detail), (Outcome::GraspFailed, GraspFailure::NoPart as u8));
+    assert_eq!(
+        (e.outcome, e.detail),
+        (Outcome::GraspFailed, GraspFailure::NoPart as u8)
+    );
     w.robots[0].pos = (1, 1, 0);
     let e = apply(&mut w, 0, &cmd(CommandKind::Grasp), false);
     assert_eq!((e.outcome, e.other), (Outcome::Grasped, 0));
     assert_eq!(w.parts[0].pos, None);
     w.robots[0].pos = (2, 2, 0);
     let e = apply(&mut w, 0, &cmd(CommandKind::Grasp), false);
-    assert_eq!((e.outcome, e.detail), (Outcome::GraspFailed, GraspFailure::HandFull as u8));
+    assert_eq!(
+        (e.outcome, e.detail),
+        (Outcome::GraspFailed, GraspFailure::HandFull as u8)
+    );
 }
 
 #[test]
@@ -153,12 +181,21 @@ fn release_drops_the_part_to_the_floor() {
 #[test]
 fn rotate_turns_the_held_part_and_checks_its_argument() {
     let mut w = world();
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(1), false), Effect::rejected(RejectReason::NothingHeld));
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(1), false),
+        Effect::rejected(RejectReason::NothingHeld)
+    );
     w.robots[0].holding = Some(0);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(3), false).outcome, Outcome::Ok);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(3), false).outcome,
+        Outcome::Ok
+    );
     assert_eq!(w.parts[0].rot, 3);
     for bad in [0, 4, -1] {
-        assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(bad), false), Effect::rejected(RejectReason::OutOfRange));
+        assert_eq!(
+            apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(bad), false),
+            Effect::rejected(RejectReason::OutOfRange)
+        );
     }
 }
 
@@ -173,7 +210,10 @@ fn insert_in_order_at_the_fixture() {
     let mut w = world();
     at_fixture_holding(&mut w, 1);
     let e = apply(&mut w, 0, &cmd(CommandKind::Insert), false);
-    assert_eq!((e.outcome, e.detail), (Outcome::Jammed, JamReason::OutOfOrder as u8));
+    assert_eq!(
+        (e.outcome, e.detail),
+        (Outcome::Jammed, JamReason::OutOfOrder as u8)
+    );
     assert_eq!(w.robots[0].faults, 0, "waiting for one's turn is no fault");
     at_fixture_holding(&mut w, 0);
     let e = apply(&mut w, 0, &cmd(CommandKind::Insert), false);
@@ -197,9 +237,15 @@ fn misaligned_part_jams_until_rotated() {
     let mut w = world();
     w.parts[0].fits_rot = 2;
     at_fixture_holding(&mut w, 0);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail, JamReason::Misfit as u8);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail,
+        JamReason::Misfit as u8
+    );
     apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(2), false);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert), false).outcome, Outcome::Inserted);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert), false).outcome,
+        Outcome::Inserted
+    );
 }
 
 #[test]
@@ -207,8 +253,14 @@ fn tight_part_jams_unless_wiggled() {
     let mut w = world();
     w.parts[0].tight = true;
     at_fixture_holding(&mut w, 0);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail, JamReason::Misfit as u8);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(1), false).outcome, Outcome::Inserted);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail,
+        JamReason::Misfit as u8
+    );
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(1), false).outcome,
+        Outcome::Inserted
+    );
 }
 
 #[test]
@@ -218,15 +270,27 @@ fn two_robot_insertion_needs_a_holder_beside_the_fixture() {
     at_fixture_holding(&mut w, 0);
     // Off: no holder needed.
     let mut off = w.clone();
-    assert_eq!(apply(&mut off, 0, &cmd(CommandKind::Insert), false).outcome, Outcome::Inserted);
+    assert_eq!(
+        apply(&mut off, 0, &cmd(CommandKind::Insert), false).outcome,
+        Outcome::Inserted
+    );
     // On: jams without a holder.
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert), true).detail, JamReason::NeedsHold as u8);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert), true).detail,
+        JamReason::NeedsHold as u8
+    );
     // Robot 2 away from the fixture cannot hold.
     let hold = ActuatorCmd::new(Header::new(2, 0, 0, 0), 2, CommandKind::Hold);
-    assert_eq!(apply(&mut w, 1, &hold, true).detail, JamReason::NotAtFixture as u8);
+    assert_eq!(
+        apply(&mut w, 1, &hold, true).detail,
+        JamReason::NotAtFixture as u8
+    );
     w.robots[1].pos = (7, 8, 1);
     assert_eq!(apply(&mut w, 1, &hold, true).outcome, Outcome::Ok);
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Insert), true).outcome, Outcome::Inserted);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Insert), true).outcome,
+        Outcome::Inserted
+    );
 }
 
 #[test]
@@ -236,7 +300,12 @@ fn a_hold_ends_with_the_next_command() {
     let hold = ActuatorCmd::new(Header::new(2, 0, 0, 0), 2, CommandKind::Hold);
     apply(&mut w, 1, &hold, true);
     assert!(w.robots[1].holding_fixture);
-    apply(&mut w, 1, &ActuatorCmd::new(Header::new(2, 0, 0, 0), 2, CommandKind::Noop), true);
+    apply(
+        &mut w,
+        1,
+        &ActuatorCmd::new(Header::new(2, 0, 0, 0), 2, CommandKind::Noop),
+        true,
+    );
     assert!(!w.robots[1].holding_fixture);
 }
 
@@ -245,14 +314,20 @@ fn unknown_command_code_is_rejected() {
     let mut w = world();
     let mut c = cmd(CommandKind::Noop);
     c.kind = 200;
-    assert_eq!(apply(&mut w, 0, &c, false), Effect::rejected(RejectReason::UnknownCommand));
+    assert_eq!(
+        apply(&mut w, 0, &c, false),
+        Effect::rejected(RejectReason::UnknownCommand)
+    );
     assert_eq!(w.robots[0].rejected, 1);
 }
 
 #[test]
 fn noop_is_no_action() {
     let mut w = world();
-    assert_eq!(apply(&mut w, 0, &cmd(CommandKind::Noop), false).outcome, Outcome::Ok);
+    assert_eq!(
+        apply(&mut w, 0, &cmd(CommandKind::Noop), false).outcome,
+        Outcome::Ok
+    );
     assert_eq!(w.robots[0].actions, 0);
 }
 

@@ -46,9 +46,15 @@ fn out_of_range_values_name_their_key() {
         ("[grid]\nwidth = 4\n", "grid.width"),
         ("[grid]\nz_levels = 40\n", "grid.z_levels"),
         ("name = \"a b\"\n", "name"),
-        ("[clock]\nmode = \"realtime\"\nrate_hz = -1.0\n", "clock.rate_hz"),
+        (
+            "[clock]\nmode = \"realtime\"\nrate_hz = -1.0\n",
+            "clock.rate_hz",
+        ),
         ("[fixture]\nx = 99\n", "fixture"),
-        ("[scenario]\ntasks_per_episode = 0\n", "scenario.tasks_per_episode"),
+        (
+            "[scenario]\ntasks_per_episode = 0\n",
+            "scenario.tasks_per_episode",
+        ),
         ("[scenario]\npockets = 9\n", "scenario.pockets"),
         ("[scenario]\nepisodes = 0\n", "scenario.episodes"),
     ];
@@ -70,7 +76,9 @@ fn agent_errors_name_the_agent() {
     let no_robot = "name = \"x\"\n";
     assert!(matches!(refused(no_robot), ConfigError::Invalid { key, .. } if key == "agents"));
     let bad_home = "[[agents]]\nkind = \"robot\"\nid = 1\nhome = [40, 0]\n";
-    assert!(matches!(refused(bad_home), ConfigError::Invalid { key, .. } if key == "agents[0].home"));
+    assert!(
+        matches!(refused(bad_home), ConfigError::Invalid { key, .. } if key == "agents[0].home")
+    );
     let bad_kind = "[[agents]]\nkind = \"drone\"\nid = 1\n";
     assert!(refused(bad_kind).to_string().contains("drone"));
 }

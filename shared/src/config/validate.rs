@@ -68,10 +68,7 @@ impl CellConfig {
         let g = &self.grid;
         for (key, v) in [("grid.width", g.width), ("grid.height", g.height)] {
             if !(8..=MAX_MAP_SIDE as u16).contains(&v) {
-                return Err(invalid(
-                    key,
-                    format!("{v} is outside 8..={MAX_MAP_SIDE}"),
-                ));
+                return Err(invalid(key, format!("{v} is outside 8..={MAX_MAP_SIDE}")));
             }
         }
         if !(2..=MAX_Z_LEVELS).contains(&g.z_levels) {
@@ -81,7 +78,9 @@ impl CellConfig {
             ));
         }
         let c = &self.clock;
-        if c.mode == ClockMode::Realtime && !(c.rate_hz.is_finite() && c.rate_hz > 0.0 && c.rate_hz <= 10_000.0) {
+        if c.mode == ClockMode::Realtime
+            && !(c.rate_hz.is_finite() && c.rate_hz > 0.0 && c.rate_hz <= 10_000.0)
+        {
             return Err(invalid(
                 "clock.rate_hz",
                 format!("{} is not a rate in (0, 10000] Hz", c.rate_hz),
@@ -119,12 +118,18 @@ impl CellConfig {
             if v > s.tasks_per_episode {
                 return Err(invalid(
                     key,
-                    format!("{v} is more than tasks_per_episode ({})", s.tasks_per_episode),
+                    format!(
+                        "{v} is more than tasks_per_episode ({})",
+                        s.tasks_per_episode
+                    ),
                 ));
             }
         }
         if s.max_ticks_per_episode == 0 {
-            return Err(invalid("scenario.max_ticks_per_episode", "must be at least 1"));
+            return Err(invalid(
+                "scenario.max_ticks_per_episode",
+                "must be at least 1",
+            ));
         }
         if s.file.is_none() && s.sequence_len() == 0 {
             return Err(invalid(
@@ -159,11 +164,18 @@ impl CellConfig {
             if agent.id == 0 || agent.id >= crate::frames::TOOL_SENDER_BASE {
                 return Err(invalid(
                     format!("{key}.id"),
-                    format!("{} is outside 1..{}", agent.id, crate::frames::TOOL_SENDER_BASE),
+                    format!(
+                        "{} is outside 1..{}",
+                        agent.id,
+                        crate::frames::TOOL_SENDER_BASE
+                    ),
                 ));
             }
             if !ids.insert(agent.id) {
-                return Err(invalid(format!("{key}.id"), format!("id {} is used twice", agent.id)));
+                return Err(invalid(
+                    format!("{key}.id"),
+                    format!("id {} is used twice", agent.id),
+                ));
             }
             if agent.kind == AgentKind::Robot {
                 let home = self.home_of(agent);

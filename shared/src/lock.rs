@@ -1,6 +1,6 @@
-//! An exclusive lock on an agent's experience folder, so that two processes (of two
-//! cells, or a stray second copy) never share one. Held for the process's life.
-
+//! An exclusive lock on a folder (a cell's, an agent's experience), so that two
+//! processes (of two cells, or a stray second copy) never share one. Held for the
+//! process's life.
 use std::fs::File;
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
@@ -10,7 +10,10 @@ use std::path::{Path, PathBuf};
 pub enum LockError {
     /// The lock file could not be created.
     #[error("cannot create lock file {path}: {source}")]
-    Create { path: PathBuf, source: std::io::Error },
+    Create {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// Another process holds it.
     #[error("{path} is locked by another process: is another copy of this agent (or another cell with the same state folder) running?")]
     Held { path: PathBuf },
@@ -25,8 +28,14 @@ pub struct FolderLock {
 impl FolderLock {
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
         let path = dir.join("lock");
-        cell_shared::paths::create_private_dir(dir).map_err(|source| LockError::Create { path: path.clone(), source })?;
-        let file = File::create(&path).map_err(|source| LockError::Create { path: path.clone(), source })?;
+        crate::paths::create_private_dir(dir).map_err(|source| LockError::Create {
+            path: path.clone(),
+            source,
+        })?;
+        let file = File::create(&path).map_err(|source| LockError::Create {
+            path: path.clone(),
+            source,
+        })?;
         // SAFETY: flock on a file descriptor we own; no memory is touched.
         let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
         if rc != 0 {

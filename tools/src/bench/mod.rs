@@ -1,0 +1,4 @@
+//! `cellctl bench …`: benchmarks that print ratios against a baseline run in the
+//! same process.
+
+pub mod transport;

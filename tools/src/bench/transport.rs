@@ -1,0 +1,543 @@
+//! `cellctl bench transport`: one-way latency of a frame from one process to
+//! another over the cell's own `vision/map` service and frame type (event-driven
+//! wake-up and busy-poll), and the same bytes over a Unix domain socket, in one run.
+//! The clock starts once the payload is written (into the loaned sample; into the
+//! sender's buffer) and stops when the receiver holds the frame and has read its
+//! header and its last byte. Both processes read CLOCK_MONOTONIC, one clock for the
+//! machine. The receiver acknowledges each frame before the next is sent, so no
+//! frame waits behind another.
+//!
+//! Then it runs the default cell, lets its episodes end, and measures the CPU time
+//! of all its processes over 10 s of idling.
+
+use crate::children;
+use anyhow::{bail, Context, Result};
+use cell_shared::clock::monotonic_ns;
+use cell_shared::config::CellConfig;
+use cell_shared::frames::{Header, MapHeader, SimPhase, SimState};
+use cell_shared::ipc::{self, Inlet};
+use cell_shared::services::{CellServices, Topic};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use std::io::{Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const SIZES: [usize; 3] = [64, 64 * 1024, 1024 * 1024];
+const HEADER: usize = std::mem::size_of::<MapHeader>();
+const ACK_TIMEOUT: Duration = Duration::from_secs(10);
+
+#[derive(Debug, clap::Args)]
+pub struct TransportArgs {
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Frames per repetition.
+    #[arg(long, default_value_t = 2000)]
+    pub samples: usize,
+    /// Repetitions of each measurement (medians are reported).
+    #[arg(long, default_value_t = 5)]
+    pub reps: usize,
+    /// Seconds of idling to measure the cell's CPU over (0 skips it).
+    #[arg(long, default_value_t = 10)]
+    pub idle_seconds: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// iceoryx2, the receiver blocks on the companion event.
+    IoxEvent,
+    /// iceoryx2, the receiver spins on receive.
+    IoxPoll,
+    /// A Unix domain stream socket.
+    Uds,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PeerArgs {
+    #[arg(long, value_enum)]
+    pub mode: Mode,
+    #[arg(long)]
+    pub bytes: usize,
+    #[arg(long)]
+    pub samples: usize,
+    #[arg(long)]
+    pub cell: String,
+    #[arg(long)]
+    pub socket: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub transport: &'static str,
+    pub wake: &'static str,
+    pub bytes: usize,
+    /// Medians over the repetitions of each repetition's p50 and p99.
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub reps: usize,
+    pub samples: usize,
+}
+
+/// A cell sized for the bench: one sender, one receiver.
+fn bench_cell(name: &str) -> CellConfig {
+    let mut cell = CellConfig::default_cell();
+    cell.name = name.to_string();
+    cell.agents.truncate(1);
+    cell.ipc.inspectors = 0;
+    cell.ipc.buffer = 2;
+    cell
+}
+
+struct IoxSide {
+    node: Node<ipc::Ipc>,
+    services: CellServices,
+}
+
+impl IoxSide {
+    fn new(cell: &str, process: &str) -> Result<Self> {
+        let config = ipc::iox_config()?;
+        let c = bench_cell(cell);
+        Ok(Self {
+            node: ipc::create_node(&config, cell, process)?,
+            services: CellServices::new(&c),
+        })
+    }
+
+    fn ack_event(&self) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Ipc>> {
+        let name = ServiceName::new(&format!("cell/{}/bench/ack", self.services.cell))
+            .map_err(|e| anyhow::anyhow!("bad service name: {e:?}"))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("cannot open the ack event: {e:?}"))
+    }
+}
+
+fn wait_ack(listener: &Listener<ipc::Ipc>) -> Result<()> {
+    let mut got = false;
+    let deadline = Instant::now() + ACK_TIMEOUT;
+    while !got {
+        listener
+            .timed_wait(|_| got = true, Duration::from_millis(200))
+            .map_err(|e| anyhow::anyhow!("waiting for the ack: {e:?}"))?;
+        if !got && Instant::now() > deadline {
+            bail!("the receiver did not answer within {ACK_TIMEOUT:?}");
+        }
+    }
+    Ok(())
+}
+
+fn spawn_peer(
+    mode: Mode,
+    bytes: usize,
+    samples: usize,
+    cell: &str,
+    socket: Option<&std::path::Path>,
+) -> Result<std::process::Child> {
+    let exe = std::env::current_exe()?;
+    let mut cmd = Command::new(exe);
+    cmd.args([
+        "bench",
+        "transport-peer",
+        "--bytes",
+        &bytes.to_string(),
+        "--samples",
+        &samples.to_string(),
+        "--cell",
+        cell,
+    ])
+    .arg("--mode")
+    .arg(match mode {
+        Mode::IoxEvent => "iox-event",
+        Mode::IoxPoll => "iox-poll",
+        Mode::Uds => "uds",
+    })
+    .stdout(Stdio::piped())
+    .stderr(Stdio::inherit());
+    if let Some(s) = socket {
+        cmd.arg("--socket").arg(s);
+    }
+    cmd.spawn().context("cannot start the receiving process")
+}
+
+fn collect(child: std::process::Child) -> Result<Vec<u64>> {
+    let out = child.wait_with_output()?;
+    if !out.status.success() {
+        bail!(
+            "the receiving process failed: {}",
+            children::describe_exit(&out.status)
+        );
+    }
+    let lat: Vec<u64> =
+        serde_json::from_slice(&out.stdout).context("the receiver's report is not JSON")?;
+    Ok(lat)
+}
+
+/// One repetition over iceoryx2; returns the receiver's latencies (ns).
+fn run_iox(mode: Mode, bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
+    let cell = format!("bench-{}-{rep}", std::process::id());
+    let side = IoxSide::new(&cell, "sender")?;
+    let map = side.services.vision_map(&side.node)?;
+    let out = ipc::slice_outlet(&side.node, &side.services, Topic::VisionMap, &map, bytes)?;
+    let ack = side.ack_event()?;
+    let ack_listener = ack
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let peer = spawn_peer(mode, bytes, samples, &cell, None)?;
+    wait_ack(&ack_listener)?; // the receiver is ready
+    let warmup = samples / 10;
+    for i in 0..warmup + samples {
+        let mut sample = out
+            .publisher
+            .loan_slice_uninit(bytes)
+            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
+        let fill = (i % 251) as u8;
+        for b in sample.payload_mut().iter_mut() {
+            b.write(fill);
+        }
+        // SAFETY: every byte of the payload was written just above.
+        let mut sample = unsafe { sample.assume_init() };
+        let measured = i >= warmup;
+        *sample.user_header_mut() = MapHeader {
+            header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
+            episode: 0,
+            width: 1,
+            height: 1,
+            map_seq: i as u64,
+        };
+        sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+        if mode == Mode::IoxEvent {
+            out.notify()?;
+        }
+        wait_ack(&ack_listener)?;
+    }
+    collect(peer)
+}
+
+/// One repetition over a Unix domain socket.
+fn run_uds(bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
+    let dir = std::env::temp_dir().join(format!("cell-bench-{}-{rep}", std::process::id()));
+    cell_shared::paths::create_private_dir(&dir)?;
+    let path = dir.join("sock");
+    let _ = std::fs::remove_file(&path);
+    let listener =
+        UnixListener::bind(&path).with_context(|| format!("cannot bind {}", path.display()))?;
+    let peer = spawn_peer(Mode::Uds, bytes, samples, "uds", Some(&path));
+    let peer = match peer {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&dir);
+            return Err(e);
+        }
+    };
+    let (mut stream, _) = listener.accept()?;
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut buf = vec![0u8; HEADER + bytes];
+    let mut ack = [0u8; 1];
+    let warmup = samples / 10;
+    for i in 0..warmup + samples {
+        let fill = (i % 251) as u8;
+        buf[HEADER..].fill(fill);
+        let measured = i >= warmup;
+        let header = Header::new(u32::from(measured), i as u64, 0, monotonic_ns());
+        write_header(&mut buf, &header);
+        stream.write_all(&buf)?;
+        stream.read_exact(&mut ack)?;
+    }
+    drop(stream);
+    collect(peer)
+}
+
+fn write_header(buf: &mut [u8], h: &Header) {
+    buf[0..4].copy_from_slice(&h.contract_version.to_le_bytes());
+    buf[4..8].copy_from_slice(&h.sender.to_le_bytes());
+    buf[8..16].copy_from_slice(&h.seq.to_le_bytes());
+    buf[16..24].copy_from_slice(&h.tick.to_le_bytes());
+    buf[24..32].copy_from_slice(&h.stamp_ns.to_le_bytes());
+}
+
+fn read_header(buf: &[u8]) -> Header {
+    let u32_at = |i: usize| u32::from_le_bytes([buf[i], buf[i + 1], buf[i + 2], buf[i + 3]]);
+    let u64_at = |i: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&buf[i..i + 8]);
+        u64::from_le_bytes(b)
+    };
+    Header {
+        contract_version: u32_at(0),
+        sender: u32_at(4),
+        seq: u64_at(8),
+        tick: u64_at(16),
+        stamp_ns: u64_at(24),
+    }
+}
+
+/// The receiving process: measures each frame's latency, acknowledges it, and
+/// prints the latencies (ns) as JSON at the end.
+pub fn peer(args: PeerArgs) -> Result<u8> {
+    let warmup = args.samples / 10;
+    let total = warmup + args.samples;
+    let mut latencies = Vec::with_capacity(args.samples);
+    match args.mode {
+        Mode::Uds => {
+            let path = args.socket.context("--socket is needed for uds")?;
+            let mut stream = UnixStream::connect(&path)?;
+            let mut buf = vec![0u8; HEADER + args.bytes];
+            for _ in 0..total {
+                stream.read_exact(&mut buf)?;
+                let h = read_header(&buf);
+                let last = buf[buf.len() - 1];
+                let now = monotonic_ns();
+                std::hint::black_box(last);
+                if h.sender == 1 {
+                    latencies.push(now.saturating_sub(h.stamp_ns));
+                }
+                stream.write_all(&[1])?;
+            }
+        }
+        Mode::IoxEvent | Mode::IoxPoll => {
+            let side = IoxSide::new(&args.cell, "receiver")?;
+            let map = side.services.vision_map(&side.node)?;
+            let inlet = ipc::slice_inlet(&side.node, &side.services, Topic::VisionMap, &map)?;
+            let ack = side.ack_event()?;
+            let ack_notifier: Notifier<ipc::Ipc> = ack
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            ack_notifier
+                .notify()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let mut got = 0;
+            while got < total {
+                if args.mode == Mode::IoxEvent {
+                    inlet
+                        .listener
+                        .timed_wait(|_| {}, ACK_TIMEOUT)
+                        .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
+                }
+                while let Some(s) = inlet.receive()? {
+                    let h = s.user_header().header;
+                    let last = s.payload()[s.payload().len() - 1];
+                    let now = monotonic_ns();
+                    std::hint::black_box(last);
+                    drop(s);
+                    if h.sender == 1 {
+                        latencies.push(now.saturating_sub(h.stamp_ns));
+                    }
+                    got += 1;
+                    ack_notifier
+                        .notify()
+                        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                }
+            }
+        }
+    }
+    println!("{}", serde_json::to_string(&latencies)?);
+    Ok(0)
+}
+
+fn percentile(sorted: &[u64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i] as f64
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+fn measure(mode: Mode, bytes: usize, samples: usize, reps: usize) -> Result<Row> {
+    let (mut p50s, mut p99s) = (Vec::new(), Vec::new());
+    for rep in 0..reps {
+        let mut lat = match mode {
+            Mode::Uds => run_uds(bytes, samples, rep)?,
+            _ => run_iox(mode, bytes, samples, rep)?,
+        };
+        lat.sort_unstable();
+        p50s.push(percentile(&lat, 0.50) / 1000.0);
+        p99s.push(percentile(&lat, 0.99) / 1000.0);
+    }
+    let (transport, wake) = match mode {
+        Mode::IoxEvent => ("iceoryx2", "event"),
+        Mode::IoxPoll => ("iceoryx2", "busy-poll"),
+        Mode::Uds => ("uds", "blocking-read"),
+    };
+    Ok(Row {
+        transport,
+        wake,
+        bytes,
+        p50_us: median(p50s),
+        p99_us: median(p99s),
+        reps,
+        samples,
+    })
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    rows: Vec<Row>,
+    ratios: serde_json::Map<String, serde_json::Value>,
+    idle_cpu_percent: Option<f64>,
+    idle_seconds: u64,
+    machine_cores: usize,
+}
+
+/// Runs the whole benchmark.
+pub fn run(args: TransportArgs) -> Result<u8> {
+    let mut rows = Vec::new();
+    for &bytes in &SIZES {
+        // Fewer frames of a mebibyte: the copies, not the count, are what is measured.
+        let samples = if bytes >= 1 << 20 {
+            args.samples.div_ceil(4).max(50)
+        } else {
+            args.samples
+        };
+        for mode in [Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
+            let row = measure(mode, bytes, samples, args.reps)?;
+            eprintln!(
+                "{:>9} {:>13} {:>8} B   p50 {:>9.2} us   p99 {:>9.2} us",
+                row.transport, row.wake, row.bytes, row.p50_us, row.p99_us
+            );
+            rows.push(row);
+        }
+    }
+    let p50 = |t: &str, w: &str, b: usize| {
+        rows.iter()
+            .find(|r| r.transport == t && r.wake == w && r.bytes == b)
+            .map_or(f64::NAN, |r| r.p50_us)
+    };
+    let mib = 1 << 20;
+    let mut ratios = serde_json::Map::new();
+    let r1 = p50("uds", "blocking-read", mib) / p50("iceoryx2", "event", mib);
+    let r2 = p50("iceoryx2", "event", mib) / p50("iceoryx2", "event", 64);
+    let r3 = p50("uds", "blocking-read", mib) / p50("iceoryx2", "busy-poll", mib);
+    let r4 = p50("uds", "blocking-read", 64) / p50("iceoryx2", "event", 64);
+    ratios.insert("iox_vs_uds_1MiB".into(), serde_json::json!(r1));
+    ratios.insert("iox_1MiB_vs_64B".into(), serde_json::json!(r2));
+    ratios.insert("iox_poll_vs_uds_1MiB".into(), serde_json::json!(r3));
+    ratios.insert("iox_vs_uds_64B".into(), serde_json::json!(r4));
+    let idle = if args.idle_seconds > 0 {
+        Some(idle_cpu(Duration::from_secs(args.idle_seconds))?)
+    } else {
+        None
+    };
+    println!();
+    println!("| transport | wake | bytes | p50 µs | p99 µs |");
+    println!("|---|---|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {} | {:.2} | {:.2} |",
+            r.transport, r.wake, r.bytes, r.p50_us, r.p99_us
+        );
+    }
+    println!();
+    println!("iox_vs_uds_1MiB  = {r1:.1}   (UDS p50 / iceoryx2 event p50 at 1 MiB; target >= 30)");
+    println!("iox_1MiB_vs_64B  = {r2:.2}   (iceoryx2 event p50 1 MiB / 64 B; target <= 2)");
+    if let Some(cpu) = idle {
+        println!("idle_cpu_percent = {cpu:.3}   (all processes of the idle default cell, % of one core over {} s; target < 2)", args.idle_seconds);
+    }
+    let report = Report {
+        rows,
+        ratios,
+        idle_cpu_percent: idle,
+        idle_seconds: args.idle_seconds,
+        machine_cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
+    };
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(0)
+}
+
+/// Starts the default cell (its own name and state folder), waits until every
+/// episode is over, and measures the CPU time of all its processes over `window`.
+fn idle_cpu(window: Duration) -> Result<f64> {
+    let name = format!("bench-idle-{}", std::process::id());
+    let state = std::env::temp_dir().join(format!("cell-bench-state-{}", std::process::id()));
+    let exe = std::env::current_exe()?;
+    let mut up = Command::new(exe)
+        .args(["up", "--quiet", "--fresh", "--name", &name, "--state-dir"])
+        .arg(&state)
+        .stdin(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("cannot start cellctl up")?;
+    let result = (|| -> Result<f64> {
+        let cell = bench_cell(&name);
+        let config = ipc::iox_config()?;
+        let node = ipc::create_node(&config, &name, "bench-idle")?;
+        let services = CellServices::new(&CellConfig {
+            name: name.clone(),
+            ..CellConfig::default_cell()
+        });
+        let _ = cell;
+        let inlet: Inlet<SimState> = ipc::inlet(
+            &node,
+            &services,
+            Topic::SimState,
+            &services.sim_state(&node)?,
+        )?;
+        let deadline = Instant::now() + Duration::from_secs(600);
+        eprintln!("idle: running the default cell until its episodes end …");
+        loop {
+            if Instant::now() > deadline {
+                bail!("the default cell did not finish its episodes within 10 minutes");
+            }
+            if let Ok(Some(_)) = up.try_wait() {
+                bail!("cellctl up ended before its episodes did");
+            }
+            let _ = inlet
+                .listener
+                .timed_wait(|_| {}, Duration::from_millis(200));
+            let mut finished = false;
+            while let Some(s) = inlet.receive()? {
+                finished |= s.phase() == Some(SimPhase::Finished);
+            }
+            if finished {
+                break;
+            }
+        }
+        drop(inlet);
+        drop(node);
+        let pids_file = cell_shared::paths::CellPaths::new(&state, &name)
+            .run_dir()
+            .join("pids");
+        let mut pids: Vec<i32> = std::fs::read_to_string(&pids_file)?
+            .lines()
+            .filter_map(|l| l.split_whitespace().nth(1)?.parse().ok())
+            .collect();
+        pids.push(up.id() as i32);
+        std::thread::sleep(Duration::from_secs(1)); // let the last episode's work settle
+        let cpu = |pids: &[i32]| {
+            pids.iter()
+                .filter_map(|&p| crate::procfs::cpu_seconds(p))
+                .sum::<f64>()
+        };
+        let before = cpu(&pids);
+        let t0 = Instant::now();
+        std::thread::sleep(window);
+        let used = cpu(&pids) - before;
+        Ok(100.0 * used / t0.elapsed().as_secs_f64())
+    })();
+    // SAFETY: SIGTERM to the cellctl up we started; it stops its children.
+    unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+    let _ = up.wait();
+    let _ = std::fs::remove_dir_all(&state);
+    result
+}

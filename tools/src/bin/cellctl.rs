@@ -1,0 +1,106 @@
+//! `cellctl`: the one command a person uses to run and look at a cell.
+
+use cell_shared::config::CellConfig;
+use cell_tools::{down, up};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Run and inspect a robotic assembly cell.
+#[derive(Debug, Parser)]
+#[command(name = "cellctl", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Start a cell (the sim and its agents) and supervise it until it ends.
+    Up(up::UpArgs),
+    /// Stop a running cell (started by `cellctl up` or tools/launch-cell.sh).
+    Down(down::DownArgs),
+    /// Check a cell file without starting anything; print its agents.
+    Check {
+        /// Cell file (TOML); the embedded default cell when left out.
+        cell_file: Option<PathBuf>,
+        /// Print the agents one a line, `KIND ID`, for scripts.
+        #[arg(long)]
+        agents: bool,
+        /// Print the effective cell file.
+        #[arg(long)]
+        print: bool,
+    },
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(Bench),
+}
+
+#[derive(Debug, Subcommand)]
+enum Bench {
+    /// Latency of a frame between two processes: iceoryx2 (event-driven and
+    /// busy-poll) against a Unix domain socket; and the idle CPU of the default cell.
+    Transport(cell_tools::bench::transport::TransportArgs),
+    /// (internal) The receiving process of `bench transport`.
+    #[command(hide = true)]
+    TransportPeer(cell_tools::bench::transport::PeerArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Cmd::Up(args) => up::run(args),
+        Cmd::Down(args) => down::run(args),
+        Cmd::Check {
+            cell_file,
+            agents,
+            print,
+        } => check(cell_file, agents, print),
+        Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
+        Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("cellctl: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn check(cell_file: Option<PathBuf>, agents: bool, print: bool) -> anyhow::Result<u8> {
+    let args = up::UpArgs {
+        cell_file,
+        episodes: None,
+        seed: None,
+        duration: None,
+        fresh: false,
+        summary: None,
+        state_dir: None,
+        name: None,
+        quiet: true,
+    };
+    let cell: CellConfig = up::effective_cell(&args)?;
+    if agents {
+        for a in &cell.agents {
+            println!(
+                "{} {}",
+                serde_json::to_value(a.kind)?.as_str().unwrap_or("?"),
+                a.id
+            );
+        }
+    } else if print {
+        print!("{}", cell.to_toml());
+    } else {
+        println!(
+            "cell {:?}: {}x{}x{}, {} agents, {} episodes: ok",
+            cell.name,
+            cell.grid.width,
+            cell.grid.height,
+            cell.grid.z_levels,
+            cell.agents.len(),
+            cell.scenario.episode_count()
+        );
+    }
+    Ok(0)
+}

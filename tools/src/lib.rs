@@ -1,0 +1,10 @@
+//! `cell-tools`: what `cellctl` does, apart from its command line. Launching and
+//! supervising a cell, stopping it, and the benchmarks.
+
+pub mod bench;
+pub mod children;
+pub mod down;
+pub mod duration;
+pub mod procfs;
+pub mod summary;
+pub mod up;

@@ -1,0 +1,128 @@
+//! The run summary of `cellctl up --summary FILE`, made from the last `sim/state`.
+
+use cell_shared::frames::{SimPhase, SimState};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct AgentSummary {
+    pub actions: u32,
+    pub faults: u32,
+    pub tasks_done: u32,
+    pub rejected: u32,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    pub cell: String,
+    /// Episodes that ended.
+    pub episodes: u32,
+    pub episodes_total: u32,
+    pub tasks_done: u32,
+    pub tasks_total: u32,
+    pub faults: u32,
+    /// Ticks of the whole run.
+    pub ticks: u64,
+    /// Commands the sim ignored (unknown sender, other contract version).
+    pub frames_ignored: u32,
+    pub agents: BTreeMap<String, AgentSummary>,
+    /// Children that died while the cell ran, with how.
+    pub deaths: Vec<String>,
+    /// Why the run ended: episodes, duration, signal, sim-died, failed.
+    pub ended: String,
+    /// Digest of the world after the last tick.
+    pub state_digest: String,
+}
+
+impl Summary {
+    pub fn from_state(
+        cell: &str,
+        state: Option<&SimState>,
+        deaths: Vec<String>,
+        ended: &str,
+    ) -> Self {
+        let Some(s) = state else {
+            return Self {
+                cell: cell.into(),
+                episodes: 0,
+                episodes_total: 0,
+                tasks_done: 0,
+                tasks_total: 0,
+                faults: 0,
+                ticks: 0,
+                frames_ignored: 0,
+                agents: BTreeMap::new(),
+                deaths,
+                ended: ended.into(),
+                state_digest: String::new(),
+            };
+        };
+        let episodes = match s.phase() {
+            Some(SimPhase::Finished) => s.episodes_total,
+            Some(SimPhase::Running) => s.episode,
+            _ => 0,
+        };
+        let agents = s
+            .robots()
+            .iter()
+            .map(|r| {
+                (
+                    format!("robot-{}", r.id),
+                    AgentSummary {
+                        actions: r.actions,
+                        faults: r.faults,
+                        tasks_done: r.tasks_done,
+                        rejected: r.rejected,
+                    },
+                )
+            })
+            .collect();
+        Self {
+            cell: cell.into(),
+            episodes,
+            episodes_total: s.episodes_total,
+            tasks_done: s.tasks_done_total,
+            tasks_total: s.tasks_total,
+            faults: s.faults_total,
+            ticks: s.header.tick,
+            frames_ignored: s.frames_ignored,
+            agents,
+            deaths,
+            ended: ended.into(),
+            state_digest: format!("{:016x}", s.digest),
+        }
+    }
+
+    /// One line of progress for people.
+    pub fn progress_line(state: &SimState) -> String {
+        let phase = match state.phase() {
+            Some(SimPhase::Waiting) => "waiting for agents".to_string(),
+            Some(SimPhase::Running) => format!(
+                "episode {}/{} tick {}",
+                state.episode + 1,
+                state.episodes_total,
+                state.episode_tick
+            ),
+            Some(SimPhase::Finished) => format!("all {} episodes over, idle", state.episodes_total),
+            None => "unknown phase".into(),
+        };
+        let faults: Vec<String> = state
+            .robots()
+            .iter()
+            .map(|r| {
+                format!(
+                    "robot-{} {}{}",
+                    r.id,
+                    r.faults,
+                    if r.registered == 0 { " (away)" } else { "" }
+                )
+            })
+            .collect();
+        format!(
+            "{phase} | tasks {}/{} | faults: {}",
+            state.tasks_done_total,
+            state.tasks_total,
+            faults.join(", ")
+        )
+    }
+}

@@ -1,0 +1,414 @@
+//! `cellctl up`: starts the sim and the agents as children in one process group,
+//! shows progress, and stops them in order on Ctrl-C, SIGTERM, `cellctl down`, the
+//! end of the asked episodes or duration. Leaves nothing behind in shared memory.
+
+use crate::children::{self, ChildProc};
+use crate::summary::Summary;
+use anyhow::{bail, Context, Result};
+use cell_shared::config::CellConfig;
+use cell_shared::frames::{SimPhase, SimState};
+use cell_shared::ipc::{self, Inlet};
+use cell_shared::lock::FolderLock;
+use cell_shared::paths::CellPaths;
+use cell_shared::services::{cell_prefix, CellServices, Topic};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct UpArgs {
+    /// Cell file (TOML); the embedded default cell when left out.
+    pub cell_file: Option<PathBuf>,
+    /// Run this many episodes, then stop (exit 0 when they all ran).
+    #[arg(long)]
+    pub episodes: Option<u32>,
+    /// Seed of the run (overrides the cell file's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop after this long (e.g. 30s, 5m).
+    #[arg(long, value_parser = crate::duration::parse_duration)]
+    pub duration: Option<Duration>,
+    /// Start the agents without their stored experience.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Write a JSON summary of the run here at the end.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Root of the cells' state (default: $CELL_STATE_DIR, else $XDG_STATE_HOME/assembly-cell).
+    #[arg(long)]
+    pub state_dir: Option<PathBuf>,
+    /// Cell name (overrides the cell file's).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// How long a child gets to stop after SIGTERM before SIGKILL.
+const GRACE: Duration = Duration::from_secs(5);
+const POLL: Duration = Duration::from_millis(100);
+
+/// Loads the cell file with the command line's overrides applied, and checks it
+/// (and its scenario file) before anything starts.
+pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
+    let mut cell = CellConfig::load_or_default(args.cell_file.as_deref())?;
+    if let Some(seed) = args.seed {
+        cell.seed = seed;
+    }
+    if let Some(n) = args.episodes {
+        cell.scenario.episodes = Some(n);
+    }
+    if let Some(name) = &args.name {
+        cell.name = name.clone();
+    }
+    let origin = args
+        .cell_file
+        .as_ref()
+        .map_or("<embedded default cell>".to_string(), |p| {
+            p.display().to_string()
+        });
+    cell.validate()
+        .map_err(|e| anyhow::anyhow!("{origin} (with the command line's overrides): {e}"))?;
+    if let Some(file) = &cell.scenario.file {
+        // Relative to the cell file, so a cell and its scenario travel together.
+        let base = args
+            .cell_file
+            .as_ref()
+            .and_then(|p| p.parent())
+            .map(PathBuf::from)
+            .unwrap_or_default();
+        let path = base.join(file);
+        cell_sim::scenario_file::load(&path, &cell)?;
+        cell.scenario.file = Some(path.canonicalize().unwrap_or(path).display().to_string());
+    }
+    Ok(cell)
+}
+
+/// Runs `cellctl up`; returns the process exit code.
+pub fn run(args: UpArgs) -> Result<u8> {
+    let cell = effective_cell(&args)?;
+    let bins = children::bin_dir()?;
+    let sim_bin = children::binary(&bins, "cell-sim")?;
+    let agent_bin = children::binary(&bins, "cell-agent")?;
+    let paths = match &args.state_dir {
+        Some(root) => CellPaths::new(root, &cell.name),
+        None => CellPaths::from_env(&cell.name),
+    };
+    cell_shared::paths::create_private_dir(&paths.cell_dir)
+        .with_context(|| format!("cannot create the cell folder {}", paths.cell_dir.display()))?;
+    let _lock = FolderLock::acquire(&paths.cell_dir).with_context(|| {
+        format!(
+            "is cell {:?} already up? (cellctl down {} stops it)",
+            cell.name, cell.name
+        )
+    })?;
+    if args.fresh && paths.agents_dir().exists() {
+        std::fs::remove_dir_all(paths.agents_dir())
+            .with_context(|| format!("--fresh: cannot remove {}", paths.agents_dir().display()))?;
+    }
+    let run_dir = paths.run_dir();
+    if run_dir.exists() {
+        std::fs::remove_dir_all(&run_dir)
+            .with_context(|| format!("cannot clear the run folder {}", run_dir.display()))?;
+    }
+    cell_shared::paths::create_private_dir(&run_dir)?;
+    let cell_file = run_dir.join("cell.toml");
+    std::fs::write(&cell_file, cell.to_toml())
+        .with_context(|| format!("cannot write {}", cell_file.display()))?;
+    std::fs::write(
+        paths.supervisor_pid_file(),
+        format!("{}\n", std::process::id()),
+    )?;
+    cell_shared::logging::init_file_only(&paths.log_file("cellctl-up"));
+
+    let config = ipc::iox_config()?;
+    let node = ipc::create_node(&config, &cell.name, "supervisor")?;
+    let services = CellServices::new(&cell);
+    let state_in: Inlet<SimState> = ipc::inlet(
+        &node,
+        &services,
+        Topic::SimState,
+        &services.sim_state(&node)?,
+    )?;
+
+    let common = |extra: &[String]| {
+        let mut a = vec![
+            "--cell".to_string(),
+            cell_file.display().to_string(),
+            "--run-dir".to_string(),
+            run_dir.display().to_string(),
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let sim = ChildProc::spawn("sim", &sim_bin, &common(&[]), &paths.log_file("sim"), None)?;
+    let group = sim.pid;
+    let mut agents = Vec::new();
+    for agent in &cell.agents {
+        let name = agent.name();
+        let mut extra = vec![
+            "--state-dir".to_string(),
+            paths
+                .cell_dir
+                .parent()
+                .unwrap_or(&paths.cell_dir)
+                .display()
+                .to_string(),
+        ];
+        extra.extend([
+            "robot".to_string(),
+            "--id".to_string(),
+            agent.id.to_string(),
+        ]);
+        match ChildProc::spawn(
+            &name,
+            &agent_bin,
+            &common(&extra),
+            &paths.log_file(&name),
+            Some(group),
+        ) {
+            Ok(c) => agents.push(c),
+            Err(e) => {
+                let mut all: Vec<&mut ChildProc> = agents.iter_mut().collect();
+                children::stop(&mut all, GRACE);
+                let mut s = sim;
+                children::stop(&mut [&mut s], GRACE);
+                return Err(e);
+            }
+        }
+    }
+    let pids: String = std::iter::once(&sim)
+        .chain(agents.iter())
+        .map(|c| format!("{} {}\n", c.name, c.pid))
+        .collect();
+    std::fs::write(run_dir.join("pids"), pids)?;
+    say(
+        &args,
+        &format!(
+            "cell {:?} up: sim (pid {}) and {} agents; logs in {}",
+            cell.name,
+            sim.pid,
+            agents.len(),
+            run_dir.display()
+        ),
+    );
+
+    let mut sup = Supervisor {
+        args: &args,
+        cell: &cell,
+        config: &config,
+        sim,
+        agents,
+        latest: None,
+        deaths: Vec::new(),
+        ended: None,
+        started: Instant::now(),
+        last_line: String::new(),
+        last_print: Instant::now() - Duration::from_secs(10),
+        tty: std::io::stderr().is_terminal(),
+    };
+    let waitset = ipc::waitset()?;
+    let g_state = waitset
+        .attach_notification(&state_in.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach to sim/state: {e:?}"))?;
+    let g_timer = waitset
+        .attach_interval(POLL)
+        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
+    let mut failure = None;
+    let result = waitset.wait_and_process(|id| {
+        let r = if id.has_event_from(&g_state) {
+            sup.on_state(&state_in)
+        } else if id.has_event_from(&g_timer) {
+            sup.on_timer()
+        } else {
+            Ok(())
+        };
+        match r {
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+            Ok(()) if sup.ended.is_some() => CallbackProgression::Stop,
+            Ok(()) => CallbackProgression::Continue,
+        }
+    });
+    if matches!(
+        result,
+        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt)
+    ) {
+        sup.ended.get_or_insert_with(|| "signal".into());
+    }
+    let _ = sup.on_state(&state_in);
+    sup.shutdown();
+    drop(g_timer);
+    drop(g_state);
+    drop(waitset);
+    drop(state_in);
+    drop(node);
+    // Whatever a killed child left behind goes now.
+    let _ = ipc::list_nodes(&config, &cell_prefix(&cell.name), true);
+    let ended = match (&failure, sup.ended.take()) {
+        (Some(_), _) => "failed".to_string(),
+        (None, Some(e)) => e,
+        (None, None) => "failed".to_string(),
+    };
+    let summary = Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
+    if let Some(path) = &args.summary {
+        let json = serde_json::to_string_pretty(&summary)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write the summary {}", path.display()))?;
+    }
+    let _ = std::fs::remove_file(paths.supervisor_pid_file());
+    say(
+        &args,
+        &format!(
+            "cell {:?} down ({ended}): {} episodes, tasks {}/{}, faults {}",
+            cell.name, summary.episodes, summary.tasks_done, summary.tasks_total, summary.faults
+        ),
+    );
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let asked_end = match ended.as_str() {
+        "episodes" | "duration" => true,
+        "signal" => args.episodes.is_none() && args.duration.is_none(),
+        _ => false,
+    };
+    Ok(if asked_end && summary.deaths.is_empty() {
+        0
+    } else {
+        1
+    })
+}
+
+fn say(args: &UpArgs, line: &str) {
+    if !args.quiet {
+        eprintln!("{line}");
+    }
+    tracing::info!("{line}");
+}
+
+struct Supervisor<'a> {
+    args: &'a UpArgs,
+    cell: &'a CellConfig,
+    config: &'a Config,
+    sim: ChildProc,
+    agents: Vec<ChildProc>,
+    latest: Option<SimState>,
+    deaths: Vec<String>,
+    ended: Option<String>,
+    started: Instant,
+    last_line: String,
+    last_print: Instant,
+    tty: bool,
+}
+
+impl Supervisor<'_> {
+    fn on_state(&mut self, inlet: &Inlet<SimState>) -> Result<()> {
+        inlet.clear_events()?;
+        while let Some(s) = inlet.receive()? {
+            if s.header.is_current() {
+                self.latest = Some(*s.payload());
+            }
+        }
+        self.progress(false);
+        if let Some(s) = &self.latest {
+            if s.phase() == Some(SimPhase::Finished) && self.args.episodes.is_some() {
+                self.ended.get_or_insert_with(|| "episodes".into());
+            }
+        }
+        Ok(())
+    }
+
+    fn progress(&mut self, force: bool) {
+        if self.args.quiet {
+            return;
+        }
+        let Some(s) = &self.latest else { return };
+        let line = Summary::progress_line(s);
+        // Episode, tasks or faults changed (the tick alone does not make a new line).
+        let key = line.split(" tick ").next().unwrap_or("").to_string()
+            + line.split('|').skip(1).collect::<String>().as_str();
+        let changed = key != self.last_line;
+        if self.tty && (changed || self.last_print.elapsed() >= Duration::from_millis(250)) {
+            eprint!("\r\x1b[2K{line}");
+            let _ = std::io::stderr().flush();
+            self.last_print = Instant::now();
+        } else if !self.tty
+            && (changed || force)
+            && self.last_print.elapsed() >= Duration::from_millis(500)
+        {
+            eprintln!("{line}");
+            self.last_print = Instant::now();
+        } else {
+            return;
+        }
+        self.last_line = key;
+    }
+
+    fn on_timer(&mut self) -> Result<()> {
+        for c in self.agents.iter_mut().chain(std::iter::once(&mut self.sim)) {
+            if let Some(status) = c.poll() {
+                let text = format!(
+                    "{} (pid {}) {}",
+                    c.name,
+                    c.pid,
+                    children::describe_exit(&status)
+                );
+                if self.tty {
+                    eprintln!();
+                }
+                eprintln!("cellctl up: {text}");
+                tracing::warn!("{text}");
+                self.deaths.push(text);
+                // Its node is dead now: remove what it left so others are not stuck.
+                match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
+                    Ok((_, n)) if n > 0 => {
+                        tracing::info!("removed the stale resources of {n} dead node(s)")
+                    }
+                    Ok(_) => {}
+                    Err(e) => tracing::warn!("cannot list nodes: {e}"),
+                }
+            }
+        }
+        if !self.sim.running() {
+            self.ended.get_or_insert_with(|| "sim-died".into());
+        }
+        if let Some(d) = self.args.duration {
+            if self.started.elapsed() >= d {
+                self.ended.get_or_insert_with(|| "duration".into());
+            }
+        }
+        if self.agents.iter().all(|a| !a.running()) && !self.agents.is_empty() {
+            self.ended.get_or_insert_with(|| "agents-died".into());
+        }
+        Ok(())
+    }
+
+    /// Agents first, then the sim.
+    fn shutdown(&mut self) {
+        if self.tty && !self.args.quiet {
+            eprintln!();
+        }
+        let mut agents: Vec<&mut ChildProc> = self.agents.iter_mut().collect();
+        for name in children::stop(&mut agents, GRACE) {
+            tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+        }
+        for name in children::stop(&mut [&mut self.sim], GRACE) {
+            tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+        }
+    }
+}
+
+/// Refuses a cell name that is not one (for `down`).
+pub fn check_name(name: &str) -> Result<()> {
+    let mut c = CellConfig::default_cell();
+    c.name = name.into();
+    if c.validate().is_err() {
+        bail!("{name:?} is not a cell name");
+    }
+    Ok(())
+}
