@@ -17,7 +17,8 @@ pub struct FreeSpace<'a> {
 
 impl FreeSpace<'_> {
     pub fn is_free(&self, (x, y, z): Voxel) -> bool {
-        !self.structure.is_solid(x, y, z) && !(z == 0 && (x, y) == self.fixture)
+        let fixture_body = z == 0 && (x, y) == self.fixture;
+        !(self.structure.is_solid(x, y, z) || fixture_body)
     }
 
     fn index(&self, (x, y, z): Voxel) -> usize {

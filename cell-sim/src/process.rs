@@ -105,10 +105,12 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
             if last_sweep.elapsed() >= DEAD_NODE_SWEEP {
                 last_sweep = Instant::now();
                 match ipc::list_nodes(&config_for_sweep, &prefix, true) {
-                    Ok((_, cleaned)) if cleaned > 0 => {
-                        info!("removed the stale resources of {cleaned} dead node(s)")
+                    Ok((nodes, cleaned)) => {
+                        if cleaned > 0 {
+                            info!("removed the stale resources of {cleaned} dead node(s)");
+                        }
+                        sim.drop_vanished(&nodes, &prefix);
                     }
-                    Ok(_) => {}
                     Err(e) => warn!("cannot list nodes: {e}"),
                 }
             }
@@ -351,6 +353,33 @@ impl Sim {
             SimPhase::Finished => {}
         }
         Ok(())
+    }
+
+    /// A registered robot whose node is dead or gone died: the tick does not wait
+    /// for it (it registers again when it comes back).
+    fn drop_vanished(&mut self, nodes: &[ipc::NodeInfo], prefix: &str) {
+        let registered: Vec<u32> = self.gate.registered().collect();
+        for id in registered {
+            let Some(agent) = self.cell.agent(id) else {
+                continue;
+            };
+            let name = format!("{prefix}{}", agent.name());
+            if !nodes.iter().any(|n| n.alive && n.name == name) {
+                warn!(
+                    "{} is gone (its node is dead or missing): dropped from the tick",
+                    agent.name()
+                );
+                self.gate.unregister(id);
+                if let Some(r) = self.world.robot_index(id) {
+                    self.world.robots[r].registered = false;
+                }
+            }
+        }
+        if self.phase == SimPhase::Running && self.lockstep() && self.gate.ready() {
+            if let Err(e) = self.step() {
+                warn!("cannot step: {e:#}");
+            }
+        }
     }
 
     fn start_episode(&mut self, index: u32) -> Result<()> {

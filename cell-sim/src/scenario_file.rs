@@ -188,7 +188,7 @@ mod tests {
             .expect_err("home")
             .to_string()
             .starts_with("g.txt:2:1:"));
-        let no_slot = GOOD.replace('s', ".").replace('p', ".");
+        let no_slot = GOOD.replace(['s', 'p'], ".");
         assert!(parse(&no_slot, "g.txt", &small_cell())
             .expect_err("no slot")
             .to_string()

@@ -144,7 +144,7 @@ impl Robot {
 
     fn register(&mut self) -> Result<()> {
         self.register_tries += 1;
-        if self.register_tries % 20 == 0 {
+        if self.register_tries.is_multiple_of(20) {
             info!(
                 robot = self.id,
                 "still no answer from the sim after {} tries; waiting", self.register_tries

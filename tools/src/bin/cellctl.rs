@@ -30,6 +30,9 @@ enum Cmd {
         /// Print the effective cell file.
         #[arg(long)]
         print: bool,
+        /// Print the cell's name.
+        #[arg(long)]
+        name: bool,
     },
     /// Benchmarks.
     #[command(subcommand)]
@@ -55,7 +58,8 @@ fn main() -> ExitCode {
             cell_file,
             agents,
             print,
-        } => check(cell_file, agents, print),
+            name,
+        } => check(cell_file, agents, print, name),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
     };
@@ -68,7 +72,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn check(cell_file: Option<PathBuf>, agents: bool, print: bool) -> anyhow::Result<u8> {
+fn check(cell_file: Option<PathBuf>, agents: bool, print: bool, name: bool) -> anyhow::Result<u8> {
     let args = up::UpArgs {
         cell_file,
         episodes: None,
@@ -81,7 +85,9 @@ fn check(cell_file: Option<PathBuf>, agents: bool, print: bool) -> anyhow::Resul
         quiet: true,
     };
     let cell: CellConfig = up::effective_cell(&args)?;
-    if agents {
+    if name {
+        println!("{}", cell.name);
+    } else if agents {
         for a in &cell.agents {
             println!(
                 "{} {}",
