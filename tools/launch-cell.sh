@@ -35,21 +35,46 @@ state=${CELL_STATE_DIR:-${XDG_STATE_HOME:-$HOME/.local/state}/assembly-cell}
 run="$state/$name/run"
 mkdir -p "$run"
 chmod 700 "$state" "$state/$name" "$run" 2>/dev/null || true
+# The cell's lock, as cellctl up takes it: two cells never share one folder.
+exec 9>"$state/$name/lock"
+if ! flock -n 9; then
+  echo "launch-cell: cell $name is already up (its folder $state/$name is locked); cellctl down $name stops it" >&2
+  exit 2
+fi
 echo $$ > "$run/supervisor.pid"
 export CELL_STDERR_IS_LOG=1 CELL_STATE_DIR="$state"
 
 sim_pid=
 agent_pids=()
 stopping=
+# SIGTERM to the given pids; SIGKILL for any still running after 5 s.
+stop_pids() {
+  [ $# -eq 0 ] && return
+  kill -TERM "$@" 2>/dev/null
+  for _ in $(seq 50); do
+    alive=0
+    for p in "$@"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && break
+    sleep 0.1
+  done
+  for p in "$@"; do
+    if kill -0 "$p" 2>/dev/null; then
+      echo "launch-cell: pid $p did not stop in 5 s: killed" >&2
+      kill -KILL "$p" 2>/dev/null
+    fi
+    wait "$p" 2>/dev/null
+  done
+}
 stop() {
   [ -n "$stopping" ] && return
   stopping=1
   trap - INT TERM
   echo "launch-cell: stopping cell $name" >&2
-  for p in "${agent_pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
-  for p in "${agent_pids[@]}"; do wait "$p" 2>/dev/null; done
-  if [ -n "$sim_pid" ]; then kill -TERM "$sim_pid" 2>/dev/null; wait "$sim_pid" 2>/dev/null; fi
+  stop_pids "${agent_pids[@]}"
+  [ -n "$sim_pid" ] && stop_pids "$sim_pid"
   rm -f "$run/supervisor.pid"
+  # Removes what a killed process left in shared memory.
+  "$bin/cellctl" down "$name" --timeout 5s >/dev/null 2>&1
   echo "launch-cell: cell $name is down" >&2
 }
 trap 'stop; exit 0' INT TERM

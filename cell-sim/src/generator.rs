@@ -280,7 +280,22 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
     }
 }
 
-fn all_reachable(s: &Structure, keep: &KeepOut) -> bool {
+/// The first slot whose part cannot be reached from the first home, if any.
+pub fn unreachable_slot(s: &Structure, keep: &KeepOut) -> Option<usize> {
+    let space = FreeSpace {
+        structure: s,
+        fixture: keep.fixture,
+    };
+    let first = *keep.home_voxels(s.z_levels).first()?;
+    let d = space.distances(first);
+    s.slots
+        .iter()
+        .position(|sl| space.distance_in(&d, (sl.x, sl.y, 0)).is_none())
+}
+
+/// Whether every home, the insertion point and every part can be reached from the
+/// first home.
+pub fn all_reachable(s: &Structure, keep: &KeepOut) -> bool {
     let space = FreeSpace {
         structure: s,
         fixture: keep.fixture,
@@ -438,6 +453,44 @@ mod tests {
         }
         assert!(ceiling > 0, "some walls reach the ceiling");
         assert!(pockets > 0, "some slots are pockets");
+    }
+
+    #[test]
+    fn small_grids_and_few_levels_do_not_break_the_generator() {
+        use cell_shared::config::GridConfig;
+        for (w, h, z) in [
+            (8, 8, 2),
+            (9, 8, 3),
+            (12, 8, 2),
+            (8, 12, 4),
+            (13, 9, 3),
+            (64, 16, 32),
+        ] {
+            let mut c = cell();
+            c.grid = GridConfig {
+                width: w,
+                height: h,
+                z_levels: z,
+            };
+            c.fixture.x = w - 2;
+            c.fixture.y = h / 2;
+            for (i, a) in c.agents.iter_mut().enumerate() {
+                a.home = Some([i as u16 * 2, 0]);
+            }
+            c.validate().expect("a valid small cell");
+            let keep = KeepOut::from_config(&c);
+            for step in [
+                SequenceStep::Base,
+                SequenceStep::Shift,
+                SequenceStep::Rotate,
+                SequenceStep::Reshape,
+                SequenceStep::Rot90,
+            ] {
+                let s = finish(family_variant(&c, 0, step).0, &c, &keep);
+                assert!(all_reachable(&s, &keep), "{w}x{h}x{z} {step:?}");
+            }
+            let _ = finish(unrelated(&c, 0).0, &c, &keep);
+        }
     }
 
     #[test]

@@ -28,9 +28,20 @@ pub enum Intake {
     Turn,
 }
 
+/// The clock's rule for a command's tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickRule {
+    /// Lockstep: a command names the current tick exactly.
+    Exact(u64),
+    /// Real time: a command acts at the next tick, whichever tick it saw.
+    Next,
+    /// No episode runs.
+    NotRunning,
+}
+
 /// Decides what to do with `cmd`. `known_robot` tells whether an id is a robot of
-/// the cell; `tick` is the current tick (`None` when no episode runs).
-pub fn classify(cmd: &ActuatorCmd, known_robot: impl Fn(u32) -> bool, tick: Option<u64>) -> Intake {
+/// the cell.
+pub fn classify(cmd: &ActuatorCmd, known_robot: impl Fn(u32) -> bool, tick: TickRule) -> Intake {
     let h = &cmd.header;
     if h.contract_version != CONTRACT_VERSION {
         return Intake::Ignore(Ignored::ContractVersion(h.contract_version));
@@ -49,10 +60,10 @@ pub fn classify(cmd: &ActuatorCmd, known_robot: impl Fn(u32) -> bool, tick: Opti
         Some(CommandKind::Register) => Intake::Register,
         Some(CommandKind::Deregister) => Intake::Deregister,
         _ => match tick {
-            None => Intake::Reject(RejectReason::NotRunning),
-            Some(t) if t != h.tick => Intake::Reject(RejectReason::WrongTick),
+            TickRule::NotRunning => Intake::Reject(RejectReason::NotRunning),
+            TickRule::Exact(t) if t != h.tick => Intake::Reject(RejectReason::WrongTick),
             // Unknown codes are the actuator's to reject: they still take the turn.
-            Some(_) => Intake::Turn,
+            TickRule::Exact(_) | TickRule::Next => Intake::Turn,
         },
     }
 }
@@ -75,7 +86,7 @@ mod tests {
         let mut c = cmd(1, 1, CommandKind::Noop, 0);
         c.header.contract_version = 99;
         assert_eq!(
-            classify(&c, known, Some(0)),
+            classify(&c, known, TickRule::Exact(0)),
             Intake::Ignore(Ignored::ContractVersion(99))
         );
     }
@@ -83,16 +94,24 @@ mod tests {
     #[test]
     fn unknown_sender_is_ignored_but_a_tool_is_answered() {
         assert_eq!(
-            classify(&cmd(9, 1, CommandKind::Noop, 0), known, Some(0)),
+            classify(&cmd(9, 1, CommandKind::Noop, 0), known, TickRule::Exact(0)),
             Intake::Ignore(Ignored::UnknownSender(9))
         );
         let tool = TOOL_SENDER_BASE + 1;
         assert_eq!(
-            classify(&cmd(tool, 7, CommandKind::Noop, 0), known, Some(0)),
+            classify(
+                &cmd(tool, 7, CommandKind::Noop, 0),
+                known,
+                TickRule::Exact(0)
+            ),
             Intake::Reject(RejectReason::UnknownRobot)
         );
         assert_eq!(
-            classify(&cmd(tool, 1, CommandKind::Noop, 0), known, Some(0)),
+            classify(
+                &cmd(tool, 1, CommandKind::Noop, 0),
+                known,
+                TickRule::Exact(0)
+            ),
             Intake::Reject(RejectReason::NotOwner)
         );
     }
@@ -100,11 +119,11 @@ mod tests {
     #[test]
     fn unknown_robot_and_foreign_commands_are_rejected() {
         assert_eq!(
-            classify(&cmd(1, 8, CommandKind::Noop, 0), known, Some(0)),
+            classify(&cmd(1, 8, CommandKind::Noop, 0), known, TickRule::Exact(0)),
             Intake::Reject(RejectReason::UnknownRobot)
         );
         assert_eq!(
-            classify(&cmd(1, 2, CommandKind::Noop, 0), known, Some(0)),
+            classify(&cmd(1, 2, CommandKind::Noop, 0), known, TickRule::Exact(0)),
             Intake::Reject(RejectReason::NotOwner)
         );
     }
@@ -112,27 +131,44 @@ mod tests {
     #[test]
     fn registration_any_time_commands_only_for_the_current_tick() {
         assert_eq!(
-            classify(&cmd(1, 1, CommandKind::Register, 0), known, None),
+            classify(
+                &cmd(1, 1, CommandKind::Register, 0),
+                known,
+                TickRule::NotRunning
+            ),
             Intake::Register
         );
         assert_eq!(
-            classify(&cmd(1, 1, CommandKind::Deregister, 5), known, Some(2)),
+            classify(
+                &cmd(1, 1, CommandKind::Deregister, 5),
+                known,
+                TickRule::Exact(2)
+            ),
             Intake::Deregister
         );
         assert_eq!(
-            classify(&cmd(1, 1, CommandKind::Move, 0), known, None),
+            classify(
+                &cmd(1, 1, CommandKind::Move, 0),
+                known,
+                TickRule::NotRunning
+            ),
             Intake::Reject(RejectReason::NotRunning)
         );
         assert_eq!(
-            classify(&cmd(1, 1, CommandKind::Move, 4), known, Some(5)),
+            classify(&cmd(1, 1, CommandKind::Move, 4), known, TickRule::Exact(5)),
             Intake::Reject(RejectReason::WrongTick)
         );
         assert_eq!(
-            classify(&cmd(1, 1, CommandKind::Move, 5), known, Some(5)),
+            classify(&cmd(1, 1, CommandKind::Move, 4), known, TickRule::Next),
+            Intake::Turn,
+            "in real time a command acts at the next tick"
+        );
+        assert_eq!(
+            classify(&cmd(1, 1, CommandKind::Move, 5), known, TickRule::Exact(5)),
             Intake::Turn
         );
         let mut garbage = cmd(1, 1, CommandKind::Noop, 5);
         garbage.kind = 77;
-        assert_eq!(classify(&garbage, known, Some(5)), Intake::Turn);
+        assert_eq!(classify(&garbage, known, TickRule::Exact(5)), Intake::Turn);
     }
 }

@@ -41,7 +41,10 @@ fn main() -> ExitCode {
     }
     cell_shared::logging::init(Some(&run_dir.join("sim.log")));
     let structure = match &cell.scenario.file {
-        Some(file) => match cell_sim::scenario_file::load(std::path::Path::new(file), &cell) {
+        Some(file) => match cell_sim::scenario_file::load(
+            &cell_sim::scenario_file::resolve(file, args.cell.as_deref()),
+            &cell,
+        ) {
             Ok(s) => Some(s),
             Err(e) => {
                 eprintln!("cell-sim: {e}");

@@ -109,7 +109,7 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
                         if cleaned > 0 {
                             info!("removed the stale resources of {cleaned} dead node(s)");
                         }
-                        sim.drop_vanished(&nodes, &prefix);
+                        sim.drop_vanished(&nodes);
                     }
                     Err(e) => warn!("cannot list nodes: {e}"),
                 }
@@ -154,6 +154,8 @@ struct Sim {
     map_stamp: HeaderStamper,
     expected: Vec<u32>,
     gate: TickGate,
+    /// The iceoryx2 node each robot registered from: its death drops the robot.
+    nodes: std::collections::BTreeMap<u32, u128>,
     world: World,
     episode: Option<Episode>,
     phase: SimPhase,
@@ -189,6 +191,7 @@ impl Sim {
             map_stamp: HeaderStamper::new(SIM_SENDER),
             expected,
             gate: TickGate::default(),
+            nodes: Default::default(),
             world,
             episode: None,
             phase: SimPhase::Waiting,
@@ -213,8 +216,9 @@ impl Sim {
         inlet.clear_events()?;
         while let Some(sample) = inlet.receive()? {
             let cmd = *sample.payload();
+            let node = sample.header().node_id().value();
             drop(sample);
-            self.take_command(cmd)?;
+            self.take_command(cmd, node)?;
         }
         if self.phase == SimPhase::Running && self.lockstep() && self.gate.ready() {
             self.step()?;
@@ -222,8 +226,12 @@ impl Sim {
         Ok(())
     }
 
-    fn take_command(&mut self, cmd: ActuatorCmd) -> Result<()> {
-        let running_tick = (self.phase == SimPhase::Running).then_some(self.tick);
+    fn take_command(&mut self, cmd: ActuatorCmd, node: u128) -> Result<()> {
+        let running_tick = match (self.phase, self.lockstep()) {
+            (SimPhase::Running, true) => intake::TickRule::Exact(self.tick),
+            (SimPhase::Running, false) => intake::TickRule::Next,
+            _ => intake::TickRule::NotRunning,
+        };
         let known = |id: u32| self.expected.contains(&id);
         match intake::classify(&cmd, known, running_tick) {
             Intake::Ignore(why) => {
@@ -237,12 +245,18 @@ impl Sim {
                 }
             }
             Intake::Reject(reason) => {
-                if let Some(r) = self.world.robot_index(cmd.robot) {
-                    self.world.robots[r].rejected += 1;
+                // Counted against the robot only when it sent the command itself.
+                if cmd.header.sender == cmd.robot {
+                    if let Some(r) = self.world.robot_index(cmd.robot) {
+                        self.world.robots[r].rejected += 1;
+                    }
                 }
                 self.answer(&cmd, Effect::rejected(reason))?;
             }
-            Intake::Register => self.register(&cmd)?,
+            Intake::Register => {
+                self.nodes.insert(cmd.robot, node);
+                self.register(&cmd)?
+            }
             Intake::Deregister => {
                 info!("robot {} leaves the cell", cmd.robot);
                 self.gate.unregister(cmd.robot);
@@ -262,12 +276,12 @@ impl Sim {
                 let result = if self.lockstep() {
                     self.gate.offer(cmd)
                 } else {
-                    // Real time: the latest command of the period counts.
-                    self.gate.unregister(cmd.robot);
-                    self.gate.register(cmd.robot);
-                    self.gate.offer(cmd)
+                    self.gate.replace(cmd)
                 };
                 if let Err(reason) = result {
+                    if let Some(r) = self.world.robot_index(cmd.robot) {
+                        self.world.robots[r].rejected += 1;
+                    }
                     self.answer(&cmd, Effect::rejected(reason))?;
                 }
             }
@@ -277,6 +291,10 @@ impl Sim {
 
     fn register(&mut self, cmd: &ActuatorCmd) -> Result<()> {
         let again = self.gate.is_registered(cmd.robot);
+        if self.phase == SimPhase::Waiting && self.gate.registered().next().is_none() {
+            // The wait for the others counts from the first registration.
+            self.started_waiting = Instant::now();
+        }
         self.gate.register(cmd.robot);
         if let Some(r) = self.world.robot_index(cmd.robot) {
             self.world.robots[r].registered = true;
@@ -336,10 +354,7 @@ impl Sim {
                             "robot {id} sent no command for tick {} in {} ms: dropped from the tick (it may register again)",
                             self.tick, self.cell.clock.stall_timeout_ms
                         );
-                        self.gate.unregister(id);
-                        if let Some(r) = self.world.robot_index(id) {
-                            self.world.robots[r].registered = false;
-                        }
+                        self.drop_robot(id)?;
                     }
                     self.last_progress = Instant::now();
                     if self.gate.ready() {
@@ -355,23 +370,35 @@ impl Sim {
         Ok(())
     }
 
-    /// A registered robot whose node is dead or gone died: the tick does not wait
-    /// for it (it registers again when it comes back).
-    fn drop_vanished(&mut self, nodes: &[ipc::NodeInfo], prefix: &str) {
+    /// Takes a robot out of the tick, and tells it so: a robot that is still alive
+    /// registers again.
+    fn drop_robot(&mut self, id: u32) -> Result<()> {
+        self.gate.unregister(id);
+        self.nodes.remove(&id);
+        if let Some(r) = self.world.robot_index(id) {
+            self.world.robots[r].registered = false;
+            self.world.robots[r].holding_fixture = false;
+        }
+        let notice = ActuatorCmd::new(
+            Header::new(id, u64::MAX, self.tick, 0),
+            id,
+            CommandKind::Noop,
+        );
+        self.answer(&notice, Effect::rejected(RejectReason::NotRegistered))
+    }
+
+    /// A registered robot whose node is no longer alive died: the tick does not
+    /// wait for it (it registers again when it comes back).
+    fn drop_vanished(&mut self, nodes: &[ipc::NodeInfo]) {
         let registered: Vec<u32> = self.gate.registered().collect();
         for id in registered {
-            let Some(agent) = self.cell.agent(id) else {
+            let Some(&node) = self.nodes.get(&id) else {
                 continue;
             };
-            let name = format!("{prefix}{}", agent.name());
-            if !nodes.iter().any(|n| n.alive && n.name == name) {
-                warn!(
-                    "{} is gone (its node is dead or missing): dropped from the tick",
-                    agent.name()
-                );
-                self.gate.unregister(id);
-                if let Some(r) = self.world.robot_index(id) {
-                    self.world.robots[r].registered = false;
+            if !nodes.iter().any(|n| n.alive && n.id == node) {
+                warn!("robot-{id} is gone (its node is dead): dropped from the tick");
+                if let Err(e) = self.drop_robot(id) {
+                    warn!("cannot tell robot-{id}: {e:#}");
                 }
             }
         }

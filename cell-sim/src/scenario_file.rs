@@ -28,6 +28,16 @@ pub enum ScenarioFileError {
     },
 }
 
+/// Where a scenario file named in a cell file is: relative to the cell file's
+/// folder (so a cell and its scenario travel together), or as given.
+pub fn resolve(file: &str, cell_file: Option<&Path>) -> std::path::PathBuf {
+    let path = Path::new(file);
+    match cell_file.and_then(Path::parent) {
+        Some(dir) if path.is_relative() => dir.join(path),
+        _ => path.to_path_buf(),
+    }
+}
+
 /// Reads and checks a scenario file against the cell.
 pub fn load(path: &Path, cell: &CellConfig) -> Result<Structure, ScenarioFileError> {
     let text = std::fs::read_to_string(path).map_err(|e| ScenarioFileError::Read {
@@ -49,6 +59,7 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
     let mut s = Structure::empty(g.width, g.height, g.z_levels);
     let mut y = 0usize;
     let mut last_line = 0;
+    let mut slot_at: Vec<(usize, usize)> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         last_line = line_no;
@@ -93,6 +104,7 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
                         y: y as u16,
                         pocket: ch == 'p',
                     });
+                    slot_at.push((line_no, x + 1));
                 }
                 other => {
                     return Err(at(
@@ -130,6 +142,26 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
             last_line.max(1),
             1,
             "no feeder slot ('s' or 'p'): nothing to do".into(),
+        ));
+    }
+    let keep = crate::generator::KeepOut::from_config(cell);
+    if let Some(i) = crate::generator::unreachable_slot(&s, &keep) {
+        let (line, column) = slot_at[i];
+        let sl = s.slots[i];
+        return Err(at(
+            line,
+            column,
+            format!(
+                "the part at ({}, {}) cannot be reached from the robots' homes",
+                sl.x, sl.y
+            ),
+        ));
+    }
+    if !crate::generator::all_reachable(&s, &keep) {
+        return Err(at(
+            1,
+            1,
+            "the fixture or a robot home cannot be reached from the first robot's home".into(),
         ));
     }
     Ok(s)
@@ -193,6 +225,33 @@ mod tests {
             .expect_err("no slot")
             .to_string()
             .contains("no feeder slot"));
+    }
+
+    #[test]
+    fn an_unreachable_part_is_refused_at_its_slot() {
+        // The pocket at (5, 5) walled in on every side.
+        let walled = GOOD.replace(
+            ".....#..\n....#p#.\n........",
+            ".....#..\n....#p#.\n.....#..",
+        );
+        let e = parse(&walled, "g.txt", &small_cell()).expect_err("unreachable");
+        assert_eq!(
+            e.to_string(),
+            "g.txt:7:6: the part at (5, 5) cannot be reached from the robots' homes"
+        );
+    }
+
+    #[test]
+    fn relative_files_resolve_beside_the_cell_file() {
+        assert_eq!(
+            resolve("g.txt", Some(Path::new("/a/b/cell.toml"))),
+            Path::new("/a/b/g.txt")
+        );
+        assert_eq!(
+            resolve("/x/g.txt", Some(Path::new("/a/b/cell.toml"))),
+            Path::new("/x/g.txt")
+        );
+        assert_eq!(resolve("g.txt", None), Path::new("g.txt"));
     }
 
     #[test]

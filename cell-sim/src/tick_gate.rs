@@ -42,6 +42,15 @@ impl TickGate {
         Ok(())
     }
 
+    /// Real time: the latest command of a registered robot in the period counts.
+    pub fn replace(&mut self, cmd: ActuatorCmd) -> Result<(), RejectReason> {
+        if !self.registered.contains(&cmd.robot) {
+            return Err(RejectReason::NotRegistered);
+        }
+        self.pending.insert(cmd.robot, cmd);
+        Ok(())
+    }
+
     /// Every registered robot has its command in (and there is at least one).
     pub fn ready(&self) -> bool {
         !self.registered.is_empty() && self.registered.iter().all(|r| self.pending.contains_key(r))
@@ -94,6 +103,18 @@ mod tests {
         assert_eq!(g.offer(cmd(3)), Err(RejectReason::NotRegistered));
         g.offer(cmd(1)).expect("first");
         assert_eq!(g.offer(cmd(1)), Err(RejectReason::Duplicate));
+    }
+
+    #[test]
+    fn real_time_keeps_the_latest_command_of_registered_robots_only() {
+        let mut g = TickGate::default();
+        assert_eq!(g.replace(cmd(1)), Err(RejectReason::NotRegistered));
+        g.register(1);
+        g.replace(cmd(1)).expect("registered");
+        let mut later = cmd(1);
+        later.kind = CommandKind::Grasp as u8;
+        g.replace(later).expect("replaces");
+        assert_eq!(g.take(), vec![later]);
     }
 
     #[test]

@@ -104,7 +104,8 @@ impl World {
             h.u64(r.holding.map_or(u64::MAX, |p| p as u64));
             h.u64(r.registered as u64 | (r.holding_fixture as u64) << 1);
             h.u64(r.actions as u64 | (r.faults as u64) << 32);
-            h.u64(r.tasks_done as u64 | (r.rejected as u64) << 32);
+            // Rejections are left out: they count what was sent, not what the world is.
+            h.u64(r.tasks_done as u64);
         }
         for p in &self.parts {
             let pos = p.pos.map_or(u64::MAX, |v| {

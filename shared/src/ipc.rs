@@ -327,6 +327,8 @@ pub fn slice_outlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static>(
 /// A node seen in the system.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NodeInfo {
+    /// iceoryx2's unique node id.
+    pub id: u128,
     pub name: String,
     pub pid: Option<i32>,
     pub alive: bool,
@@ -353,6 +355,7 @@ pub fn list_nodes(
                 if name.starts_with(prefix) {
                     let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
                     seen.push(NodeInfo {
+                        id: view.id().value(),
                         name,
                         pid,
                         alive: true,
@@ -368,6 +371,7 @@ pub fn list_nodes(
                 if name.starts_with(prefix) || name.is_empty() {
                     let pid = view.id().pid::<ipc::Service>().ok().map(|p| p.value());
                     seen.push(NodeInfo {
+                        id: view.id().value(),
                         name,
                         pid,
                         alive: false,

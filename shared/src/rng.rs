@@ -26,9 +26,11 @@ impl SplitMix64 {
         z ^ (z >> 31)
     }
 
-    /// Uniform in `lo..=hi` (lo <= hi).
+    /// Uniform in `lo..=hi`; `lo` when the range is empty (hi < lo).
     pub fn range_i32(&mut self, lo: i32, hi: i32) -> i32 {
-        debug_assert!(lo <= hi);
+        if hi <= lo {
+            return lo;
+        }
         let span = (hi as i64 - lo as i64 + 1) as u64;
         (lo as i64 + (self.next_u64() % span) as i64) as i32
     }
@@ -78,5 +80,6 @@ mod tests {
             assert!((-3..=3).contains(&v));
             assert!(r.unit() < 1.0);
         }
+        assert_eq!(r.range_i32(5, 2), 5, "an empty range gives its low end");
     }
 }

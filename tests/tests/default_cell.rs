@@ -81,3 +81,68 @@ fn agents_started_before_the_sim_wait_for_it() {
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+#[test]
+fn realtime_cell_ticks_at_its_rate_and_does_every_task() {
+    let cell = TestCell::with_cell("realtime", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("rate_hz = 50.0", "rate_hz = 200.0");
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--episodes", "1", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let status = up.wait(Duration::from_secs(120));
+    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
+    let s = read_json(&summary);
+    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
+    assert_eq!(s["tasks_total"], 3);
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn duration_ends_the_run_as_asked() {
+    let cell = TestCell::new("duration");
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--duration", "2s", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let status = up.wait(Duration::from_secs(120));
+    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
+    assert_eq!(read_json(&summary)["ended"], "duration");
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn two_robot_insertions_get_a_holder_and_every_task_is_done() {
+    let cell = TestCell::with_cell("tworobot", |t| {
+        *t = t.replace(
+            "two_robot_insertions = false",
+            "two_robot_insertions = true",
+        );
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let status = up.wait(Duration::from_secs(300));
+    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
+    let s = read_json(&summary);
+    assert_eq!(s["tasks_total"], 6);
+    assert_eq!(
+        s["tasks_done"], 6,
+        "the last insertion of each episode needs a holder: {s}"
+    );
+}

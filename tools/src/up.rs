@@ -73,14 +73,7 @@ pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
     cell.validate()
         .map_err(|e| anyhow::anyhow!("{origin} (with the command line's overrides): {e}"))?;
     if let Some(file) = &cell.scenario.file {
-        // Relative to the cell file, so a cell and its scenario travel together.
-        let base = args
-            .cell_file
-            .as_ref()
-            .and_then(|p| p.parent())
-            .map(PathBuf::from)
-            .unwrap_or_default();
-        let path = base.join(file);
+        let path = cell_sim::scenario_file::resolve(file, args.cell_file.as_deref());
         cell_sim::scenario_file::load(&path, &cell)?;
         cell.scenario.file = Some(path.canonicalize().unwrap_or(path).display().to_string());
     }
@@ -134,6 +127,14 @@ pub fn run(args: UpArgs) -> Result<u8> {
         &services.sim_state(&node)?,
     )?;
 
+    // Everything that can fail is set up before a child starts.
+    let waitset = ipc::waitset()?;
+    let g_state = waitset
+        .attach_notification(&state_in.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach to sim/state: {e:?}"))?;
+    let g_timer = waitset
+        .attach_interval(POLL)
+        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
     let common = |extra: &[String]| {
         let mut a = vec![
             "--cell".to_string(),
@@ -184,7 +185,9 @@ pub fn run(args: UpArgs) -> Result<u8> {
         .chain(agents.iter())
         .map(|c| format!("{} {}\n", c.name, c.pid))
         .collect();
-    std::fs::write(run_dir.join("pids"), pids)?;
+    if let Err(e) = std::fs::write(run_dir.join("pids"), pids) {
+        tracing::warn!("cannot write the pid list: {e}");
+    }
     say(
         &args,
         &format!(
@@ -210,13 +213,6 @@ pub fn run(args: UpArgs) -> Result<u8> {
         last_print: Instant::now() - Duration::from_secs(10),
         tty: std::io::stderr().is_terminal(),
     };
-    let waitset = ipc::waitset()?;
-    let g_state = waitset
-        .attach_notification(&state_in.listener)
-        .map_err(|e| anyhow::anyhow!("cannot attach to sim/state: {e:?}"))?;
-    let g_timer = waitset
-        .attach_interval(POLL)
-        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
     let mut failure = None;
     let result = waitset.wait_and_process(|id| {
         let r = if id.has_event_from(&g_state) {

@@ -18,6 +18,10 @@ pub const MOVES: [[i8; 3]; 6] = [
 /// grippers, the fixture's body). `to` is taken as free. `None` if no path is
 /// believed to exist.
 pub fn plan(belief: &Belief, from: Voxel, to: Voxel, blocked: &[Voxel]) -> Option<Vec<[i8; 3]>> {
+    let inside = |v: Voxel| belief.in_grid(v.0 as i32, v.1 as i32, v.2 as i32);
+    if !inside(from) || !inside(to) {
+        return None;
+    }
     let (w, h, zl) = (
         belief.width as usize,
         belief.height as usize,
@@ -100,5 +104,13 @@ mod tests {
         assert_eq!(p.len(), 5, "around the known column");
         let blocked = [(0, 1, 0), (0, 0, 1)];
         assert!(plan(&b, (0, 0, 0), (3, 0, 0), &blocked).is_none());
+        assert!(
+            plan(&b, (0, 0, 0), (30, 0, 0), &[]).is_none(),
+            "outside the grid"
+        );
+        assert!(
+            plan(&b, (0, 0, 9), (3, 0, 0), &[]).is_none(),
+            "outside the grid"
+        );
     }
 }

@@ -79,6 +79,7 @@ pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
         last_acted: None,
         latest: None,
         ignored: 0,
+        warned_mismatch: false,
     };
     info!(robot = id, cell = %cell.name, "robot up; registering with the sim");
     robot.register()?;
@@ -128,8 +129,9 @@ struct Robot {
     /// Tick of the last state answered.
     last_acted: Option<u64>,
     latest: Option<SimState>,
-    /// Frames ignored (another contract version).
+    /// Frames ignored (another contract version, another sender than the sim).
     ignored: u64,
+    warned_mismatch: bool,
 }
 
 impl Robot {
@@ -160,17 +162,25 @@ impl Robot {
         Ok(())
     }
 
+    /// Passes frames of the sim that speak our contract version; ignores and
+    /// counts the rest, with a log line now and then.
     fn current<T>(&mut self, header: &Header, what: &str, value: T) -> Option<T> {
-        if header.is_current() {
+        if header.is_current() && header.sender == SIM_SENDER {
             return Some(value);
         }
         self.ignored += 1;
         if self.ignored.is_power_of_two() {
+            let why = if header.is_current() {
+                format!("from sender {} (not the sim)", header.sender)
+            } else {
+                format!(
+                    "of contract version {} (this robot speaks {CONTRACT_VERSION})",
+                    header.contract_version
+                )
+            };
             warn!(
                 robot = self.id,
-                "ignored {} frame(s); latest a {what} of contract version {} (this robot speaks {CONTRACT_VERSION})",
-                self.ignored,
-                header.contract_version
+                "ignored {} frame(s); latest a {what} {why}", self.ignored
             );
         }
         None
@@ -190,6 +200,13 @@ impl Robot {
         while let Some(s) = state_in.receive()? {
             let s = *s.payload();
             if let Some(s) = self.current(&s.header, "sim/state", s) {
+                if self.latest.is_some_and(|l| s.header.seq < l.header.seq) && self.registered {
+                    // A new sim counts from 0: it does not know us yet.
+                    warn!(robot = self.id, "the sim restarted; registering again");
+                    self.registered = false;
+                    self.last_acted = None;
+                    self.register()?;
+                }
                 self.latest = Some(s);
             }
         }
@@ -211,11 +228,13 @@ impl Robot {
             }
             match f.outcome() {
                 Some(Outcome::Registered) => {
+                    // Only a new registration lets the robot answer the current
+                    // tick again (a late answer to a retry must not).
                     if !self.registered {
                         info!(robot = self.id, "registered with the sim");
+                        self.registered = true;
+                        self.last_acted = None;
                     }
-                    self.registered = true;
-                    self.last_acted = None;
                 }
                 Some(Outcome::Rejected)
                     if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) =>
@@ -253,6 +272,12 @@ impl Robot {
         if state.robot(self.id).is_some_and(|r| r.registered == 0) {
             // The state predates our registration; the sim sends a fresh one.
             return Ok(());
+        }
+        if let Some(why) = self.strategy.mismatch(&state) {
+            if !self.warned_mismatch {
+                warn!(robot = self.id, "cannot act: {why}");
+                self.warned_mismatch = true;
+            }
         }
         let d = self.strategy.decide(&state);
         self.last_acted = Some(tick);

@@ -135,8 +135,24 @@ impl Strategy {
         decision
     }
 
+    /// Why the robot cannot act on `state` (its map has other sides than the
+    /// state's grid), if so.
+    pub fn mismatch(&self, state: &SimState) -> Option<String> {
+        let b = self.belief.as_ref()?;
+        let same = (b.width, b.height, b.z_levels) == (state.width, state.height, state.z_levels);
+        (!same).then(|| {
+            format!(
+                "the map is {}x{}x{} but the sim's grid is {}x{}x{}: is the robot's cell file the sim's?",
+                b.width, b.height, b.z_levels, state.width, state.height, state.z_levels
+            )
+        })
+    }
+
     fn choose(&mut self, state: &SimState) -> Decision {
-        if state.phase() != Some(SimPhase::Running) || state.map_seq != self.map_seq {
+        if state.phase() != Some(SimPhase::Running)
+            || state.map_seq != self.map_seq
+            || self.mismatch(state).is_some()
+        {
             return Decision::of(CommandKind::Noop);
         }
         let Some(me) = state.robot(self.id).copied() else {
@@ -160,9 +176,15 @@ impl Strategy {
                 return Decision::of(CommandKind::Noop); // not our turn yet: wait
             }
             if here == insertion {
+                if task.needs_hold == 1 && !self.holder_beside(state, insertion) {
+                    return Decision::of(CommandKind::Noop); // wait for the holder
+                }
                 return self.insert_procedure();
             }
             return self.go(state, here, insertion);
+        }
+        if self.is_holder(state) {
+            return self.hold(state, here, insertion);
         }
         let mine = tasks
             .iter()
@@ -189,6 +211,58 @@ impl Strategy {
             return Decision::of(CommandKind::Noop);
         }
         self.go(state, here, home)
+    }
+
+    /// The fixed rule for two-robot insertions (until task allocation lands): when
+    /// the next part needs a holder and a robot carries it, the lowest-id other
+    /// registered robot with empty hands holds.
+    fn is_holder(&self, state: &SimState) -> bool {
+        let next = state.tasks().iter().find(|t| {
+            t.order == state.next_order
+                && t.needs_hold == 1
+                && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
+        });
+        let Some(task) = next else { return false };
+        let helper = state
+            .robots()
+            .iter()
+            .filter(|r| r.registered == 1 && r.id != task.by && r.holding == NO_PART)
+            .map(|r| r.id)
+            .min();
+        helper == Some(self.id)
+    }
+
+    /// The spots beside the insertion point a holder can hold from.
+    fn hold_spots(state: &SimState, insertion: Voxel) -> Vec<Voxel> {
+        let (x, y, z) = (insertion.0 as i32, insertion.1 as i32, insertion.2);
+        [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)]
+            .into_iter()
+            .filter(|&(a, b)| a >= 0 && b >= 0 && a < state.width as i32 && b < state.height as i32)
+            .map(|(a, b)| (a as u16, b as u16, z))
+            .collect()
+    }
+
+    fn holder_beside(&self, state: &SimState, insertion: Voxel) -> bool {
+        let spots = Self::hold_spots(state, insertion);
+        state
+            .robots()
+            .iter()
+            .any(|r| r.id != self.id && spots.contains(&(r.x, r.y, r.z)))
+    }
+
+    fn hold(&mut self, state: &SimState, here: Voxel, insertion: Voxel) -> Decision {
+        let spots = Self::hold_spots(state, insertion);
+        if spots.contains(&here) {
+            return Decision::of(CommandKind::Hold);
+        }
+        let reachable = spots
+            .into_iter()
+            .filter(|&s| self.belief.as_ref().is_some_and(|b| b.cost(s).is_some()))
+            .min_by_key(|s| s.0.abs_diff(here.0) + s.1.abs_diff(here.1) + s.2.abs_diff(here.2));
+        match reachable {
+            Some(spot) => self.go(state, here, spot),
+            None => Decision::of(CommandKind::Noop),
+        }
     }
 
     /// Plain insert, wiggle it in, rotate a quarter turn; and again.

@@ -167,7 +167,24 @@ fn spawn_peer(
     cmd.spawn().context("cannot start the receiving process")
 }
 
-fn collect(child: std::process::Child) -> Result<Vec<u64>> {
+/// The receiving process; killed (by its pid: it is our child) if the
+/// measurement fails before its report is collected.
+struct Peer(Option<std::process::Child>);
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn collect(mut peer: Peer) -> Result<Vec<u64>> {
+    let child = peer
+        .0
+        .take()
+        .context("the receiver was already collected")?;
     let out = child.wait_with_output()?;
     if !out.status.success() {
         bail!(
@@ -191,7 +208,7 @@ fn run_iox(mode: Mode, bytes: usize, samples: usize, rep: usize) -> Result<Vec<u
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let peer = spawn_peer(mode, bytes, samples, &cell, None)?;
+    let peer = Peer(Some(spawn_peer(mode, bytes, samples, &cell, None)?));
     wait_ack(&ack_listener)?; // the receiver is ready
     let warmup = samples / 10;
     for i in 0..warmup + samples {
@@ -230,16 +247,28 @@ fn run_uds(bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
     let _ = std::fs::remove_file(&path);
     let listener =
         UnixListener::bind(&path).with_context(|| format!("cannot bind {}", path.display()))?;
-    let peer = spawn_peer(Mode::Uds, bytes, samples, "uds", Some(&path));
-    let peer = match peer {
-        Ok(p) => p,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&dir);
-            return Err(e);
+    let peer = spawn_peer(Mode::Uds, bytes, samples, "uds", Some(&path)).map(|c| Peer(Some(c)));
+    let accepted = peer.and_then(|peer| {
+        listener.set_nonblocking(true)?;
+        let deadline = Instant::now() + ACK_TIMEOUT;
+        loop {
+            match listener.accept() {
+                Ok((stream, _)) => {
+                    stream.set_nonblocking(false)?;
+                    return Ok((peer, stream));
+                }
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::WouldBlock && Instant::now() < deadline =>
+                {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                Err(e) => return Err(anyhow::anyhow!("the receiver did not connect: {e}")),
+            }
         }
-    };
-    let (mut stream, _) = listener.accept()?;
+    });
     let _ = std::fs::remove_dir_all(&dir);
+    let (peer, mut stream) = accepted?;
+    stream.set_read_timeout(Some(ACK_TIMEOUT))?;
     let mut buf = vec![0u8; HEADER + bytes];
     let mut ack = [0u8; 1];
     let warmup = samples / 10;
@@ -290,6 +319,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
         Mode::Uds => {
             let path = args.socket.context("--socket is needed for uds")?;
             let mut stream = UnixStream::connect(&path)?;
+            stream.set_read_timeout(Some(ACK_TIMEOUT))?;
             let mut buf = vec![0u8; HEADER + args.bytes];
             for _ in 0..total {
                 stream.read_exact(&mut buf)?;
@@ -316,7 +346,11 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                 .notify()
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             let mut got = 0;
+            let mut last_frame = Instant::now();
             while got < total {
+                if last_frame.elapsed() > ACK_TIMEOUT {
+                    bail!("no frame from the sender for {ACK_TIMEOUT:?}: giving up");
+                }
                 if args.mode == Mode::IoxEvent {
                     inlet
                         .listener
@@ -333,6 +367,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                         latencies.push(now.saturating_sub(h.stamp_ns));
                     }
                     got += 1;
+                    last_frame = Instant::now();
                     ack_notifier
                         .notify()
                         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
