@@ -2,4 +2,5 @@
 //! strategy) apart from the process wrappers. Recognition (AFS), learning and the
 //! social layer get modules of their own beside `robot`.
 
+pub mod recognition;
 pub mod robot;

@@ -1,0 +1,15 @@
+//! Recognition: the Adaptive Fuzzy Shadowed (AFS) network of `../shared/spec/afs.md`,
+//! pure (no IPC): the shadowed hidden layer, similarity, the network's phases, its
+//! model file and the map file format. The command line and the robots use the
+//! same code.
+
+pub mod map_file;
+pub mod model_file;
+pub mod network;
+pub mod params;
+pub mod shadow;
+pub mod similarity;
+
+pub use network::{AfsError, AfsNetwork, Classification, Presentation};
+pub use params::AfsParams;
+pub use shadow::BinaryMap;

@@ -1,0 +1,116 @@
+//! Parameters of the AFS network (spec: Parameters), checked before any work.
+
+use serde::{Deserialize, Serialize};
+
+/// alpha, l_max, beta, rho and c_max of `../shared/spec/afs.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AfsParams {
+    /// Shadow intensity next to an obstacle, 0 < alpha < 1.
+    pub alpha: f64,
+    /// Shadow size (Manhattan distance), 0 ≤ l_max ≤ n + m.
+    pub l_max: u32,
+    /// Learning rate, 0 < beta < 1.
+    pub beta: f64,
+    /// Similarity (vigilance) threshold, 0 < rho < 1.
+    pub rho: f64,
+    /// Cluster centres sought in initiation, ≥ 1.
+    pub c_max: u32,
+}
+
+/// A parameter out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("AFS parameter {name} = {value}: {expected}")]
+pub struct ParamError {
+    pub name: &'static str,
+    pub value: String,
+    pub expected: String,
+}
+
+fn open_unit(name: &'static str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err(ParamError {
+            name,
+            value: v.to_string(),
+            expected: "must be a number with 0 < value < 1".into(),
+        })
+    }
+}
+
+impl AfsParams {
+    /// Checks every range; `n` × `m` is the map size (for l_max ≤ n + m), when known.
+    pub fn validate(&self, size: Option<(usize, usize)>) -> Result<(), ParamError> {
+        open_unit("alpha", self.alpha)?;
+        open_unit("beta", self.beta)?;
+        open_unit("rho", self.rho)?;
+        if self.c_max < 1 {
+            return Err(ParamError {
+                name: "c_max",
+                value: self.c_max.to_string(),
+                expected: "must be an integer >= 1".into(),
+            });
+        }
+        if let Some((n, m)) = size {
+            if self.l_max as usize > n + m {
+                return Err(ParamError {
+                    name: "l_max",
+                    value: self.l_max.to_string(),
+                    expected: format!("must be an integer with 0 <= l_max <= n + m = {}", n + m),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Default for AfsParams {
+    /// The defaults of the cell, chosen from `cellctl afs eval` (see BENCHMARKS.md).
+    fn default() -> Self {
+        Self {
+            alpha: 0.5,
+            l_max: 4,
+            beta: 0.2,
+            rho: 0.5,
+            c_max: 8,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_are_checked() {
+        let ok = AfsParams::default();
+        ok.validate(Some((4, 4))).expect("valid");
+        for (p, name) in [
+            (AfsParams { alpha: 0.0, ..ok }, "alpha"),
+            (AfsParams { alpha: 1.0, ..ok }, "alpha"),
+            (
+                AfsParams {
+                    beta: f64::NAN,
+                    ..ok
+                },
+                "beta",
+            ),
+            (AfsParams { rho: 1.5, ..ok }, "rho"),
+            (
+                AfsParams {
+                    rho: f64::INFINITY,
+                    ..ok
+                },
+                "rho",
+            ),
+            (AfsParams { c_max: 0, ..ok }, "c_max"),
+            (AfsParams { l_max: 9, ..ok }, "l_max"),
+        ] {
+            assert_eq!(p.validate(Some((4, 4))).expect_err(name).name, name);
+        }
+        AfsParams { l_max: 8, ..ok }
+            .validate(Some((4, 4)))
+            .expect("l_max = n + m is allowed");
+    }
+}
