@@ -144,7 +144,7 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
 }
 
 /// A few cells added to or taken from the blocks; returns the count changed.
-fn reshape(rng: &mut SplitMix64, layout: &mut Layout) -> u32 {
+pub fn reshape(rng: &mut SplitMix64, layout: &mut Layout) -> u32 {
     let mut changed = 0;
     let n = 2 + rng.below(3);
     for _ in 0..n {
@@ -167,11 +167,19 @@ fn reshape(rng: &mut SplitMix64, layout: &mut Layout) -> u32 {
     changed
 }
 
+fn family_rng(cell: &CellConfig, family: u32) -> SplitMix64 {
+    SplitMix64::new(cell.seed).fork(0xFA41_0000 + family as u64)
+}
+
+/// The base layout of `family`: deterministic in (seed, family).
+pub fn family_base(cell: &CellConfig, family: u32) -> Layout {
+    base_layout(&mut family_rng(cell, family).fork(0), cell)
+}
+
 /// The structure of variant `step` of `family`: deterministic in (seed, family, step).
 pub fn family_variant(cell: &CellConfig, family: u32, step: SequenceStep) -> (Layout, VariantInfo) {
-    let root = SplitMix64::new(cell.seed).fork(0xFA41_0000 + family as u64);
-    let base = base_layout(&mut root.fork(0), cell);
-    let mut rng = root.fork(1 + step as u64);
+    let base = family_base(cell, family);
+    let mut rng = family_rng(cell, family).fork(1 + step as u64);
     let mut info = VariantInfo {
         family,
         kind: VariantKind::Base,

@@ -1,10 +1,13 @@
 //! `cell-tools`: what `cellctl` does, apart from its command line. Launching and
 //! supervising a cell, stopping it, and the benchmarks.
 
+pub mod afs;
+pub mod afs_eval;
 pub mod bench;
 pub mod children;
 pub mod down;
 pub mod duration;
+pub mod plot;
 pub mod procfs;
 pub mod summary;
 pub mod up;

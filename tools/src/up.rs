@@ -72,6 +72,21 @@ pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
         });
     cell.validate()
         .map_err(|e| anyhow::anyhow!("{origin} (with the command line's overrides): {e}"))?;
+    if let Some(path) =
+        cell_agents::robot::recognizer::cell_model_path(&cell, args.cell_file.as_deref())
+    {
+        let net = cell_agents::recognition::model_file::load(&path)?;
+        let (n, m) = (cell.grid.height as usize, cell.grid.width as usize);
+        if (net.n, net.m) != (n, m) {
+            bail!(
+                "{}: the model is for {}x{} maps, the cell's maps are {n}x{m}",
+                path.display(),
+                net.n,
+                net.m
+            );
+        }
+        cell.recognition.model = Some(path.canonicalize().unwrap_or(path).display().to_string());
+    }
     if let Some(file) = &cell.scenario.file {
         let path = cell_sim::scenario_file::resolve(file, args.cell_file.as_deref());
         cell_sim::scenario_file::load(&path, &cell)?;

@@ -60,7 +60,12 @@ fn main() -> ExitCode {
             cell_shared::logging::init(Some(&run_dir.join(format!("{name}.log"))));
             let span = tracing::info_span!("agent", name = %name);
             let _enter = span.enter();
-            match cell_agents::robot::process::run(cell.clone(), id, &paths.agent_dir(&name)) {
+            match cell_agents::robot::process::run(
+                cell.clone(),
+                args.cell.as_deref(),
+                id,
+                &paths.agent_dir(&name),
+            ) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     tracing::error!("{e:#}");

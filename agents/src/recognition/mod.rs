@@ -6,10 +6,9 @@
 pub mod map_file;
 pub mod model_file;
 pub mod network;
-pub mod params;
 pub mod shadow;
 pub mod similarity;
 
+pub use cell_shared::config::{AfsParams, ParamError};
 pub use network::{AfsError, AfsNetwork, Classification, Presentation};
-pub use params::AfsParams;
 pub use shadow::BinaryMap;

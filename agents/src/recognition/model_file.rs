@@ -8,7 +8,7 @@
 //! u64 × classes, weights f64 × classes × n × m, FNV-1a 64 of all before.
 
 use super::network::AfsNetwork;
-use super::params::AfsParams;
+use cell_shared::config::AfsParams;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

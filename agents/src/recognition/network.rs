@@ -3,9 +3,9 @@
 //! output neuron, with each row's norm |W_k| beside it, so that a presentation
 //! scans every class once (see `similarity`).
 
-use super::params::{AfsParams, ParamError};
 use super::shadow::{shadow, BinaryMap};
 use super::similarity::{min_sum, sum, t_from};
+use cell_shared::config::{AfsParams, ParamError};
 
 /// Values within this of each other are tied (spec: Ties); the lowest index wins.
 pub const TIE: f64 = 1e-9;
@@ -121,7 +121,8 @@ impl AfsNetwork {
         &self.weights[k * c..(k + 1) * c]
     }
 
-    pub(super) fn all_weights(&self) -> &[f64] {
+    /// Every W_k, one row after the other.
+    pub fn all_weights(&self) -> &[f64] {
         &self.weights
     }
 

@@ -129,7 +129,7 @@ mod tests {
         let s = shadow(&x, 0.5, 2);
         assert_eq!(s[2 * 5 + 2], 1.0);
         assert_eq!(s[2 * 5 + 1], 0.5);
-        assert_eq!(s[1 * 5 + 1], 0.25);
+        assert_eq!(s[5 + 1], 0.25, "row 1, column 1");
         assert_eq!(s[0], 0.0, "distance 4 is beyond l_max 2");
         assert_eq!(s[2 * 5], 0.25, "distance 2");
     }

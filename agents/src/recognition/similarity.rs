@@ -6,6 +6,17 @@
 //! partial sums so the compiler can vectorize it; the order of additions differs
 //! from a plain left-to-right sum only in the last bits (the spec's ties absorb it).
 
+/// min for values that are never NaN (shadows and weights are in [0, 1]): the
+/// plain comparison compiles to one `minpd`, where `f64::min` adds NaN handling.
+#[inline(always)]
+fn min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// Σ min(a, b) in eight lanes.
 pub fn min_sum(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
@@ -14,12 +25,12 @@ pub fn min_sum(a: &[f64], b: &[f64]) -> f64 {
     let (cb, rb) = b.split_at(ca.len());
     for (x, y) in ca.chunks_exact(8).zip(cb.chunks_exact(8)) {
         for k in 0..8 {
-            lanes[k] += x[k].min(y[k]);
+            lanes[k] += min(x[k], y[k]);
         }
     }
     let mut total = lanes.iter().sum::<f64>();
     for (x, y) in ra.iter().zip(rb) {
-        total += x.min(*y);
+        total += min(*x, *y);
     }
     total
 }

@@ -4,4 +4,5 @@
 pub mod belief;
 pub mod planner;
 pub mod process;
+pub mod recognizer;
 pub mod strategy;

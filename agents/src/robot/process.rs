@@ -1,12 +1,13 @@
 //! The robot process: registers with the sim, takes maps, state and feedback, and
 //! answers every tick with one command from its strategy.
 
+use super::recognizer::{self, Recognizer};
 use super::strategy::Strategy;
 use anyhow::Result;
 use cell_shared::clock::MonotonicClock;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
-use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet};
+use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet, SliceOutlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::services::{CellServices, Topic};
 use iceoryx2::prelude::*;
@@ -19,12 +20,13 @@ use tracing::{info, warn};
 const REGISTER_RETRY: Duration = Duration::from_millis(500);
 
 /// Runs robot `id` of `cell` until SIGINT or SIGTERM.
-pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
+pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path) -> Result<()> {
     let agent = cell
         .agent(id)
         .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?
         .clone();
     let _lock = FolderLock::acquire(agent_dir)?;
+    let recognizer = Recognizer::open(&cell, cell_file, agent_dir)?;
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, &agent.name())?;
     let services = CellServices::new(&cell);
@@ -52,6 +54,14 @@ pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
         Topic::VisionMap,
         &services.vision_map(&node)?,
     )?;
+    let cells = cell.grid.width as usize * cell.grid.height as usize;
+    let vision_out: SliceOutlet<VisionAgentHeader> = ipc::slice_outlet(
+        &node,
+        &services,
+        Topic::VisionAgent,
+        &services.vision_agent(&node)?,
+        cells,
+    )?;
 
     let waitset = ipc::waitset()?;
     let attach = |l| {
@@ -72,6 +82,9 @@ pub fn run(cell: CellConfig, id: u32, agent_dir: &Path) -> Result<()> {
         z_levels: cell.grid.z_levels,
         strategy: Strategy::new(id, (hx, hy), cell.seed),
         cmd,
+        vision_out,
+        vision_stamp: HeaderStamper::new(id),
+        recognizer,
         stamp: HeaderStamper::new(id),
         clock: MonotonicClock,
         registered: false,
@@ -122,6 +135,9 @@ struct Robot {
     z_levels: u16,
     strategy: Strategy,
     cmd: Outlet<ActuatorCmd>,
+    vision_out: SliceOutlet<VisionAgentHeader>,
+    vision_stamp: HeaderStamper,
+    recognizer: Recognizer,
     stamp: HeaderStamper,
     clock: MonotonicClock,
     registered: bool,
@@ -216,7 +232,12 @@ impl Robot {
                 continue;
             }
             match h.validate(m.payload()) {
-                Ok(()) => self.strategy.on_map(&h, m.payload(), self.z_levels),
+                Ok(()) => {
+                    if h.map_seq != self.strategy.map_seq() {
+                        self.recognize(&h, m.payload())?;
+                    }
+                    self.strategy.on_map(&h, m.payload(), self.z_levels)
+                }
                 Err(e) => warn!(robot = self.id, "ignored a malformed map: {e}"),
             }
         }
@@ -256,6 +277,38 @@ impl Robot {
             }
         }
         self.act()
+    }
+
+    /// A new work-space map through the network; what it made of it on
+    /// `vision/agent`.
+    fn recognize(&mut self, h: &MapHeader, cells: &[u8]) -> Result<()> {
+        let (p, xs) = match self.recognizer.present(cells) {
+            Ok(r) => r,
+            Err(e) => {
+                warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
+                return Ok(());
+            }
+        };
+        info!(
+            robot = self.id,
+            "map {} (episode {}): class {} T {:.3}{}",
+            h.map_seq,
+            h.episode,
+            p.class,
+            p.t,
+            if p.new { " (new)" } else { "" }
+        );
+        let header = VisionAgentHeader {
+            header: self.vision_stamp.next(h.header.tick, &self.clock),
+            map_seq: h.map_seq,
+            class: p.class as i32,
+            similarity: p.t as f32,
+            new_class: p.new as u8,
+            _pad: [0; 3],
+            width: h.width,
+            height: h.height,
+        };
+        Ok(self.vision_out.send(header, &recognizer::quantize(&xs))?)
     }
 
     fn act(&mut self) -> Result<()> {

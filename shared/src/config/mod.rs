@@ -1,11 +1,13 @@
 //! The cell file (TOML): what a cell is made of. Unknown keys are errors; a missing
 //! key takes its default, and the default cell is embedded.
 
+mod recognition;
 mod validate;
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use validate::ConfigError;
 
 /// Text of the embedded default cell.
@@ -23,6 +25,7 @@ pub struct CellConfig {
     pub fixture: FixtureConfig,
     pub scenario: ScenarioConfig,
     pub ipc: IpcConfig,
+    pub recognition: RecognitionConfig,
     pub agents: Vec<AgentConfig>,
 }
 
@@ -154,6 +157,7 @@ impl Default for CellConfig {
             fixture: FixtureConfig::default(),
             scenario: ScenarioConfig::default(),
             ipc: IpcConfig::default(),
+            recognition: RecognitionConfig::default(),
             agents: Vec::new(),
         }
     }

@@ -98,6 +98,15 @@ impl CellConfig {
                 ),
             ));
         }
+        self.recognition
+            .params()
+            .validate(Some((g.height as usize, g.width as usize)))
+            .map_err(|e| {
+                invalid(
+                    format!("recognition.{}", e.name),
+                    format!("{} {}", e.value, e.expected),
+                )
+            })?;
         self.validate_scenario()?;
         self.validate_agents()
     }

@@ -1,4 +1,5 @@
 //! `cellctl bench …`: benchmarks that print ratios against a baseline run in the
 //! same process.
 
+pub mod afs;
 pub mod transport;

@@ -34,6 +34,9 @@ enum Cmd {
         #[arg(long)]
         name: bool,
     },
+    /// The AFS recognition network offline: shadow, train, classify, eval.
+    #[command(subcommand)]
+    Afs(cell_tools::afs::AfsCmd),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(Bench),
@@ -44,6 +47,9 @@ enum Bench {
     /// Latency of a frame between two processes: iceoryx2 (event-driven and
     /// busy-poll) against a Unix domain socket; and the idle CPU of the default cell.
     Transport(cell_tools::bench::transport::TransportArgs),
+    /// Speed of the AFS network: shadow by distance transform against brute force;
+    /// classification against a plain memory scan.
+    Afs(cell_tools::bench::afs::AfsBenchArgs),
     /// (internal) The receiving process of `bench transport`.
     #[command(hide = true)]
     TransportPeer(cell_tools::bench::transport::PeerArgs),
@@ -60,7 +66,9 @@ fn main() -> ExitCode {
             print,
             name,
         } => check(cell_file, agents, print, name),
+        Cmd::Afs(cmd) => cell_tools::afs::run(cmd),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
+        Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
     };
     match result {

@@ -1,4 +1,5 @@
-//! Parameters of the AFS network (spec: Parameters), checked before any work.
+//! Parameters of the AFS recognition network (`../shared/spec/afs.md`: Parameters),
+//! checked before any work, and the cell file's `[recognition]` section.
 
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +40,16 @@ fn open_unit(name: &'static str, v: f64) -> Result<(), ParamError> {
     }
 }
 
+/// Checks the two parameters the shadow needs (for `afs shadow`).
+pub fn validate_shadow(alpha: f64, l_max: u32, n: usize, m: usize) -> Result<(), ParamError> {
+    AfsParams {
+        alpha,
+        l_max,
+        ..AfsParams::default()
+    }
+    .validate(Some((n, m)))
+}
+
 impl AfsParams {
     /// Checks every range; `n` × `m` is the map size (for l_max ≤ n + m), when known.
     pub fn validate(&self, size: Option<(usize, usize)>) -> Result<(), ParamError> {
@@ -62,6 +73,47 @@ impl AfsParams {
             }
         }
         Ok(())
+    }
+}
+
+/// `[recognition]` of the cell file: the robots' network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecognitionConfig {
+    pub alpha: f64,
+    pub l_max: u32,
+    pub beta: f64,
+    pub rho: f64,
+    pub c_max: u32,
+    /// A trained model (`cellctl afs train --save`) every robot starts from when
+    /// it has no network of its own yet; relative to the cell file. It brings its
+    /// own parameters. None: robots start empty.
+    pub model: Option<String>,
+}
+
+impl RecognitionConfig {
+    pub fn params(&self) -> AfsParams {
+        AfsParams {
+            alpha: self.alpha,
+            l_max: self.l_max,
+            beta: self.beta,
+            rho: self.rho,
+            c_max: self.c_max,
+        }
+    }
+}
+
+impl Default for RecognitionConfig {
+    fn default() -> Self {
+        let p = AfsParams::default();
+        Self {
+            alpha: p.alpha,
+            l_max: p.l_max,
+            beta: p.beta,
+            rho: p.rho,
+            c_max: p.c_max,
+            model: None,
+        }
     }
 }
 

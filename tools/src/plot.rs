@@ -1,0 +1,158 @@
+//! Pictures (PNG) with plotters. Text needs a font: the first of `$CELL_FONT` and
+//! the usual DejaVu/Liberation paths that exists is read once at run time.
+
+use crate::afs_eval::{SweepRow, KINDS};
+use anyhow::{bail, Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT_PATHS: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+/// Registers a sans-serif font for plotters, once; says where fonts were looked for.
+pub fn ensure_font() -> Result<()> {
+    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+    let r = DONE.get_or_init(|| {
+        let mut candidates: Vec<String> = std::env::var("CELL_FONT").into_iter().collect();
+        candidates.extend(FONT_PATHS.iter().map(|s| s.to_string()));
+        for path in &candidates {
+            if let Ok(bytes) = std::fs::read(path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return Ok(());
+                }
+            }
+        }
+        Err(format!(
+            "no usable font for the plot's text (looked at {}): install fonts-dejavu-core or set CELL_FONT to a .ttf file",
+            candidates.join(", ")
+        ))
+    });
+    match r {
+        Ok(()) => Ok(()),
+        Err(e) => bail!("{e}"),
+    }
+}
+
+fn palette(i: usize) -> RGBColor {
+    const C: [RGBColor; 8] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+    ];
+    C[i % C.len()]
+}
+
+/// The AFS sweep: left, every variant kind and the false accepts against rho at
+/// the default l_max; right, shift-by-1 recognition and false accepts against rho
+/// for each l_max.
+pub fn afs_sweep(
+    path: &Path,
+    sweep: &[SweepRow],
+    l_maxes: &[u32],
+    default_l_max: u32,
+) -> Result<()> {
+    ensure_font()?;
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (left, right) = root.split_horizontally(700);
+        let rhos: Vec<f64> = {
+            let mut r: Vec<f64> = sweep.iter().map(|s| s.rho).collect();
+            r.sort_by(|a, b| a.total_cmp(b));
+            r.dedup();
+            r
+        };
+        let (lo, hi) = (
+            rhos.first().copied().unwrap_or(0.0),
+            rhos.last().copied().unwrap_or(1.0),
+        );
+        let shown_l = if l_maxes.contains(&default_l_max) {
+            default_l_max
+        } else {
+            l_maxes.first().copied().unwrap_or(0)
+        };
+        {
+            let mut chart = ChartBuilder::on(&left)
+                .caption(
+                    format!("AFS: variants recognized, unrelated accepted (l_max {shown_l})"),
+                    ("sans-serif", 20),
+                )
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(50)
+                .build_cartesian_2d(lo..hi, 0.0..1.02)?;
+            chart.configure_mesh().x_desc("rho").y_desc("rate").draw()?;
+            let rows: Vec<&SweepRow> = sweep.iter().filter(|s| s.l_max == shown_l).collect();
+            for (k, kind) in KINDS.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.rho, r.recognized[k])).collect();
+                let c = palette(k);
+                chart
+                    .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+                    .label(*kind)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    });
+            }
+            let fa: Vec<(f64, f64)> = rows.iter().map(|r| (r.rho, r.false_accept)).collect();
+            chart
+                .draw_series(LineSeries::new(fa, BLACK.stroke_width(3)))?
+                .label("unrelated accepted")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3))
+                });
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()?;
+        }
+        {
+            let mut chart = ChartBuilder::on(&right)
+                .caption(
+                    "shift by 1 recognized (solid), unrelated accepted (thin), per l_max",
+                    ("sans-serif", 20),
+                )
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(50)
+                .build_cartesian_2d(lo..hi, 0.0..1.02)?;
+            chart.configure_mesh().x_desc("rho").y_desc("rate").draw()?;
+            for (i, &l) in l_maxes.iter().enumerate() {
+                let rows: Vec<&SweepRow> = sweep.iter().filter(|s| s.l_max == l).collect();
+                let c = palette(i);
+                let rec: Vec<(f64, f64)> = rows.iter().map(|r| (r.rho, r.recognized[0])).collect();
+                let fa: Vec<(f64, f64)> = rows.iter().map(|r| (r.rho, r.false_accept)).collect();
+                chart
+                    .draw_series(LineSeries::new(rec, c.stroke_width(3)))?
+                    .label(format!("l_max {l}"))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
+                    });
+                chart.draw_series(LineSeries::new(fa, c.stroke_width(1)))?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot draw {}", path.display()))
+}
