@@ -122,7 +122,7 @@ impl Default for AfsParams {
     fn default() -> Self {
         Self {
             alpha: 0.5,
-            l_max: 4,
+            l_max: 6,
             beta: 0.2,
             rho: 0.5,
             c_max: 8,

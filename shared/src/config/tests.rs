@@ -11,6 +11,7 @@ fn embedded_default_cell_is_valid_and_matches_impl_default_values() {
     assert_eq!(cell.scenario, d.scenario);
     assert_eq!(cell.ipc, d.ipc);
     assert_eq!(cell.fixture, d.fixture);
+    assert_eq!(cell.recognition, d.recognition);
 }
 
 #[test]
@@ -57,6 +58,8 @@ fn out_of_range_values_name_their_key() {
         ),
         ("[scenario]\npockets = 9\n", "scenario.pockets"),
         ("[scenario]\nepisodes = 0\n", "scenario.episodes"),
+        ("[recognition]\nrho = 1.0\n", "recognition.rho"),
+        ("[recognition]\nl_max = 999\n", "recognition.l_max"),
     ];
     for (text, key) in cases {
         match refused(&format!("{text}{ONE_ROBOT}")) {
