@@ -45,6 +45,13 @@ pub struct TransportArgs {
     /// Seconds of idling to measure the cell's CPU over (0 skips it).
     #[arg(long, default_value_t = 10)]
     pub idle_seconds: u64,
+    /// Pause between an acknowledgement and the next frame, in µs (spinning, so
+    /// the sender stays busy the way it is while it writes a big frame).
+    #[arg(long, default_value_t = 0)]
+    pub gap_us: u64,
+    /// Only these sizes in bytes (comma-separated; default 64, 65536, 1048576).
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<usize>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -198,7 +205,13 @@ fn collect(mut peer: Peer) -> Result<Vec<u64>> {
 }
 
 /// One repetition over iceoryx2; returns the receiver's latencies (ns).
-fn run_iox(mode: Mode, bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
+fn run_iox(
+    mode: Mode,
+    bytes: usize,
+    samples: usize,
+    rep: usize,
+    gap: Duration,
+) -> Result<Vec<u64>> {
     let cell = format!("bench-{}-{rep}", std::process::id());
     let side = IoxSide::new(&cell, "sender")?;
     let map = side.services.vision_map(&side.node)?;
@@ -212,6 +225,7 @@ fn run_iox(mode: Mode, bytes: usize, samples: usize, rep: usize) -> Result<Vec<u
     wait_ack(&ack_listener)?; // the receiver is ready
     let warmup = samples / 10;
     for i in 0..warmup + samples {
+        spin(gap);
         let mut sample = out
             .publisher
             .loan_slice_uninit(bytes)
@@ -240,7 +254,7 @@ fn run_iox(mode: Mode, bytes: usize, samples: usize, rep: usize) -> Result<Vec<u
 }
 
 /// One repetition over a Unix domain socket.
-fn run_uds(bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
+fn run_uds(bytes: usize, samples: usize, rep: usize, gap: Duration) -> Result<Vec<u64>> {
     let dir = std::env::temp_dir().join(format!("cell-bench-{}-{rep}", std::process::id()));
     cell_shared::paths::create_private_dir(&dir)?;
     let path = dir.join("sock");
@@ -273,6 +287,7 @@ fn run_uds(bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
     let mut ack = [0u8; 1];
     let warmup = samples / 10;
     for i in 0..warmup + samples {
+        spin(gap);
         let fill = (i % 251) as u8;
         buf[HEADER..].fill(fill);
         let measured = i >= warmup;
@@ -283,6 +298,17 @@ fn run_uds(bytes: usize, samples: usize, rep: usize) -> Result<Vec<u64>> {
     }
     drop(stream);
     collect(peer)
+}
+
+/// Busy-waits `gap` (a sleep would idle the sender's core too).
+fn spin(gap: Duration) {
+    if gap.is_zero() {
+        return;
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < gap {
+        std::hint::spin_loop();
+    }
 }
 
 fn write_header(buf: &mut [u8], h: &Header) {
@@ -396,12 +422,12 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-fn measure(mode: Mode, bytes: usize, samples: usize, reps: usize) -> Result<Row> {
+fn measure(mode: Mode, bytes: usize, samples: usize, reps: usize, gap: Duration) -> Result<Row> {
     let (mut p50s, mut p99s) = (Vec::new(), Vec::new());
     for rep in 0..reps {
         let mut lat = match mode {
-            Mode::Uds => run_uds(bytes, samples, rep)?,
-            _ => run_iox(mode, bytes, samples, rep)?,
+            Mode::Uds => run_uds(bytes, samples, rep, gap)?,
+            _ => run_iox(mode, bytes, samples, rep, gap)?,
         };
         lat.sort_unstable();
         p50s.push(percentile(&lat, 0.50) / 1000.0);
@@ -435,7 +461,13 @@ struct Report {
 /// Runs the whole benchmark.
 pub fn run(args: TransportArgs) -> Result<u8> {
     let mut rows = Vec::new();
-    for &bytes in &SIZES {
+    let sizes = if args.sizes.is_empty() {
+        SIZES.to_vec()
+    } else {
+        args.sizes.clone()
+    };
+    let gap = Duration::from_micros(args.gap_us);
+    for &bytes in &sizes {
         // Fewer frames of a mebibyte: the copies, not the count, are what is measured.
         let samples = if bytes >= 1 << 20 {
             args.samples.div_ceil(4).max(50)
@@ -443,7 +475,7 @@ pub fn run(args: TransportArgs) -> Result<u8> {
             args.samples
         };
         for mode in [Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
-            let row = measure(mode, bytes, samples, args.reps)?;
+            let row = measure(mode, bytes, samples, args.reps, gap)?;
             eprintln!(
                 "{:>9} {:>13} {:>8} B   p50 {:>9.2} us   p99 {:>9.2} us",
                 row.transport, row.wake, row.bytes, row.p50_us, row.p99_us
