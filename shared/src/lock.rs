@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
     /// The lock file could not be created.
-    #[error("cannot create lock file {path}: {source}")]
+    #[error("cannot create lock file {path}: {cause}")]
     Create {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Another process holds it.
     #[error("{path} is locked by another process: is another copy of this agent (or another cell with the same state folder) running?")]
@@ -28,13 +28,13 @@ pub struct FolderLock {
 impl FolderLock {
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
         let path = dir.join("lock");
-        crate::paths::create_private_dir(dir).map_err(|source| LockError::Create {
+        crate::paths::create_private_dir(dir).map_err(|cause| LockError::Create {
             path: path.clone(),
-            source,
+            cause,
         })?;
-        let file = File::create(&path).map_err(|source| LockError::Create {
+        let file = File::create(&path).map_err(|cause| LockError::Create {
             path: path.clone(),
-            source,
+            cause,
         })?;
         // SAFETY: flock on a file descriptor we own; no memory is touched.
         let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };

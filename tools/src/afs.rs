@@ -10,6 +10,7 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Subcommand)]
 pub enum AfsCmd {
     /// Print the shadowed hidden layer X* of every map.
+    #[command(allow_negative_numbers = true)]
     Shadow {
         #[arg(long)]
         alpha: f64,
@@ -19,6 +20,7 @@ pub enum AfsCmd {
         file: PathBuf,
     },
     /// Seek centres, train on every map, and classify them after training.
+    #[command(allow_negative_numbers = true)]
     Train {
         #[arg(long)]
         alpha: f64,
@@ -67,6 +69,12 @@ fn final_rows(net: &network::AfsNetwork, maps: &[(String, BinaryMap)]) -> Result
 pub fn run(cmd: AfsCmd) -> Result<u8> {
     let out = match cmd {
         AfsCmd::Shadow { alpha, l_max, file } => {
+            // Everything but l_max (which needs the maps' size) before any work.
+            AfsParams {
+                alpha,
+                ..AfsParams::default()
+            }
+            .validate(None)?;
             let maps = map_file::load(&file)?;
             let (n, m) = (maps[0].1.n, maps[0].1.m);
             validate_shadow(alpha, l_max, n, m)?;
@@ -89,7 +97,6 @@ pub fn run(cmd: AfsCmd) -> Result<u8> {
             file,
             save,
         } => {
-            let maps = map_file::load(&file)?;
             let p = AfsParams {
                 alpha,
                 l_max,
@@ -97,6 +104,9 @@ pub fn run(cmd: AfsCmd) -> Result<u8> {
                 rho,
                 c_max,
             };
+            // Everything but l_max (which needs the maps' size) before any work.
+            p.validate(None)?;
+            let maps = map_file::load(&file)?;
             let t = network::train(p, &maps)?;
             let assignments: Vec<Value> = maps
                 .iter()
@@ -118,14 +128,8 @@ pub fn run(cmd: AfsCmd) -> Result<u8> {
             let mut net = model_file::load(&model)?;
             let maps = map_file::load(&file)?;
             for (name, x) in &maps {
-                net.check(name, x).with_context(|| {
-                    format!(
-                        "{}: the model is for {}x{} maps",
-                        file.display(),
-                        net.n,
-                        net.m
-                    )
-                })?;
+                net.check(name, x)
+                    .with_context(|| file.display().to_string())?;
             }
             let rows = if learn {
                 let rows: Vec<Value> = maps

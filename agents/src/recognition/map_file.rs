@@ -48,7 +48,13 @@ struct Building {
     name: Option<String>,
     /// Line of the `>` (or the first row).
     line: usize,
+    /// Line of the last row so far.
+    last_row: usize,
     rows: Vec<Vec<u8>>,
+}
+
+fn rows(n: usize) -> String {
+    format!("{n} row{}", if n == 1 { "" } else { "s" })
 }
 
 /// Parses a map file's text; `file` names it in errors.
@@ -62,10 +68,8 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<(String, BinaryMap)>, MapFile
     let mut maps: Vec<(String, BinaryMap)> = Vec::new();
     let mut size: Option<(usize, usize)> = None;
     let mut current: Option<Building> = None;
-    let mut last_line = 0;
 
     let finish = |b: Building,
-                  end_line: usize,
                   maps: &mut Vec<(String, BinaryMap)>,
                   size: &mut Option<(usize, usize)>| {
         let name_shown = b
@@ -76,20 +80,18 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<(String, BinaryMap)>, MapFile
             return Err(at(b.line, 1, format!("map {name_shown:?} has no rows")));
         }
         let (n, m) = (b.rows.len(), b.rows[0].len());
-        if n > MAX_SIDE {
-            return Err(at(
-                b.line,
-                1,
-                format!("map {name_shown:?} has {n} rows, at most {MAX_SIDE}"),
-            ));
-        }
         match *size {
+            // (More rows than the file's maps is caught at the first extra row.)
             Some((fn_, fm)) if fn_ != n => {
                 return Err(at(
-                    end_line,
+                    b.last_row,
                     1,
-                    format!("map {name_shown:?} has {n} rows, the file's maps have {fn_} (all maps of a file are {fn_}x{fm})"),
-                ))
+                    format!(
+                        "map {name_shown:?} ends after {}; the file's maps have {} (all maps of a file are {fn_}x{fm})",
+                        rows(n),
+                        rows(fn_)
+                    ),
+                ));
             }
             None => *size = Some((n, m)),
             _ => {}
@@ -105,19 +107,19 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<(String, BinaryMap)>, MapFile
         if line.trim().is_empty() {
             // A blank line ends a map (a trailing empty piece after the last \n too).
             if let Some(b) = current.take() {
-                finish(b, line_no, &mut maps, &mut size)?;
+                finish(b, &mut maps, &mut size)?;
             }
             continue;
         }
-        last_line = line_no;
         if let Some(rest) = line.strip_prefix('>') {
             if let Some(b) = current.take() {
-                finish(b, line_no, &mut maps, &mut size)?;
+                finish(b, &mut maps, &mut size)?;
             }
             let name = rest.trim();
             current = Some(Building {
                 name: (!name.is_empty()).then(|| name.to_string()),
                 line: line_no,
+                last_row: line_no,
                 rows: Vec::new(),
             });
             continue;
@@ -148,6 +150,7 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<(String, BinaryMap)>, MapFile
         let b = current.get_or_insert_with(|| Building {
             name: None,
             line: line_no,
+            last_row: line_no,
             rows: Vec::new(),
         });
         let expected = b.rows.first().map(Vec::len).or(size.map(|(_, m)| m));
@@ -165,10 +168,30 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<(String, BinaryMap)>, MapFile
                 ));
             }
         }
+        let limit = size.map_or(MAX_SIDE, |(n, _)| n);
+        if b.rows.len() == limit {
+            let name = b
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("map-{}", maps.len()));
+            let why = match size {
+                Some((n, m)) => format!(
+                    "the file's maps have {} (all maps of a file are {n}x{m})",
+                    rows(n)
+                ),
+                None => format!("at most {MAX_SIDE} rows"),
+            };
+            return Err(at(
+                line_no,
+                1,
+                format!("map {name:?}: one row too many: {why}"),
+            ));
+        }
+        b.last_row = line_no;
         b.rows.push(row);
     }
     if let Some(b) = current.take() {
-        finish(b, last_line + 1, &mut maps, &mut size)?;
+        finish(b, &mut maps, &mut size)?;
     }
     if maps.is_empty() {
         return Err(at(1, 1, "no map in the file".into()));
@@ -223,7 +246,11 @@ mod tests {
             err("#.\n\n#..\n"),
             "f.txt:3:3: row of 3 cells, the file's maps have 2"
         );
-        assert_eq!(err("#.\n..\n\n#.\n"), "f.txt:5:1: map \"map-1\" has 1 rows, the file's maps have 2 (all maps of a file are 2x2)");
+        assert_eq!(err("#.\n..\n\n#.\n"), "f.txt:4:1: map \"map-1\" ends after 1 row; the file's maps have 2 rows (all maps of a file are 2x2)");
+        assert_eq!(err("#.\n\n#.\n..\n"), "f.txt:4:1: map \"map-1\": one row too many: the file's maps have 1 row (all maps of a file are 1x2)");
+        let tall = "#\n".repeat(1025);
+        assert!(err(&tall)
+            .starts_with("f.txt:1025:1: map \"map-0\": one row too many: at most 1024 rows"));
         assert_eq!(
             err("> lonely\n\n#.\n"),
             "f.txt:1:1: map \"lonely\" has no rows"

@@ -21,10 +21,10 @@ const HEADER: usize = 8 + 4 + 4 + 4 + 4 + 8 + 4 + 8 + 8 + 4;
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     /// Reading or writing the file failed.
-    #[error("model {path}: {source}")]
+    #[error("model {path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Not a model file at all.
     #[error("model {path}: not an AFS model file (bad magic)")]
@@ -183,18 +183,18 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<AfsNetwork, ModelError> {
 
 /// Reads a model file.
 pub fn load(path: &Path) -> Result<AfsNetwork, ModelError> {
-    let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+    let bytes = std::fs::read(path).map_err(|cause| ModelError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     decode(&bytes, path)
 }
 
 /// Writes a model file atomically: a crash leaves either the old file or the new.
 pub fn save(net: &AfsNetwork, path: &Path) -> Result<(), ModelError> {
-    let io = |source| ModelError::Io {
+    let io = |cause| ModelError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     };
     let dir = path
         .parent()
