@@ -25,8 +25,25 @@ pub fn cmdline(pid: i32) -> Option<String> {
     )
 }
 
-/// CPU time (user + system) of `pid` in seconds.
+/// CPU time of `pid` (all its threads) in seconds, to the nanosecond from the
+/// scheduler's accounting (`/proc/PID/task/*/schedstat`), else to the clock tick
+/// (`/proc/PID/stat`, 10 ms: too coarse for an idle process).
 pub fn cpu_seconds(pid: i32) -> Option<f64> {
+    schedstat_seconds(pid).or_else(|| stat_seconds(pid))
+}
+
+fn schedstat_seconds(pid: i32) -> Option<f64> {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
+    let mut ns: u64 = 0;
+    // A thread that ends meanwhile is skipped (its time leaves with it).
+    for t in tasks.flatten() {
+        let text = std::fs::read_to_string(t.path().join("schedstat")).unwrap_or_default();
+        ns += text.split_whitespace().next().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    }
+    Some(ns as f64 / 1e9)
+}
+
+fn stat_seconds(pid: i32) -> Option<f64> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     let rest = stat.rsplit(')').next()?;
     let fields: Vec<&str> = rest.split_whitespace().collect();
