@@ -38,7 +38,11 @@ fn schedstat_seconds(pid: i32) -> Option<f64> {
     // A thread that ends meanwhile is skipped (its time leaves with it).
     for t in tasks.flatten() {
         let text = std::fs::read_to_string(t.path().join("schedstat")).unwrap_or_default();
-        ns += text.split_whitespace().next().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+        ns += text
+            .split_whitespace()
+            .next()
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or(0);
     }
     Some(ns as f64 / 1e9)
 }
