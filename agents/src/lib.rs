@@ -2,5 +2,6 @@
 //! strategy) apart from the process wrappers. Recognition (AFS), learning and the
 //! social layer get modules of their own beside `robot`.
 
+pub mod learning;
 pub mod recognition;
 pub mod robot;

@@ -4,7 +4,8 @@
 use crate::optimal::Voxel;
 use crate::world::World;
 use cell_shared::frames::{
-    ActuatorCmd, CollisionWith, CommandKind, GraspFailure, JamReason, Outcome, RejectReason,
+    ActuatorCmd, ActuatorFeedback, CollisionWith, CommandKind, GraspFailure, Header, JamReason,
+    Outcome, RejectReason, NO_PART,
 };
 
 /// What became of a command (the feedback frame's body).
@@ -44,6 +45,35 @@ impl Effect {
 
     fn jammed(reason: JamReason) -> Self {
         Self::with(Outcome::Jammed, reason as u8, 0)
+    }
+}
+
+/// The feedback frame answering `cmd` with `effect`, with the robot's position
+/// and hold after it.
+pub fn feedback_frame(
+    world: &World,
+    header: Header,
+    cmd: &ActuatorCmd,
+    effect: &Effect,
+) -> ActuatorFeedback {
+    let robot = world.robot_index(cmd.robot).map(|r| &world.robots[r]);
+    let (pos, holding) = robot.map_or(((0, 0, 0), NO_PART), |r| {
+        (r.pos, r.holding.map_or(NO_PART, |p| p as u8))
+    });
+    ActuatorFeedback {
+        header,
+        robot: cmd.robot,
+        cmd_seq: cmd.header.seq,
+        cmd_sender: cmd.header.sender,
+        cmd_kind: cmd.kind,
+        outcome: effect.outcome as u8,
+        detail: effect.detail,
+        holding,
+        other: effect.other,
+        x: pos.0,
+        y: pos.1,
+        z: pos.2,
+        _pad: [0; 2],
     }
 }
 

@@ -490,28 +490,8 @@ impl Sim {
     }
 
     fn answer(&mut self, cmd: &ActuatorCmd, effect: Effect) -> Result<()> {
-        let robot = self
-            .world
-            .robot_index(cmd.robot)
-            .map(|r| &self.world.robots[r]);
-        let (pos, holding) = robot.map_or(((0, 0, 0), NO_PART), |r| {
-            (r.pos, r.holding.map_or(NO_PART, |p| p as u8))
-        });
-        let frame = ActuatorFeedback {
-            header: self.feedback_stamp.next(self.tick, &self.clock),
-            robot: cmd.robot,
-            cmd_seq: cmd.header.seq,
-            cmd_sender: cmd.header.sender,
-            cmd_kind: cmd.kind,
-            outcome: effect.outcome as u8,
-            detail: effect.detail,
-            holding,
-            other: effect.other,
-            x: pos.0,
-            y: pos.1,
-            z: pos.2,
-            _pad: [0; 2],
-        };
+        let header = self.feedback_stamp.next(self.tick, &self.clock);
+        let frame = actuator::feedback_frame(&self.world, header, cmd, &effect);
         Ok(self.ports.feedback.send(frame)?)
     }
 

@@ -1,0 +1,307 @@
+//! The experience store: plans that worked, kept under the AFS class of the
+//! work-space they were learned on, with that work-space's map (the prototype to
+//! align a new map with), their cost, and how often they worked and failed.
+//! Versioned JSON in the robot's experience folder; saved atomically; a file that
+//! cannot be read is set aside (renamed, never deleted) and reported.
+
+use crate::robot::belief::Voxel;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The store's format version.
+pub const EXPERIENCE_VERSION: u32 = 1;
+/// The store's file in the experience folder.
+pub const EXPERIENCE_FILE: &str = "experience.json";
+
+/// A phase of a task a plan is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// From where the robot stands to the part.
+    Fetch,
+    /// From the part to the fixture's insertion point.
+    Carry,
+}
+
+/// A synthesized plan: the path in the prototype's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub path: Vec<Voxel>,
+    /// Moves along the path.
+    pub cost: u32,
+    pub successes: u32,
+    pub failures: u32,
+}
+
+impl Plan {
+    fn new(path: Vec<Voxel>) -> Self {
+        Self {
+            cost: path.len().saturating_sub(1) as u32,
+            path,
+            successes: 1,
+            failures: 0,
+        }
+    }
+
+    /// Successes less failures.
+    pub fn standing(&self) -> i64 {
+        self.successes as i64 - self.failures as i64
+    }
+}
+
+/// What the robot knows of one class.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassExperience {
+    pub width: u16,
+    pub height: u16,
+    /// The map the first plan of the class was learned on: '0' and '1', row by row.
+    pub prototype: String,
+    /// Plans by (part, phase).
+    pub plans: Vec<((u8, Phase), Plan)>,
+}
+
+impl ClassExperience {
+    pub fn prototype_cells(&self) -> Vec<u8> {
+        self.prototype
+            .bytes()
+            .map(|b| u8::from(b == b'1'))
+            .collect()
+    }
+
+    pub fn plan(&self, part: u8, phase: Phase) -> Option<&Plan> {
+        self.plans
+            .iter()
+            .find(|(k, _)| *k == (part, phase))
+            .map(|(_, p)| p)
+    }
+}
+
+/// How a phase went, for the store.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseResult {
+    /// The path taken, loops removed, in the prototype's frame.
+    pub path: Vec<Voxel>,
+    /// Whether a stored plan was followed.
+    pub used_plan: bool,
+    /// Share of the plan's steps that survived repair (0..=1).
+    pub kept: f64,
+}
+
+/// Plans that worked, by class.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ExperienceStore {
+    pub version: u32,
+    pub classes: BTreeMap<u32, ClassExperience>,
+}
+
+/// Why the store could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("experience store {path}: {cause}")]
+pub struct StoreError {
+    pub path: PathBuf,
+    pub cause: std::io::Error,
+}
+
+impl ExperienceStore {
+    pub fn empty() -> Self {
+        Self {
+            version: EXPERIENCE_VERSION,
+            classes: BTreeMap::new(),
+        }
+    }
+
+    pub fn class(&self, class: u32) -> Option<&ClassExperience> {
+        self.classes.get(&class)
+    }
+
+    /// Files what a phase taught: a first plan is stored; a followed plan gains a
+    /// success if most of it survived, a failure if not; a shorter path replaces a
+    /// longer one; a plan that keeps failing (standing below −1) gives way to the
+    /// path that worked now.
+    pub fn record(
+        &mut self,
+        class: u32,
+        map: (&[u8], u16, u16),
+        part: u8,
+        phase: Phase,
+        result: PhaseResult,
+    ) {
+        if result.path.len() < 2 {
+            return;
+        }
+        let entry = self
+            .classes
+            .entry(class)
+            .or_insert_with(|| ClassExperience {
+                width: map.1,
+                height: map.2,
+                prototype: map
+                    .0
+                    .iter()
+                    .map(|&c| if c != 0 { '1' } else { '0' })
+                    .collect(),
+                plans: Vec::new(),
+            });
+        match entry.plans.iter_mut().find(|(k, _)| *k == (part, phase)) {
+            None => entry.plans.push(((part, phase), Plan::new(result.path))),
+            Some((_, plan)) => {
+                if result.used_plan {
+                    if result.kept >= 0.5 {
+                        plan.successes += 1;
+                    } else {
+                        plan.failures += 1;
+                    }
+                }
+                let cost = result.path.len().saturating_sub(1) as u32;
+                if plan.standing() < -1 {
+                    *plan = Plan::new(result.path);
+                } else if cost < plan.cost {
+                    plan.path = result.path;
+                    plan.cost = cost;
+                }
+            }
+        }
+    }
+
+    /// Reads the store in `dir`: empty when there is none; a file that cannot be
+    /// read is renamed aside and the returned note says so.
+    pub fn open(dir: &Path) -> (Self, Option<String>) {
+        let path = dir.join(EXPERIENCE_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Self::empty(), None),
+            Err(e) => {
+                return (
+                    Self::empty(),
+                    Some(format!(
+                        "cannot read {}: {e}; starting without experience",
+                        path.display()
+                    )),
+                )
+            }
+        };
+        let why = match serde_json::from_str::<ExperienceStore>(&text) {
+            Ok(s) if s.version == EXPERIENCE_VERSION => return (s, None),
+            Ok(s) => format!(
+                "format version {}, this build reads {EXPERIENCE_VERSION}",
+                s.version
+            ),
+            Err(e) => format!("corrupt ({e})"),
+        };
+        let aside = dir.join(format!(
+            "{EXPERIENCE_FILE}.unreadable-{}",
+            std::process::id()
+        ));
+        let moved = std::fs::rename(&path, &aside).is_ok();
+        let note = format!(
+            "experience store {} is {why}; {} and starting without experience",
+            path.display(),
+            if moved {
+                format!("set aside as {}", aside.display())
+            } else {
+                "left where it is".into()
+            }
+        );
+        (Self::empty(), Some(note))
+    }
+
+    /// Writes the store atomically (temporary file, sync, rename).
+    pub fn save(&self, dir: &Path) -> Result<(), StoreError> {
+        let path = dir.join(EXPERIENCE_FILE);
+        let tmp = dir.join(format!(".{EXPERIENCE_FILE}.tmp-{}", std::process::id()));
+        let text = serde_json::to_string(self).expect("the store always serializes");
+        let result = (|| {
+            use std::io::Write;
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(text.as_bytes())?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, &path)
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result.map_err(|cause| StoreError { path, cause })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn path(n: u16) -> Vec<Voxel> {
+        (0..=n).map(|x| (x, 0, 0)).collect()
+    }
+
+    fn result(p: Vec<Voxel>, used: bool, kept: f64) -> PhaseResult {
+        PhaseResult {
+            path: p,
+            used_plan: used,
+            kept,
+        }
+    }
+
+    const MAP: (&[u8], u16, u16) = (&[0, 1, 0, 0], 2, 2);
+
+    #[test]
+    fn better_plans_replace_worse_and_failing_ones_lose_their_standing() {
+        let mut s = ExperienceStore::empty();
+        s.record(3, MAP, 0, Phase::Fetch, result(path(10), false, 0.0));
+        let plan = |s: &ExperienceStore| {
+            s.class(3)
+                .and_then(|c| c.plan(0, Phase::Fetch))
+                .cloned()
+                .expect("plan")
+        };
+        assert_eq!(plan(&s).cost, 10);
+        s.record(3, MAP, 0, Phase::Fetch, result(path(7), true, 0.9));
+        assert_eq!(
+            (plan(&s).cost, plan(&s).successes),
+            (7, 2),
+            "shorter replaces, success counted"
+        );
+        s.record(3, MAP, 0, Phase::Fetch, result(path(9), true, 0.8));
+        assert_eq!(
+            plan(&s).cost,
+            7,
+            "a longer path does not replace a shorter plan"
+        );
+        for _ in 0..5 {
+            s.record(3, MAP, 0, Phase::Fetch, result(path(12), true, 0.1));
+        }
+        let p = plan(&s);
+        assert!(
+            p.standing() >= -1,
+            "a plan that kept failing gave way: {p:?}"
+        );
+        assert_eq!(p.cost, 12);
+        assert_eq!(s.class(3).map(|c| c.prototype.as_str()), Some("0100"));
+    }
+
+    #[test]
+    fn persists_and_sets_aside_a_corrupt_store() {
+        let dir = std::env::temp_dir().join(format!("experience-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let mut s = ExperienceStore::empty();
+        s.record(1, MAP, 2, Phase::Carry, result(path(4), false, 0.0));
+        s.save(&dir).expect("saves");
+        let (again, note) = ExperienceStore::open(&dir);
+        assert_eq!((again, note), (s, None), "a restart keeps the experience");
+        std::fs::write(dir.join(EXPERIENCE_FILE), "{ not json").expect("write");
+        let (empty, note) = ExperienceStore::open(&dir);
+        assert!(empty.classes.is_empty());
+        let note = note.expect("reported");
+        assert!(
+            note.contains("corrupt") && note.contains("set aside"),
+            "{note}"
+        );
+        let aside = std::fs::read_dir(&dir)
+            .expect("dir")
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains("unreadable"))
+            .count();
+        assert_eq!(aside, 1, "never silently lost");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
