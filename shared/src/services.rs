@@ -24,10 +24,11 @@ pub enum Topic {
     VisionAgent,
     Collab,
     CollabExperience,
+    AgentMetrics,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::VisionMap,
         Topic::SimState,
         Topic::SimTruth,
@@ -36,6 +37,7 @@ impl Topic {
         Topic::VisionAgent,
         Topic::Collab,
         Topic::CollabExperience,
+        Topic::AgentMetrics,
     ];
 
     pub fn path(self) -> &'static str {
@@ -48,6 +50,7 @@ impl Topic {
             Topic::VisionAgent => "vision/agent",
             Topic::Collab => "collab",
             Topic::CollabExperience => "collab/experience",
+            Topic::AgentMetrics => "agent/metrics",
         }
     }
 
@@ -105,9 +108,11 @@ impl Sizing {
     pub fn publishers(&self, topic: Topic) -> usize {
         let owners = match topic {
             Topic::VisionMap | Topic::SimState | Topic::SimTruth | Topic::ActuatorFeedback => 1,
-            Topic::ActuatorCmd | Topic::VisionAgent | Topic::Collab | Topic::CollabExperience => {
-                self.agents
-            }
+            Topic::ActuatorCmd
+            | Topic::VisionAgent
+            | Topic::Collab
+            | Topic::CollabExperience
+            | Topic::AgentMetrics => self.agents,
         };
         owners + self.inspectors
     }
@@ -257,6 +262,14 @@ impl CellServices {
     /// `collab`: [`Collab`] between agents.
     pub fn collab(&self, node: &Node<ipc::Service>) -> Result<FixedService<Collab>, IpcError> {
         self.fixed(node, Topic::Collab)
+    }
+
+    /// `agent/metrics`: [`TaskMetrics`] of every finished task.
+    pub fn agent_metrics(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<FixedService<TaskMetrics>, IpcError> {
+        self.fixed(node, Topic::AgentMetrics)
     }
 
     /// `collab/experience`: a plan with its class prototype, `[u8]` with an [`ExperienceHeader`].

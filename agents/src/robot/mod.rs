@@ -6,3 +6,4 @@ pub mod planner;
 pub mod process;
 pub mod recognizer;
 pub mod strategy;
+pub mod tracker;

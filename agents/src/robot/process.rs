@@ -3,6 +3,7 @@
 
 use super::recognizer::{self, Recognizer};
 use super::strategy::Strategy;
+use crate::learning::experience::ExperienceStore;
 use anyhow::Result;
 use cell_shared::clock::MonotonicClock;
 use cell_shared::config::CellConfig;
@@ -27,6 +28,11 @@ pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path
         .clone();
     let _lock = FolderLock::acquire(agent_dir)?;
     let recognizer = Recognizer::open(&cell, cell_file, agent_dir)?;
+    let (experience, note) = ExperienceStore::open(agent_dir);
+    if let Some(note) = note {
+        warn!("{note}");
+    }
+    info!("experience of {} classes", experience.classes.len());
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, &agent.name())?;
     let services = CellServices::new(&cell);
@@ -62,6 +68,12 @@ pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path
         &services.vision_agent(&node)?,
         cells,
     )?;
+    let metrics_out: Outlet<TaskMetrics> = ipc::fixed_outlet(
+        &node,
+        &services,
+        Topic::AgentMetrics,
+        &services.agent_metrics(&node)?,
+    )?;
 
     let waitset = ipc::waitset()?;
     let attach = |l| {
@@ -80,7 +92,10 @@ pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path
     let mut robot = Robot {
         id,
         z_levels: cell.grid.z_levels,
-        strategy: Strategy::new(id, (hx, hy), cell.seed),
+        strategy: Strategy::new(id, (hx, hy), cell.seed).with_experience(experience),
+        agent_dir: agent_dir.to_path_buf(),
+        metrics_out,
+        metrics_stamp: HeaderStamper::new(id),
         cmd,
         vision_out,
         vision_stamp: HeaderStamper::new(id),
@@ -138,6 +153,9 @@ struct Robot {
     vision_out: SliceOutlet<VisionAgentHeader>,
     vision_stamp: HeaderStamper,
     recognizer: Recognizer,
+    agent_dir: std::path::PathBuf,
+    metrics_out: Outlet<TaskMetrics>,
+    metrics_stamp: HeaderStamper,
     stamp: HeaderStamper,
     clock: MonotonicClock,
     registered: bool,
@@ -234,9 +252,18 @@ impl Robot {
             match h.validate(m.payload()) {
                 Ok(()) => {
                     if h.map_seq != self.strategy.map_seq() {
-                        self.recognize(&h, m.payload())?;
+                        let class = self.recognize(&h, m.payload())?;
+                        self.strategy.on_map(&h, m.payload(), self.z_levels, class);
+                        let (class, shift) = self.strategy.anchoring();
+                        if let Some(c) =
+                            class.filter(|c| self.strategy.experience().class(*c).is_some())
+                        {
+                            info!(
+                                robot = self.id,
+                                "experience of class {c} applies; map aligned by {shift:?}"
+                            );
+                        }
                     }
-                    self.strategy.on_map(&h, m.payload(), self.z_levels)
                 }
                 Err(e) => warn!(robot = self.id, "ignored a malformed map: {e}"),
             }
@@ -276,17 +303,58 @@ impl Robot {
                 _ => self.strategy.on_feedback(&f),
             }
         }
+        self.learnt()?;
         self.act()
     }
 
+    /// Saves what the strategy learnt and reports finished tasks.
+    fn learnt(&mut self) -> Result<()> {
+        if self.strategy.take_dirty() {
+            if let Err(e) = self.strategy.experience().save(&self.agent_dir) {
+                warn!(robot = self.id, "cannot save experience: {e}");
+            }
+        }
+        for r in self.strategy.take_reports() {
+            let s = &r.stats;
+            info!(
+                robot = self.id,
+                "task done: episode {} part {}: {} actions, {} faults{}",
+                r.episode,
+                r.part,
+                s.actions,
+                s.faults,
+                if s.experience_used {
+                    format!(", plan kept {}/{}", s.plan_kept, s.plan_steps)
+                } else {
+                    String::new()
+                }
+            );
+            let frame = TaskMetrics {
+                header: self.metrics_stamp.next(0, &self.clock),
+                episode: r.episode,
+                part: r.part,
+                experience_used: s.experience_used as u8,
+                _pad: [0; 2],
+                class: r.class.map_or(NO_CLASS, |c| c as i32),
+                actions: s.actions,
+                faults: s.faults,
+                trials: s.trials,
+                plan_steps: s.plan_steps,
+                plan_kept: s.plan_kept,
+            };
+            self.metrics_out.send(frame)?;
+        }
+        Ok(())
+    }
+
     /// A new work-space map through the network; what it made of it on
-    /// `vision/agent`.
-    fn recognize(&mut self, h: &MapHeader, cells: &[u8]) -> Result<()> {
+    /// `vision/agent`. Returns the class.
+    fn recognize(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<u32>> {
         let (p, xs) = match self.recognizer.present(cells) {
             Ok(r) => r,
             Err(e) => {
                 warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
-                return Ok(());
+                return Ok(None);
             }
         };
         info!(
@@ -308,7 +376,8 @@ impl Robot {
             width: h.width,
             height: h.height,
         };
-        Ok(self.vision_out.send(header, &recognizer::quantize(&xs))?)
+        self.vision_out.send(header, &recognizer::quantize(&xs))?;
+        Ok(Some(p.class as u32))
     }
 
     fn act(&mut self) -> Result<()> {

@@ -8,6 +8,10 @@
 
 use super::belief::{Belief, Voxel};
 use super::planner::{plan, MOVES};
+use super::tracker::{PhaseTracker, TaskReport, TaskStats};
+use crate::learning::align::best_shift;
+use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
+use crate::learning::synthesis::synthesize;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
 
@@ -39,6 +43,10 @@ impl Decision {
 
 /// Ticks without progress after which the robot tries a random move.
 const STALL_TICKS: u32 = 12;
+/// Share of moves made at random while searching without a plan (exploration).
+const EXPLORE: f64 = 0.02;
+/// How far (cells) a new map is searched for the shift onto a class prototype.
+const ALIGN_REACH: i32 = 4;
 
 /// One robot's decision maker. Pure: feed it feedback and state, it answers with
 /// the next command.
@@ -57,6 +65,18 @@ pub struct Strategy {
     /// A robot got in the way: step aside at random next.
     dodge: bool,
     stalled: u32,
+    /// Plans that worked, by class.
+    experience: ExperienceStore,
+    /// The current map, its class, and its shift onto the class prototype.
+    map_cells: Vec<u8>,
+    class: Option<u32>,
+    shift: (i32, i32),
+    episode: u32,
+    tracker: Option<PhaseTracker>,
+    /// The task under way: its part and counts.
+    task: Option<(u8, TaskStats)>,
+    reports: Vec<TaskReport>,
+    dirty: bool,
 }
 
 impl Strategy {
@@ -72,16 +92,69 @@ impl Strategy {
             insert_step: 0,
             dodge: false,
             stalled: 0,
+            experience: ExperienceStore::empty(),
+            map_cells: Vec::new(),
+            class: None,
+            shift: (0, 0),
+            episode: 0,
+            tracker: None,
+            task: None,
+            reports: Vec::new(),
+            dirty: false,
         }
     }
 
-    /// A new work-space map: the belief starts again from its top view.
-    pub fn on_map(&mut self, header: &MapHeader, cells: &[u8], z_levels: u16) {
+    /// Starts from stored experience.
+    pub fn with_experience(mut self, experience: ExperienceStore) -> Self {
+        self.experience = experience;
+        self
+    }
+
+    pub fn experience(&self) -> &ExperienceStore {
+        &self.experience
+    }
+
+    /// Whether the experience changed since the last call (then save it).
+    pub fn take_dirty(&mut self) -> bool {
+        std::mem::take(&mut self.dirty)
+    }
+
+    /// Tasks finished since the last call.
+    pub fn take_reports(&mut self) -> Vec<TaskReport> {
+        std::mem::take(&mut self.reports)
+    }
+
+    /// A new work-space map and its recognized class: the belief starts again from
+    /// its top view; experience of the class is anchored by aligning the map with
+    /// the class prototype.
+    pub fn on_map(&mut self, header: &MapHeader, cells: &[u8], z_levels: u16, class: Option<u32>) {
         if header.map_seq != self.map_seq || self.belief.is_none() {
             self.map_seq = header.map_seq;
+            self.episode = header.episode;
             self.belief = Some(Belief::new(header.width, header.height, z_levels, cells));
             self.insert_step = 0;
+            self.map_cells = cells.to_vec();
+            self.class = class;
+            self.tracker = None;
+            self.task = None;
+            self.shift = match class.and_then(|c| self.experience.class(c)) {
+                Some(known) if (known.width, known.height) == (header.width, header.height) => {
+                    best_shift(
+                        &known.prototype_cells(),
+                        cells,
+                        header.width as usize,
+                        header.height as usize,
+                        ALIGN_REACH,
+                    )
+                }
+                _ => (0, 0),
+            };
         }
+    }
+
+    /// The class of the current map and its shift onto the class prototype.
+    pub fn anchoring(&self) -> (Option<u32>, (i32, i32)) {
+        (self.class, self.shift)
     }
 
     pub fn map_seq(&self) -> u64 {
@@ -92,6 +165,22 @@ impl Strategy {
     pub fn on_feedback(&mut self, fb: &ActuatorFeedback) {
         let Some(outcome) = fb.outcome() else { return };
         let here = (fb.x, fb.y, fb.z);
+        let counted = !matches!(outcome, Outcome::Rejected | Outcome::Registered)
+            && fb.cmd_kind != CommandKind::Noop as u8;
+        if let Some((_, stats)) = &mut self.task {
+            if counted {
+                stats.actions += 1;
+            }
+            if outcome.is_fault(fb.detail) {
+                stats.faults += 1;
+                stats.trials += 1;
+            }
+        }
+        if outcome == Outcome::Ok && fb.cmd_kind == CommandKind::Move as u8 {
+            if let Some(t) = &mut self.tracker {
+                t.moved(here);
+            }
+        }
         if let Some(b) = &mut self.belief {
             if fb.x < b.width && fb.y < b.height && fb.z < b.z_levels {
                 b.visited(here);
@@ -122,9 +211,102 @@ impl Strategy {
                 self.insert_step += 1
             }
             Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => self.insert_step += 1,
-            Outcome::Inserted => self.insert_step = 0,
+            Outcome::Grasped => self.finish_phase(Phase::Fetch),
+            Outcome::Inserted => {
+                self.insert_step = 0;
+                self.finish_phase(Phase::Carry);
+                if let Some((part, stats)) = self.task.take() {
+                    self.reports.push(TaskReport {
+                        episode: self.episode,
+                        part,
+                        class: self.class,
+                        stats,
+                    });
+                }
+            }
             _ => {}
         }
+    }
+
+    /// Begins (or goes on with) a phase of the task on `part`: a stored plan of the
+    /// class, shifted onto this map, is followed if there is one.
+    fn ensure_phase(&mut self, part: u8, phase: Phase, here: Voxel) {
+        if self
+            .tracker
+            .as_ref()
+            .is_some_and(|t| (t.part, t.phase) == (part, phase))
+        {
+            return;
+        }
+        if phase == Phase::Fetch || self.task.as_ref().is_none_or(|(p, _)| *p != part) {
+            self.task = Some((
+                part,
+                TaskStats {
+                    trials: 1,
+                    ..Default::default()
+                },
+            ));
+        }
+        let (dx, dy) = self.shift;
+        let plan = self
+            .class
+            .and_then(|c| self.experience.class(c))
+            .and_then(|c| c.plan(part, phase))
+            .map(|p| {
+                p.path
+                    .iter()
+                    .map(|&(x, y, z)| {
+                        (
+                            (x as i32 + dx).max(0) as u16,
+                            (y as i32 + dy).max(0) as u16,
+                            z,
+                        )
+                    })
+                    .collect::<Vec<_>>()
+            });
+        let mut t = PhaseTracker::new(part, phase, here, plan);
+        t.moved(here);
+        if let Some((_, stats)) = &mut self.task {
+            if t.plan.is_some() {
+                stats.experience_used = true;
+                stats.plan_steps += t.plan_steps() as u32;
+            }
+        }
+        self.tracker = Some(t);
+    }
+
+    /// The phase is done: its useful moves become experience of the class.
+    fn finish_phase(&mut self, phase: Phase) {
+        let Some(t) = self.tracker.take().filter(|t| t.phase == phase) else {
+            return;
+        };
+        if let Some((_, stats)) = &mut self.task {
+            stats.plan_kept += (t.kept_share() * t.plan_steps() as f64).round() as u32;
+        }
+        let Some(class) = self.class else { return };
+        let (dx, dy) = self.shift;
+        let path: Option<Vec<Voxel>> = synthesize(&t.trajectory)
+            .into_iter()
+            .map(|(x, y, z)| {
+                let (px, py) = (x as i32 - dx, y as i32 - dy);
+                (px >= 0 && py >= 0).then_some((px as u16, py as u16, z))
+            })
+            .collect();
+        let Some(path) = path else { return };
+        let Some(b) = &self.belief else { return };
+        let result = PhaseResult {
+            path,
+            used_plan: t.plan.is_some(),
+            kept: t.kept_share(),
+        };
+        self.experience.record(
+            class,
+            (&self.map_cells, b.width, b.height),
+            t.part,
+            phase,
+            result,
+        );
+        self.dirty = true;
     }
 
     /// The command for the tick of `state`.
@@ -175,6 +357,7 @@ impl Strategy {
             if task.order != state.next_order {
                 return Decision::of(CommandKind::Noop); // not our turn yet: wait
             }
+            self.ensure_phase(task.part, Phase::Carry, here);
             if here == insertion {
                 if task.needs_hold == 1 && !self.holder_beside(state, insertion) {
                     return Decision::of(CommandKind::Noop); // wait for the holder
@@ -195,6 +378,7 @@ impl Strategy {
             .min_by_key(|t| t.order);
         if let Some(task) = mine {
             let part = (task.part_x, task.part_y, task.part_z);
+            self.ensure_phase(task.part, Phase::Fetch, here);
             if let Some(b) = &mut self.belief {
                 // The vision system sees the part lying there: its voxel is free.
                 if part.0 < b.width && part.1 < b.height && part.2 < b.z_levels {
@@ -291,7 +475,27 @@ impl Strategy {
             .map(|r| (r.x, r.y, r.z))
             .collect();
         blocked.push((state.fixture_x, state.fixture_y, 0));
-        match plan(belief, here, goal, &blocked) {
+        // Following a plan: steer to its next voxel (the planner repairs around what
+        // changed); without one, a small share of attempts is random.
+        let waypoint = self
+            .tracker
+            .as_ref()
+            .and_then(|t| t.waypoint(belief))
+            .filter(|w| !blocked.contains(w));
+        let planned = match waypoint {
+            Some(w) => {
+                plan(belief, here, w, &blocked).or_else(|| plan(belief, here, goal, &blocked))
+            }
+            None => {
+                if self.tracker.as_ref().is_some_and(|t| t.plan.is_none())
+                    && self.rng.chance(EXPLORE)
+                {
+                    return self.random_step(state, here);
+                }
+                plan(belief, here, goal, &blocked)
+            }
+        };
+        match planned {
             Some(steps) if !steps.is_empty() => {
                 self.stalled = 0;
                 Decision::step(steps[0])

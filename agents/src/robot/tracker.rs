@@ -1,0 +1,120 @@
+//! What the robot keeps while it works on a task: the phase it is in, the path it
+//! took, its counts, and — when it follows a stored plan — how far along the plan it
+//! is and how much of the plan survived repair.
+
+use super::belief::{Belief, Voxel};
+use crate::learning::experience::Phase;
+
+/// One phase under way.
+#[derive(Debug, Clone)]
+pub struct PhaseTracker {
+    pub part: u8,
+    pub phase: Phase,
+    /// Where the gripper was, move after move, since the phase began.
+    pub trajectory: Vec<Voxel>,
+    /// The stored plan, shifted onto this map, if one is followed.
+    pub plan: Option<Vec<Voxel>>,
+    /// Index of the last plan voxel reached in order.
+    pub at: Option<usize>,
+    /// Plan voxels reached in order.
+    pub kept: usize,
+}
+
+impl PhaseTracker {
+    pub fn new(part: u8, phase: Phase, here: Voxel, plan: Option<Vec<Voxel>>) -> Self {
+        Self {
+            part,
+            phase,
+            trajectory: vec![here],
+            plan: plan.filter(|p| p.len() >= 2),
+            at: None,
+            kept: 0,
+        }
+    }
+
+    /// The gripper is at `here` after a move.
+    pub fn moved(&mut self, here: Voxel) {
+        self.trajectory.push(here);
+        if let Some(plan) = &self.plan {
+            let from = self.at.map_or(0, |i| i + 1);
+            // A plan voxel further on than the last one reached is kept; those
+            // skipped on the way (blocked, repaired around) are not.
+            if let Some(j) = plan[from.min(plan.len())..].iter().position(|&v| v == here) {
+                self.kept += 1;
+                self.at = Some(from + j);
+            }
+        }
+    }
+
+    /// The plan voxel to steer to next: the one after the last reached, skipping
+    /// those believed solid (the structure moved: repair around them). `None` when
+    /// there is no plan or it is done.
+    pub fn waypoint(&self, belief: &Belief) -> Option<Voxel> {
+        let plan = self.plan.as_ref()?;
+        let from = self.at.map_or(0, |i| i + 1);
+        plan.get(from..)?.iter().copied().find(|&v| {
+            belief.in_grid(v.0 as i32, v.1 as i32, v.2 as i32) && belief.cost(v).is_some()
+        })
+    }
+
+    /// Steps of the plan (moves).
+    pub fn plan_steps(&self) -> usize {
+        self.plan.as_ref().map_or(0, |p| p.len() - 1)
+    }
+
+    /// Share of the plan's voxels reached in order (0..=1).
+    pub fn kept_share(&self) -> f64 {
+        match &self.plan {
+            Some(p) => (self.kept as f64 / p.len() as f64).min(1.0),
+            None => 0.0,
+        }
+    }
+}
+
+/// Counts of one task, from choosing it to inserting its part.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TaskStats {
+    pub actions: u32,
+    pub faults: u32,
+    /// Attempts: the first, and one more after each fault.
+    pub trials: u32,
+    pub experience_used: bool,
+    pub plan_steps: u32,
+    pub plan_kept: u32,
+}
+
+/// A finished task, for the metrics stream.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskReport {
+    pub episode: u32,
+    pub part: u8,
+    pub class: Option<u32>,
+    pub stats: TaskStats,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn following_a_plan_counts_the_steps_kept_and_skips_blocked_ones() {
+        let mut b = Belief::new(8, 1, 1, &[0; 8]);
+        let plan: Vec<Voxel> = (0..6).map(|x| (x, 0, 0)).collect();
+        let mut t = PhaseTracker::new(0, Phase::Fetch, (0, 0, 0), Some(plan));
+        t.moved((0, 0, 0));
+        assert_eq!(t.waypoint(&b), Some((1, 0, 0)));
+        t.moved((1, 0, 0));
+        b.bumped((2, 0, 0));
+        assert_eq!(
+            t.waypoint(&b),
+            Some((3, 0, 0)),
+            "repair around the blocked voxel"
+        );
+        t.moved((3, 0, 0));
+        t.moved((4, 0, 0));
+        t.moved((5, 0, 0));
+        assert_eq!(t.waypoint(&b), None, "plan done");
+        assert_eq!(t.kept, 5, "all but the blocked voxel");
+        assert_eq!(t.plan_steps(), 5);
+    }
+}
