@@ -1,6 +1,6 @@
 //! The run summary of `cellctl up --summary FILE`, made from the last `sim/state`.
 
-use cell_shared::frames::{SimPhase, SimState};
+use cell_shared::frames::{SimPhase, SimState, TaskMetrics, NO_CLASS};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -10,6 +10,25 @@ pub struct AgentSummary {
     pub faults: u32,
     pub tasks_done: u32,
     pub rejected: u32,
+}
+
+/// One finished task: the robot's metrics joined with the sim's ground truth.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct TaskRecord {
+    pub robot: String,
+    pub episode: u32,
+    pub part: u8,
+    pub class: Option<i32>,
+    pub actions: u32,
+    pub faults: u32,
+    pub trials: u32,
+    pub experience_used: bool,
+    pub plan_steps: u32,
+    pub plan_kept: u32,
+    /// The task's optimal action count (from `sim/truth`), if it was seen.
+    pub optimal: Option<u32>,
+    /// actions ÷ optimal.
+    pub actions_vs_optimal: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -32,6 +51,8 @@ pub struct Summary {
     pub ended: String,
     /// Digest of the world after the last tick.
     pub state_digest: String,
+    /// Every finished task, in the order reported.
+    pub task_records: Vec<TaskRecord>,
 }
 
 impl Summary {
@@ -55,6 +76,7 @@ impl Summary {
                 deaths,
                 ended: ended.into(),
                 state_digest: String::new(),
+                task_records: Vec::new(),
             };
         };
         let episodes = match s.phase() {
@@ -90,7 +112,40 @@ impl Summary {
             deaths,
             ended: ended.into(),
             state_digest: format!("{:016x}", s.digest),
+            task_records: Vec::new(),
         }
+    }
+
+    /// Joins the robots' task metrics with the optimum of each task.
+    pub fn set_tasks(
+        &mut self,
+        metrics: &[TaskMetrics],
+        optimal: &std::collections::BTreeMap<u32, Vec<u32>>,
+    ) {
+        self.task_records = metrics
+            .iter()
+            .map(|m| {
+                let opt = optimal
+                    .get(&m.episode)
+                    .and_then(|o| o.get(m.part as usize))
+                    .copied()
+                    .filter(|&o| o > 0);
+                TaskRecord {
+                    robot: format!("robot-{}", m.header.sender),
+                    episode: m.episode,
+                    part: m.part,
+                    class: (m.class != NO_CLASS).then_some(m.class),
+                    actions: m.actions,
+                    faults: m.faults,
+                    trials: m.trials,
+                    experience_used: m.experience_used != 0,
+                    plan_steps: m.plan_steps,
+                    plan_kept: m.plan_kept,
+                    optimal: opt,
+                    actions_vs_optimal: opt.map(|o| m.actions as f64 / o as f64),
+                }
+            })
+            .collect();
     }
 
     /// One line of progress for people.

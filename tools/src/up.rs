@@ -6,7 +6,7 @@ use crate::children::{self, ChildProc};
 use crate::summary::Summary;
 use anyhow::{bail, Context, Result};
 use cell_shared::config::CellConfig;
-use cell_shared::frames::{SimPhase, SimState};
+use cell_shared::frames::{SimPhase, SimState, SimTruth, TaskMetrics};
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
@@ -141,12 +141,27 @@ pub fn run(args: UpArgs) -> Result<u8> {
         Topic::SimState,
         &services.sim_state(&node)?,
     )?;
+    let metrics_in: Inlet<TaskMetrics> = ipc::inlet(
+        &node,
+        &services,
+        Topic::AgentMetrics,
+        &services.agent_metrics(&node)?,
+    )?;
+    let truth_in: Inlet<SimTruth> = ipc::inlet(
+        &node,
+        &services,
+        Topic::SimTruth,
+        &services.sim_truth(&node)?,
+    )?;
 
     // Everything that can fail is set up before a child starts.
     let waitset = ipc::waitset()?;
     let g_state = waitset
         .attach_notification(&state_in.listener)
         .map_err(|e| anyhow::anyhow!("cannot attach to sim/state: {e:?}"))?;
+    let g_metrics = waitset
+        .attach_notification(&metrics_in.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach to agent/metrics: {e:?}"))?;
     let g_timer = waitset
         .attach_interval(POLL)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
@@ -221,6 +236,8 @@ pub fn run(args: UpArgs) -> Result<u8> {
         sim,
         agents,
         latest: None,
+        task_metrics: Vec::new(),
+        optimal: std::collections::BTreeMap::new(),
         deaths: Vec::new(),
         ended: None,
         started: Instant::now(),
@@ -232,8 +249,11 @@ pub fn run(args: UpArgs) -> Result<u8> {
     let result = waitset.wait_and_process(|id| {
         let r = if id.has_event_from(&g_state) {
             sup.on_state(&state_in)
+        } else if id.has_event_from(&g_metrics) {
+            sup.on_metrics(&metrics_in, &truth_in)
         } else if id.has_event_from(&g_timer) {
             sup.on_timer()
+                .and_then(|_| sup.on_metrics(&metrics_in, &truth_in))
         } else {
             Ok(())
         };
@@ -253,9 +273,22 @@ pub fn run(args: UpArgs) -> Result<u8> {
         sup.ended.get_or_insert_with(|| "signal".into());
     }
     let _ = sup.on_state(&state_in);
+    // Before the agents go (their samples leave with them): the report of the last
+    // task may still be on its way.
+    let done = sup.latest.map_or(0, |s| s.tasks_done_total as usize);
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while sup.on_metrics(&metrics_in, &truth_in).is_ok()
+        && sup.task_metrics.len() < done
+        && Instant::now() < deadline
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
     sup.shutdown();
     drop(g_timer);
     drop(g_state);
+    drop(g_metrics);
+    drop(metrics_in);
+    drop(truth_in);
     drop(waitset);
     drop(state_in);
     drop(node);
@@ -266,7 +299,9 @@ pub fn run(args: UpArgs) -> Result<u8> {
         (None, Some(e)) => e,
         (None, None) => "failed".to_string(),
     };
-    let summary = Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
+    let mut summary =
+        Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
+    summary.set_tasks(&sup.task_metrics, &sup.optimal);
     if let Some(path) = &args.summary {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")
@@ -309,6 +344,9 @@ struct Supervisor<'a> {
     sim: ChildProc,
     agents: Vec<ChildProc>,
     latest: Option<SimState>,
+    task_metrics: Vec<TaskMetrics>,
+    /// Optimal action counts by episode (from sim/truth).
+    optimal: std::collections::BTreeMap<u32, Vec<u32>>,
     deaths: Vec<String>,
     ended: Option<String>,
     started: Instant,
@@ -318,6 +356,23 @@ struct Supervisor<'a> {
 }
 
 impl Supervisor<'_> {
+    fn on_metrics(&mut self, metrics: &Inlet<TaskMetrics>, truth: &Inlet<SimTruth>) -> Result<()> {
+        metrics.clear_events()?;
+        while let Some(t) = truth.receive()? {
+            if t.header.is_current() {
+                let n = (t.task_count as usize).min(t.optimal_actions.len());
+                self.optimal
+                    .insert(t.episode, t.optimal_actions[..n].to_vec());
+            }
+        }
+        while let Some(m) = metrics.receive()? {
+            if m.header.is_current() {
+                self.task_metrics.push(*m.payload());
+            }
+        }
+        Ok(())
+    }
+
     fn on_state(&mut self, inlet: &Inlet<SimState>) -> Result<()> {
         inlet.clear_events()?;
         while let Some(s) = inlet.receive()? {
