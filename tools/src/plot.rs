@@ -156,3 +156,53 @@ pub fn afs_sweep(
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("cannot draw {}", path.display()))
 }
+
+/// The learning curve: actions ÷ optimum of each task in order, a point per task
+/// (filled where a stored plan was followed), and the running median of five.
+pub fn learning_curve(path: &Path, points: &[(f64, f64, bool)], episodes_per_pass: u32) -> Result<()> {
+    ensure_font()?;
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(path, (1000, 520)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let n = points.len().max(1) as f64;
+        let top = points.iter().map(|p| p.1).fold(1.0f64, f64::max).min(10.0) * 1.1;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("learning curve: actions ÷ optimum per task ({episodes_per_pass} episodes a pass, twice)"),
+                ("sans-serif", 20),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..n, 0.0..top)?;
+        chart.configure_mesh().x_desc("task (in the order done)").y_desc("actions ÷ optimum").draw()?;
+        let blue = palette(0);
+        let orange = palette(1);
+        chart
+            .draw_series(points.iter().filter(|p| !p.2).map(|p| Circle::new((p.0, p.1.min(top)), 4, blue.stroke_width(2))))?
+            .label("searched anew")
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, blue.stroke_width(2)));
+        chart
+            .draw_series(points.iter().filter(|p| p.2).map(|p| Circle::new((p.0, p.1.min(top)), 4, orange.filled())))?
+            .label("followed a stored plan")
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, orange.filled()));
+        let running: Vec<(f64, f64)> = (0..points.len())
+            .map(|i| {
+                let lo = i.saturating_sub(2);
+                let hi = (i + 3).min(points.len());
+                let mut w: Vec<f64> = points[lo..hi].iter().map(|p| p.1).collect();
+                w.sort_by(|a, b| a.total_cmp(b));
+                (i as f64, w[w.len() / 2].min(top))
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(running, BLACK.stroke_width(2)))?
+            .label("running median of 5")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        chart.draw_series(LineSeries::new(vec![(0.0, 1.0), (n, 1.0)], RGBColor(120, 120, 120).stroke_width(1)))?;
+        chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("cannot draw {}", path.display()))
+}

@@ -2,4 +2,5 @@
 //! same process.
 
 pub mod afs;
+pub mod learning;
 pub mod transport;

@@ -50,6 +50,9 @@ enum Bench {
     /// Speed of the AFS network: shadow by distance transform against brute force;
     /// classification against a plain memory scan.
     Afs(cell_tools::bench::afs::AfsBenchArgs),
+    /// The learning engine and experience: tabula rasa against Q-learning, reuse on
+    /// variants, unrelated structures, the learning curve.
+    Learning(cell_tools::bench::learning::LearningArgs),
     /// (internal) The receiving process of `bench transport`.
     #[command(hide = true)]
     TransportPeer(cell_tools::bench::transport::PeerArgs),
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Cmd::Afs(cmd) => cell_tools::afs::run(cmd),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
+        Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
     };
     match result {
