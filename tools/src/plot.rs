@@ -159,7 +159,11 @@ pub fn afs_sweep(
 
 /// The learning curve: actions ÷ optimum of each task in order, a point per task
 /// (filled where a stored plan was followed), and the running median of five.
-pub fn learning_curve(path: &Path, points: &[(f64, f64, bool)], episodes_per_pass: u32) -> Result<()> {
+pub fn learning_curve(
+    path: &Path,
+    points: &[(f64, f64, bool)],
+    episodes_per_pass: u32,
+) -> Result<()> {
     ensure_font()?;
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (1000, 520)).into_drawing_area();
@@ -175,15 +179,29 @@ pub fn learning_curve(path: &Path, points: &[(f64, f64, bool)], episodes_per_pas
             .x_label_area_size(40)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..n, 0.0..top)?;
-        chart.configure_mesh().x_desc("task (in the order done)").y_desc("actions ÷ optimum").draw()?;
+        chart
+            .configure_mesh()
+            .x_desc("task (in the order done)")
+            .y_desc("actions ÷ optimum")
+            .draw()?;
         let blue = palette(0);
         let orange = palette(1);
         chart
-            .draw_series(points.iter().filter(|p| !p.2).map(|p| Circle::new((p.0, p.1.min(top)), 4, blue.stroke_width(2))))?
+            .draw_series(
+                points
+                    .iter()
+                    .filter(|p| !p.2)
+                    .map(|p| Circle::new((p.0, p.1.min(top)), 4, blue.stroke_width(2))),
+            )?
             .label("searched anew")
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, blue.stroke_width(2)));
         chart
-            .draw_series(points.iter().filter(|p| p.2).map(|p| Circle::new((p.0, p.1.min(top)), 4, orange.filled())))?
+            .draw_series(
+                points
+                    .iter()
+                    .filter(|p| p.2)
+                    .map(|p| Circle::new((p.0, p.1.min(top)), 4, orange.filled())),
+            )?
             .label("followed a stored plan")
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, orange.filled()));
         let running: Vec<(f64, f64)> = (0..points.len())
@@ -199,10 +217,20 @@ pub fn learning_curve(path: &Path, points: &[(f64, f64, bool)], episodes_per_pas
             .draw_series(LineSeries::new(running, BLACK.stroke_width(2)))?
             .label("running median of 5")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-        chart.draw_series(LineSeries::new(vec![(0.0, 1.0), (n, 1.0)], RGBColor(120, 120, 120).stroke_width(1)))?;
-        chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw()?;
+        chart.draw_series(LineSeries::new(
+            vec![(0.0, 1.0), (n, 1.0)],
+            RGBColor(120, 120, 120).stroke_width(1),
+        ))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
         root.present()?;
         Ok(())
     };
-    draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("cannot draw {}", path.display()))
+    draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot draw {}", path.display()))
 }

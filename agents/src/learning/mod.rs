@@ -9,5 +9,6 @@
 //! (`align`) and kept by class (`experience`).
 
 pub mod align;
+pub mod engine;
 pub mod experience;
 pub mod synthesis;

@@ -7,11 +7,12 @@
 //! this: experience first, these procedures when there is none.
 
 use super::belief::{Belief, Voxel};
-use super::planner::{plan, MOVES};
+use super::planner::MOVES;
 use super::tracker::{PhaseTracker, TaskReport, TaskStats};
 use crate::learning::align::best_shift;
+use crate::learning::engine::Engine;
 use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
-use crate::learning::synthesis::synthesize;
+use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
 
@@ -65,6 +66,8 @@ pub struct Strategy {
     /// A robot got in the way: step aside at random next.
     dodge: bool,
     stalled: u32,
+    /// The trial-and-error engine's values for the current goal.
+    engine: Engine,
     /// Plans that worked, by class.
     experience: ExperienceStore,
     /// The current map, its class, and its shift onto the class prototype.
@@ -92,6 +95,7 @@ impl Strategy {
             insert_step: 0,
             dodge: false,
             stalled: 0,
+            engine: Engine::default(),
             experience: ExperienceStore::empty(),
             map_cells: Vec::new(),
             class: None,
@@ -285,7 +289,7 @@ impl Strategy {
         }
         let Some(class) = self.class else { return };
         let (dx, dy) = self.shift;
-        let path: Option<Vec<Voxel>> = synthesize(&t.trajectory)
+        let path: Option<Vec<Voxel>> = synthesize_shortest(&t.trajectory)
             .into_iter()
             .map(|(x, y, z)| {
                 let (px, py) = (x as i32 - dx, y as i32 - dy);
@@ -475,26 +479,24 @@ impl Strategy {
             .map(|r| (r.x, r.y, r.z))
             .collect();
         blocked.push((state.fixture_x, state.fixture_y, 0));
-        // Following a plan: steer to its next voxel (the planner repairs around what
-        // changed); without one, a small share of attempts is random.
+        // Following a plan: steer to its next voxel (the engine repairs around what
+        // changed); without one, the engine searches, a small share of its moves
+        // at random.
         let waypoint = self
             .tracker
             .as_ref()
             .and_then(|t| t.waypoint(belief))
             .filter(|w| !blocked.contains(w));
-        let planned = match waypoint {
-            Some(w) => {
-                plan(belief, here, w, &blocked).or_else(|| plan(belief, here, goal, &blocked))
-            }
-            None => {
-                if self.tracker.as_ref().is_some_and(|t| t.plan.is_none())
-                    && self.rng.chance(EXPLORE)
-                {
-                    return self.random_step(state, here);
-                }
-                plan(belief, here, goal, &blocked)
-            }
+        let explore = if self.tracker.as_ref().is_some_and(|t| t.plan.is_none()) {
+            EXPLORE
+        } else {
+            0.0
         };
+        let target = waypoint.unwrap_or(goal);
+        let planned = self
+            .engine
+            .step(belief, here, target, &blocked, &mut self.rng, explore)
+            .map(|m| vec![m]);
         match planned {
             Some(steps) if !steps.is_empty() => {
                 self.stalled = 0;

@@ -25,7 +25,9 @@ impl PhaseTracker {
         let plan = plan.filter(|p| p.len() >= 2);
         // Join the plan where it passes closest (a shifted plan need not start
         // where the robot stands): no walking back to its first voxel.
-        let dist = |v: &Voxel| v.0.abs_diff(here.0) as u32 + v.1.abs_diff(here.1) as u32 + v.2.abs_diff(here.2) as u32;
+        let dist = |v: &Voxel| {
+            v.0.abs_diff(here.0) as u32 + v.1.abs_diff(here.1) as u32 + v.2.abs_diff(here.2) as u32
+        };
         let join = plan.as_ref().and_then(|p| {
             let best = p.iter().map(dist).min()?;
             let i = p.iter().position(|v| dist(v) == best)?;

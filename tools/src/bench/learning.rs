@@ -64,23 +64,43 @@ impl Robot {
         let [hx, hy] = cell.home_of(r);
         Ok(Self {
             strategy: Strategy::new(r.id, (hx, hy), cell.seed),
-            network: AfsNetwork::new(cell.recognition.params(), cell.grid.height as usize, cell.grid.width as usize)?,
+            network: AfsNetwork::new(
+                cell.recognition.params(),
+                cell.grid.height as usize,
+                cell.grid.width as usize,
+            )?,
         })
     }
 }
 
 /// Runs episode `world` with `robot` until `tasks` tasks are done or `max_ticks`;
 /// returns the finished tasks' reports.
-fn run_episode(cell: &CellConfig, robot: &mut Robot, mut world: World, episode: u32, map_seq: u64, tasks: usize) -> Vec<TaskReport> {
+fn run_episode(
+    cell: &CellConfig,
+    robot: &mut Robot,
+    mut world: World,
+    episode: u32,
+    map_seq: u64,
+    tasks: usize,
+) -> Vec<TaskReport> {
     let z = world.structure.z_levels;
     let cells = world.structure.top_view();
     let (w, h) = (world.structure.width, world.structure.height);
     let class = robot
         .network
-        .present("map", &BinaryMap::new(h as usize, w as usize, cells.clone()))
+        .present(
+            "map",
+            &BinaryMap::new(h as usize, w as usize, cells.clone()),
+        )
         .ok()
         .map(|p| p.class as u32);
-    let header = MapHeader { header: Header::new(0, map_seq, 0, 0), episode, width: w, height: h, map_seq };
+    let header = MapHeader {
+        header: Header::new(0, map_seq, 0, 0),
+        episode,
+        width: w,
+        height: h,
+        map_seq,
+    };
     robot.strategy.on_map(&header, &cells, z, class);
     for r in &mut world.robots {
         r.registered = true;
@@ -133,7 +153,18 @@ fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
     let command = |a: usize| -> ActuatorCmd {
         let h = Header::new(id, 0, 0, 0);
         match a {
-            0..=5 => ActuatorCmd::moving(h, id, [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]][a]),
+            0..=5 => ActuatorCmd::moving(
+                h,
+                id,
+                [
+                    [1, 0, 0],
+                    [-1, 0, 0],
+                    [0, 1, 0],
+                    [0, -1, 0],
+                    [0, 0, 1],
+                    [0, 0, -1],
+                ][a],
+            ),
             6 => ActuatorCmd::new(h, id, CommandKind::Grasp),
             7 => ActuatorCmd::new(h, id, CommandKind::Insert),
             8 => ActuatorCmd::new(h, id, CommandKind::Insert).with_arg(1),
@@ -155,7 +186,12 @@ fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
         let done = world.parts[target].inserted;
         let reward = if done { 1.0 } else { 0.0 };
         let s2 = key(&world);
-        let next = if done { 0.0 } else { q.get(&s2).map_or(0.0, |r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max)) };
+        let next = if done {
+            0.0
+        } else {
+            q.get(&s2)
+                .map_or(0.0, |r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+        };
         let e = q.entry(s).or_insert([0.0; ACTIONS]);
         e[a] += alpha * (reward + gamma * next - e[a]);
         if done {
@@ -214,7 +250,13 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let cell = one_robot_cell(args.seed, args.families);
     let planner = EpisodePlanner::new(&cell, None);
     let per_family = cell.scenario.sequence.len() as u32;
-    let step_of = |kind: SequenceStep| cell.scenario.sequence.iter().position(|&s| s == kind).map(|p| p as u32);
+    let step_of = |kind: SequenceStep| {
+        cell.scenario
+            .sequence
+            .iter()
+            .position(|&s| s == kind)
+            .map(|p| p as u32)
+    };
     let base_ep = |f: u32| f * per_family + step_of(SequenceStep::Base).unwrap_or(0);
     let unrelated_ep = |k: u32| args.families * per_family + k;
     let mut seq: u64 = 0;
@@ -227,7 +269,12 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut first_success = Vec::new();
     for f in 0..args.families {
         let ep = planner.episode(base_ep(f));
-        let first = ep.world.parts.iter().position(|p| p.order == 0).unwrap_or(0);
+        let first = ep
+            .world
+            .parts
+            .iter()
+            .position(|p| p.order == 0)
+            .unwrap_or(0);
         let cap = 100 * ep.optimal[first] as u64;
         let mut robot = Robot::fresh(&cell)?;
         let ours = run_episode(&cell, &mut robot, ep.world.clone(), ep.index, next_seq(), 1)
@@ -245,16 +292,36 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         let base = planner.episode(base_ep(f));
         let mut robot = Robot::fresh(&cell)?;
         // The experienced robot learns this family's base too (and keeps the others).
-        run_episode(&cell, &mut robot, base.world.clone(), base.index, next_seq(), usize::MAX);
-        run_episode(&cell, &mut learned, base.world.clone(), base.index, next_seq(), usize::MAX);
-        for kind in [SequenceStep::Shift, SequenceStep::Rotate, SequenceStep::Reshape] {
+        run_episode(
+            &cell,
+            &mut robot,
+            base.world.clone(),
+            base.index,
+            next_seq(),
+            usize::MAX,
+        );
+        run_episode(
+            &cell,
+            &mut learned,
+            base.world.clone(),
+            base.index,
+            next_seq(),
+            usize::MAX,
+        );
+        for kind in [
+            SequenceStep::Shift,
+            SequenceStep::Rotate,
+            SequenceStep::Reshape,
+        ] {
             let Some(k) = step_of(kind) else { continue };
             let ep = planner.episode(f * per_family + k);
             let mut with = robot.clone();
             let w = run_episode(&cell, &mut with, ep.world.clone(), ep.index, next_seq(), 1);
             let mut fresh = Robot::fresh(&cell)?;
             let wo = run_episode(&cell, &mut fresh, ep.world.clone(), ep.index, next_seq(), 1);
-            let (Some(w), Some(wo)) = (w.first(), wo.first()) else { continue };
+            let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
+                continue;
+            };
             reuse.push(Pair {
                 structure: format!("family {f} {kind:?}"),
                 with_actions: w.stats.actions,
@@ -275,7 +342,9 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         let w = run_episode(&cell, &mut with, ep.world.clone(), ep.index, next_seq(), 1);
         let mut fresh = Robot::fresh(&cell)?;
         let wo = run_episode(&cell, &mut fresh, ep.world.clone(), ep.index, next_seq(), 1);
-        let (Some(w), Some(wo)) = (w.first(), wo.first()) else { continue };
+        let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
+            continue;
+        };
         unrelated.push(Pair {
             structure: format!("unrelated {k}"),
             with_actions: w.stats.actions,
@@ -300,7 +369,14 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let n = default_planner.episode_count();
     for e in 0..2 * n {
         let ep = default_planner.episode(e);
-        for r in run_episode(&default_cell, &mut robot, ep.world.clone(), e, next_seq(), usize::MAX) {
+        for r in run_episode(
+            &default_cell,
+            &mut robot,
+            ep.world.clone(),
+            e,
+            next_seq(),
+            usize::MAX,
+        ) {
             let opt = ep.optimal.get(r.part as usize).copied().unwrap_or(0).max(1);
             curve.push(CurvePoint {
                 task: curve.len(),
@@ -324,31 +400,70 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let un_with = med(unrelated.iter().map(|p| p.with_actions).collect());
     let un_without = med(unrelated.iter().map(|p| p.without_actions).collect());
     let mut ratios = serde_json::Map::new();
-    ratios.insert("first_success_vs_qlearning".into(), serde_json::json!(q / ours));
-    ratios.insert("reuse_actions".into(), serde_json::json!(without_a / with_a));
-    ratios.insert("reuse_faults".into(), serde_json::json!((without_f + 1.0) / (with_f + 1.0)));
-    ratios.insert("unrelated_penalty".into(), serde_json::json!(un_with / un_without));
+    ratios.insert(
+        "first_success_vs_qlearning".into(),
+        serde_json::json!(q / ours),
+    );
+    ratios.insert(
+        "reuse_actions".into(),
+        serde_json::json!(without_a / with_a),
+    );
+    ratios.insert(
+        "reuse_faults".into(),
+        serde_json::json!((without_f + 1.0) / (with_f + 1.0)),
+    );
+    ratios.insert(
+        "unrelated_penalty".into(),
+        serde_json::json!(un_with / un_without),
+    );
     println!("| measure | with ours / experience | baseline / without | ratio | target |");
     println!("|---|---:|---:|---:|---|");
-    println!("| first success, actions (median of {}) | {ours:.0} | Q-learning {q:.0} | {:.1} | ≥ 3 |", first_success.len(), q / ours);
+    println!(
+        "| first success, actions (median of {}) | {ours:.0} | Q-learning {q:.0} | {:.1} | ≥ 3 |",
+        first_success.len(),
+        q / ours
+    );
     println!("| variant, first task, actions (median of {}) | {with_a:.0} | {without_a:.0} | {:.2} | ≥ 5 |", reuse.len(), without_a / with_a);
-    println!("| variant, first task, faults | {with_f:.1} | {without_f:.1} | {:.2} | ≥ 5 |", (without_f + 1.0) / (with_f + 1.0));
+    println!(
+        "| variant, first task, faults | {with_f:.1} | {without_f:.1} | {:.2} | ≥ 5 |",
+        (without_f + 1.0) / (with_f + 1.0)
+    );
     println!("| unrelated, first task, actions (median of {}) | {un_with:.0} | {un_without:.0} | {:.2} | ≤ 1.2 |", unrelated.len(), un_with / un_without);
-    let first_pass: Vec<f64> = curve.iter().filter(|c| c.episode < n).map(|c| c.ratio).collect();
-    let second_pass: Vec<f64> = curve.iter().filter(|c| c.episode >= n).map(|c| c.ratio).collect();
+    let first_pass: Vec<f64> = curve
+        .iter()
+        .filter(|c| c.episode < n)
+        .map(|c| c.ratio)
+        .collect();
+    let second_pass: Vec<f64> = curve
+        .iter()
+        .filter(|c| c.episode >= n)
+        .map(|c| c.ratio)
+        .collect();
     println!(
         "learning curve: actions ÷ optimum, median {:.2} over the first pass through the sequence, {:.2} over the second",
         median(first_pass),
         median(second_pass)
     );
     if let Some(path) = &args.plot {
-        let points: Vec<(f64, f64, bool)> = curve.iter().map(|c| (c.task as f64, c.ratio, c.experience_used)).collect();
+        let points: Vec<(f64, f64, bool)> = curve
+            .iter()
+            .map(|c| (c.task as f64, c.ratio, c.experience_used))
+            .collect();
         crate::plot::learning_curve(path, &points, n)?;
         eprintln!("plot: {}", path.display());
     }
-    let report = Report { families: args.families, seed: args.seed, first_success, reuse, unrelated, curve, ratios };
+    let report = Report {
+        families: args.families,
+        seed: args.seed,
+        first_success,
+        reuse,
+        unrelated,
+        curve,
+        ratios,
+    };
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(0)
 }

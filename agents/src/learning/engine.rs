@@ -1,0 +1,158 @@
+//! The trial-and-error engine: real-time value learning in a deterministic world
+//! (learning real-time A*, i.e. reinforcement learning with the action-penalty
+//! representation: every action costs 1, a fault makes the move it tried known to
+//! fail, the goal ends the trial). The value of a voxel starts at an optimistic
+//! guess, its distance to the goal (the strategic prior: head for it, over what
+//! might be low), and is raised from experience as the robot learns where that
+//! guess was wrong. The robot takes the move of least cost plus value; a small
+//! share of moves is random (exploration).
+
+use crate::robot::belief::{Belief, Voxel};
+use crate::robot::planner::MOVES;
+use cell_shared::rng::SplitMix64;
+use std::collections::HashMap;
+
+/// Learned values for one goal.
+#[derive(Debug, Clone, Default)]
+pub struct Engine {
+    goal: Option<Voxel>,
+    values: HashMap<Voxel, u32>,
+}
+
+fn distance(a: Voxel, b: Voxel) -> u32 {
+    a.0.abs_diff(b.0) as u32 + a.1.abs_diff(b.1) as u32 + a.2.abs_diff(b.2) as u32
+}
+
+impl Engine {
+    /// The value of `v`: learned, or the optimistic distance to the goal.
+    pub fn value(&self, v: Voxel) -> u32 {
+        let g = self.goal.unwrap_or(v);
+        self.values
+            .get(&v)
+            .copied()
+            .unwrap_or_else(|| distance(v, g))
+    }
+
+    /// The next move from `here` towards `goal`, and the value update at `here`.
+    /// `blocked` voxels (other grippers) are avoided for now without learning from
+    /// them. `None` when every move is known to fail or blocked.
+    pub fn step(
+        &mut self,
+        belief: &Belief,
+        here: Voxel,
+        goal: Voxel,
+        blocked: &[Voxel],
+        rng: &mut SplitMix64,
+        explore: f64,
+    ) -> Option<[i8; 3]> {
+        if self.goal != Some(goal) {
+            self.goal = Some(goal);
+            self.values.clear();
+        }
+        let mut options: Vec<([i8; 3], u32)> = Vec::with_capacity(6);
+        for m in MOVES {
+            let (x, y, z) = (
+                here.0 as i32 + m[0] as i32,
+                here.1 as i32 + m[1] as i32,
+                here.2 as i32 + m[2] as i32,
+            );
+            if !belief.in_grid(x, y, z) {
+                continue;
+            }
+            let n = (x as u16, y as u16, z as u16);
+            if n != goal && blocked.contains(&n) {
+                continue;
+            }
+            let cost = if n == goal { Some(1) } else { belief.cost(n) };
+            if let Some(c) = cost {
+                options.push((m, c + self.value(n)));
+            }
+        }
+        let best = options.iter().map(|o| o.1).min()?;
+        // The value here is at least the best it leads to (values only rise).
+        let v = self.value(here).max(best);
+        self.values.insert(here, v);
+        if explore > 0.0 && rng.chance(explore) {
+            return Some(options[rng.below(options.len())].0);
+        }
+        let ties: Vec<[i8; 3]> = options
+            .iter()
+            .filter(|o| o.1 == best)
+            .map(|o| o.0)
+            .collect();
+        Some(ties[rng.below(ties.len())])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs trials from `start` to `goal` in a world whose solid voxels are
+    /// `solid`, learning from bumps; returns the actions of each trial.
+    fn trials(
+        width: u16,
+        height: u16,
+        z: u16,
+        solid: &[Voxel],
+        start: Voxel,
+        goal: Voxel,
+        n: usize,
+    ) -> Vec<u32> {
+        let mut map = vec![0u8; width as usize * height as usize];
+        for &(x, y, _) in solid {
+            map[y as usize * width as usize + x as usize] = 1;
+        }
+        let mut belief = Belief::new(width, height, z, &map);
+        let mut engine = Engine::default();
+        let mut rng = SplitMix64::new(3);
+        let mut out = Vec::new();
+        for _ in 0..n {
+            let mut here = start;
+            let mut actions = 0;
+            while here != goal && actions < 10_000 {
+                let m = engine
+                    .step(&belief, here, goal, &[], &mut rng, 0.0)
+                    .expect("a move");
+                actions += 1;
+                let t = (
+                    (here.0 as i32 + m[0] as i32) as u16,
+                    (here.1 as i32 + m[1] as i32) as u16,
+                    (here.2 as i32 + m[2] as i32) as u16,
+                );
+                if solid.contains(&t) {
+                    belief.bumped(t); // punished: that move is known to fail
+                } else {
+                    here = t;
+                    belief.visited(t);
+                }
+            }
+            out.push(actions);
+        }
+        out
+    }
+
+    #[test]
+    fn open_space_goes_straight_to_the_goal() {
+        assert_eq!(trials(8, 8, 2, &[], (0, 0, 0), (5, 3, 1), 1), vec![9]);
+    }
+
+    #[test]
+    fn converges_to_the_optimum_behind_a_wall_and_stops_bumping() {
+        // A wall to the ceiling across x = 3 for y in 0..6 of a 8×8×2 world; the
+        // goal is behind it. Optimum from (0,0,0) to (6,0,0): around through y = 6.
+        let mut wall = Vec::new();
+        for y in 0..6 {
+            for z in 0..2 {
+                wall.push((3, y, z));
+            }
+        }
+        let t = trials(8, 8, 2, &wall, (0, 0, 0), (6, 0, 0), 40);
+        let optimum = 6 + 2 * 6;
+        assert!(t[0] > optimum, "the first trial searches: {t:?}");
+        assert!(
+            t[30..].iter().all(|&a| a == optimum),
+            "it converges to the optimum: {t:?}"
+        );
+    }
+}
