@@ -8,9 +8,18 @@
 //! share of moves is random (exploration).
 
 use crate::robot::belief::{Belief, Voxel};
-use crate::robot::planner::MOVES;
 use cell_shared::rng::SplitMix64;
 use std::collections::HashMap;
+
+/// The six unit moves.
+pub const MOVES: [[i8; 3]; 6] = [
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+];
 
 /// Learned values for one goal.
 #[derive(Debug, Clone, Default)]

@@ -1,8 +1,8 @@
-//! The robot agent: its belief of the work-space, path planning, the strategy of
-//! general procedures (pure), and the process that wraps them.
+//! The robot agent: its belief of the work-space, the strategy of general
+//! procedures with the learning engine and experience (pure), its recognizer,
+//! and the process that wraps them.
 
 pub mod belief;
-pub mod planner;
 pub mod process;
 pub mod recognizer;
 pub mod strategy;

@@ -1,16 +1,15 @@
 //! The robot's problem-solving strategy: simple general procedures tried step by
-//! step. Fetch the part (the path search goes up and over what it believes low,
-//! around what it found reaches the ceiling, and approaches the part from wherever
-//! is open), carry it to the fixture, wait for its turn, insert; when the part jams,
-//! wiggle it, then rotate it a quarter turn and try again. Heights are learned from
-//! collisions. Recognition and learning (their own modules) will sit in front of
-//! this: experience first, these procedures when there is none.
+//! step, with experience in front of them. Fetch the part, carry it to the
+//! fixture, wait for its turn, insert; when the part jams, wiggle it, then rotate it
+//! a quarter turn and try again. The way there is the learning engine's (trial and
+//! error, heights learned from collisions) or, when the map's class has a plan for
+//! this part and phase, the plan's, shifted onto the map and repaired by the engine
+//! where it fails. Finished phases become experience of the class.
 
 use super::belief::{Belief, Voxel};
-use super::planner::MOVES;
 use super::tracker::{PhaseTracker, TaskReport, TaskStats};
 use crate::learning::align::best_shift;
-use crate::learning::engine::Engine;
+use crate::learning::engine::{Engine, MOVES};
 use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
 use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;

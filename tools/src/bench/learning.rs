@@ -467,3 +467,52 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     }
     Ok(0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_for_a_shifted_structure_is_repaired_not_thrown_away() {
+        let cell = one_robot_cell(7, 2);
+        let planner = EpisodePlanner::new(&cell, None);
+        let mut robot = Robot::fresh(&cell).expect("robot");
+        let base = planner.episode(0);
+        let learned = run_episode(&cell, &mut robot, base.world.clone(), 0, 1, usize::MAX);
+        assert_eq!(learned.len(), 3, "the base is solved");
+        let shifted = planner.episode(1);
+        let reports = run_episode(&cell, &mut robot, shifted.world.clone(), 1, 2, usize::MAX);
+        assert_eq!(reports.len(), 3, "the shifted variant is solved");
+        let (steps, kept): (u32, u32) = reports
+            .iter()
+            .map(|r| (r.stats.plan_steps, r.stats.plan_kept))
+            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        assert!(
+            reports.iter().all(|r| r.stats.experience_used),
+            "the plans of the base apply"
+        );
+        assert!(
+            kept * 2 >= steps,
+            "most of the plan survives repair: {kept}/{steps}"
+        );
+    }
+
+    #[test]
+    fn tabula_rasa_finds_the_goal_long_before_q_learning() {
+        let cell = one_robot_cell(3, 1);
+        let ep = EpisodePlanner::new(&cell, None).episode(0);
+        let first = ep
+            .world
+            .parts
+            .iter()
+            .position(|p| p.order == 0)
+            .unwrap_or(0);
+        let cap = 100 * ep.optimal[first] as u64;
+        let mut robot = Robot::fresh(&cell).expect("robot");
+        let ours = run_episode(&cell, &mut robot, ep.world.clone(), 0, 1, 1)[0]
+            .stats
+            .actions as u64;
+        let q = q_learning_first_success(ep.world.clone(), cap, 3);
+        assert!(ours * 3 <= q, "ours {ours}, Q-learning {q}");
+    }
+}

@@ -1,0 +1,61 @@
+//! A robot that solved a structure solves a shifted variant in the next episode
+//! with fewer faults (lockstep, fixed seed), against the same robot meeting that
+//! variant without experience of its family.
+
+use cell_tests::*;
+use std::process::Stdio;
+use std::time::Duration;
+
+/// One robot, family 0 only: `first` then `shift`; returns the faults of the
+/// tasks of episode 1 (the shifted variant) and whether experience was used.
+fn faults_on_the_shift(test: &str, first: &str) -> (u64, bool) {
+    let cell = TestCell::with_cell(test, |t| {
+        let cut = t.find("[[agents]]").expect("agents");
+        t.truncate(cut);
+        t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
+        *t = t
+            .replace("families = 2", "families = 1")
+            .replace(
+                "sequence = [\"base\", \"shift\", \"rotate\", \"reshape\", \"rot90\"]",
+                &format!("sequence = [\"{first}\", \"shift\"]"),
+            )
+            .replace("unrelated = 2", "unrelated = 0");
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let status = up.wait(Duration::from_secs(300));
+    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
+    let s = read_json(&summary);
+    let records = s["task_records"].as_array().expect("task records").clone();
+    let shifted: Vec<_> = records.iter().filter(|r| r["episode"] == 1).collect();
+    assert_eq!(
+        shifted.len(),
+        3,
+        "every task of the shifted variant is done: {s}"
+    );
+    let faults = shifted
+        .iter()
+        .map(|r| r["faults"].as_u64().unwrap_or(0))
+        .sum();
+    let used = shifted.iter().any(|r| r["experience_used"] == true);
+    (faults, used)
+}
+
+#[test]
+fn experience_of_a_structure_means_fewer_faults_on_its_shifted_variant() {
+    // The control meets the same shifted variant (same tasks) after a structure of
+    // another class (the base turned by 90°, which the network does not match).
+    let (with, used) = faults_on_the_shift("learn-with", "base");
+    let (without, used_control) = faults_on_the_shift("learn-without", "rot90");
+    assert!(used, "the robot followed its plans on the variant");
+    assert!(!used_control, "the control had no experience of the family");
+    assert!(
+        with < without,
+        "faults with experience {with}, without {without}"
+    );
+}
