@@ -142,6 +142,27 @@ mod tests {
     }
 
     #[test]
+    fn punishment_steers_it_away_from_a_known_collision() {
+        // The straight way east is blocked at (1,0,0): after the bump the engine
+        // never tries that move again from (0,0,0).
+        let mut belief = Belief::new(4, 3, 1, &[0; 12]);
+        let mut engine = Engine::default();
+        let mut rng = SplitMix64::new(1);
+        let goal = (3, 0, 0);
+        assert_eq!(
+            engine.step(&belief, (0, 0, 0), goal, &[], &mut rng, 0.0),
+            Some([1, 0, 0])
+        );
+        belief.bumped((1, 0, 0));
+        for _ in 0..20 {
+            let m = engine
+                .step(&belief, (0, 0, 0), goal, &[], &mut rng, 0.0)
+                .expect("a move");
+            assert_ne!(m, [1, 0, 0], "the punished move");
+        }
+    }
+
+    #[test]
     fn open_space_goes_straight_to_the_goal() {
         assert_eq!(trials(8, 8, 2, &[], (0, 0, 0), (5, 3, 1), 1), vec![9]);
     }
