@@ -73,6 +73,16 @@ impl TestCell {
         }
     }
 
+    /// Like [`TestCell::with_cell`] with a single robot (id 1, home (2, 1)).
+    pub fn one_robot(test: &str, edit: impl FnOnce(&mut String)) -> Self {
+        Self::with_cell(test, |t| {
+            let cut = t.find("[[agents]]").expect("the default cell lists agents");
+            t.truncate(cut);
+            t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
+            edit(t);
+        })
+    }
+
     pub fn state_dir(&self) -> PathBuf {
         self.dir.join("state")
     }

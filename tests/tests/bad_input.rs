@@ -52,12 +52,8 @@ fn bad_scenario_file_is_refused_naming_its_line_and_column() {
 
 #[test]
 fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
-    let cell = TestCell::with_cell("badcmd", |t| {
-        // One robot: this test plays it.
-        let cut = t.find("[[agents]]").expect("agents");
-        t.truncate(cut);
-        t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
-    });
+    // One robot: this test plays it.
+    let cell = TestCell::one_robot("badcmd", |_| {});
     let config_cell = CellConfig::load(&cell.cell_file).expect("valid cell");
     let mut sim_cmd = cell.command("cell-sim");
     sim_cmd

@@ -9,10 +9,7 @@ use std::time::Duration;
 /// One robot, family 0 only: `first` then `shift`; returns the faults of the
 /// tasks of episode 1 (the shifted variant) and whether experience was used.
 fn faults_on_the_shift(test: &str, first: &str) -> (u64, bool) {
-    let cell = TestCell::with_cell(test, |t| {
-        let cut = t.find("[[agents]]").expect("agents");
-        t.truncate(cut);
-        t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
+    let cell = TestCell::one_robot(test, |t| {
         *t = t
             .replace("families = 2", "families = 1")
             .replace(

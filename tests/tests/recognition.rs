@@ -48,10 +48,7 @@ fn run_up(
 #[test]
 fn robot_recognizes_a_reshown_structure_and_a_new_one_and_keeps_its_network() {
     // One robot; episodes: family 0's base, an unrelated structure, the base again.
-    let cell = TestCell::with_cell("recog", |t| {
-        let cut = t.find("[[agents]]").expect("agents");
-        t.truncate(cut);
-        t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
+    let cell = TestCell::one_robot("recog", |t| {
         *t = t
             .replace("families = 2", "families = 1")
             .replace(

@@ -12,6 +12,7 @@
 //! * the learning curve: actions ÷ optimum per task over the default sequence.
 
 use anyhow::{Context, Result};
+use cell_agents::learning::engine::MOVES;
 use cell_agents::recognition::{AfsNetwork, BinaryMap};
 use cell_agents::robot::strategy::Strategy;
 use cell_agents::robot::tracker::TaskReport;
@@ -19,7 +20,7 @@ use cell_shared::config::{CellConfig, SequenceStep};
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
 use cell_sim::actuator;
-use cell_sim::episode::EpisodePlanner;
+use cell_sim::episode::{Episode, EpisodePlanner};
 use cell_sim::world::World;
 use serde::Serialize;
 use std::collections::HashMap;
@@ -153,18 +154,7 @@ fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
     let command = |a: usize| -> ActuatorCmd {
         let h = Header::new(id, 0, 0, 0);
         match a {
-            0..=5 => ActuatorCmd::moving(
-                h,
-                id,
-                [
-                    [1, 0, 0],
-                    [-1, 0, 0],
-                    [0, 1, 0],
-                    [0, -1, 0],
-                    [0, 0, 1],
-                    [0, 0, -1],
-                ][a],
-            ),
+            0..=5 => ActuatorCmd::moving(h, id, MOVES[a]),
             6 => ActuatorCmd::new(h, id, CommandKind::Grasp),
             7 => ActuatorCmd::new(h, id, CommandKind::Insert),
             8 => ActuatorCmd::new(h, id, CommandKind::Insert).with_arg(1),
@@ -222,6 +212,32 @@ struct Pair {
     without_faults: u32,
     plan_kept: u32,
     plan_steps: u32,
+}
+
+/// The first task of `ep` done by a copy of `experienced` and by a fresh robot.
+fn first_task_pair(
+    cell: &CellConfig,
+    experienced: &Robot,
+    ep: &Episode,
+    seqs: (u64, u64),
+    name: String,
+) -> Result<Option<Pair>> {
+    let mut with = experienced.clone();
+    let w = run_episode(cell, &mut with, ep.world.clone(), ep.index, seqs.0, 1);
+    let mut fresh = Robot::fresh(cell)?;
+    let wo = run_episode(cell, &mut fresh, ep.world.clone(), ep.index, seqs.1, 1);
+    let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
+        return Ok(None);
+    };
+    Ok(Some(Pair {
+        structure: name,
+        with_actions: w.stats.actions,
+        with_faults: w.stats.faults,
+        without_actions: wo.stats.actions,
+        without_faults: wo.stats.faults,
+        plan_kept: w.stats.plan_kept,
+        plan_steps: w.stats.plan_steps,
+    }))
 }
 
 #[derive(Debug, Serialize)]
@@ -315,22 +331,14 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         ] {
             let Some(k) = step_of(kind) else { continue };
             let ep = planner.episode(f * per_family + k);
-            let mut with = robot.clone();
-            let w = run_episode(&cell, &mut with, ep.world.clone(), ep.index, next_seq(), 1);
-            let mut fresh = Robot::fresh(&cell)?;
-            let wo = run_episode(&cell, &mut fresh, ep.world.clone(), ep.index, next_seq(), 1);
-            let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
-                continue;
-            };
-            reuse.push(Pair {
-                structure: format!("family {f} {kind:?}"),
-                with_actions: w.stats.actions,
-                with_faults: w.stats.faults,
-                without_actions: wo.stats.actions,
-                without_faults: wo.stats.faults,
-                plan_kept: w.stats.plan_kept,
-                plan_steps: w.stats.plan_steps,
-            });
+            let seqs = (next_seq(), next_seq());
+            reuse.extend(first_task_pair(
+                &cell,
+                &robot,
+                &ep,
+                seqs,
+                format!("family {f} {kind:?}"),
+            )?);
         }
     }
 
@@ -338,22 +346,14 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut unrelated = Vec::new();
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
-        let mut with = learned.clone();
-        let w = run_episode(&cell, &mut with, ep.world.clone(), ep.index, next_seq(), 1);
-        let mut fresh = Robot::fresh(&cell)?;
-        let wo = run_episode(&cell, &mut fresh, ep.world.clone(), ep.index, next_seq(), 1);
-        let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
-            continue;
-        };
-        unrelated.push(Pair {
-            structure: format!("unrelated {k}"),
-            with_actions: w.stats.actions,
-            with_faults: w.stats.faults,
-            without_actions: wo.stats.actions,
-            without_faults: wo.stats.faults,
-            plan_kept: w.stats.plan_kept,
-            plan_steps: w.stats.plan_steps,
-        });
+        let seqs = (next_seq(), next_seq());
+        unrelated.extend(first_task_pair(
+            &cell,
+            &learned,
+            &ep,
+            seqs,
+            format!("unrelated {k}"),
+        )?);
     }
 
     // The learning curve over the default sequence, twice through.
