@@ -202,6 +202,59 @@ impl CellServices {
             })
     }
 
+    /// Opens (never creates) a fixed-size topic's service, for inspectors: a cell
+    /// that is not up gets no services made for it. QoS is the creator's.
+    pub fn open_fixed<T>(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: Topic,
+    ) -> Result<FixedService<T>, IpcError>
+    where
+        T: ZeroCopySend + core::fmt::Debug + 'static,
+    {
+        node.service_builder(&self.service_name(topic)?)
+            .publish_subscribe::<T>()
+            .open()
+            .map_err(|e| IpcError::Service {
+                service: self.name(topic),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// Opens (never creates) a `[u8]` topic's service, for inspectors.
+    pub fn open_slice<H>(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: Topic,
+    ) -> Result<SliceService<H>, IpcError>
+    where
+        H: ZeroCopySend + core::fmt::Debug + Default + 'static,
+    {
+        node.service_builder(&self.service_name(topic)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<H>()
+            .open()
+            .map_err(|e| IpcError::Service {
+                service: self.name(topic),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// Opens (never creates) the companion event service of `topic`.
+    pub fn open_event(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: Topic,
+    ) -> Result<EventService, IpcError> {
+        node.service_builder(&self.service_name(topic)?)
+            .event()
+            .open()
+            .map_err(|e| IpcError::Service {
+                service: format!("{} (event)", self.name(topic)),
+                message: format!("{e:?}"),
+            })
+    }
+
     /// The companion event service of `topic`.
     pub fn event(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<EventService, IpcError> {
         let s = &self.sizing;

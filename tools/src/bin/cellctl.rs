@@ -34,6 +34,12 @@ enum Cmd {
         #[arg(long)]
         name: bool,
     },
+    /// The nodes and services of a running cell.
+    Ls(cell_tools::inspect::ls::LsArgs),
+    /// Frames of a service of a running cell, as JSON lines.
+    Echo(cell_tools::inspect::echo::EchoArgs),
+    /// Rate, jitter and bytes per second of a service of a running cell.
+    Hz(cell_tools::inspect::hz::HzArgs),
     /// The AFS recognition network offline: shadow, train, classify, eval.
     #[command(subcommand)]
     Afs(cell_tools::afs::AfsCmd),
@@ -70,6 +76,9 @@ fn main() -> ExitCode {
             name,
         } => check(cell_file, agents, print, name),
         Cmd::Afs(cmd) => cell_tools::afs::run(cmd),
+        Cmd::Ls(args) => cell_tools::inspect::ls::run(args),
+        Cmd::Echo(args) => cell_tools::inspect::echo::run(args),
+        Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),

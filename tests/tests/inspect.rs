@@ -1,0 +1,171 @@
+//! `cellctl ls`, `echo` and `hz` against a live cell: output shape, exit codes,
+//! and clear errors for an unknown cell or service.
+
+use cell_tests::*;
+use std::process::Stdio;
+use std::time::Duration;
+
+fn cellctl(cell: &TestCell, args: &[&str]) -> (i32, String, String) {
+    let mut cmd = cell.command("cellctl");
+    cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+    let mut p = Guarded::spawn("cellctl", cmd);
+    let status = p.wait(Duration::from_secs(60));
+    let mut out = String::new();
+    if let Some(o) = p.child.stdout.as_mut() {
+        use std::io::Read;
+        let _ = o.read_to_string(&mut out);
+    }
+    (status.code().unwrap_or(-1), out, p.stderr_text())
+}
+
+#[test]
+fn ls_echo_and_hz_on_a_running_cell() {
+    // Real time at 50 Hz: frames keep coming while the test looks.
+    let cell = TestCell::with_cell("inspect", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("unrelated = 2", "unrelated = 2\nepisodes = 40");
+    });
+    let mut up_cmd = cell.command("cellctl");
+    up_cmd
+        .args(["up", "--fresh", "--quiet"])
+        .arg(&cell.cell_file)
+        .stderr(Stdio::null());
+    let mut up = Guarded::spawn("cellctl up", up_cmd);
+    let sim_log = cell.run_dir().join("sim.log");
+    wait_for(Duration::from_secs(60), || {
+        std::fs::read_to_string(&sim_log)
+            .ok()
+            .filter(|t| t.contains("episode 0:"))
+    })
+    .expect("the cell runs");
+    let name = cell.name.clone();
+
+    let (code, out, err) = cellctl(&cell, &["ls", &name, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let nodes: Vec<String> = v["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| n["name"].as_str().unwrap_or("").to_string())
+        .collect();
+    for want in ["sim", "robot-1", "robot-2", "robot-3", "supervisor"] {
+        assert!(
+            nodes.contains(&format!("cell/{name}/{want}")),
+            "{want} in {nodes:?}"
+        );
+    }
+    assert!(v["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .all(|n| n["alive"] == true && n["pid"].as_i64().is_some()));
+    let state = v["services"]
+        .as_array()
+        .expect("services")
+        .iter()
+        .find(|s| s["name"] == format!("cell/{name}/sim/state"))
+        .cloned()
+        .expect("sim/state listed");
+    assert_eq!(state["publishers"], 1);
+    assert_eq!(state["type"], "cell::SimState");
+
+    let (code, out, err) = cellctl(
+        &cell,
+        &[
+            "echo",
+            "sim/state",
+            "--cell",
+            &name,
+            "--count",
+            "3",
+            "--timeout",
+            "30s",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 3, "{out}");
+    assert!(lines
+        .iter()
+        .all(|l| l["header"]["sender"] == 0 && l["width"] == 32));
+
+    let (code, out, err) = cellctl(
+        &cell,
+        &[
+            "echo",
+            "actuator/feedback",
+            "--cell",
+            &name,
+            "--filter",
+            "robot=2",
+            "--count",
+            "2",
+            "--timeout",
+            "30s",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert!(lines.iter().all(|l| l["robot"] == 2), "{out}");
+
+    let (code, out, err) = cellctl(
+        &cell,
+        &[
+            "hz",
+            &format!("cell/{name}/sim/state"),
+            "--cell",
+            &name,
+            "--windows",
+            "1",
+            "--window",
+            "1s",
+            "--json",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let w: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
+    assert!(
+        w["rate_hz"].as_f64().unwrap_or(0.0) > 0.0
+            && w["mean_frame_bytes"].as_f64().unwrap_or(0.0) > 900.0,
+        "{w}"
+    );
+    assert!(w["published"].as_u64() >= w["received"].as_u64());
+
+    let (code, _, err) = cellctl(&cell, &["echo", "nope/x", "--cell", &name]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("no service") && err.contains("sim/state"),
+        "{err}"
+    );
+    let (code, _, err) = cellctl(&cell, &["ls", &format!("{name}-none")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("is not up"), "{err}");
+    let (code, _, err) = cellctl(
+        &cell,
+        &[
+            "hz",
+            "sim/state",
+            "--cell",
+            &format!("{name}-none"),
+            "--windows",
+            "1",
+        ],
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("is cell"), "{err}");
+
+    let (code, _, err) = cellctl(&cell, &["down", &name]);
+    assert_eq!(code, 0, "{err}");
+    up.wait(Duration::from_secs(60));
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
