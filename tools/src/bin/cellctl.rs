@@ -40,6 +40,8 @@ enum Cmd {
     Echo(cell_tools::inspect::echo::EchoArgs),
     /// Rate, jitter and bytes per second of a service of a running cell.
     Hz(cell_tools::inspect::hz::HzArgs),
+    /// The work-space of a running cell drawn in the terminal.
+    Map(cell_tools::inspect::map::MapArgs),
     /// The AFS recognition network offline: shadow, train, classify, eval.
     #[command(subcommand)]
     Afs(cell_tools::afs::AfsCmd),
@@ -79,6 +81,7 @@ fn main() -> ExitCode {
         Cmd::Ls(args) => cell_tools::inspect::ls::run(args),
         Cmd::Echo(args) => cell_tools::inspect::echo::run(args),
         Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
+        Cmd::Map(args) => cell_tools::inspect::map::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),

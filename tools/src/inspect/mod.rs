@@ -1,10 +1,11 @@
-//! Live inspection of a running cell by name: `cellctl ls`, `echo`, `hz`. Each
+//! Live inspection of a running cell by name: `cellctl ls`, `echo`, `hz`, `map`. Each
 //! attaches as one more node (the QoS keeps room for inspectors) and opens
 //! services without ever creating them.
 
 pub mod echo;
 pub mod hz;
 pub mod ls;
+pub mod map;
 pub mod tap;
 
 use anyhow::Result;
