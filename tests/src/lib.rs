@@ -101,6 +101,42 @@ impl TestCell {
         c
     }
 
+    /// Runs `cellctl ARGS` in this cell's isolation (watchdog: 60 s); returns the
+    /// exit code, stdout and stderr.
+    pub fn cellctl(&self, args: &[&str]) -> (i32, String, String) {
+        let mut cmd = self.command("cellctl");
+        cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+        let mut p = Guarded::spawn("cellctl", cmd);
+        let status = p.wait(Duration::from_secs(60));
+        let mut out = String::new();
+        if let Some(o) = p.child.stdout.as_mut() {
+            use std::io::Read;
+            let _ = o.read_to_string(&mut out);
+        }
+        (status.code().unwrap_or(-1), out, p.stderr_text())
+    }
+
+    /// Runs `cellctl up --fresh --quiet EXTRA --summary S CELL_FILE` to its end
+    /// (watchdog: 300 s), checks it exits 0, and returns the summary.
+    pub fn up_summary(&self, extra: &[&str]) -> serde_json::Value {
+        let summary = self.dir.join("summary.json");
+        let mut cmd = self.command("cellctl");
+        cmd.args(["up", "--fresh", "--quiet"])
+            .args(extra)
+            .arg("--summary")
+            .arg(&summary)
+            .arg(&self.cell_file)
+            .stderr(Stdio::piped());
+        let mut up = Guarded::spawn("cellctl up", cmd);
+        let status = up.wait(Duration::from_secs(300));
+        assert!(
+            status.success(),
+            "cellctl up failed: {status}\n{}",
+            up.stderr_text()
+        );
+        read_json(&summary)
+    }
+
     /// Shared-memory and iceoryx2 files of this cell's prefix still present
     /// (iceoryx2's own `…global_mgmt` segment aside).
     pub fn leftovers(&self) -> Vec<String> {

@@ -2,21 +2,6 @@
 //! saved and used again, errors with file, line and column.
 
 use cell_tests::*;
-use std::process::Stdio;
-use std::time::Duration;
-
-fn cellctl(cell: &TestCell, args: &[&str]) -> (i32, String, String) {
-    let mut cmd = cell.command("cellctl");
-    cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
-    let mut p = Guarded::spawn("cellctl afs", cmd);
-    let status = p.wait(Duration::from_secs(60));
-    let mut out = String::new();
-    if let Some(o) = p.child.stdout.as_mut() {
-        use std::io::Read;
-        let _ = o.read_to_string(&mut out);
-    }
-    (status.code().unwrap_or(-1), out, p.stderr_text())
-}
 
 #[test]
 fn shadow_train_classify_and_learn() {
@@ -25,10 +10,8 @@ fn shadow_train_classify_and_learn() {
     std::fs::write(&maps, "> a\n#...\n....\n\n> b\n....\n...#\n\n#...\n....\n").expect("map file");
     let path = maps.display().to_string();
 
-    let (code, out, err) = cellctl(
-        &cell,
-        &["afs", "shadow", "--alpha", "0.5", "--l-max", "1", &path],
-    );
+    let (code, out, err) =
+        cell.cellctl(&["afs", "shadow", "--alpha", "0.5", "--l-max", "1", &path]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(v["maps"][0]["name"], "a");
@@ -40,13 +23,10 @@ fn shadow_train_classify_and_learn() {
 
     let model = cell.dir.join("m.afs");
     let model_s = model.display().to_string();
-    let (code, out, err) = cellctl(
-        &cell,
-        &[
-            "afs", "train", "--alpha", "0.5", "--l-max", "1", "--beta", "0.5", "--rho", "0.5",
-            "--c-max", "4", &path, "--save", &model_s,
-        ],
-    );
+    let (code, out, err) = cell.cellctl(&[
+        "afs", "train", "--alpha", "0.5", "--l-max", "1", "--beta", "0.5", "--rho", "0.5",
+        "--c-max", "4", &path, "--save", &model_s,
+    ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     // Centres: a (density 1, first), then b (no overlap); map-2 equals a.
@@ -60,46 +40,37 @@ fn shadow_train_classify_and_learn() {
 
     let other = cell.dir.join("other.txt");
     std::fs::write(&other, "##..\n##..\n").expect("map file");
-    let (code, out, err) = cellctl(
-        &cell,
-        &[
-            "afs",
-            "classify",
-            "--model",
-            &model_s,
-            &other.display().to_string(),
-        ],
-    );
+    let (code, out, err) = cell.cellctl(&[
+        "afs",
+        "classify",
+        "--model",
+        &model_s,
+        &other.display().to_string(),
+    ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert!(v["final"][0]["class"].is_null(), "unknown: {v}");
-    let (code, out, _) = cellctl(
-        &cell,
-        &[
-            "afs",
-            "classify",
-            "--model",
-            &model_s,
-            &other.display().to_string(),
-            "--learn",
-        ],
-    );
+    let (code, out, _) = cell.cellctl(&[
+        "afs",
+        "classify",
+        "--model",
+        &model_s,
+        &other.display().to_string(),
+        "--learn",
+    ]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(
         (v["final"][0]["class"].clone(), v["final"][0]["new"].clone()),
         (serde_json::json!(2), serde_json::json!(true))
     );
-    let (_, out, _) = cellctl(
-        &cell,
-        &[
-            "afs",
-            "classify",
-            "--model",
-            &model_s,
-            &other.display().to_string(),
-        ],
-    );
+    let (_, out, _) = cell.cellctl(&[
+        "afs",
+        "classify",
+        "--model",
+        &model_s,
+        &other.display().to_string(),
+    ]);
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(v["final"][0]["class"], 2, "--learn saved the model back");
 }
@@ -110,39 +81,29 @@ fn bad_input_is_refused_with_where_and_what() {
     let maps = cell.dir.join("bad.txt");
     std::fs::write(&maps, "#..\n#x.\n").expect("map file");
     let path = maps.display().to_string();
-    let (code, _, err) = cellctl(
-        &cell,
-        &["afs", "shadow", "--alpha", "0.5", "--l-max", "1", &path],
-    );
+    let (code, _, err) = cell.cellctl(&["afs", "shadow", "--alpha", "0.5", "--l-max", "1", &path]);
     assert_ne!(code, 0);
     assert!(err.contains(&format!("{path}:2:2:")), "{err}");
     let good = cell.dir.join("good.txt");
     std::fs::write(&good, "#..\n...\n").expect("map file");
     let good_s = good.display().to_string();
-    let (code, _, err) = cellctl(
-        &cell,
-        &["afs", "shadow", "--alpha", "1.5", "--l-max", "1", &good_s],
-    );
+    let (code, _, err) =
+        cell.cellctl(&["afs", "shadow", "--alpha", "1.5", "--l-max", "1", &good_s]);
     assert_ne!(code, 0);
     assert!(err.contains("alpha"), "{err}");
-    let (code, _, err) = cellctl(
-        &cell,
-        &["afs", "shadow", "--alpha", "0.5", "--l-max", "6", &good_s],
-    );
+    let (code, _, err) =
+        cell.cellctl(&["afs", "shadow", "--alpha", "0.5", "--l-max", "6", &good_s]);
     assert_ne!(code, 0, "l_max above n + m = 5");
     assert!(err.contains("l_max"), "{err}");
     let junk = cell.dir.join("junk.afs");
     std::fs::write(&junk, "CELLAFS\0\x01\0\0\0 truncated").expect("junk");
-    let (code, _, err) = cellctl(
-        &cell,
-        &[
-            "afs",
-            "classify",
-            "--model",
-            &junk.display().to_string(),
-            &good_s,
-        ],
-    );
+    let (code, _, err) = cell.cellctl(&[
+        "afs",
+        "classify",
+        "--model",
+        &junk.display().to_string(),
+        &good_s,
+    ]);
     assert_ne!(code, 0);
     assert!(err.contains("truncated"), "{err}");
 }

@@ -7,17 +7,7 @@ use std::time::Duration;
 #[test]
 fn default_cell_runs_a_few_episodes_and_does_every_task() {
     let cell = TestCell::new("default");
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "3", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
-    let status = up.wait(Duration::from_secs(300));
-    let err = up.stderr_text();
-    assert!(status.success(), "cellctl up failed: {status}\n{err}");
-    let s = read_json(&summary);
+    let s = cell.up_summary(&["--episodes", "3"]);
     assert_eq!(s["episodes"], 3, "{s}");
     assert_eq!(s["ended"], "episodes");
     let total = s["tasks_total"].as_u64().expect("tasks_total");
@@ -89,16 +79,7 @@ fn realtime_cell_ticks_at_its_rate_and_does_every_task() {
             .replace("mode = \"lockstep\"", "mode = \"realtime\"")
             .replace("rate_hz = 50.0", "rate_hz = 200.0");
     });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "1", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
-    let status = up.wait(Duration::from_secs(120));
-    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
-    let s = read_json(&summary);
+    let s = cell.up_summary(&["--episodes", "1"]);
     assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
     assert_eq!(s["tasks_total"], 3);
     let left = cell.leftovers_after(Duration::from_secs(5));
@@ -108,16 +89,7 @@ fn realtime_cell_ticks_at_its_rate_and_does_every_task() {
 #[test]
 fn duration_ends_the_run_as_asked() {
     let cell = TestCell::new("duration");
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--duration", "2s", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
-    let status = up.wait(Duration::from_secs(120));
-    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
-    assert_eq!(read_json(&summary)["ended"], "duration");
+    assert_eq!(cell.up_summary(&["--duration", "2s"])["ended"], "duration");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
@@ -130,16 +102,7 @@ fn two_robot_insertions_get_a_holder_and_every_task_is_done() {
             "two_robot_insertions = true",
         );
     });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
-    let status = up.wait(Duration::from_secs(300));
-    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
-    let s = read_json(&summary);
+    let s = cell.up_summary(&["--episodes", "2"]);
     assert_eq!(s["tasks_total"], 6);
     assert_eq!(
         s["tasks_done"], 6,

@@ -5,19 +5,6 @@ use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
 
-fn cellctl(cell: &TestCell, args: &[&str]) -> (i32, String, String) {
-    let mut cmd = cell.command("cellctl");
-    cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
-    let mut p = Guarded::spawn("cellctl", cmd);
-    let status = p.wait(Duration::from_secs(60));
-    let mut out = String::new();
-    if let Some(o) = p.child.stdout.as_mut() {
-        use std::io::Read;
-        let _ = o.read_to_string(&mut out);
-    }
-    (status.code().unwrap_or(-1), out, p.stderr_text())
-}
-
 #[test]
 fn ls_echo_and_hz_on_a_running_cell() {
     // Real time at 50 Hz: frames keep coming while the test looks.
@@ -41,7 +28,7 @@ fn ls_echo_and_hz_on_a_running_cell() {
     .expect("the cell runs");
     let name = cell.name.clone();
 
-    let (code, out, err) = cellctl(&cell, &["ls", &name, "--json"]);
+    let (code, out, err) = cell.cellctl(&["ls", &name, "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     let nodes: Vec<String> = v["nodes"]
@@ -71,19 +58,16 @@ fn ls_echo_and_hz_on_a_running_cell() {
     assert_eq!(state["publishers"], 1);
     assert_eq!(state["type"], "cell::SimState");
 
-    let (code, out, err) = cellctl(
-        &cell,
-        &[
-            "echo",
-            "sim/state",
-            "--cell",
-            &name,
-            "--count",
-            "3",
-            "--timeout",
-            "30s",
-        ],
-    );
+    let (code, out, err) = cell.cellctl(&[
+        "echo",
+        "sim/state",
+        "--cell",
+        &name,
+        "--count",
+        "3",
+        "--timeout",
+        "30s",
+    ]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<serde_json::Value> = out
         .lines()
@@ -94,21 +78,18 @@ fn ls_echo_and_hz_on_a_running_cell() {
         .iter()
         .all(|l| l["header"]["sender"] == 0 && l["width"] == 32));
 
-    let (code, out, err) = cellctl(
-        &cell,
-        &[
-            "echo",
-            "actuator/feedback",
-            "--cell",
-            &name,
-            "--filter",
-            "robot=2",
-            "--count",
-            "2",
-            "--timeout",
-            "30s",
-        ],
-    );
+    let (code, out, err) = cell.cellctl(&[
+        "echo",
+        "actuator/feedback",
+        "--cell",
+        &name,
+        "--filter",
+        "robot=2",
+        "--count",
+        "2",
+        "--timeout",
+        "30s",
+    ]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<serde_json::Value> = out
         .lines()
@@ -117,20 +98,17 @@ fn ls_echo_and_hz_on_a_running_cell() {
     assert_eq!(lines.len(), 2, "{out}");
     assert!(lines.iter().all(|l| l["robot"] == 2), "{out}");
 
-    let (code, out, err) = cellctl(
-        &cell,
-        &[
-            "hz",
-            &format!("cell/{name}/sim/state"),
-            "--cell",
-            &name,
-            "--windows",
-            "1",
-            "--window",
-            "1s",
-            "--json",
-        ],
-    );
+    let (code, out, err) = cell.cellctl(&[
+        "hz",
+        &format!("cell/{name}/sim/state"),
+        "--cell",
+        &name,
+        "--windows",
+        "1",
+        "--window",
+        "1s",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{err}");
     let w: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
     assert!(
@@ -140,30 +118,27 @@ fn ls_echo_and_hz_on_a_running_cell() {
     );
     assert!(w["published"].as_u64() >= w["received"].as_u64());
 
-    let (code, _, err) = cellctl(&cell, &["echo", "nope/x", "--cell", &name]);
+    let (code, _, err) = cell.cellctl(&["echo", "nope/x", "--cell", &name]);
     assert_eq!(code, 2);
     assert!(
         err.contains("no service") && err.contains("sim/state"),
         "{err}"
     );
-    let (code, _, err) = cellctl(&cell, &["ls", &format!("{name}-none")]);
+    let (code, _, err) = cell.cellctl(&["ls", &format!("{name}-none")]);
     assert_eq!(code, 2);
     assert!(err.contains("is not up"), "{err}");
-    let (code, _, err) = cellctl(
-        &cell,
-        &[
-            "hz",
-            "sim/state",
-            "--cell",
-            &format!("{name}-none"),
-            "--windows",
-            "1",
-        ],
-    );
+    let (code, _, err) = cell.cellctl(&[
+        "hz",
+        "sim/state",
+        "--cell",
+        &format!("{name}-none"),
+        "--windows",
+        "1",
+    ]);
     assert_eq!(code, 2);
     assert!(err.contains("is cell"), "{err}");
 
-    let (code, _, err) = cellctl(&cell, &["down", &name]);
+    let (code, _, err) = cell.cellctl(&["down", &name]);
     assert_eq!(code, 0, "{err}");
     up.wait(Duration::from_secs(60));
     let left = cell.leftovers_after(Duration::from_secs(5));

@@ -3,8 +3,6 @@
 //! variant without experience of its family.
 
 use cell_tests::*;
-use std::process::Stdio;
-use std::time::Duration;
 
 /// One robot, family 0 only: `first` then `shift`; returns the faults of the
 /// tasks of episode 1 (the shifted variant) and whether experience was used.
@@ -18,16 +16,7 @@ fn faults_on_the_shift(test: &str, first: &str) -> (u64, bool) {
             )
             .replace("unrelated = 2", "unrelated = 0");
     });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
-    let status = up.wait(Duration::from_secs(300));
-    assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
-    let s = read_json(&summary);
+    let s = cell.up_summary(&["--episodes", "2"]);
     let records = s["task_records"].as_array().expect("task records").clone();
     let shifted: Vec<_> = records.iter().filter(|r| r["episode"] == 1).collect();
     assert_eq!(
