@@ -1,6 +1,6 @@
-//! `cell-agents`: the agents of the cell. Pure decision modules (belief, planner,
-//! strategy) apart from the process wrappers. Recognition (AFS), learning and the
-//! social layer get modules of their own beside `robot`.
+//! `cell-agents`: the agents of the cell. Pure modules (recognition, learning, the
+//! robot's belief, strategy and task tracker) apart from the process wrappers
+//! (`robot::process`). The social layer gets modules of its own beside `robot`.
 
 pub mod learning;
 pub mod recognition;

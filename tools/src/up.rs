@@ -30,7 +30,8 @@ pub struct UpArgs {
     /// Stop after this long (e.g. 30s, 5m).
     #[arg(long, value_parser = crate::duration::parse_duration)]
     pub duration: Option<Duration>,
-    /// Start the agents without their stored experience.
+    /// Start the agents from nothing: their recognition networks and experience
+    /// (the cell's `agents/` folder) are removed first.
     #[arg(long)]
     pub fresh: bool,
     /// Write a JSON summary of the run here at the end.

@@ -95,6 +95,24 @@ pub struct ExperienceStore {
     pub classes: BTreeMap<u32, ClassExperience>,
 }
 
+/// A name beside `file` in `dir` for setting a file aside that replaces nothing.
+pub fn set_aside_name(dir: &Path, file: &str) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let mut n = 0;
+    loop {
+        let p = dir.join(format!(
+            "{file}.unreadable-{secs}-{}-{n}",
+            std::process::id()
+        ));
+        if !p.exists() {
+            return p;
+        }
+        n += 1;
+    }
+}
+
 /// Why the store could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("experience store {path}: {cause}")]
@@ -168,31 +186,21 @@ impl ExperienceStore {
     /// read is renamed aside and the returned note says so.
     pub fn open(dir: &Path) -> (Self, Option<String>) {
         let path = dir.join(EXPERIENCE_FILE);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
+        let why = match std::fs::read(&path) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Self::empty(), None),
-            Err(e) => {
-                return (
-                    Self::empty(),
-                    Some(format!(
-                        "cannot read {}: {e}; starting without experience",
-                        path.display()
-                    )),
-                )
-            }
+            Err(e) => format!("unreadable ({e})"),
+            Ok(bytes) => match serde_json::from_slice::<ExperienceStore>(&bytes) {
+                Ok(s) if s.version != EXPERIENCE_VERSION => {
+                    format!("format version {}, this build reads {EXPERIENCE_VERSION}", s.version)
+                }
+                Ok(s) => match s.invalid_class() {
+                    None => return (s, None),
+                    Some(c) => format!("inconsistent (class {c}: its prototype is not width × height cells of 0 and 1)"),
+                },
+                Err(e) => format!("corrupt ({e})"),
+            },
         };
-        let why = match serde_json::from_str::<ExperienceStore>(&text) {
-            Ok(s) if s.version == EXPERIENCE_VERSION => return (s, None),
-            Ok(s) => format!(
-                "format version {}, this build reads {EXPERIENCE_VERSION}",
-                s.version
-            ),
-            Err(e) => format!("corrupt ({e})"),
-        };
-        let aside = dir.join(format!(
-            "{EXPERIENCE_FILE}.unreadable-{}",
-            std::process::id()
-        ));
+        let aside = set_aside_name(dir, EXPERIENCE_FILE);
         let moved = std::fs::rename(&path, &aside).is_ok();
         let note = format!(
             "experience store {} is {why}; {} and starting without experience",
@@ -204,6 +212,17 @@ impl ExperienceStore {
             }
         );
         (Self::empty(), Some(note))
+    }
+
+    /// The first class whose prototype does not fit its size, if any.
+    fn invalid_class(&self) -> Option<u32> {
+        self.classes
+            .iter()
+            .find(|(_, c)| {
+                c.prototype.len() != c.width as usize * c.height as usize
+                    || c.prototype.bytes().any(|b| b != b'0' && b != b'1')
+            })
+            .map(|(&k, _)| k)
     }
 
     /// Writes the store atomically (temporary file, sync, rename).
@@ -288,7 +307,7 @@ mod tests {
         s.save(&dir).expect("saves");
         let (again, note) = ExperienceStore::open(&dir);
         assert_eq!((again, note), (s, None), "a restart keeps the experience");
-        std::fs::write(dir.join(EXPERIENCE_FILE), "{ not json").expect("write");
+        std::fs::write(dir.join(EXPERIENCE_FILE), [b'{', 0xff, 0xfe]).expect("write");
         let (empty, note) = ExperienceStore::open(&dir);
         assert!(empty.classes.is_empty());
         let note = note.expect("reported");
@@ -302,6 +321,15 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().contains("unreadable"))
             .count();
         assert_eq!(aside, 1, "never silently lost");
+        // A store that parses but whose prototype does not fit is set aside too.
+        let mut bad = ExperienceStore::empty();
+        bad.record(1, MAP, 0, Phase::Fetch, result(path(3), false, 0.0));
+        if let Some(c) = bad.classes.get_mut(&1) {
+            c.prototype.pop();
+        }
+        bad.save(&dir).expect("saves");
+        let (empty, note) = ExperienceStore::open(&dir);
+        assert!(empty.classes.is_empty() && note.expect("reported").contains("inconsistent"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -1,12 +1,11 @@
-//! Learning and experience (pure, no IPC). The robot's engine is model-based
-//! reinforcement learning in a deterministic world: it learns the transition model
-//! (which moves end in a collision: the belief of `robot::belief`) from faults,
-//! pays a cost per action, and is rewarded at the goal; the value of every voxel
-//! under that model is computed by the planner (value iteration by Dijkstra, with
-//! unknown voxels optimistic but dearer: the strategic prior of the general
-//! procedures), and a small share of attempts is random (exploration). What worked
-//! is synthesized into plans (`synthesis`), anchored on the class prototype
-//! (`align`) and kept by class (`experience`).
+//! Learning and experience (pure, no IPC). The trial-and-error engine
+//! (`engine`): real-time value learning in a deterministic world (LRTA*, i.e.
+//! reinforcement learning with the action-penalty representation): every action
+//! costs 1, a fault makes the move it tried known to fail (the belief of
+//! `robot::belief`), the goal ends the trial; values start at the distance to the
+//! goal (the strategic prior) and rise where that was wrong; a small share of
+//! moves is random. What worked is synthesized into plans (`synthesis`), anchored
+//! on the class prototype (`align`) and kept by class (`experience`).
 
 pub mod align;
 pub mod engine;

@@ -244,27 +244,18 @@ impl Robot {
                 self.latest = Some(s);
             }
         }
+        // Maps are taken now but applied after the feedback: the sim answers a
+        // tick before it sends the next episode's map, so whatever feedback came
+        // before a map is in hand when the map is (the last task of an episode
+        // must be finished before the new map resets the task).
+        let mut pending = None;
         while let Some(m) = map_in.receive()? {
             let h = *m.user_header();
             if self.current(&h.header, "vision/map", ()).is_none() {
                 continue;
             }
             match h.validate(m.payload()) {
-                Ok(()) => {
-                    if h.map_seq != self.strategy.map_seq() {
-                        let class = self.recognize(&h, m.payload())?;
-                        self.strategy.on_map(&h, m.payload(), self.z_levels, class);
-                        let (class, shift) = self.strategy.anchoring();
-                        if let Some(c) =
-                            class.filter(|c| self.strategy.experience().class(*c).is_some())
-                        {
-                            info!(
-                                robot = self.id,
-                                "experience of class {c} applies; map aligned by {shift:?}"
-                            );
-                        }
-                    }
-                }
+                Ok(()) => pending = Some((h, m.payload().to_vec())),
                 Err(e) => warn!(robot = self.id, "ignored a malformed map: {e}"),
             }
         }
@@ -301,6 +292,18 @@ impl Robot {
                     RejectReason::from_code(f.detail)
                 ),
                 _ => self.strategy.on_feedback(&f),
+            }
+        }
+        if let Some((h, cells)) = pending.filter(|(h, _)| h.map_seq != self.strategy.map_seq()) {
+            self.learnt()?;
+            let class = self.recognize(&h, &cells)?;
+            self.strategy.on_map(&h, &cells, self.z_levels, class);
+            let (class, shift) = self.strategy.anchoring();
+            if let Some(c) = class.filter(|c| self.strategy.experience().class(*c).is_some()) {
+                info!(
+                    robot = self.id,
+                    "experience of class {c} applies; map aligned by {shift:?}"
+                );
             }
         }
         self.learnt()?;

@@ -85,7 +85,7 @@ impl Recognizer {
                 }
                 Err(e) => {
                     let aside =
-                        agent_dir.join(format!("{NETWORK_FILE}.unreadable-{}", std::process::id()));
+                        crate::learning::experience::set_aside_name(agent_dir, NETWORK_FILE);
                     let _ = std::fs::rename(&file, &aside);
                     warn!(
                         "recognition: {e}; set aside as {} and starting again",

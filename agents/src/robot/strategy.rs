@@ -251,6 +251,12 @@ impl Strategy {
             ));
         }
         let (dx, dy) = self.shift;
+        let (w, h) = self
+            .belief
+            .as_ref()
+            .map_or((0, 0), |b| (b.width as i32, b.height as i32));
+        // Shifted onto this map; voxels that fall off the grid are dropped (the
+        // engine bridges the gap).
         let plan = self
             .class
             .and_then(|c| self.experience.class(c))
@@ -258,12 +264,10 @@ impl Strategy {
             .map(|p| {
                 p.path
                     .iter()
-                    .map(|&(x, y, z)| {
-                        (
-                            (x as i32 + dx).max(0) as u16,
-                            (y as i32 + dy).max(0) as u16,
-                            z,
-                        )
+                    .filter_map(|&(x, y, z)| {
+                        let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                        (nx >= 0 && ny >= 0 && nx < w && ny < h)
+                            .then_some((nx as u16, ny as u16, z))
                     })
                     .collect::<Vec<_>>()
             });
@@ -288,15 +292,16 @@ impl Strategy {
         }
         let Some(class) = self.class else { return };
         let (dx, dy) = self.shift;
-        let path: Option<Vec<Voxel>> = synthesize_shortest(&t.trajectory)
+        // Back into the prototype's frame; voxels that fall off it are dropped.
+        let Some(b) = &self.belief else { return };
+        let (w, h) = (b.width as i32, b.height as i32);
+        let path: Vec<Voxel> = synthesize_shortest(&t.trajectory)
             .into_iter()
-            .map(|(x, y, z)| {
+            .filter_map(|(x, y, z)| {
                 let (px, py) = (x as i32 - dx, y as i32 - dy);
-                (px >= 0 && py >= 0).then_some((px as u16, py as u16, z))
+                (px >= 0 && py >= 0 && px < w && py < h).then_some((px as u16, py as u16, z))
             })
             .collect();
-        let Some(path) = path else { return };
-        let Some(b) = &self.belief else { return };
         let result = PhaseResult {
             path,
             used_plan: t.plan.is_some(),
@@ -447,7 +452,13 @@ impl Strategy {
             .filter(|&s| self.belief.as_ref().is_some_and(|b| b.cost(s).is_some()))
             .min_by_key(|s| s.0.abs_diff(here.0) + s.1.abs_diff(here.1) + s.2.abs_diff(here.2));
         match reachable {
-            Some(spot) => self.go(state, here, spot),
+            Some(spot) => {
+                // On the way to hold, not on the task's plan.
+                let tracker = self.tracker.take();
+                let d = self.go(state, here, spot);
+                self.tracker = tracker;
+                d
+            }
             None => Decision::of(CommandKind::Noop),
         }
     }

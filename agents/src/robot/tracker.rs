@@ -18,6 +18,8 @@ pub struct PhaseTracker {
     pub at: Option<usize>,
     /// Plan voxels reached in order.
     pub kept: usize,
+    /// Index of the plan voxel the robot joined the plan at.
+    pub joined: usize,
 }
 
 impl PhaseTracker {
@@ -28,18 +30,21 @@ impl PhaseTracker {
         let dist = |v: &Voxel| {
             v.0.abs_diff(here.0) as u32 + v.1.abs_diff(here.1) as u32 + v.2.abs_diff(here.2) as u32
         };
-        let join = plan.as_ref().and_then(|p| {
-            let best = p.iter().map(dist).min()?;
-            let i = p.iter().position(|v| dist(v) == best)?;
-            (i > 0).then(|| i - 1)
-        });
+        let joined = plan
+            .as_ref()
+            .and_then(|p| {
+                let best = p.iter().map(dist).min()?;
+                p.iter().position(|v| dist(v) == best)
+            })
+            .unwrap_or(0);
         Self {
             part,
             phase,
             trajectory: vec![here],
             plan,
-            at: join,
+            at: joined.checked_sub(1),
             kept: 0,
+            joined,
         }
     }
 
@@ -68,15 +73,20 @@ impl PhaseTracker {
         })
     }
 
-    /// Steps of the plan (moves).
+    /// Steps of the plan from where the robot joined it (moves).
     pub fn plan_steps(&self) -> usize {
-        self.plan.as_ref().map_or(0, |p| p.len() - 1)
+        self.plan
+            .as_ref()
+            .map_or(0, |p| p.len() - 1 - self.joined.min(p.len() - 1))
     }
 
     /// Share of the plan's voxels reached in order (0..=1).
     pub fn kept_share(&self) -> f64 {
         match &self.plan {
-            Some(p) => (self.kept as f64 / p.len() as f64).min(1.0),
+            // Of the voxels from where the robot joined: those before it were never its to keep.
+            Some(p) => {
+                (self.kept as f64 / (p.len() - self.joined.min(p.len() - 1)) as f64).min(1.0)
+            }
             None => 0.0,
         }
     }

@@ -133,9 +133,10 @@ fn run_episode(
 }
 
 /// Tabular Q-learning on the first task of `world` (the part of order 0): actions
-/// until it is inserted, or the cap.
+/// until it is inserted, or the cap. Its actions: the six moves, grasp, insert,
+/// insert wiggling, rotate, release, no-op; every step counts.
 fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
-    const ACTIONS: usize = 10;
+    const ACTIONS: usize = 12;
     let (eps, alpha, gamma) = (0.1, 0.1, 0.95);
     let mut rng = SplitMix64::new(seed).fork(0x0E1E_u64);
     let mut q: HashMap<u64, [f64; ACTIONS]> = HashMap::new();
@@ -158,7 +159,9 @@ fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
             6 => ActuatorCmd::new(h, id, CommandKind::Grasp),
             7 => ActuatorCmd::new(h, id, CommandKind::Insert),
             8 => ActuatorCmd::new(h, id, CommandKind::Insert).with_arg(1),
-            _ => ActuatorCmd::new(h, id, CommandKind::Rotate).with_arg(1),
+            9 => ActuatorCmd::new(h, id, CommandKind::Rotate).with_arg(1),
+            10 => ActuatorCmd::new(h, id, CommandKind::Release),
+            _ => ActuatorCmd::new(h, id, CommandKind::Noop),
         }
     };
     let mut s = key(&world);
@@ -303,6 +306,9 @@ pub fn run(args: LearningArgs) -> Result<u8> {
 
     // Reuse: learn the base, then the first task of each variant with and without.
     let mut learned = Robot::fresh(&cell)?;
+    // Pairs where either robot did not finish its first task in time are left out
+    // of the medians; how many is printed.
+    let mut tried = 0usize;
     let mut reuse = Vec::new();
     for f in 0..args.families {
         let base = planner.episode(base_ep(f));
@@ -332,6 +338,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
             let Some(k) = step_of(kind) else { continue };
             let ep = planner.episode(f * per_family + k);
             let seqs = (next_seq(), next_seq());
+            tried += 1;
             reuse.extend(first_task_pair(
                 &cell,
                 &robot,
@@ -347,6 +354,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
         let seqs = (next_seq(), next_seq());
+        tried += 1;
         unrelated.extend(first_task_pair(
             &cell,
             &learned,
@@ -390,6 +398,8 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         }
     }
 
+    let left_out = tried - reuse.len() - unrelated.len();
+    eprintln!("pairs left out (a first task not finished within the episode's ticks): {left_out} of {tried}");
     let med = |v: Vec<u32>| median(v.into_iter().map(f64::from).collect());
     let ours = median(first_success.iter().map(|p| p.0 as f64).collect());
     let q = median(first_success.iter().map(|p| p.1 as f64).collect());

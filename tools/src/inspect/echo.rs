@@ -30,8 +30,8 @@ pub struct EchoArgs {
     pub payload: bool,
 }
 
-/// A field filter: a dotted path and the value it must have (compared as JSON
-/// text, so `1`, `true` and `"x"` work).
+/// A field filter: a dotted path and the value it must have: a string field
+/// compares as it is (`name=x`), any other as its JSON text (`robot=2`, `ok=true`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Filter {
     pub path: Vec<String>,
@@ -83,6 +83,7 @@ pub fn run(args: EchoArgs) -> Result<u8> {
     let waitset = cell_shared::ipc::waitset()?;
     let started = Instant::now();
     let mut printed = 0u64;
+    let mut closed = false;
     let mut failure = None;
     {
         let guard = waitset
@@ -102,6 +103,8 @@ pub fn run(args: EchoArgs) -> Result<u8> {
                     }
                     if writeln!(out, "{}", frame.json).is_ok() {
                         printed += 1;
+                    } else {
+                        closed = true; // the reader went away (a closed pipe): stop
                     }
                 });
                 if let Err(e) = r {
@@ -109,7 +112,8 @@ pub fn run(args: EchoArgs) -> Result<u8> {
                     return CallbackProgression::Stop;
                 }
             }
-            let done = args.count.is_some_and(|c| printed >= c)
+            let done = closed
+                || args.count.is_some_and(|c| printed >= c)
                 || args.timeout.is_some_and(|t| started.elapsed() >= t);
             if done {
                 CallbackProgression::Stop

@@ -8,6 +8,7 @@ use anyhow::{bail, Result};
 use iceoryx2::prelude::*;
 use serde::Serialize;
 use std::collections::HashMap;
+use std::io::Write;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, clap::Args)]
@@ -105,19 +106,23 @@ pub fn run(args: HzArgs) -> Result<u8> {
         .attach_interval(args.window.min(Duration::from_millis(200)))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let start = Instant::now();
+    let attached_ns = cell_shared::clock::monotonic_ns();
     let mut window_start = Instant::now();
     let mut meter = Meter::default();
     let mut done = 0u64;
     let mut failure = None;
     let result = waitset.wait_and_process(|id| {
         if id.has_event_from(&guard) || id.has_event_from(&tick) {
+            // Frames from before we attached (a topic's history) are not this window's.
             let r = tap.drain(&mut |f| {
-                meter.frame(
-                    f.header.sender,
-                    f.header.seq,
-                    f.bytes,
-                    start.elapsed().as_secs_f64(),
-                )
+                if f.header.stamp_ns >= attached_ns {
+                    meter.frame(
+                        f.header.sender,
+                        f.header.seq,
+                        f.bytes,
+                        start.elapsed().as_secs_f64(),
+                    )
+                }
             });
             if let Err(e) = r {
                 failure = Some(e);
@@ -127,10 +132,12 @@ pub fn run(args: HzArgs) -> Result<u8> {
         if window_start.elapsed() >= args.window {
             let w = meter.close(window_start.elapsed().as_secs_f64());
             window_start = Instant::now();
-            if args.json {
-                println!("{}", serde_json::to_string(&w).unwrap_or_default());
+            let mut out = std::io::stdout().lock();
+            let written = if args.json {
+                writeln!(out, "{}", serde_json::to_string(&w).unwrap_or_default())
             } else {
-                println!(
+                writeln!(
+                    out,
                     "{}: {:.2} Hz, jitter {:.3} ms, {:.3} MB/s, {:.0} B a frame, {} missed",
                     services.name(topic),
                     w.rate_hz,
@@ -138,7 +145,10 @@ pub fn run(args: HzArgs) -> Result<u8> {
                     w.bytes_per_s / 1e6,
                     w.mean_frame_bytes,
                     w.missed
-                );
+                )
+            };
+            if written.is_err() {
+                return CallbackProgression::Stop; // the reader went away
             }
             done += 1;
             if args.windows.is_some_and(|n| done >= n) {
