@@ -250,7 +250,23 @@ macro_rules! inlet_type {
                 event: &EventService,
                 name: String,
             ) -> Result<Self, IpcError> {
-                let subscriber = service.subscriber_builder().create().map_err(|e| port_err(&name, e))?;
+                Self::with_buffer(service, event, name, None)
+            }
+
+            /// Like `new`, with a buffer of `buffer` samples (default: the most the
+            /// service allows).
+            pub fn with_buffer(
+                service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, $payload, $h>,
+                event: &EventService,
+                name: String,
+                buffer: Option<usize>,
+            ) -> Result<Self, IpcError> {
+                let builder = service.subscriber_builder();
+                let builder = match buffer {
+                    Some(b) => builder.buffer_size(b),
+                    None => builder,
+                };
+                let subscriber = builder.create().map_err(|e| port_err(&name, e))?;
                 let listener = event.listener_builder().create().map_err(|e| port_err(&name, e))?;
                 Ok(Self { service: name, subscriber, listener })
             }
@@ -295,7 +311,12 @@ pub fn inlet<T: ZeroCopySend + core::fmt::Debug + 'static>(
     topic: Topic,
     service: &FixedService<T>,
 ) -> Result<Inlet<T>, IpcError> {
-    Inlet::new(service, &services.event(node, topic)?, services.name(topic))
+    Inlet::with_buffer(
+        service,
+        &services.event(node, topic)?,
+        services.name(topic),
+        Some(services.sizing.buffer),
+    )
 }
 
 /// Opens the subscribing side of a `[u8]` topic.

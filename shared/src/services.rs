@@ -125,6 +125,12 @@ impl Sizing {
     }
 }
 
+/// Fixed-size topics let a subscriber buffer this many times the agents' buffer:
+/// room for the recorder, which must not fall behind while agents keep theirs small.
+/// (Slice topics, maps of up to a mebibyte, keep the agents' buffer: every
+/// publisher preallocates what the largest buffer needs.)
+pub const RECORDER_BUFFER_FACTOR: usize = 8;
+
 /// The services of one cell: its name and its sizing.
 #[derive(Debug, Clone)]
 pub struct CellServices {
@@ -169,7 +175,7 @@ impl CellServices {
             .max_publishers(s.publishers(topic))
             .max_subscribers(s.subscribers())
             .max_nodes(s.nodes())
-            .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_buffer_size(s.buffer * RECORDER_BUFFER_FACTOR)
             .subscriber_max_borrowed_samples(2)
             .history_size(s.history(topic))
             .enable_safe_overflow(true)

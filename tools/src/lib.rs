@@ -10,5 +10,6 @@ pub mod duration;
 pub mod inspect;
 pub mod plot;
 pub mod procfs;
+pub mod record;
 pub mod summary;
 pub mod up;

@@ -1,0 +1,71 @@
+//! `cell-record` on a running cell (real time): every sample of every channel is in
+//! the file, in sequence, with nothing lost and nothing unreported; the file opens
+//! in the `mcap` crate's reader and its schemas are JSON.
+
+use cell_tests::*;
+use std::collections::BTreeMap;
+use std::process::Stdio;
+use std::time::Duration;
+
+#[test]
+fn records_a_run_with_every_sequence_number_accounted_for() {
+    let cell = TestCell::with_cell("record", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("rate_hz = 50.0", "rate_hz = 100.0");
+    });
+    let out = cell.dir.join("run.mcap");
+    let summary = cell.dir.join("record.json");
+    let mut rec_cmd = cell.command("cell-record");
+    rec_cmd
+        .args(["--name", &cell.name, "--out"])
+        .arg(&out)
+        .arg("--summary")
+        .arg(&summary)
+        .stderr(Stdio::null());
+    let mut recorder = Guarded::spawn("cell-record", rec_cmd);
+    std::thread::sleep(Duration::from_millis(300));
+    let s = cell.up_summary(&["--episodes", "2"]);
+    assert_eq!(s["tasks_done"], s["tasks_total"]);
+    std::thread::sleep(Duration::from_millis(300));
+    recorder.signal(libc::SIGINT);
+    assert!(
+        recorder.wait(Duration::from_secs(30)).success(),
+        "the recorder finishes its file"
+    );
+
+    let report = read_json(&summary);
+    assert_eq!(report["lost"], 0, "nothing lost at 100 Hz: {report}");
+    let bytes = std::fs::read(&out).expect("the recording");
+    let mut seqs: BTreeMap<(String, u32), Vec<u32>> = BTreeMap::new();
+    let mut count = 0u64;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a whole message");
+        let schema = m.channel.schema.as_ref().expect("a schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        let _: serde_json::Value =
+            serde_json::from_slice(&schema.data).expect("the schema is JSON");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("the message is JSON");
+        let sender = v["header"]["sender"]
+            .as_u64()
+            .or(v["user_header"]["header"]["sender"].as_u64())
+            .expect("a header") as u32;
+        seqs.entry((m.channel.topic.clone(), sender))
+            .or_default()
+            .push(m.sequence);
+        count += 1;
+    }
+    assert_eq!(count, report["messages"].as_u64().expect("messages"));
+    let state = seqs
+        .get(&(format!("cell/{}/sim/state", cell.name), 0))
+        .expect("sim/state recorded");
+    assert!(state.len() > 100, "a run of many ticks");
+    for ((topic, sender), s) in &seqs {
+        assert!(
+            s.windows(2).all(|w| w[1] == w[0] + 1),
+            "{topic} from {sender}: sequence without a gap"
+        );
+    }
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}

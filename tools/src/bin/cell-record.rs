@@ -1,0 +1,50 @@
+//! `cell-record`: records every service of a running cell into an MCAP file.
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Records every service of a cell (also those that appear later) into one MCAP
+/// file, counting every sample it expected and did not get. Stops on SIGINT or
+/// SIGTERM, finishing the file.
+#[derive(Debug, Parser)]
+#[command(name = "cell-record", version)]
+struct Args {
+    /// Cell name.
+    #[arg(long, default_value = "default")]
+    name: String,
+    /// The MCAP file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Write the exit summary (JSON) here too.
+    #[arg(long)]
+    summary: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    cell_shared::logging::init(None);
+    match cell_tools::record::record(&args.name, &args.out, || false) {
+        Ok(s) => {
+            let json = serde_json::to_string_pretty(&s).unwrap_or_default();
+            eprintln!(
+                "cell-record: {} messages on {} channels into {}, {} lost",
+                s.messages,
+                s.channels.len(),
+                s.file,
+                s.lost
+            );
+            if let Some(p) = &args.summary {
+                if let Err(e) = std::fs::write(p, json + "\n") {
+                    eprintln!("cell-record: cannot write {}: {e}", p.display());
+                    return ExitCode::from(1);
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("cell-record: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

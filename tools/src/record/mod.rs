@@ -1,0 +1,176 @@
+//! `cell-record`: every service of a cell into one MCAP file. Services are
+//! discovered as they appear (a topic whose service does not exist yet is tried
+//! again), each gets a channel with a JSON Schema and JSON messages, every
+//! sequence number expected and not received is counted per service and publisher
+//! (`gaps`), and the counts go into the file's metadata and the exit summary.
+//! SIGINT or SIGTERM finishes the file cleanly.
+
+pub mod gaps;
+
+use crate::inspect::tap::{self, Tap};
+use anyhow::{Context, Result};
+use cell_shared::services::{CellServices, Topic};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// How often services not found yet are looked for.
+const DISCOVERY: Duration = Duration::from_millis(250);
+
+/// A JSON Schema for a frame type (every frame is a JSON object).
+fn schema(topic: Topic) -> String {
+    serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": tap::type_name(topic),
+        "type": "object",
+    })
+    .to_string()
+}
+
+struct Channel {
+    topic: Topic,
+    id: u16,
+    tap: Box<dyn Tap>,
+}
+
+/// What a recording ended with.
+#[derive(Debug, serde::Serialize)]
+pub struct RecordSummary {
+    pub file: String,
+    pub messages: u64,
+    pub channels: Vec<String>,
+    pub lost: u64,
+    pub gaps: gaps::Gaps,
+}
+
+/// Records cell `cell` into `out` until SIGINT or SIGTERM (or `until` returns true).
+pub fn record(cell: &str, out: &Path, mut until: impl FnMut() -> bool) -> Result<RecordSummary> {
+    let (node, services): (_, CellServices) = crate::inspect::attach(cell, "recorder")?;
+    let file =
+        std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut writer =
+        mcap::Writer::new(BufWriter::new(file)).context("cannot start the MCAP file")?;
+    let mut channels: Vec<Channel> = Vec::new();
+    let mut gaps = gaps::Gaps::default();
+    let mut messages = 0u64;
+    let mut failure: Option<anyhow::Error> = None;
+    let mut stop = false;
+    while !stop {
+        // Discover what exists now.
+        for topic in Topic::ALL {
+            if channels.iter().any(|c| c.topic == topic) {
+                continue;
+            }
+            if let Ok(t) = tap::open(&node, &services, topic, true) {
+                let schema_id = writer.add_schema(
+                    tap::type_name(topic),
+                    "jsonschema",
+                    schema(topic).as_bytes(),
+                )?;
+                let id = writer.add_channel(
+                    schema_id,
+                    &services.name(topic),
+                    "json",
+                    &BTreeMap::new(),
+                )?;
+                tracing::info!("recording {}", services.name(topic));
+                channels.push(Channel { topic, id, tap: t });
+            }
+        }
+        let waitset = cell_shared::ipc::waitset()?;
+        let mut guards = Vec::new();
+        for c in &channels {
+            guards.push(
+                waitset
+                    .attach_notification(c.tap.listener())
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?,
+            );
+        }
+        let tick = waitset
+            .attach_interval(DISCOVERY)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let all_found = channels.len() == Topic::ALL.len();
+        let started = Instant::now();
+        let result = waitset.wait_and_process(|id| {
+            for (c, g) in channels.iter().zip(&guards) {
+                if !id.has_event_from(g) && !id.has_event_from(&tick) {
+                    continue;
+                }
+                let name = services.name(c.topic);
+                let r = c.tap.drain(&mut |f| {
+                    gaps.saw(&name, f.header.sender, f.header.seq);
+                    let header = mcap::records::MessageHeader {
+                        channel_id: c.id,
+                        sequence: f.header.seq as u32,
+                        log_time: std::time::SystemTime::now()
+                            .duration_since(std::time::UNIX_EPOCH)
+                            .map_or(0, |d| d.as_nanos() as u64),
+                        publish_time: f.header.stamp_ns,
+                    };
+                    let data = f.json.to_string();
+                    match writer.write_to_known_channel(&header, data.as_bytes()) {
+                        Ok(()) => messages += 1,
+                        Err(e) => {
+                            if failure.is_none() {
+                                failure = Some(anyhow::anyhow!("cannot write the recording: {e}"));
+                            }
+                        }
+                    }
+                });
+                if let Err(e) = r {
+                    failure = Some(e);
+                }
+            }
+            if failure.is_some() || until() {
+                stop = true;
+                return CallbackProgression::Stop;
+            }
+            // Look for new services now and then, until every topic is found.
+            if id.has_event_from(&tick) && !all_found && started.elapsed() >= DISCOVERY {
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        match result {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+                stop = true
+            }
+            Ok(_) => {}
+            Err(e) => {
+                failure = Some(anyhow::anyhow!("waiting failed: {e:?}"));
+                stop = true;
+            }
+        }
+    }
+    let mut meta = BTreeMap::new();
+    for (service, pubs) in &gaps.by_service {
+        for (sender, c) in pubs {
+            meta.insert(
+                format!("{service} sender {sender}"),
+                format!(
+                    "received {} lost {} restarts {}",
+                    c.received, c.lost, c.restarts
+                ),
+            );
+        }
+    }
+    meta.insert("lost_total".into(), gaps.total_lost().to_string());
+    writer.write_metadata(&mcap::records::Metadata {
+        name: "cell-record".into(),
+        metadata: meta,
+    })?;
+    writer.finish().context("cannot finish the MCAP file")?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    Ok(RecordSummary {
+        file: out.display().to_string(),
+        messages,
+        channels: channels.iter().map(|c| services.name(c.topic)).collect(),
+        lost: gaps.total_lost(),
+        gaps,
+    })
+}
