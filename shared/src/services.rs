@@ -129,7 +129,7 @@ impl Sizing {
 /// room for the recorder, which must not fall behind while agents keep theirs small.
 /// (Slice topics, maps of up to a mebibyte, keep the agents' buffer: every
 /// publisher preallocates what the largest buffer needs.)
-pub const RECORDER_BUFFER_FACTOR: usize = 8;
+pub const RECORDER_BUFFER_FACTOR: usize = 32;
 
 /// The services of one cell: its name and its sizing.
 #[derive(Debug, Clone)]

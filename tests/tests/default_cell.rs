@@ -15,6 +15,13 @@ fn default_cell_runs_a_few_episodes_and_does_every_task() {
     assert_eq!(s["tasks_done"], total, "every task done: {s}");
     let agents = s["agents"].as_object().expect("agents");
     assert_eq!(agents.len(), 3);
+    // The recorder ran beside the cell and accounted for what it missed.
+    let rec = &s["recording"];
+    assert!(
+        rec["messages"].as_u64().unwrap_or(0) > 100 && rec["lost"].as_u64().is_some(),
+        "{rec}"
+    );
+    assert!(cell.run_dir().join("record.mcap").is_file());
     for (name, a) in agents {
         assert!(a["actions"].as_u64().unwrap_or(0) > 0, "{name} acted");
         assert_eq!(

@@ -53,6 +53,8 @@ pub struct Summary {
     pub state_digest: String,
     /// Every finished task, in the order reported.
     pub task_records: Vec<TaskRecord>,
+    /// The recorder's account (file, messages, lost), when it ran.
+    pub recording: Option<serde_json::Value>,
 }
 
 impl Summary {
@@ -77,6 +79,7 @@ impl Summary {
                 ended: ended.into(),
                 state_digest: String::new(),
                 task_records: Vec::new(),
+                recording: None,
             };
         };
         let episodes = match s.phase() {
@@ -113,6 +116,7 @@ impl Summary {
             ended: ended.into(),
             state_digest: format!("{:016x}", s.digest),
             task_records: Vec::new(),
+            recording: None,
         }
     }
 

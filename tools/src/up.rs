@@ -46,6 +46,9 @@ pub struct UpArgs {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Do not start the recorder (by default `cell-record` writes run/record.mcap).
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 /// How long a child gets to stop after SIGTERM before SIGKILL.
@@ -176,8 +179,60 @@ pub fn run(args: UpArgs) -> Result<u8> {
         a.extend_from_slice(extra);
         a
     };
-    let sim = ChildProc::spawn("sim", &sim_bin, &common(&[]), &paths.log_file("sim"), None)?;
-    let group = sim.pid;
+    // The recorder first, so that it creates the services and misses nothing.
+    let recorder = if args.no_record {
+        None
+    } else {
+        let bin = children::binary(&bins, "cell-record")?;
+        let ready = run_dir.join("record.ready");
+        let rec_args: Vec<String> = vec![
+            "--cell".into(),
+            cell_file.display().to_string(),
+            "--out".into(),
+            run_dir.join("record.mcap").display().to_string(),
+            "--summary".into(),
+            run_dir.join("record.json").display().to_string(),
+            "--ready".into(),
+            ready.display().to_string(),
+        ];
+        let mut r = ChildProc::spawn(
+            "recorder",
+            &bin,
+            &rec_args,
+            &paths.log_file("recorder"),
+            None,
+        )?;
+        let deadline = Instant::now() + Duration::from_secs(15);
+        while !ready.exists() {
+            if let Some(status) = r.poll() {
+                bail!(
+                    "the recorder {}; see {}",
+                    children::describe_exit(&status),
+                    paths.log_file("recorder").display()
+                );
+            }
+            if Instant::now() > deadline {
+                children::stop(&mut [&mut r], GRACE);
+                bail!(
+                    "the recorder was not ready within 15 s; see {}",
+                    paths.log_file("recorder").display()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Some(r)
+    };
+    let group = recorder.as_ref().map(|r| r.pid);
+    let sim = match ChildProc::spawn("sim", &sim_bin, &common(&[]), &paths.log_file("sim"), group) {
+        Ok(s) => s,
+        Err(e) => {
+            if let Some(mut r) = recorder {
+                children::stop(&mut [&mut r], GRACE);
+            }
+            return Err(e);
+        }
+    };
+    let group = group.unwrap_or(sim.pid);
     let mut agents = Vec::new();
     for agent in &cell.agents {
         let name = agent.name();
@@ -208,12 +263,16 @@ pub fn run(args: UpArgs) -> Result<u8> {
                 children::stop(&mut all, GRACE);
                 let mut s = sim;
                 children::stop(&mut [&mut s], GRACE);
+                if let Some(mut r) = recorder {
+                    children::stop(&mut [&mut r], GRACE);
+                }
                 return Err(e);
             }
         }
     }
     let pids: String = std::iter::once(&sim)
         .chain(agents.iter())
+        .chain(recorder.iter())
         .map(|c| format!("{} {}\n", c.name, c.pid))
         .collect();
     if let Err(e) = std::fs::write(run_dir.join("pids"), pids) {
@@ -234,6 +293,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         args: &args,
         cell: &cell,
         config: &config,
+        recorder,
         sim,
         agents,
         latest: None,
@@ -303,6 +363,10 @@ pub fn run(args: UpArgs) -> Result<u8> {
     let mut summary =
         Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
     summary.set_tasks(&sup.task_metrics, &sup.optimal);
+    summary.recording = std::fs::read(run_dir.join("record.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .map(|v| serde_json::json!({"file": v["file"], "messages": v["messages"], "lost": v["lost"], "channels": v["channels"]}));
     if let Some(path) = &args.summary {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")
@@ -342,6 +406,7 @@ struct Supervisor<'a> {
     args: &'a UpArgs,
     cell: &'a CellConfig,
     config: &'a Config,
+    recorder: Option<ChildProc>,
     sim: ChildProc,
     agents: Vec<ChildProc>,
     latest: Option<SimState>,
@@ -417,7 +482,12 @@ impl Supervisor<'_> {
     }
 
     fn on_timer(&mut self) -> Result<()> {
-        for c in self.agents.iter_mut().chain(std::iter::once(&mut self.sim)) {
+        for c in self
+            .agents
+            .iter_mut()
+            .chain(std::iter::once(&mut self.sim))
+            .chain(self.recorder.iter_mut())
+        {
             if let Some(status) = c.poll() {
                 let text = format!(
                     "{} (pid {}) {}",
@@ -466,6 +536,12 @@ impl Supervisor<'_> {
         }
         for name in children::stop(&mut [&mut self.sim], GRACE) {
             tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+        }
+        // Last, so that it records everything the others sent.
+        if let Some(r) = &mut self.recorder {
+            for name in children::stop(&mut [r], GRACE) {
+                tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+            }
         }
     }
 }

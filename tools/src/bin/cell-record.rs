@@ -10,9 +10,16 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "cell-record", version)]
 struct Args {
-    /// Cell name.
+    /// Cell name (of a running cell to attach to).
     #[arg(long, default_value = "default")]
     name: String,
+    /// The cell file, when the recorder starts with the cell: it then creates the
+    /// cell's services itself and misses nothing from the first sample.
+    #[arg(long)]
+    cell: Option<PathBuf>,
+    /// Write this file once listening on every service found.
+    #[arg(long)]
+    ready: Option<PathBuf>,
     /// The MCAP file to write.
     #[arg(long)]
     out: PathBuf,
@@ -24,7 +31,22 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     cell_shared::logging::init(None);
-    match cell_tools::record::record(&args.name, &args.out, || false) {
+    let cell = match &args.cell {
+        Some(p) => match cell_shared::config::CellConfig::load(p) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                eprintln!("cell-record: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        None => None,
+    };
+    let opts = cell_tools::record::RecordOptions {
+        name: cell.as_ref().map_or(args.name.clone(), |c| c.name.clone()),
+        cell,
+        ready: args.ready.clone(),
+    };
+    match cell_tools::record::record(&opts, &args.out, || false) {
         Ok(s) => {
             let json = serde_json::to_string_pretty(&s).unwrap_or_default();
             eprintln!(

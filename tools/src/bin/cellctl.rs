@@ -107,6 +107,7 @@ fn check(cell_file: Option<PathBuf>, agents: bool, print: bool, name: bool) -> a
         state_dir: None,
         name: None,
         quiet: true,
+        no_record: true,
     };
     let cell: CellConfig = up::effective_cell(&args)?;
     if name {

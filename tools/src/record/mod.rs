@@ -10,6 +10,7 @@ pub mod gaps;
 use crate::inspect::tap::{self, Tap};
 use anyhow::{Context, Result};
 use cell_shared::services::{CellServices, Topic};
+use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::collections::BTreeMap;
@@ -46,9 +47,57 @@ pub struct RecordSummary {
     pub gaps: gaps::Gaps,
 }
 
-/// Records cell `cell` into `out` until SIGINT or SIGTERM (or `until` returns true).
-pub fn record(cell: &str, out: &Path, mut until: impl FnMut() -> bool) -> Result<RecordSummary> {
-    let (node, services): (_, CellServices) = crate::inspect::attach(cell, "recorder")?;
+/// Creates every service of `cell` with its QoS (as the cell's processes would), so
+/// that a recorder started before the cell is subscribed from the first sample.
+/// The factories are kept until the recorder's own ports hold the services.
+fn create_services(
+    node: &Node<cell_shared::ipc::Ipc>,
+    services: &CellServices,
+) -> Result<Vec<Box<dyn std::any::Any>>> {
+    let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
+    for topic in Topic::ALL {
+        keep.push(Box::new(services.event(node, topic)?));
+        match topic {
+            Topic::VisionMap => keep.push(Box::new(services.vision_map(node)?)),
+            Topic::SimState => keep.push(Box::new(services.sim_state(node)?)),
+            Topic::SimTruth => keep.push(Box::new(services.sim_truth(node)?)),
+            Topic::ActuatorCmd => keep.push(Box::new(services.actuator_cmd(node)?)),
+            Topic::ActuatorFeedback => keep.push(Box::new(services.actuator_feedback(node)?)),
+            Topic::VisionAgent => keep.push(Box::new(services.vision_agent(node)?)),
+            Topic::Collab => keep.push(Box::new(services.collab(node)?)),
+            Topic::CollabExperience => keep.push(Box::new(services.collab_experience(node)?)),
+            Topic::AgentMetrics => keep.push(Box::new(services.agent_metrics(node)?)),
+        }
+    }
+    Ok(keep)
+}
+
+/// Where and how to record.
+#[derive(Debug, Clone)]
+pub struct RecordOptions {
+    /// The cell's name.
+    pub name: String,
+    /// The cell file, when the recorder is part of the cell: it then creates the
+    /// services (with the cell's QoS) and misses nothing from the start.
+    pub cell: Option<cell_shared::config::CellConfig>,
+    /// Written once the recorder listens on every service it found.
+    pub ready: Option<std::path::PathBuf>,
+}
+
+/// Records the cell into `out` until SIGINT or SIGTERM (or `until` returns true).
+pub fn record(
+    opts: &RecordOptions,
+    out: &Path,
+    mut until: impl FnMut() -> bool,
+) -> Result<RecordSummary> {
+    let (node, mut services): (_, CellServices) = crate::inspect::attach(&opts.name, "recorder")?;
+    let mut created = match &opts.cell {
+        Some(cell) => {
+            services = CellServices::new(cell);
+            create_services(&node, &services)?
+        }
+        None => Vec::new(),
+    };
     let file =
         std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut writer =
@@ -79,6 +128,12 @@ pub fn record(cell: &str, out: &Path, mut until: impl FnMut() -> bool) -> Result
                 tracing::info!("recording {}", services.name(topic));
                 channels.push(Channel { topic, id, tap: t });
             }
+        }
+        // Our ports hold the services now.
+        created.clear();
+        if let Some(ready) = opts.ready.as_ref().filter(|p| !p.exists()) {
+            std::fs::write(ready, b"ready\n")
+                .with_context(|| format!("cannot write {}", ready.display()))?;
         }
         let waitset = cell_shared::ipc::waitset()?;
         let mut guards = Vec::new();
