@@ -39,6 +39,7 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     let bytes = std::fs::read(&out).expect("the recording");
     let mut seqs: BTreeMap<(String, u32), Vec<u32>> = BTreeMap::new();
     let mut count = 0u64;
+    let mut grids = 0u64;
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
         let m = m.expect("a whole message");
         let schema = m.channel.schema.as_ref().expect("a schema");
@@ -46,6 +47,13 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
         let _: serde_json::Value =
             serde_json::from_slice(&schema.data).expect("the schema is JSON");
         let v: serde_json::Value = serde_json::from_slice(&m.data).expect("the message is JSON");
+        count += 1;
+        if m.channel.topic.ends_with("/vision/map/grid") {
+            assert_eq!(schema.name, "foxglove.Grid");
+            assert_eq!(v["column_count"], 32);
+            grids += 1;
+            continue;
+        }
         let sender = v["header"]["sender"]
             .as_u64()
             .or(v["user_header"]["header"]["sender"].as_u64())
@@ -53,9 +61,13 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
         seqs.entry((m.channel.topic.clone(), sender))
             .or_default()
             .push(m.sequence);
-        count += 1;
     }
-    assert_eq!(count, report["messages"].as_u64().expect("messages"));
+    // Every map is also written as a foxglove.Grid beside its own message.
+    assert!(grids >= 1, "the map as a Grid");
+    assert_eq!(
+        count,
+        report["messages"].as_u64().expect("messages") + grids
+    );
     let state = seqs
         .get(&(format!("cell/{}/sim/state", cell.name), 0))
         .expect("sim/state recorded");

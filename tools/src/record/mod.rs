@@ -7,6 +7,32 @@
 
 pub mod gaps;
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_as_the_standard_says() {
+        assert_eq!(base64(b""), "");
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn a_map_becomes_a_grid() {
+        let frame = serde_json::json!({"user_header": {"width": 2, "height": 2}, "payload": [0, 1, 1, 0], "len": 4});
+        let g: serde_json::Value =
+            serde_json::from_str(&foxglove_grid(&frame, 1_500_000_000).expect("a grid"))
+                .expect("JSON");
+        assert_eq!(g["column_count"], 2);
+        assert_eq!(g["data"], base64(&[0, 100, 100, 0]));
+        assert_eq!(g["timestamp"]["sec"], 1);
+        let _: serde_json::Value = serde_json::from_str(&grid_schema()).expect("schema JSON");
+    }
+}
+
 use crate::inspect::tap::{self, Tap};
 use anyhow::{Context, Result};
 use cell_shared::services::{CellServices, Topic};
@@ -31,9 +57,91 @@ fn schema(topic: Topic) -> String {
     .to_string()
 }
 
+/// The work-space map as a `foxglove.Grid` message (JSON encoding: the cells as
+/// base64, one byte a cell, 100 where an obstacle stands), so Foxglove shows it
+/// as a picture.
+fn foxglove_grid(frame: &serde_json::Value, stamp_ns: u64) -> Option<String> {
+    let h = &frame["user_header"];
+    let (w, rows) = (h["width"].as_u64()?, h["height"].as_u64()?);
+    let cells: Vec<u8> = frame["payload"]
+        .as_array()?
+        .iter()
+        .map(|v| if v.as_u64().unwrap_or(0) != 0 { 100 } else { 0 })
+        .collect();
+    if cells.len() as u64 != w * rows {
+        return None;
+    }
+    Some(
+        serde_json::json!({
+            "timestamp": {"sec": stamp_ns / 1_000_000_000, "nsec": stamp_ns % 1_000_000_000},
+            "frame_id": "cell",
+            "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+            "column_count": w,
+            "cell_size": {"x": 1.0, "y": 1.0},
+            "row_stride": w,
+            "cell_stride": 1,
+            "fields": [{"name": "occupied", "offset": 0, "type": 1}],
+            "data": base64(&cells),
+        })
+        .to_string(),
+    )
+}
+
+/// Standard base64 with padding.
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            out.push(if i <= chunk.len() {
+                A[(n >> shift & 63) as usize] as char
+            } else {
+                '='
+            });
+        }
+    }
+    out
+}
+
+/// The JSON Schema of the `foxglove.Grid` messages written here.
+fn grid_schema() -> String {
+    let vec = |keys: &[&str]| {
+        let props: serde_json::Map<String, serde_json::Value> = keys
+            .iter()
+            .map(|k| (k.to_string(), serde_json::json!({"type": "number"})))
+            .collect();
+        serde_json::json!({"type": "object", "properties": props})
+    };
+    serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "foxglove.Grid",
+        "type": "object",
+        "properties": {
+            "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+            "frame_id": {"type": "string"},
+            "pose": {"type": "object", "properties": {"position": vec(&["x", "y", "z"]), "orientation": vec(&["x", "y", "z", "w"])}},
+            "column_count": {"type": "integer"},
+            "cell_size": vec(&["x", "y"]),
+            "row_stride": {"type": "integer"},
+            "cell_stride": {"type": "integer"},
+            "fields": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "offset": {"type": "integer"}, "type": {"type": "integer"}}}},
+            "data": {"type": "string", "contentEncoding": "base64"},
+        },
+    })
+    .to_string()
+}
+
 struct Channel {
     topic: Topic,
     id: u16,
+    /// The `foxglove.Grid` channel beside a map channel.
+    grid: Option<u16>,
     tap: Box<dyn Tap>,
 }
 
@@ -125,8 +233,28 @@ pub fn record(
                     "json",
                     &BTreeMap::new(),
                 )?;
+                let grid = if topic == Topic::VisionMap {
+                    let gs = writer.add_schema(
+                        "foxglove.Grid",
+                        "jsonschema",
+                        grid_schema().as_bytes(),
+                    )?;
+                    Some(writer.add_channel(
+                        gs,
+                        &format!("{}/grid", services.name(topic)),
+                        "json",
+                        &BTreeMap::new(),
+                    )?)
+                } else {
+                    None
+                };
                 tracing::info!("recording {}", services.name(topic));
-                channels.push(Channel { topic, id, tap: t });
+                channels.push(Channel {
+                    topic,
+                    id,
+                    grid,
+                    tap: t,
+                });
             }
         }
         // Our ports hold the services now.
@@ -166,7 +294,18 @@ pub fn record(
                         publish_time: f.header.stamp_ns,
                     };
                     let data = f.json.to_string();
-                    match writer.write_to_known_channel(&header, data.as_bytes()) {
+                    let mut result = writer.write_to_known_channel(&header, data.as_bytes());
+                    if let (Some(grid), Some(g)) =
+                        (c.grid, foxglove_grid(&f.json, f.header.stamp_ns))
+                    {
+                        let gh = mcap::records::MessageHeader {
+                            channel_id: grid,
+                            ..header
+                        };
+                        result =
+                            result.and_then(|_| writer.write_to_known_channel(&gh, g.as_bytes()));
+                    }
+                    match result {
                         Ok(()) => messages += 1,
                         Err(e) => {
                             if failure.is_none() {
