@@ -42,12 +42,21 @@ enum Cmd {
     Hz(cell_tools::inspect::hz::HzArgs),
     /// The work-space of a running cell drawn in the terminal.
     Map(cell_tools::inspect::map::MapArgs),
+    /// Recordings: `record recover FILE` salvages a torn one.
+    #[command(subcommand)]
+    Record(RecordCmd),
     /// The AFS recognition network offline: shadow, train, classify, eval.
     #[command(subcommand)]
     Afs(cell_tools::afs::AfsCmd),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(Bench),
+}
+
+#[derive(Debug, Subcommand)]
+enum RecordCmd {
+    /// Keep every complete chunk of a recording torn by a crash, in a new file.
+    Recover(cell_tools::record::recover::RecoverArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -82,6 +91,7 @@ fn main() -> ExitCode {
         Cmd::Echo(args) => cell_tools::inspect::echo::run(args),
         Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
         Cmd::Map(args) => cell_tools::inspect::map::run(args),
+        Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),

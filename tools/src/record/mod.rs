@@ -6,6 +6,7 @@
 //! SIGINT or SIGTERM finishes the file cleanly.
 
 pub mod gaps;
+pub mod recover;
 
 #[cfg(test)]
 mod tests {
