@@ -42,6 +42,8 @@ enum Cmd {
     Hz(cell_tools::inspect::hz::HzArgs),
     /// The work-space of a running cell drawn in the terminal.
     Map(cell_tools::inspect::map::MapArgs),
+    /// Publish a recording back into a cell's services (firing their events).
+    Replay(cell_tools::record::replay::ReplayArgs),
     /// Recordings: `record recover FILE` salvages a torn one.
     #[command(subcommand)]
     Record(RecordCmd),
@@ -91,6 +93,7 @@ fn main() -> ExitCode {
         Cmd::Echo(args) => cell_tools::inspect::echo::run(args),
         Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
         Cmd::Map(args) => cell_tools::inspect::map::run(args),
+        Cmd::Replay(args) => cell_tools::record::replay::run(args),
         Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),

@@ -7,6 +7,7 @@
 
 pub mod gaps;
 pub mod recover;
+pub mod replay;
 
 #[cfg(test)]
 mod tests {
