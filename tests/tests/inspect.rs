@@ -118,6 +118,22 @@ fn ls_echo_and_hz_on_a_running_cell() {
     );
     assert!(w["published"].as_u64() >= w["received"].as_u64());
 
+    let file = cell.cell_file.display().to_string();
+    let (code, out, err) = cell.cellctl(&["top", &name, "--once", "--cell-file", &file]);
+    assert_eq!(code, 0, "{err}");
+    let snap: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
+    let rows = snap["rows"].as_array().expect("rows");
+    let r1 = rows
+        .iter()
+        .find(|r| r["name"] == "robot-1")
+        .expect("robot-1 in top");
+    assert_eq!(r1["roles"], "leader");
+    assert!(
+        r1["rss_mb"].as_f64().unwrap_or(0.0) > 0.0 && r1["pid"].as_i64().is_some(),
+        "{r1}"
+    );
+    assert!(rows.iter().any(|r| r["name"] == "sim"));
+
     let (code, _, err) = cell.cellctl(&["echo", "nope/x", "--cell", &name]);
     assert_eq!(code, 2);
     assert!(

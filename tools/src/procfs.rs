@@ -32,6 +32,14 @@ pub fn cpu_seconds(pid: i32) -> Option<f64> {
     schedstat_seconds(pid).or_else(|| stat_seconds(pid))
 }
 
+/// Resident memory of `pid` in bytes (`VmRSS` of /proc/PID/status).
+pub fn rss_bytes(pid: i32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
 fn schedstat_seconds(pid: i32) -> Option<f64> {
     let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
     let mut ns: u64 = 0;
@@ -69,6 +77,7 @@ mod tests {
         assert!(alive(me));
         assert!(cmdline(me).is_some());
         assert!(cpu_seconds(me).is_some());
+        assert!(rss_bytes(me).is_some_and(|b| b > 0));
         assert!(!alive(i32::MAX - 1));
     }
 }

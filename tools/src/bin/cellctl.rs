@@ -40,6 +40,8 @@ enum Cmd {
     Echo(cell_tools::inspect::echo::EchoArgs),
     /// Rate, jitter and bytes per second of a service of a running cell.
     Hz(cell_tools::inspect::hz::HzArgs),
+    /// A live view of a running cell (q quits; --once prints one JSON snapshot).
+    Top(cell_tools::inspect::top::TopArgs),
     /// The work-space of a running cell drawn in the terminal.
     Map(cell_tools::inspect::map::MapArgs),
     /// Publish a recording back into a cell's services (firing their events).
@@ -93,6 +95,7 @@ fn main() -> ExitCode {
         Cmd::Echo(args) => cell_tools::inspect::echo::run(args),
         Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
         Cmd::Map(args) => cell_tools::inspect::map::run(args),
+        Cmd::Top(args) => cell_tools::inspect::top::run(args),
         Cmd::Replay(args) => cell_tools::record::replay::run(args),
         Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),

@@ -7,6 +7,7 @@ pub mod hz;
 pub mod ls;
 pub mod map;
 pub mod tap;
+pub mod top;
 
 use anyhow::Result;
 use cell_shared::config::CellConfig;
