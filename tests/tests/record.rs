@@ -78,6 +78,31 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
             "{topic} from {sender}: sequence without a gap"
         );
     }
+    // The report of the run: pictures and a page that shows them.
+    let report_dir = cell.dir.join("report");
+    let (code, _, err) = cell.cellctl(&[
+        "report",
+        &out.display().to_string(),
+        "--out",
+        &report_dir.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["index.html", "learning.png", "faults.png", "map-0.png"] {
+        assert!(report_dir.join(f).is_file(), "{f} in the report");
+    }
+    let html = std::fs::read_to_string(report_dir.join("index.html")).expect("page");
+    assert!(html.contains("learning.png") && html.contains("<table>"));
+    let junk = cell.dir.join("junk.mcap");
+    std::fs::write(&junk, "not a recording").expect("junk");
+    let (code, _, err) = cell.cellctl(&[
+        "report",
+        &junk.display().to_string(),
+        "--out",
+        &report_dir.display().to_string(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("not an MCAP"), "{err}");
+
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }

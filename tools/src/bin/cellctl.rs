@@ -46,6 +46,8 @@ enum Cmd {
     Map(cell_tools::inspect::map::MapArgs),
     /// Publish a recording back into a cell's services (firing their events).
     Replay(cell_tools::record::replay::ReplayArgs),
+    /// Pictures of a recorded run and an HTML page that shows them.
+    Report(cell_tools::record::report::ReportArgs),
     /// Recordings: `record recover FILE` salvages a torn one.
     #[command(subcommand)]
     Record(RecordCmd),
@@ -97,6 +99,7 @@ fn main() -> ExitCode {
         Cmd::Map(args) => cell_tools::inspect::map::run(args),
         Cmd::Top(args) => cell_tools::inspect::top::run(args),
         Cmd::Replay(args) => cell_tools::record::replay::run(args),
+        Cmd::Report(args) => cell_tools::record::report::run(args),
         Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),

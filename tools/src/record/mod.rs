@@ -8,6 +8,7 @@
 pub mod gaps;
 pub mod recover;
 pub mod replay;
+pub mod report;
 
 #[cfg(test)]
 mod tests {
