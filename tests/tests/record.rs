@@ -106,3 +106,54 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+#[test]
+fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost() {
+    let cell = TestCell::with_cell("recsplit", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("rate_hz = 50.0", "rate_hz = 100.0");
+    });
+    let out = cell.dir.join("run.mcap");
+    let summary = cell.dir.join("record.json");
+    let mut rec_cmd = cell.command("cell-record");
+    rec_cmd
+        .args(["--name", &cell.name, "--split-after", "1s", "--out"])
+        .arg(&out)
+        .arg("--summary")
+        .arg(&summary)
+        .stderr(Stdio::null());
+    let mut recorder = Guarded::spawn("cell-record", rec_cmd);
+    std::thread::sleep(Duration::from_millis(300));
+    cell.up_summary(&["--episodes", "2", "--no-record"]);
+    recorder.signal(libc::SIGINT);
+    assert!(recorder.wait(Duration::from_secs(30)).success());
+    let report = read_json(&summary);
+    assert_eq!(report["lost"], 0, "{report}");
+    let files: Vec<String> = report["files"]
+        .as_array()
+        .expect("files")
+        .iter()
+        .map(|f| f.as_str().unwrap_or("").to_string())
+        .collect();
+    assert!(
+        files.len() >= 2,
+        "a run of seconds split by the second: {files:?}"
+    );
+    let mut state: Vec<u32> = Vec::new();
+    for f in &files {
+        assert!(f.ends_with(".mcap") && f.contains("run-0"), "{f}");
+        let bytes = std::fs::read(f).expect("a file of the series");
+        for m in mcap::MessageStream::new(&bytes).expect("MCAP") {
+            let m = m.expect("every file is whole");
+            if m.channel.topic.ends_with("/sim/state") {
+                state.push(m.sequence);
+            }
+        }
+    }
+    assert!(state.len() > 100);
+    assert!(
+        state.windows(2).all(|w| w[1] == w[0] + 1),
+        "the series misses nothing between its files"
+    );
+}

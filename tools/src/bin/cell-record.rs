@@ -23,6 +23,13 @@ struct Args {
     /// The MCAP file to write.
     #[arg(long)]
     out: PathBuf,
+    /// Split the recording into a new file after this many MB of messages
+    /// (files then end in -000.mcap, -001.mcap, …).
+    #[arg(long)]
+    split_mb: Option<u64>,
+    /// Split the recording into a new file after this long (e.g. 10m).
+    #[arg(long, value_parser = cell_tools::duration::parse_duration)]
+    split_after: Option<std::time::Duration>,
     /// Write the exit summary (JSON) here too.
     #[arg(long)]
     summary: Option<PathBuf>,
@@ -45,6 +52,8 @@ fn main() -> ExitCode {
         name: cell.as_ref().map_or(args.name.clone(), |c| c.name.clone()),
         cell,
         ready: args.ready.clone(),
+        split_bytes: args.split_mb.map(|mb| mb * 1_000_000),
+        split_after: args.split_after,
     };
     match cell_tools::record::record(&opts, &args.out, || false) {
         Ok(s) => {

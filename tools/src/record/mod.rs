@@ -140,6 +140,110 @@ fn grid_schema() -> String {
     .to_string()
 }
 
+/// The MCAP file(s) being written: one, or a series split by size or time
+/// (`NAME-000.mcap`, `NAME-001.mcap`, …), each whole and with every channel.
+struct Files {
+    out: std::path::PathBuf,
+    split_bytes: Option<u64>,
+    split_after: Option<Duration>,
+    index: usize,
+    writer: mcap::Writer<BufWriter<std::fs::File>>,
+    bytes: u64,
+    opened: Instant,
+    /// (schema id, name, encoding, data) and (channel id, schema id, topic) to
+    /// write again at the start of every file.
+    schemas: Vec<(u16, String, String, Vec<u8>)>,
+    channels: Vec<(u16, u16, String)>,
+    written: Vec<std::path::PathBuf>,
+}
+
+impl Files {
+    fn path(out: &Path, index: usize, split: bool) -> std::path::PathBuf {
+        if !split {
+            return out.to_path_buf();
+        }
+        let stem = out
+            .file_stem()
+            .map_or("record".into(), |s| s.to_string_lossy().into_owned());
+        out.with_file_name(format!("{stem}-{index:03}.mcap"))
+    }
+
+    fn open(path: &Path) -> Result<mcap::Writer<BufWriter<std::fs::File>>> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        mcap::Writer::new(BufWriter::new(file)).context("cannot start the MCAP file")
+    }
+
+    fn new(out: &Path, split_bytes: Option<u64>, split_after: Option<Duration>) -> Result<Self> {
+        let split = split_bytes.is_some() || split_after.is_some();
+        let first = Self::path(out, 0, split);
+        Ok(Self {
+            out: out.to_path_buf(),
+            split_bytes,
+            split_after,
+            index: 0,
+            writer: Self::open(&first)?,
+            bytes: 0,
+            opened: Instant::now(),
+            schemas: Vec::new(),
+            channels: Vec::new(),
+            written: vec![first],
+        })
+    }
+
+    fn add(
+        &mut self,
+        schema_id: u16,
+        schema_name: &str,
+        schema: &str,
+        channel_id: u16,
+        topic: &str,
+    ) -> Result<()> {
+        self.writer
+            .add_schema_with_id(schema_id, schema_name, "jsonschema", schema.as_bytes())?;
+        self.writer
+            .add_channel_with_id(channel_id, schema_id, topic, "json", &BTreeMap::new())?;
+        self.schemas.push((
+            schema_id,
+            schema_name.into(),
+            "jsonschema".into(),
+            schema.as_bytes().to_vec(),
+        ));
+        self.channels.push((channel_id, schema_id, topic.into()));
+        Ok(())
+    }
+
+    fn write(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) -> Result<()> {
+        if self.split_bytes.is_some_and(|b| self.bytes >= b)
+            || self.split_after.is_some_and(|t| self.opened.elapsed() >= t)
+        {
+            self.roll()?;
+        }
+        self.writer.write_to_known_channel(header, data)?;
+        self.bytes += data.len() as u64;
+        Ok(())
+    }
+
+    /// Finishes this file and starts the next, with every schema and channel.
+    fn roll(&mut self) -> Result<()> {
+        self.index += 1;
+        let path = Self::path(&self.out, self.index, true);
+        let mut next = Self::open(&path)?;
+        for (id, name, enc, data) in &self.schemas {
+            next.add_schema_with_id(*id, name, enc, data)?;
+        }
+        for (id, schema, topic) in &self.channels {
+            next.add_channel_with_id(*id, *schema, topic, "json", &BTreeMap::new())?;
+        }
+        let mut done = std::mem::replace(&mut self.writer, next);
+        done.finish().context("cannot finish an MCAP file")?;
+        self.written.push(path);
+        self.bytes = 0;
+        self.opened = Instant::now();
+        Ok(())
+    }
+}
+
 struct Channel {
     topic: Topic,
     id: u16,
@@ -152,6 +256,8 @@ struct Channel {
 #[derive(Debug, serde::Serialize)]
 pub struct RecordSummary {
     pub file: String,
+    /// Every file written (one, or a series when split).
+    pub files: Vec<String>,
     pub messages: u64,
     pub channels: Vec<String>,
     pub lost: u64,
@@ -193,6 +299,10 @@ pub struct RecordOptions {
     pub cell: Option<cell_shared::config::CellConfig>,
     /// Written once the recorder listens on every service it found.
     pub ready: Option<std::path::PathBuf>,
+    /// Start a new file after this many bytes of messages.
+    pub split_bytes: Option<u64>,
+    /// Start a new file after this long.
+    pub split_after: Option<Duration>,
 }
 
 /// Records the cell into `out` until SIGINT or SIGTERM (or `until` returns true).
@@ -209,10 +319,7 @@ pub fn record(
         }
         None => Vec::new(),
     };
-    let file =
-        std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut writer =
-        mcap::Writer::new(BufWriter::new(file)).context("cannot start the MCAP file")?;
+    let mut files = Files::new(out, opts.split_bytes, opts.split_after)?;
     let mut channels: Vec<Channel> = Vec::new();
     let mut gaps = gaps::Gaps::default();
     let mut messages = 0u64;
@@ -225,29 +332,26 @@ pub fn record(
                 continue;
             }
             if let Ok(t) = tap::open(&node, &services, topic, true) {
-                let schema_id = writer.add_schema(
+                // Fixed ids, so every file of a series numbers channels alike.
+                let k = Topic::ALL.iter().position(|&t| t == topic).unwrap_or(0) as u16;
+                let id = k;
+                files.add(
+                    k + 1,
                     tap::type_name(topic),
-                    "jsonschema",
-                    schema(topic).as_bytes(),
-                )?;
-                let id = writer.add_channel(
-                    schema_id,
+                    &schema(topic),
+                    id,
                     &services.name(topic),
-                    "json",
-                    &BTreeMap::new(),
                 )?;
                 let grid = if topic == Topic::VisionMap {
-                    let gs = writer.add_schema(
+                    let gid = 100 + k;
+                    files.add(
+                        gid + 1,
                         "foxglove.Grid",
-                        "jsonschema",
-                        grid_schema().as_bytes(),
-                    )?;
-                    Some(writer.add_channel(
-                        gs,
+                        &grid_schema(),
+                        gid,
                         &format!("{}/grid", services.name(topic)),
-                        "json",
-                        &BTreeMap::new(),
-                    )?)
+                    )?;
+                    Some(gid)
                 } else {
                     None
                 };
@@ -297,7 +401,7 @@ pub fn record(
                         publish_time: f.header.stamp_ns,
                     };
                     let data = f.json.to_string();
-                    let mut result = writer.write_to_known_channel(&header, data.as_bytes());
+                    let mut result = files.write(&header, data.as_bytes());
                     if let (Some(grid), Some(g)) =
                         (c.grid, foxglove_grid(&f.json, f.header.stamp_ns))
                     {
@@ -305,8 +409,7 @@ pub fn record(
                             channel_id: grid,
                             ..header
                         };
-                        result =
-                            result.and_then(|_| writer.write_to_known_channel(&gh, g.as_bytes()));
+                        result = result.and_then(|_| files.write(&gh, g.as_bytes()));
                     }
                     match result {
                         Ok(()) => messages += 1,
@@ -355,16 +458,24 @@ pub fn record(
         }
     }
     meta.insert("lost_total".into(), gaps.total_lost().to_string());
-    writer.write_metadata(&mcap::records::Metadata {
+    files.writer.write_metadata(&mcap::records::Metadata {
         name: "cell-record".into(),
         metadata: meta,
     })?;
-    writer.finish().context("cannot finish the MCAP file")?;
+    files
+        .writer
+        .finish()
+        .context("cannot finish the MCAP file")?;
     if let Some(e) = failure {
         return Err(e);
     }
     Ok(RecordSummary {
         file: out.display().to_string(),
+        files: files
+            .written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
         messages,
         channels: channels.iter().map(|c| services.name(c.topic)).collect(),
         lost: gaps.total_lost(),
