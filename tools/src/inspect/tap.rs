@@ -46,6 +46,12 @@ pub trait Tap {
     fn listener(&self) -> &Listener<Ipc>;
     /// Hands every frame waiting to `f`.
     fn drain(&self, f: &mut dyn FnMut(Received)) -> Result<()>;
+
+    /// Hands every frame waiting to `f` as its header and JSON text (for the
+    /// recorder: fixed frames go to text directly, without a JSON tree between).
+    fn drain_text(&self, f: &mut dyn FnMut(Header, String)) -> Result<()> {
+        self.drain(&mut |r| f(r.header, r.json.to_string()))
+    }
 }
 
 struct FixedTap<T: ZeroCopySend + core::fmt::Debug + 'static> {
@@ -70,6 +76,16 @@ where
                 json: serde_json::to_value(v)?,
                 bytes: std::mem::size_of::<T>(),
             });
+        }
+        Ok(())
+    }
+
+    fn drain_text(&self, f: &mut dyn FnMut(Header, String)) -> Result<()> {
+        self.inlet.clear_events()?;
+        while let Some(s) = self.inlet.receive()? {
+            let v = *s.payload();
+            drop(s);
+            f(*v.frame_header(), serde_json::to_string(&v)?);
         }
         Ok(())
     }

@@ -390,23 +390,21 @@ pub fn record(
                     continue;
                 }
                 let name = services.name(c.topic);
-                let r = c.tap.drain(&mut |f| {
-                    gaps.saw(&name, f.header.sender, f.header.seq);
+                // One message: its header into the gap count and the file.
+                let mut put = |h: cell_shared::frames::Header, text: &str, grid: Option<String>| {
+                    gaps.saw(&name, h.sender, h.seq);
                     let header = mcap::records::MessageHeader {
                         channel_id: c.id,
-                        sequence: f.header.seq as u32,
+                        sequence: h.seq as u32,
                         log_time: std::time::SystemTime::now()
                             .duration_since(std::time::UNIX_EPOCH)
                             .map_or(0, |d| d.as_nanos() as u64),
-                        publish_time: f.header.stamp_ns,
+                        publish_time: h.stamp_ns,
                     };
-                    let data = f.json.to_string();
-                    let mut result = files.write(&header, data.as_bytes());
-                    if let (Some(grid), Some(g)) =
-                        (c.grid, foxglove_grid(&f.json, f.header.stamp_ns))
-                    {
+                    let mut result = files.write(&header, text.as_bytes());
+                    if let (Some(id), Some(g)) = (c.grid, grid) {
                         let gh = mcap::records::MessageHeader {
-                            channel_id: grid,
+                            channel_id: id,
                             ..header
                         };
                         result = result.and_then(|_| files.write(&gh, g.as_bytes()));
@@ -419,7 +417,19 @@ pub fn record(
                             }
                         }
                     }
-                });
+                };
+                // Maps need their JSON tree for the grid; the rest go to text directly.
+                let r = if c.grid.is_some() {
+                    c.tap.drain(&mut |f| {
+                        put(
+                            f.header,
+                            &f.json.to_string(),
+                            foxglove_grid(&f.json, f.header.stamp_ns),
+                        )
+                    })
+                } else {
+                    c.tap.drain_text(&mut |h, text| put(h, &text, None))
+                };
                 if let Err(e) = r {
                     failure = Some(e);
                 }
