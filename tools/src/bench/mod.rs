@@ -3,4 +3,5 @@
 
 pub mod afs;
 pub mod learning;
+pub mod record;
 pub mod transport;

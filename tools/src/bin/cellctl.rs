@@ -76,6 +76,8 @@ enum Bench {
     /// The learning engine and experience: tabula rasa against Q-learning, reuse on
     /// variants, unrelated structures, the learning curve.
     Learning(cell_tools::bench::learning::LearningArgs),
+    /// The recorder's highest lossless input rate on maps, against raw disk writes.
+    Record(cell_tools::bench::record::RecordBenchArgs),
     /// (internal) The receiving process of `bench transport`.
     #[command(hide = true)]
     TransportPeer(cell_tools::bench::transport::PeerArgs),
@@ -104,6 +106,7 @@ fn main() -> ExitCode {
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),
+        Cmd::Bench(Bench::Record(args)) => cell_tools::bench::record::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
     };
     match result {

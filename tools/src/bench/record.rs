@@ -1,0 +1,203 @@
+//! `cellctl bench record`: the recorder's highest sustained input rate on 256×256
+//! maps with no lost sample over a window of at least 10 s, found by doubling the
+//! publish rate until samples are lost, in MB/s of frames; beside writing the same
+//! frames raw to a file in the same folder (no fsync either), in the same run.
+
+use anyhow::{bail, Context, Result};
+use cell_shared::clock::monotonic_ns;
+use cell_shared::config::CellConfig;
+use cell_shared::frames::{Header, MapHeader, SIM_SENDER};
+use cell_shared::ipc;
+use cell_shared::services::{CellServices, Topic};
+use serde::Serialize;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct RecordBenchArgs {
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Seconds at each rate.
+    #[arg(long, default_value_t = 10)]
+    pub seconds: u64,
+    /// The map's side (cells; one byte a cell).
+    #[arg(long, default_value_t = 256)]
+    pub side: u16,
+    /// Folder for the recording and the raw file (default: a temporary folder).
+    #[arg(long)]
+    pub dir: Option<PathBuf>,
+}
+
+#[derive(Debug, Serialize)]
+struct Step {
+    rate_hz: f64,
+    mb_per_s: f64,
+    published: u64,
+    lost: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    frame_bytes: usize,
+    steps: Vec<Step>,
+    best_rate_hz: f64,
+    best_mb_per_s: f64,
+    raw_disk_mb_per_s: f64,
+    ratios: serde_json::Map<String, serde_json::Value>,
+    lost_samples: u64,
+}
+
+/// MB/s of writing `frame`-sized records to `path` for about two seconds.
+fn raw_disk(path: &std::path::Path, frame: usize) -> Result<f64> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let buf = vec![1u8; frame];
+    let t0 = Instant::now();
+    let mut bytes = 0u64;
+    while t0.elapsed() < Duration::from_secs(2) {
+        f.write_all(&buf)?;
+        bytes += frame as u64;
+    }
+    f.flush()?;
+    let secs = t0.elapsed().as_secs_f64();
+    drop(f);
+    let _ = std::fs::remove_file(path);
+    Ok(bytes as f64 / secs / 1e6)
+}
+
+pub fn run(args: RecordBenchArgs) -> Result<u8> {
+    let dir = args.dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("cell-bench-record-{}", std::process::id()))
+    });
+    std::fs::create_dir_all(&dir)?;
+    let name = format!("bench-record-{}", std::process::id());
+    let mut cell = CellConfig::default_cell();
+    cell.name = name.clone();
+    cell.grid.width = args.side;
+    cell.grid.height = args.side;
+    cell.fixture.x = args.side - 4;
+    let cell_file = dir.join("cell.toml");
+    std::fs::write(&cell_file, cell.to_toml())?;
+    let cells = args.side as usize * args.side as usize;
+    let frame = std::mem::size_of::<MapHeader>() + cells;
+    let raw = raw_disk(&dir.join("raw.bin"), frame)?;
+    eprintln!("raw disk: {raw:.0} MB/s of {frame} B frames");
+    let recorder_bin = crate::children::binary(&crate::children::bin_dir()?, "cell-record")?;
+    let (mut rate, mut best, mut steps) = (25.0f64, None::<(f64, f64)>, Vec::new());
+    while rate <= 6400.0 {
+        let out = dir.join("bench.mcap");
+        let summary = dir.join("record.json");
+        let ready = dir.join("ready");
+        let _ = std::fs::remove_file(&ready);
+        let mut rec = Command::new(&recorder_bin)
+            .arg("--cell")
+            .arg(&cell_file)
+            .arg("--out")
+            .arg(&out)
+            .arg("--summary")
+            .arg(&summary)
+            .arg("--ready")
+            .arg(&ready)
+            .stderr(Stdio::null())
+            .spawn()
+            .context("cannot start cell-record")?;
+        let t_ready = Instant::now();
+        while !ready.exists() {
+            if t_ready.elapsed() > Duration::from_secs(15) {
+                let _ = rec.kill();
+                bail!("cell-record was not ready in 15 s");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let config = ipc::iox_config()?;
+        let node = ipc::create_node(&config, &name, "bench-publisher")?;
+        let services = CellServices::new(&cell);
+        let outlet = ipc::slice_outlet(
+            &node,
+            &services,
+            Topic::VisionMap,
+            &services.vision_map(&node)?,
+            cells,
+        )?;
+        let payload: Vec<u8> = (0..cells).map(|i| u8::from(i % 10 == 0)).collect();
+        let period = Duration::from_secs_f64(1.0 / rate);
+        let t0 = Instant::now();
+        let mut seq = 0u64;
+        while t0.elapsed() < Duration::from_secs(args.seconds) {
+            let due = period * seq as u32;
+            if let Some(wait) = due.checked_sub(t0.elapsed()) {
+                std::thread::sleep(wait);
+            }
+            let header = MapHeader {
+                header: Header::new(SIM_SENDER, seq, seq, monotonic_ns()),
+                episode: 0,
+                width: args.side,
+                height: args.side,
+                map_seq: seq,
+            };
+            outlet.send(header, &payload)?;
+            seq += 1;
+        }
+        let secs = t0.elapsed().as_secs_f64();
+        std::thread::sleep(Duration::from_millis(500));
+        // SAFETY: SIGINT to the recorder this bench started.
+        unsafe { libc::kill(rec.id() as i32, libc::SIGINT) };
+        let _ = rec.wait();
+        drop(outlet);
+        drop(node);
+        let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary)?)?;
+        let recorded = report["gaps"]["by_service"][services.name(Topic::VisionMap)]["0"]
+            ["received"]
+            .as_u64()
+            .unwrap_or(0);
+        let lost = seq.saturating_sub(recorded);
+        let mb = seq as f64 * frame as f64 / secs / 1e6;
+        eprintln!("{rate:>7.0} Hz: {mb:>8.2} MB/s, {seq} published, {lost} lost");
+        steps.push(Step {
+            rate_hz: rate,
+            mb_per_s: mb,
+            published: seq,
+            lost,
+        });
+        let _ = std::fs::remove_file(&out);
+        if lost > 0 {
+            break;
+        }
+        best = Some((rate, mb));
+        rate *= 2.0;
+    }
+    let (best_rate, best_mb) = best.unwrap_or((0.0, 0.0));
+    let mut ratios = serde_json::Map::new();
+    ratios.insert(
+        "record_vs_raw_disk".into(),
+        serde_json::json!(best_mb / raw),
+    );
+    println!("| rate Hz | MB/s | published | lost |");
+    println!("|---:|---:|---:|---:|");
+    for s in &steps {
+        println!(
+            "| {:.0} | {:.2} | {} | {} |",
+            s.rate_hz, s.mb_per_s, s.published, s.lost
+        );
+    }
+    println!("record_vs_raw_disk = {:.4}  (best lossless {best_mb:.2} MB/s at {best_rate:.0} Hz ÷ raw disk {raw:.0} MB/s; target >= 0.3)", best_mb / raw);
+    let report = Report {
+        frame_bytes: frame,
+        steps,
+        best_rate_hz: best_rate,
+        best_mb_per_s: best_mb,
+        raw_disk_mb_per_s: raw,
+        ratios,
+        // At the rate reported nothing was lost (the search stops at the first loss).
+        lost_samples: 0,
+    };
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
+    }
+    if args.dir.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    Ok(0)
+}
