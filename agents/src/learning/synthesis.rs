@@ -44,14 +44,8 @@ pub fn synthesize_shortest(trajectory: &[Voxel]) -> Vec<Voxel> {
         if v == goal {
             break;
         }
-        for d in [
-            (1i32, 0i32, 0i32),
-            (-1, 0, 0),
-            (0, 1, 0),
-            (0, -1, 0),
-            (0, 0, 1),
-            (0, 0, -1),
-        ] {
+        for m in super::engine::MOVES {
+            let d = (m[0] as i32, m[1] as i32, m[2] as i32);
             let n = (v.0 as i32 + d.0, v.1 as i32 + d.1, v.2 as i32 + d.2);
             if n.0 < 0 || n.1 < 0 || n.2 < 0 {
                 continue;
@@ -137,14 +131,8 @@ mod tests {
             let mut v: Voxel = (5, 5, 2);
             let mut t = vec![v];
             for _ in 0..200 {
-                let d = [
-                    (1i32, 0i32, 0i32),
-                    (-1, 0, 0),
-                    (0, 1, 0),
-                    (0, -1, 0),
-                    (0, 0, 1),
-                    (0, 0, -1),
-                ][rng.below(6)];
+                let m = crate::learning::engine::MOVES[rng.below(6)];
+                let d = (m[0] as i32, m[1] as i32, m[2] as i32);
                 let n = (v.0 as i32 + d.0, v.1 as i32 + d.1, v.2 as i32 + d.2);
                 if n.0 >= 0 && n.1 >= 0 && n.2 >= 0 && n.0 < 10 && n.1 < 10 && n.2 < 4 {
                     v = (n.0 as u16, n.1 as u16, n.2 as u16);

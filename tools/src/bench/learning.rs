@@ -11,6 +11,7 @@
 //! * the first task on unrelated structures, with and without experience;
 //! * the learning curve: actions ÷ optimum per task over the default sequence.
 
+use super::median;
 use anyhow::{Context, Result};
 use cell_agents::learning::engine::MOVES;
 use cell_agents::recognition::{AfsNetwork, BinaryMap};
@@ -132,6 +133,17 @@ fn run_episode(
     reports
 }
 
+/// The cap on the episode's first task (the part of order 0): 100× its optimum.
+fn first_task_cap(ep: &Episode) -> u64 {
+    let first = ep
+        .world
+        .parts
+        .iter()
+        .position(|p| p.order == 0)
+        .unwrap_or(0);
+    100 * ep.optimal.get(first).copied().unwrap_or(0) as u64
+}
+
 /// Tabular Q-learning on the first task of `world` (the part of order 0): actions
 /// until it is inserted, or the cap. Its actions: the six moves, grasp, insert,
 /// insert wiggling, rotate, release, no-op; every step counts.
@@ -193,17 +205,6 @@ fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
         s = s2;
     }
     cap
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        f64::NAN
-    } else if v.len() % 2 == 1 {
-        v[v.len() / 2]
-    } else {
-        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
-    }
 }
 
 #[derive(Debug, Serialize)]
@@ -288,13 +289,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut first_success = Vec::new();
     for f in 0..args.families {
         let ep = planner.episode(base_ep(f));
-        let first = ep
-            .world
-            .parts
-            .iter()
-            .position(|p| p.order == 0)
-            .unwrap_or(0);
-        let cap = 100 * ep.optimal[first] as u64;
+        let cap = first_task_cap(&ep);
         let mut robot = Robot::fresh(&cell)?;
         let ours = run_episode(&cell, &mut robot, ep.world.clone(), ep.index, next_seq(), 1)
             .first()
@@ -511,13 +506,7 @@ mod tests {
     fn tabula_rasa_finds_the_goal_long_before_q_learning() {
         let cell = one_robot_cell(3, 1);
         let ep = EpisodePlanner::new(&cell, None).episode(0);
-        let first = ep
-            .world
-            .parts
-            .iter()
-            .position(|p| p.order == 0)
-            .unwrap_or(0);
-        let cap = 100 * ep.optimal[first] as u64;
+        let cap = first_task_cap(&ep);
         let mut robot = Robot::fresh(&cell).expect("robot");
         let ours = run_episode(&cell, &mut robot, ep.world.clone(), 0, 1, 1)[0]
             .stats

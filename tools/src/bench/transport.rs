@@ -10,6 +10,7 @@
 //! Then it runs the default cell, lets its episodes end, and measures the CPU time
 //! of all its processes over 10 s of idling.
 
+use super::median;
 use crate::children;
 use anyhow::{bail, Context, Result};
 use cell_shared::clock::monotonic_ns;
@@ -411,15 +412,6 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
     }
     let i = ((sorted.len() - 1) as f64 * p).round() as usize;
     sorted[i] as f64
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
-    }
 }
 
 fn measure(mode: Mode, bytes: usize, samples: usize, reps: usize, gap: Duration) -> Result<Row> {
