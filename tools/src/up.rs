@@ -446,7 +446,7 @@ impl Supervisor<'_> {
                 self.latest = Some(*s.payload());
             }
         }
-        self.progress(false);
+        self.progress();
         if let Some(s) = &self.latest {
             if s.phase() == Some(SimPhase::Finished) && self.args.episodes.is_some() {
                 self.ended.get_or_insert_with(|| "episodes".into());
@@ -455,7 +455,10 @@ impl Supervisor<'_> {
         Ok(())
     }
 
-    fn progress(&mut self, force: bool) {
+    /// Prints the progress line when it changed; a change that comes while the
+    /// line is throttled is printed by a later call (the timer calls too, so the
+    /// last change of a run that went quiet is not lost).
+    fn progress(&mut self) {
         if self.args.quiet {
             return;
         }
@@ -469,10 +472,7 @@ impl Supervisor<'_> {
             eprint!("\r\x1b[2K{line}");
             let _ = std::io::stderr().flush();
             self.last_print = Instant::now();
-        } else if !self.tty
-            && (changed || force)
-            && self.last_print.elapsed() >= Duration::from_millis(500)
-        {
+        } else if !self.tty && changed && self.last_print.elapsed() >= Duration::from_millis(500) {
             eprintln!("{line}");
             self.last_print = Instant::now();
         } else {
@@ -482,6 +482,7 @@ impl Supervisor<'_> {
     }
 
     fn on_timer(&mut self) -> Result<()> {
+        self.progress();
         for c in self
             .agents
             .iter_mut()
