@@ -1,7 +1,12 @@
 //! `cell-agents`: the agents of the cell. Pure modules (recognition, learning, the
 //! robot's belief, strategy and task tracker) apart from the process wrappers
-//! (`robot::process`). The social layer gets modules of its own beside `robot`.
+//! (`runtime` and each agent's `run`). The social layer (`social`) is pure too;
+//! the feeder and the fixture are agents of their own.
 
+pub mod feeder;
+pub mod fixture;
 pub mod learning;
 pub mod recognition;
 pub mod robot;
+pub mod runtime;
+pub mod social;

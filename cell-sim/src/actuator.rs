@@ -92,9 +92,15 @@ pub fn apply(world: &mut World, r: usize, cmd: &ActuatorCmd, two_robot_insertion
         CommandKind::Rotate => rotate(world, r, cmd.arg),
         CommandKind::Insert => insert(world, r, cmd.arg == 1, two_robot_insertions),
         CommandKind::Hold => hold(world, r),
+        CommandKind::Deliver => Effect::rejected(RejectReason::WrongAgent),
         // Registration is the sim's business, not the world's.
         CommandKind::Register | CommandKind::Deregister => Effect::ok(),
     };
+    if kind == CommandKind::Insert && effect.outcome == Outcome::Jammed {
+        if let Some(p) = world.robots[r].holding {
+            world.jam = Some((world.robots[r].id, p, effect.detail));
+        }
+    }
     let robot = &mut world.robots[r];
     robot.holding_fixture = kind == CommandKind::Hold && effect.outcome == Outcome::Ok;
     match effect.outcome {
@@ -133,7 +139,7 @@ fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
     if target.2 == 0 && (target.0, target.1) == world.fixture {
         return Effect::collision(CollisionWith::Fixture, 0);
     }
-    if let Some(other) = world.robots.iter().find(|o| o.pos == target) {
+    if let Some(other) = world.robot_at(target) {
         return Effect::collision(CollisionWith::Robot, other.id);
     }
     world.robots[r].pos = target;
@@ -148,7 +154,7 @@ fn grasp(world: &mut World, r: usize) -> Effect {
     let Some(p) = world
         .parts
         .iter()
-        .position(|p| !p.inserted && p.pos == Some(here))
+        .position(|p| !p.inserted && !p.queued && p.pos == Some(here))
     else {
         return Effect::with(Outcome::GraspFailed, GraspFailure::NoPart as u8, 0);
     };
@@ -157,6 +163,37 @@ fn grasp(world: &mut World, r: usize) -> Effect {
     world.parts[p].by = id;
     world.robots[r].holding = Some(p);
     Effect::with(Outcome::Grasped, 0, p as u32)
+}
+
+/// A command of a device agent (the feeder, the fixture): the feeder delivers;
+/// both may pass the tick.
+pub fn apply_device(world: &mut World, cmd: &ActuatorCmd, feeder: bool) -> Effect {
+    match CommandKind::from_code(cmd.kind) {
+        Some(CommandKind::Noop) => Effect::ok(),
+        Some(CommandKind::Deliver) if feeder => deliver(world, cmd.arg),
+        Some(_) => Effect::rejected(RejectReason::WrongAgent),
+        None => Effect::rejected(RejectReason::UnknownCommand),
+    }
+}
+
+fn deliver(world: &mut World, part: i8) -> Effect {
+    let Some(p) = usize::try_from(part)
+        .ok()
+        .filter(|&p| p < world.parts.len() && world.parts[p].queued)
+    else {
+        return Effect::rejected(RejectReason::NothingToDeliver);
+    };
+    world.parts[p].queued = false;
+    Effect::with(Outcome::Ok, 0, p as u32)
+}
+
+/// The robot left the cell (or died): its gripper lets go of what it held, which
+/// drops where it is, and it stops holding the fixture.
+pub fn let_go(world: &mut World, r: usize) {
+    world.robots[r].holding_fixture = false;
+    if world.robots[r].holding.is_some() {
+        release(world, r);
+    }
 }
 
 fn release(world: &mut World, r: usize) -> Effect {

@@ -95,6 +95,7 @@ impl EpisodePlanner {
         let mut robots = robots;
         robots.sort_by_key(|r| r.id);
         let world = World {
+            jam: None,
             structure,
             fixture: self.keep.fixture,
             robots,
@@ -121,7 +122,7 @@ impl EpisodePlanner {
 
     /// The parts at the structure's slots: an insertion order, some misaligned, some
     /// tight, and (when two-robot insertions are on) the last one needing a holder.
-    /// The fixed split gives the part of order k to the k-th robot modulo their count.
+    /// With a feeder in the cell, parts wait in it until it delivers them.
     fn parts(&self, structure: &Structure, rng: &mut SplitMix64) -> Vec<Part> {
         let s = &self.cell.scenario;
         let n = structure.slots.len().min(MAX_TASKS);
@@ -132,8 +133,7 @@ impl EpisodePlanner {
         let misaligned: Vec<usize> = picks.iter().copied().take(s.misaligned as usize).collect();
         rng.shuffle(&mut picks);
         let tight: Vec<usize> = picks.iter().copied().take(s.tight as usize).collect();
-        let mut robot_ids: Vec<u32> = self.cell.robots().map(|r| r.id).collect();
-        robot_ids.sort_unstable();
+        let fed = self.cell.feeder().is_some();
         structure
             .slots
             .iter()
@@ -152,7 +152,7 @@ impl EpisodePlanner {
                 order: order[i],
                 inserted: false,
                 by: 0,
-                assigned: robot_ids[order[i] as usize % robot_ids.len()],
+                queued: fed,
             })
             .collect()
     }
@@ -183,7 +183,7 @@ mod tests {
     }
 
     #[test]
-    fn every_task_has_an_optimum_and_an_owner() {
+    fn every_task_has_an_optimum_and_waits_in_the_feeder() {
         let cell = CellConfig::default_cell();
         let p = EpisodePlanner::new(&cell, None);
         for e in 0..12 {
@@ -199,18 +199,14 @@ mod tests {
             assert_eq!(orders, vec![0, 1, 2]);
             assert_eq!(ep.world.parts.iter().filter(|p| p.fits_rot != 0).count(), 1);
             assert_eq!(ep.world.parts.iter().filter(|p| p.tight).count(), 1);
-            assert!(ep
-                .world
-                .parts
-                .iter()
-                .all(|p| p.assigned != 0 && !p.needs_hold));
+            assert!(ep.world.parts.iter().all(|p| p.queued));
+            assert_eq!(ep.world.parts.iter().filter(|p| p.needs_hold).count(), 1);
         }
     }
 
     #[test]
     fn two_robot_switch_marks_the_last_insertion() {
-        let mut cell = CellConfig::default_cell();
-        cell.scenario.two_robot_insertions = true;
+        let cell = CellConfig::default_cell();
         let ep = EpisodePlanner::new(&cell, None).episode(0);
         let holds: Vec<_> = ep
             .world

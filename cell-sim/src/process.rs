@@ -92,7 +92,7 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
     let timer = waitset
         .attach_interval(period)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
-    info!(cell = %sim.cell.name, mode = ?sim.cell.clock.mode, episodes = sim.planner.episode_count(), "sim up; waiting for {} robots", sim.expected.len());
+    info!(cell = %sim.cell.name, mode = ?sim.cell.clock.mode, episodes = sim.planner.episode_count(), "sim up; waiting for {} agents", sim.expected.len());
     sim.publish_state()?;
     let mut last_sweep = Instant::now();
     let mut failure: Option<anyhow::Error> = None;
@@ -180,7 +180,8 @@ impl Sim {
     ) -> Self {
         let planner = EpisodePlanner::new(&cell, file_structure);
         let world = planner.episode(0).world;
-        let expected = cell.robots().map(|r| r.id).collect();
+        // Every agent takes part in the tick: robots, feeder and fixture.
+        let expected = cell.agents.iter().map(|a| a.id).collect();
         Self {
             planner,
             ports,
@@ -258,9 +259,10 @@ impl Sim {
                 self.register(&cmd)?
             }
             Intake::Deregister => {
-                info!("robot {} leaves the cell", cmd.robot);
+                info!("agent {} leaves the cell", cmd.robot);
                 self.gate.unregister(cmd.robot);
                 if let Some(r) = self.world.robot_index(cmd.robot) {
+                    actuator::let_go(&mut self.world, r);
                     self.world.robots[r].registered = false;
                 }
                 self.answer(
@@ -297,10 +299,17 @@ impl Sim {
         }
         self.gate.register(cmd.robot);
         if let Some(r) = self.world.robot_index(cmd.robot) {
+            // A robot that comes back finds its arm where it stopped, unless
+            // another robot stands there now: then it starts from its home.
+            let pos = self.world.robots[r].pos;
+            if !self.world.robots[r].registered && self.world.robot_at(pos).is_some() {
+                let home = self.world.robots[r].home;
+                self.world.robots[r].pos = (home.0, home.1, self.world.structure.z_levels - 1);
+            }
             self.world.robots[r].registered = true;
         }
         info!(
-            "robot {} registered{}",
+            "agent {} registered{}",
             cmd.robot,
             if again { " again" } else { "" }
         );
@@ -376,8 +385,8 @@ impl Sim {
         self.gate.unregister(id);
         self.nodes.remove(&id);
         if let Some(r) = self.world.robot_index(id) {
+            actuator::let_go(&mut self.world, r);
             self.world.robots[r].registered = false;
-            self.world.robots[r].holding_fixture = false;
         }
         let notice = ActuatorCmd::new(
             Header::new(id, u64::MAX, self.tick, 0),
@@ -449,11 +458,13 @@ impl Sim {
     /// Applies the tick's commands in robot id order and advances the clock.
     fn step(&mut self) -> Result<()> {
         let two_robot = self.cell.scenario.two_robot_insertions;
+        let feeder = self.cell.feeder().map(|f| f.id);
+        self.world.jam = None;
         for cmd in self.gate.take() {
-            let Some(r) = self.world.robot_index(cmd.robot) else {
-                continue;
+            let effect = match self.world.robot_index(cmd.robot) {
+                Some(r) => actuator::apply(&mut self.world, r, &cmd, two_robot),
+                None => actuator::apply_device(&mut self.world, &cmd, feeder == Some(cmd.robot)),
             };
-            let effect = actuator::apply(&mut self.world, r, &cmd, two_robot);
             self.answer(&cmd, effect)?;
         }
         self.tick += 1;

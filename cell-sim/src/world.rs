@@ -42,8 +42,8 @@ pub struct Part {
     pub inserted: bool,
     /// Robot carrying it or that inserted it (0 = none).
     pub by: u32,
-    /// Robot the fixed split gives it to.
-    pub assigned: u32,
+    /// Still in the feeder (`pos` is the slot it will be delivered to).
+    pub queued: bool,
 }
 
 /// One episode's world.
@@ -56,6 +56,8 @@ pub struct World {
     pub parts: Vec<Part>,
     /// Order place of the next part the fixture takes.
     pub next_order: u8,
+    /// The last insertion that jammed this tick: robot, part, `JamReason` code.
+    pub jam: Option<(u32, usize, u8)>,
 }
 
 impl World {
@@ -112,13 +114,46 @@ impl World {
                 v.0 as u64 | (v.1 as u64) << 16 | (v.2 as u64) << 32
             });
             h.u64(pos);
-            h.u64(p.rot as u64 | (p.inserted as u64) << 8 | (p.by as u64) << 16);
+            h.u64(
+                p.rot as u64
+                    | (p.inserted as u64) << 8
+                    | (p.queued as u64) << 9
+                    | (p.by as u64) << 16,
+            );
         }
         h.finish()
     }
 
+    /// Whether a robot stands at `v` (a robot that left the cell is parked out of
+    /// the way: its arm no longer occupies the grid).
+    pub fn robot_at(&self, v: Voxel) -> Option<&Robot> {
+        self.robots.iter().find(|o| o.registered && o.pos == v)
+    }
+
+    /// The fixture's sensor and its last jam, into a `sim/state` frame.
+    fn fill_fixture_sensor(&self, state: &mut SimState) {
+        state.fixture_part = NO_PART;
+        let at = self.insertion_point();
+        if let Some(p) = self
+            .robots
+            .iter()
+            .filter(|r| r.registered && r.pos == at)
+            .find_map(|r| r.holding)
+        {
+            let part = &self.parts[p];
+            state.fixture_part = p as u8;
+            state.fixture_turns = (part.fits_rot + 4 - part.rot) % 4;
+            state.fixture_tight = part.tight as u8;
+        }
+        if let Some((robot, _, reason)) = self.jam {
+            state.fixture_jam = reason;
+            state.fixture_jam_robot = robot;
+        }
+    }
+
     /// Fills the world part of a `sim/state` frame.
     pub fn fill_state(&self, state: &mut SimState) {
+        self.fill_fixture_sensor(state);
         state.width = self.structure.width;
         state.height = self.structure.height;
         state.z_levels = self.structure.z_levels;
@@ -131,6 +166,7 @@ impl World {
                 id: r.id,
                 registered: r.registered as u8,
                 holding: r.holding.map_or(NO_PART, |p| p as u8),
+                holds_fixture: r.holding_fixture as u8,
                 x: r.pos.0,
                 y: r.pos.1,
                 z: r.pos.2,
@@ -145,6 +181,8 @@ impl World {
         for (i, (slot, p)) in state.tasks.iter_mut().zip(&self.parts).enumerate() {
             let status = if p.inserted {
                 TaskStatus::Inserted
+            } else if p.queued {
+                TaskStatus::Queued
             } else if p.pos.is_none() {
                 TaskStatus::Carried
             } else {
@@ -159,7 +197,6 @@ impl World {
                 part_x: x,
                 part_y: y,
                 part_z: z,
-                assigned: p.assigned,
                 by: p.by,
                 ..Default::default()
             };

@@ -25,10 +25,11 @@ pub enum Topic {
     Collab,
     CollabExperience,
     AgentMetrics,
+    AgentSocial,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 9] = [
+    pub const ALL: [Topic; 10] = [
         Topic::VisionMap,
         Topic::SimState,
         Topic::SimTruth,
@@ -38,6 +39,7 @@ impl Topic {
         Topic::Collab,
         Topic::CollabExperience,
         Topic::AgentMetrics,
+        Topic::AgentSocial,
     ];
 
     pub fn path(self) -> &'static str {
@@ -51,6 +53,7 @@ impl Topic {
             Topic::Collab => "collab",
             Topic::CollabExperience => "collab/experience",
             Topic::AgentMetrics => "agent/metrics",
+            Topic::AgentSocial => "agent/social",
         }
     }
 
@@ -112,7 +115,8 @@ impl Sizing {
             | Topic::VisionAgent
             | Topic::Collab
             | Topic::CollabExperience
-            | Topic::AgentMetrics => self.agents,
+            | Topic::AgentMetrics
+            | Topic::AgentSocial => self.agents,
         };
         owners + self.inspectors
     }
@@ -331,6 +335,14 @@ impl CellServices {
         self.fixed(node, Topic::AgentMetrics)
     }
 
+    /// `agent/social`: [`SocialState`] of every agent.
+    pub fn agent_social(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<FixedService<SocialState>, IpcError> {
+        self.fixed(node, Topic::AgentSocial)
+    }
+
     /// `collab/experience`: a plan with its class prototype, `[u8]` with an [`ExperienceHeader`].
     pub fn collab_experience(
         &self,
@@ -359,7 +371,7 @@ mod tests {
     fn sizing_makes_room_for_everyone() {
         let cell = CellConfig::default_cell();
         let s = Sizing::from_config(&cell);
-        assert_eq!(s.agents, 3);
+        assert_eq!(s.agents, 5);
         assert!(s.subscribers() >= 3 + 1 + 1 + 4);
         assert!(s.publishers(Topic::ActuatorCmd) >= 3);
         assert!(s.buffer >= 2 * 3);

@@ -73,12 +73,20 @@ impl TestCell {
         }
     }
 
-    /// Like [`TestCell::with_cell`] with a single robot (id 1, home (2, 1)).
+    /// Like [`TestCell::with_cell`] with a single robot (id 1, home (2, 1)), no feeder
+    /// or fixture agent, and no two-robot insertions.
     pub fn one_robot(test: &str, edit: impl FnOnce(&mut String)) -> Self {
         Self::with_cell(test, |t| {
             let cut = t.find("[[agents]]").expect("the default cell lists agents");
             t.truncate(cut);
-            t.push_str("[[agents]]\nkind = \"robot\"\nid = 1\nhome = [2, 1]\n");
+            // One robot cannot hold and insert at once.
+            *t = t.replace(
+                "two_robot_insertions = true",
+                "two_robot_insertions = false",
+            );
+            t.push_str(
+                "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [2, 1]\n",
+            );
             edit(t);
         })
     }

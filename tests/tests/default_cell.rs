@@ -22,13 +22,15 @@ fn default_cell_runs_a_few_episodes_and_does_every_task() {
         "{rec}"
     );
     assert!(cell.run_dir().join("record.mcap").is_file());
+    let mut done = 0;
     for (name, a) in agents {
         assert!(a["actions"].as_u64().unwrap_or(0) > 0, "{name} acted");
-        assert_eq!(
-            a["tasks_done"], 3,
-            "the fixed split gives each robot one task per episode: {name}"
-        );
+        done += a["tasks_done"].as_u64().unwrap_or(0);
     }
+    assert_eq!(
+        done, total,
+        "the contract net gave every task to a robot: {s}"
+    );
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
@@ -41,13 +43,19 @@ fn agents_started_before_the_sim_wait_for_it() {
     let run_dir = cell.run_dir();
     std::fs::create_dir_all(&run_dir).expect("run dir");
     let mut robots = Vec::new();
-    for id in 1..=3 {
+    for (kind, id) in [
+        ("robot", 1),
+        ("robot", 2),
+        ("robot", 3),
+        ("feeder", 8),
+        ("fixture", 9),
+    ] {
         let mut c = cell.command("cell-agent");
         c.arg("--cell")
             .arg(&cell.cell_file)
-            .args(["robot", "--id", &id.to_string()])
+            .args([kind, "--id", &id.to_string()])
             .stderr(Stdio::null());
-        robots.push(Guarded::spawn(&format!("robot-{id}"), c));
+        robots.push(Guarded::spawn(&format!("{kind}-{id}"), c));
     }
     std::thread::sleep(Duration::from_millis(1500));
     let mut c = cell.command("cell-sim");
@@ -99,20 +107,4 @@ fn duration_ends_the_run_as_asked() {
     assert_eq!(cell.up_summary(&["--duration", "2s"])["ended"], "duration");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
-}
-
-#[test]
-fn two_robot_insertions_get_a_holder_and_every_task_is_done() {
-    let cell = TestCell::with_cell("tworobot", |t| {
-        *t = t.replace(
-            "two_robot_insertions = false",
-            "two_robot_insertions = true",
-        );
-    });
-    let s = cell.up_summary(&["--episodes", "2"]);
-    assert_eq!(s["tasks_total"], 6);
-    assert_eq!(
-        s["tasks_done"], 6,
-        "the last insertion of each episode needs a holder: {s}"
-    );
 }

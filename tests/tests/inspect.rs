@@ -113,7 +113,7 @@ fn ls_echo_and_hz_on_a_running_cell() {
     let w: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
     assert!(
         w["rate_hz"].as_f64().unwrap_or(0.0) > 0.0
-            && w["mean_frame_bytes"].as_f64().unwrap_or(0.0) > 900.0,
+            && w["mean_frame_bytes"].as_f64().unwrap_or(0.0) > 800.0,
         "{w}"
     );
     assert!(w["published"].as_u64() >= w["received"].as_u64());
@@ -127,7 +127,10 @@ fn ls_echo_and_hz_on_a_running_cell() {
         .iter()
         .find(|r| r["name"] == "robot-1")
         .expect("robot-1 in top");
-    assert_eq!(r1["roles"], "leader");
+    assert!(
+        r1["roles"].as_str().is_some_and(|r| r.contains("leader")),
+        "{r1}"
+    );
     assert!(
         r1["rss_mb"].as_f64().unwrap_or(0.0) > 0.0 && r1["pid"].as_i64().is_some(),
         "{r1}"

@@ -5,7 +5,7 @@
 use crate::children::{self, ChildProc};
 use crate::summary::Summary;
 use anyhow::{bail, Context, Result};
-use cell_shared::config::CellConfig;
+use cell_shared::config::{AgentKind, CellConfig};
 use cell_shared::frames::{SimPhase, SimState, SimTruth, TaskMetrics};
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
@@ -245,11 +245,12 @@ pub fn run(args: UpArgs) -> Result<u8> {
                 .display()
                 .to_string(),
         ];
-        extra.extend([
-            "robot".to_string(),
-            "--id".to_string(),
-            agent.id.to_string(),
-        ]);
+        let kind = match agent.kind {
+            AgentKind::Robot => "robot",
+            AgentKind::Feeder => "feeder",
+            AgentKind::Fixture => "fixture",
+        };
+        extra.extend([kind.to_string(), "--id".to_string(), agent.id.to_string()]);
         match ChildProc::spawn(
             &name,
             &agent_bin,

@@ -1,6 +1,6 @@
 //! `cell-agent`: one agent of a cell in its own process.
 
-use cell_shared::config::CellConfig;
+use cell_shared::config::{AgentKind, CellConfig};
 use cell_shared::paths::CellPaths;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -31,6 +31,18 @@ enum Kind {
         #[arg(long)]
         id: u32,
     },
+    /// The feeder: delivers the parts to their pickup slots and announces them.
+    Feeder {
+        /// The feeder's id in the cell file.
+        #[arg(long)]
+        id: u32,
+    },
+    /// The fixture: knows the insertion order, advises on jams, calls for holders.
+    Fixture {
+        /// The fixture's id in the cell file.
+        #[arg(long)]
+        id: u32,
+    },
 }
 
 fn main() -> ExitCode {
@@ -47,32 +59,38 @@ fn main() -> ExitCode {
         None => CellPaths::from_env(&cell.name),
     };
     let run_dir = args.run_dir.clone().unwrap_or_else(|| paths.run_dir());
-    match args.kind {
-        Kind::Robot { id } => {
-            let Some(agent) = cell.agent(id) else {
-                eprintln!(
-                    "cell-agent: the cell {:?} has no robot with id {id}",
-                    cell.name
-                );
-                return ExitCode::from(2);
-            };
-            let name = agent.name();
-            cell_shared::logging::init(Some(&run_dir.join(format!("{name}.log"))));
-            let span = tracing::info_span!("agent", name = %name);
-            let _enter = span.enter();
-            match cell_agents::robot::process::run(
-                cell.clone(),
-                args.cell.as_deref(),
-                id,
-                &paths.agent_dir(&name),
-            ) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    tracing::error!("{e:#}");
-                    eprintln!("cell-agent {name}: {e:#}");
-                    ExitCode::from(1)
-                }
-            }
+    let (id, kind) = match args.kind {
+        Kind::Robot { id } => (id, AgentKind::Robot),
+        Kind::Feeder { id } => (id, AgentKind::Feeder),
+        Kind::Fixture { id } => (id, AgentKind::Fixture),
+    };
+    let Some(agent) = cell.agent(id).filter(|a| a.kind == kind) else {
+        eprintln!(
+            "cell-agent: the cell {:?} has no {kind:?} with id {id}",
+            cell.name
+        );
+        return ExitCode::from(2);
+    };
+    let name = agent.name();
+    cell_shared::logging::init(Some(&run_dir.join(format!("{name}.log"))));
+    let span = tracing::info_span!("agent", name = %name);
+    let _enter = span.enter();
+    let result = match kind {
+        AgentKind::Robot => cell_agents::robot::process::run(
+            cell.clone(),
+            args.cell.as_deref(),
+            id,
+            &paths.agent_dir(&name),
+        ),
+        AgentKind::Feeder => cell_agents::feeder::run(cell.clone(), id),
+        AgentKind::Fixture => cell_agents::fixture::run(cell.clone(), id),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            eprintln!("cell-agent {name}: {e:#}");
+            ExitCode::from(1)
         }
     }
 }

@@ -35,7 +35,7 @@ pub struct Plan {
 }
 
 impl Plan {
-    fn new(path: Vec<Voxel>) -> Self {
+    pub fn new(path: Vec<Voxel>) -> Self {
         Self {
             cost: path.len().saturating_sub(1) as u32,
             path,
@@ -136,7 +136,8 @@ impl ExperienceStore {
     /// Files what a phase taught: a first plan is stored; a followed plan gains a
     /// success if most of it survived, a failure if not; a shorter path replaces a
     /// longer one; a plan that keeps failing (standing below −1) gives way to the
-    /// path that worked now.
+    /// path that worked now. Returns whether a plan was stored or changed (worth
+    /// teaching).
     pub fn record(
         &mut self,
         class: u32,
@@ -144,9 +145,9 @@ impl ExperienceStore {
         part: u8,
         phase: Phase,
         result: PhaseResult,
-    ) {
+    ) -> bool {
         if result.path.len() < 2 {
-            return;
+            return false;
         }
         let entry = self
             .classes
@@ -162,7 +163,10 @@ impl ExperienceStore {
                 plans: Vec::new(),
             });
         match entry.plans.iter_mut().find(|(k, _)| *k == (part, phase)) {
-            None => entry.plans.push(((part, phase), Plan::new(result.path))),
+            None => {
+                entry.plans.push(((part, phase), Plan::new(result.path)));
+                true
+            }
             Some((_, plan)) => {
                 if result.used_plan {
                     if result.kept >= 0.5 {
@@ -174,12 +178,68 @@ impl ExperienceStore {
                 let cost = result.path.len().saturating_sub(1) as u32;
                 if plan.standing() < -1 {
                     *plan = Plan::new(result.path);
+                    true
                 } else if cost < plan.cost {
                     plan.path = result.path;
                     plan.cost = cost;
+                    true
+                } else {
+                    false
                 }
             }
         }
+    }
+
+    /// A plan taught by another agent, for `class` of this agent's network: filed
+    /// when the class has no plan for that part and phase (what the robot learnt
+    /// itself comes first). Returns whether it was filed.
+    pub fn adopt(
+        &mut self,
+        class: u32,
+        map: (&[u8], u16, u16),
+        part: u8,
+        phase: Phase,
+        plan: Plan,
+    ) -> bool {
+        if plan.path.len() < 2 {
+            return false;
+        }
+        let entry = self
+            .classes
+            .entry(class)
+            .or_insert_with(|| ClassExperience {
+                width: map.1,
+                height: map.2,
+                prototype: map
+                    .0
+                    .iter()
+                    .map(|&c| if c != 0 { '1' } else { '0' })
+                    .collect(),
+                plans: Vec::new(),
+            });
+        if (entry.width, entry.height) != (map.1, map.2) || entry.plan(part, phase).is_some() {
+            return false;
+        }
+        entry.plans.push(((part, phase), plan));
+        true
+    }
+
+    /// The arbitration's verdict on the plans of `part` in `class`: a success or a
+    /// failure more (a plan whose standing falls below −1 gives way next time).
+    pub fn judge(&mut self, class: u32, part: u8, good: bool) -> bool {
+        let Some(c) = self.classes.get_mut(&class) else {
+            return false;
+        };
+        let mut any = false;
+        for (_, plan) in c.plans.iter_mut().filter(|((p, _), _)| *p == part) {
+            if good {
+                plan.successes += 1;
+            } else {
+                plan.failures += 1;
+            }
+            any = true;
+        }
+        any
     }
 
     /// Reads the store in `dir`: empty when there is none; a file that cannot be

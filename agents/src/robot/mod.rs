@@ -5,5 +5,6 @@
 pub mod belief;
 pub mod process;
 pub mod recognizer;
+pub mod society;
 pub mod strategy;
 pub mod tracker;

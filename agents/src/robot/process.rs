@@ -1,24 +1,20 @@
-//! The robot process: registers with the sim, takes maps, state and feedback, and
-//! answers every tick with one command from its strategy.
+//! The robot process: the runtime's [`Brain`] for a robot. It recognizes each new
+//! map, learns from feedback, takes its social side's directives, teaches what it
+//! learns when it is a teacher and files what it is taught, and answers every tick
+//! with one command from its strategy.
 
 use super::recognizer::{self, Recognizer};
+use super::society::Society;
 use super::strategy::Strategy;
-use crate::learning::experience::ExperienceStore;
+use crate::learning::experience::{ExperienceStore, Plan};
+use crate::runtime::{self, Brain, Taught, Turn, VisionOut};
+use crate::social::teaching::{self, TaughtPlan};
 use anyhow::Result;
-use cell_shared::clock::MonotonicClock;
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, ClockMode, Role};
 use cell_shared::frames::*;
-use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet, SliceOutlet};
 use cell_shared::lock::FolderLock;
-use cell_shared::services::{CellServices, Topic};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
-use std::path::Path;
-use std::time::Duration;
+use std::path::{Path, PathBuf};
 use tracing::{info, warn};
-
-/// How often an unregistered robot asks again.
-const REGISTER_RETRY: Duration = Duration::from_millis(500);
 
 /// Runs robot `id` of `cell` until SIGINT or SIGTERM.
 pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path) -> Result<()> {
@@ -33,290 +29,202 @@ pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path
         warn!("{note}");
     }
     info!("experience of {} classes", experience.classes.len());
-    let config = ipc::iox_config()?;
-    let node = ipc::create_node(&config, &cell.name, &agent.name())?;
-    let services = CellServices::new(&cell);
-    let cmd: Outlet<ActuatorCmd> = ipc::fixed_outlet(
-        &node,
-        &services,
-        Topic::ActuatorCmd,
-        &services.actuator_cmd(&node)?,
-    )?;
-    let state_in: Inlet<SimState> = ipc::inlet(
-        &node,
-        &services,
-        Topic::SimState,
-        &services.sim_state(&node)?,
-    )?;
-    let feedback_in: Inlet<ActuatorFeedback> = ipc::inlet(
-        &node,
-        &services,
-        Topic::ActuatorFeedback,
-        &services.actuator_feedback(&node)?,
-    )?;
-    let map_in: SliceInlet<MapHeader> = ipc::slice_inlet(
-        &node,
-        &services,
-        Topic::VisionMap,
-        &services.vision_map(&node)?,
-    )?;
-    let cells = cell.grid.width as usize * cell.grid.height as usize;
-    let vision_out: SliceOutlet<VisionAgentHeader> = ipc::slice_outlet(
-        &node,
-        &services,
-        Topic::VisionAgent,
-        &services.vision_agent(&node)?,
-        cells,
-    )?;
-    let metrics_out: Outlet<TaskMetrics> = ipc::fixed_outlet(
-        &node,
-        &services,
-        Topic::AgentMetrics,
-        &services.agent_metrics(&node)?,
-    )?;
-
-    let waitset = ipc::waitset()?;
-    let attach = |l| {
-        waitset
-            .attach_notification(l)
-            .map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"))
-    };
-    let g_state = attach(&state_in.listener)?;
-    let g_feedback = attach(&feedback_in.listener)?;
-    let g_map = attach(&map_in.listener)?;
-    let g_timer = waitset
-        .attach_interval(REGISTER_RETRY)
-        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
-
     let [hx, hy] = cell.home_of(&agent);
+    let lockstep = cell.clock.mode == ClockMode::Lockstep;
     let mut robot = Robot {
         id,
         z_levels: cell.grid.z_levels,
         strategy: Strategy::new(id, (hx, hy), cell.seed).with_experience(experience),
+        society: Society::new(&cell, id, 0, lockstep),
+        teacher: cell.social.teaching && agent.roles.contains(&Role::Teacher),
+        heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
         agent_dir: agent_dir.to_path_buf(),
-        metrics_out,
-        metrics_stamp: HeaderStamper::new(id),
-        cmd,
-        vision_out,
-        vision_stamp: HeaderStamper::new(id),
         recognizer,
-        stamp: HeaderStamper::new(id),
-        clock: MonotonicClock,
-        registered: false,
-        register_tries: 0,
-        last_acted: None,
-        latest: None,
-        ignored: 0,
+        here: [hx, hy],
         warned_mismatch: false,
+        published: None,
     };
-    info!(robot = id, cell = %cell.name, "robot up; registering with the sim");
-    robot.register()?;
-    let mut failure = None;
-    let result = waitset.wait_and_process(|att| {
-        let r = if att.has_event_from(&g_timer) {
-            robot.on_timer()
-        } else if att.has_event_from(&g_state)
-            || att.has_event_from(&g_feedback)
-            || att.has_event_from(&g_map)
-        {
-            robot.on_frames(&state_in, &map_in, &feedback_in)
-        } else {
-            Ok(())
-        };
-        match r {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
-        }
-    });
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    // Leaving on purpose: tell the sim so it does not wait for us.
-    let _ = robot.send(CommandKind::Deregister, [0; 3], 0, 0);
-    match result {
-        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) | Ok(_) => {
-            info!(robot = id, "robot stopping on request");
-            Ok(())
-        }
-        Err(e) => Err(anyhow::anyhow!("waiting failed: {e:?}")),
-    }
+    runtime::run(&cell, id, &agent.name(), &mut robot)
 }
 
 struct Robot {
     id: u32,
     z_levels: u16,
     strategy: Strategy,
-    cmd: Outlet<ActuatorCmd>,
-    vision_out: SliceOutlet<VisionAgentHeader>,
-    vision_stamp: HeaderStamper,
+    society: Society,
+    teacher: bool,
+    heartbeat_every: u64,
     recognizer: Recognizer,
-    agent_dir: std::path::PathBuf,
-    metrics_out: Outlet<TaskMetrics>,
-    metrics_stamp: HeaderStamper,
-    stamp: HeaderStamper,
-    clock: MonotonicClock,
-    registered: bool,
-    register_tries: u32,
-    /// Tick of the last state answered.
-    last_acted: Option<u64>,
-    latest: Option<SimState>,
-    /// Frames ignored (another contract version, another sender than the sim).
-    ignored: u64,
+    agent_dir: PathBuf,
+    /// Where the gripper is (from the latest feedback or state).
+    here: [u16; 2],
     warned_mismatch: bool,
+    /// The social state last published, time stamps and motivation aside.
+    published: Option<SocialState>,
 }
 
 impl Robot {
-    fn send(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> Result<()> {
-        let mut c = ActuatorCmd::new(self.stamp.next(tick, &self.clock), self.id, kind);
-        c.dx = d[0];
-        c.dy = d[1];
-        c.dz = d[2];
-        c.arg = arg;
-        Ok(self.cmd.send(c)?)
-    }
-
-    fn register(&mut self) -> Result<()> {
-        self.register_tries += 1;
-        if self.register_tries.is_multiple_of(20) {
-            info!(
-                robot = self.id,
-                "still no answer from the sim after {} tries; waiting", self.register_tries
-            );
-        }
-        self.send(CommandKind::Register, [0; 3], 0, 0)
-    }
-
-    fn on_timer(&mut self) -> Result<()> {
-        if !self.registered {
-            self.register()?;
-        }
-        Ok(())
-    }
-
-    /// Passes frames of the sim that speak our contract version; ignores and
-    /// counts the rest, with a log line now and then.
-    fn current<T>(&mut self, header: &Header, what: &str, value: T) -> Option<T> {
-        if header.is_current() && header.sender == SIM_SENDER {
-            return Some(value);
-        }
-        self.ignored += 1;
-        if self.ignored.is_power_of_two() {
-            let why = if header.is_current() {
-                format!("from sender {} (not the sim)", header.sender)
-            } else {
-                format!(
-                    "of contract version {} (this robot speaks {CONTRACT_VERSION})",
-                    header.contract_version
-                )
-            };
-            warn!(
-                robot = self.id,
-                "ignored {} frame(s); latest a {what} {why}", self.ignored
-            );
-        }
-        None
-    }
-
-    fn on_frames(
-        &mut self,
-        state_in: &Inlet<SimState>,
-        map_in: &SliceInlet<MapHeader>,
-        feedback_in: &Inlet<ActuatorFeedback>,
-    ) -> Result<()> {
-        state_in.clear_events()?;
-        map_in.clear_events()?;
-        feedback_in.clear_events()?;
-        // State first, then map and feedback: whatever the sim sent before the
-        // state is then in hand when the robot decides.
-        while let Some(s) = state_in.receive()? {
-            let s = *s.payload();
-            if let Some(s) = self.current(&s.header, "sim/state", s) {
-                if self.latest.is_some_and(|l| s.header.seq < l.header.seq) && self.registered {
-                    // A new sim counts from 0: it does not know us yet.
-                    warn!(robot = self.id, "the sim restarted; registering again");
-                    self.registered = false;
-                    self.last_acted = None;
-                    self.register()?;
-                }
-                self.latest = Some(s);
-            }
-        }
-        // Maps are taken now but applied after the feedback: the sim answers a
-        // tick before it sends the next episode's map, so whatever feedback came
-        // before a map is in hand when the map is (the last task of an episode
-        // must be finished before the new map resets the task).
-        let mut pending = None;
-        while let Some(m) = map_in.receive()? {
-            let h = *m.user_header();
-            if self.current(&h.header, "vision/map", ()).is_none() {
-                continue;
-            }
-            match h.validate(m.payload()) {
-                Ok(()) => pending = Some((h, m.payload().to_vec())),
-                Err(e) => warn!(robot = self.id, "ignored a malformed map: {e}"),
-            }
-        }
-        while let Some(f) = feedback_in.receive()? {
-            let f = *f.payload();
-            if f.cmd_sender != self.id || self.current(&f.header, "actuator/feedback", ()).is_none()
-            {
-                continue;
-            }
-            match f.outcome() {
-                Some(Outcome::Registered) => {
-                    // Only a new registration lets the robot answer the current
-                    // tick again (a late answer to a retry must not).
-                    if !self.registered {
-                        info!(robot = self.id, "registered with the sim");
-                        self.registered = true;
-                        self.last_acted = None;
-                    }
-                }
-                Some(Outcome::Rejected)
-                    if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) =>
-                {
-                    warn!(
-                        robot = self.id,
-                        "the sim no longer counts this robot; registering again"
-                    );
-                    self.registered = false;
-                    self.register()?;
-                }
-                Some(Outcome::Rejected) => warn!(
-                    robot = self.id,
-                    "command {} rejected: {:?}",
-                    f.cmd_seq,
-                    RejectReason::from_code(f.detail)
-                ),
-                _ => self.strategy.on_feedback(&f),
-            }
-        }
-        if let Some((h, cells)) = pending.filter(|(h, _)| h.map_seq != self.strategy.map_seq()) {
-            self.learnt()?;
-            let class = self.recognize(&h, &cells)?;
-            self.strategy.on_map(&h, &cells, self.z_levels, class);
-            let (class, shift) = self.strategy.anchoring();
-            if let Some(c) = class.filter(|c| self.strategy.experience().class(*c).is_some()) {
-                info!(
-                    robot = self.id,
-                    "experience of class {c} applies; map aligned by {shift:?}"
-                );
-            }
-        }
-        self.learnt()?;
-        self.act()
-    }
-
-    /// Saves what the strategy learnt and reports finished tasks.
-    fn learnt(&mut self) -> Result<()> {
+    fn save(&mut self) {
         if self.strategy.take_dirty() {
             if let Err(e) = self.strategy.experience().save(&self.agent_dir) {
                 warn!(robot = self.id, "cannot save experience: {e}");
             }
         }
+    }
+
+    /// Plans taught by others: the prototype through this robot's own network
+    /// gives the class to file the plan under.
+    fn learn_taught(&mut self, taught: Vec<Taught>) {
+        for (h, payload) in taught {
+            if h.header.sender == self.id || (h.to != BROADCAST && h.to != self.id) {
+                continue;
+            }
+            let plan = match teaching::decode(&h, &payload) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.society.stats.dropped[DropReason::Malformed as usize] += 1;
+                    warn!(
+                        robot = self.id,
+                        "dropped a taught plan from {}: {e}", h.header.sender
+                    );
+                    continue;
+                }
+            };
+            let class = match self.recognizer.present(&plan.prototype) {
+                Ok((p, _)) => p.class as u32,
+                Err(e) => {
+                    warn!(robot = self.id, "cannot recognize a taught prototype: {e}");
+                    continue;
+                }
+            };
+            let filed = self.strategy.experience_mut().adopt(
+                class,
+                (&plan.prototype, plan.width, plan.height),
+                plan.part,
+                plan.phase,
+                Plan {
+                    cost: plan.path.len().saturating_sub(1) as u32,
+                    path: plan.path,
+                    successes: plan.successes.max(1),
+                    failures: plan.failures,
+                },
+            );
+            if filed {
+                self.society.stats.learnt += 1;
+                info!(
+                    robot = self.id,
+                    "learnt a plan from robot {}: part {} {:?}, filed under class {class}",
+                    h.header.sender,
+                    plan.part,
+                    plan.phase
+                );
+            }
+        }
+    }
+
+    /// What this robot learnt since the last tick, for the others.
+    fn teach(&mut self) -> Vec<Taught> {
+        let learned = self.strategy.take_learned();
+        if !self.teacher {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        for (class, part, phase) in learned {
+            let Some(c) = self.strategy.experience().class(class) else {
+                continue;
+            };
+            let Some(p) = c.plan(part, phase) else {
+                continue;
+            };
+            let plan = TaughtPlan {
+                width: c.width,
+                height: c.height,
+                prototype: c.prototype_cells(),
+                part,
+                phase,
+                path: p.path.clone(),
+                successes: p.successes,
+                failures: p.failures,
+            };
+            if plan.path.len() >= 2 && plan.path.len() <= runtime::MAX_TAUGHT_STEPS {
+                out.push(teaching::encode(&plan, Header::default()));
+                self.society.stats.taught += 1;
+            }
+        }
+        out
+    }
+
+    /// The social state, when it changed (or on a heartbeat tick).
+    fn social_update(&mut self, tick: u64) -> Option<SocialState> {
+        let s = self.society.stats;
+        let key = SocialState {
+            header: Header::default(),
+            help: 0.0,
+            persist: 0.0,
+            ..s
+        };
+        if self.published == Some(key) && !tick.is_multiple_of(self.heartbeat_every) {
+            return None;
+        }
+        self.published = Some(key);
+        Some(s)
+    }
+}
+
+impl Brain for Robot {
+    fn on_map(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<VisionOut>> {
+        self.save();
+        let (p, xs) = match self.recognizer.present(cells) {
+            Ok(r) => r,
+            Err(e) => {
+                warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
+                self.strategy.on_map(h, cells, self.z_levels, None);
+                return Ok(None);
+            }
+        };
+        info!(
+            robot = self.id,
+            "map {} (episode {}): class {} T {:.3}{}",
+            h.map_seq,
+            h.episode,
+            p.class,
+            p.t,
+            if p.new { " (new)" } else { "" }
+        );
+        self.strategy
+            .on_map(h, cells, self.z_levels, Some(p.class as u32));
+        let (class, shift) = self.strategy.anchoring();
+        if let Some(c) = class.filter(|c| self.strategy.experience().class(*c).is_some()) {
+            info!(
+                robot = self.id,
+                "experience of class {c} applies; map aligned by {shift:?}"
+            );
+        }
+        Ok(Some(VisionOut {
+            header: VisionAgentHeader {
+                header: Header::default(),
+                map_seq: h.map_seq,
+                class: p.class as i32,
+                similarity: p.t as f32,
+                new_class: p.new as u8,
+                _pad: [0; 3],
+                width: h.width,
+                height: h.height,
+            },
+            shadow: recognizer::quantize(&xs),
+        }))
+    }
+
+    fn on_feedback(&mut self, f: &ActuatorFeedback) {
+        self.strategy.on_feedback(f);
+        self.here = [f.x, f.y];
+        if f.outcome().is_some_and(|o| o.is_fault(f.detail)) {
+            self.society.on_fault(&self.strategy, self.here);
+        }
+    }
+
+    fn after_frames(&mut self) -> Vec<TaskMetrics> {
+        let mut out = Vec::new();
         for r in self.strategy.take_reports() {
             let s = &r.stats;
             info!(
@@ -332,8 +240,9 @@ impl Robot {
                     String::new()
                 }
             );
-            let frame = TaskMetrics {
-                header: self.metrics_stamp.next(0, &self.clock),
+            self.society.on_done(&r, self.here, &mut self.strategy);
+            out.push(TaskMetrics {
+                header: Header::default(),
                 episode: r.episode,
                 part: r.part,
                 experience_used: s.experience_used as u8,
@@ -344,68 +253,38 @@ impl Robot {
                 trials: s.trials,
                 plan_steps: s.plan_steps,
                 plan_kept: s.plan_kept,
-            };
-            self.metrics_out.send(frame)?;
+            });
         }
-        Ok(())
+        self.save();
+        out
     }
 
-    /// A new work-space map through the network; what it made of it on
-    /// `vision/agent`. Returns the class.
-    fn recognize(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<u32>> {
-        let (p, xs) = match self.recognizer.present(cells) {
-            Ok(r) => r,
-            Err(e) => {
-                warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
-                return Ok(None);
-            }
-        };
-        info!(
-            robot = self.id,
-            "map {} (episode {}): class {} T {:.3}{}",
-            h.map_seq,
-            h.episode,
-            p.class,
-            p.t,
-            if p.new { " (new)" } else { "" }
-        );
-        let header = VisionAgentHeader {
-            header: self.vision_stamp.next(h.header.tick, &self.clock),
-            map_seq: h.map_seq,
-            class: p.class as i32,
-            similarity: p.t as f32,
-            new_class: p.new as u8,
-            _pad: [0; 3],
-            width: h.width,
-            height: h.height,
-        };
-        self.vision_out.send(header, &recognizer::quantize(&xs))?;
-        Ok(Some(p.class as u32))
-    }
-
-    fn act(&mut self) -> Result<()> {
-        let Some(state) = self.latest else {
-            return Ok(());
-        };
-        if !self.registered || state.phase() != Some(SimPhase::Running) {
-            return Ok(());
-        }
-        let tick = state.header.tick;
-        if self.last_acted == Some(tick) {
-            return Ok(());
-        }
-        if state.robot(self.id).is_some_and(|r| r.registered == 0) {
-            // The state predates our registration; the sim sends a fresh one.
-            return Ok(());
-        }
-        if let Some(why) = self.strategy.mismatch(&state) {
+    fn on_tick(
+        &mut self,
+        state: &SimState,
+        due: Vec<Collab>,
+        taught: Vec<Taught>,
+        now: u64,
+    ) -> Turn {
+        self.learn_taught(taught);
+        let directives = self.society.on_tick(state, due, now, &mut self.strategy);
+        self.strategy.direct(directives);
+        if let Some(why) = self.strategy.mismatch(state) {
             if !self.warned_mismatch {
                 warn!(robot = self.id, "cannot act: {why}");
                 self.warned_mismatch = true;
             }
         }
-        let d = self.strategy.decide(&state);
-        self.last_acted = Some(tick);
-        self.send(d.kind, d.d, d.arg, tick)
+        let d = self.strategy.decide(state);
+        let teach = self.teach();
+        self.save();
+        Turn {
+            kind: Some(d.kind),
+            d: d.d,
+            arg: d.arg,
+            collab: std::mem::take(&mut self.society.outbox),
+            teach,
+            social: self.social_update(state.header.tick),
+        }
     }
 }

@@ -15,6 +15,36 @@ use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
 
+/// What the social layer asks of the strategy, tick by tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Directives {
+    /// Parts of this episode awarded to the robot, in award order.
+    pub awarded: Vec<u8>,
+    /// The fixture accepted the robot as holder of this part.
+    pub hold_for: Option<u8>,
+    /// Motivation to persist is too low: stop the current action.
+    pub stopped: bool,
+    /// The fixture's advice for the jammed part held at its insertion point.
+    pub advice: Option<Advice>,
+    /// The cell has a fixture agent: it knows the insertion order (the robot does
+    /// not read it) and advises on jams; without one the robot goes by the sim's
+    /// `next_order` and picks a holder by a fixed rule.
+    pub fixture_agent: bool,
+    /// Ticks a jammed robot waits for advice before its own procedure.
+    pub help_wait: u32,
+}
+
+/// What the fixture advised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Advice {
+    /// Turn the part by this many quarter turns, then insert.
+    Reorient(u8),
+    /// Wiggle it in.
+    Wiggle,
+    /// Move it away from the insertion point (it is not the next).
+    StandClear,
+}
+
 /// A decided command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Decision {
@@ -79,6 +109,13 @@ pub struct Strategy {
     task: Option<(u8, TaskStats)>,
     reports: Vec<TaskReport>,
     dirty: bool,
+    /// Plans stored or improved since the last call (for teaching).
+    learned: Vec<(u32, u8, Phase)>,
+    social: Directives,
+    /// Commands queued by advice, sent before anything else.
+    advised: Vec<Decision>,
+    /// Ticks waited for advice since the last jam (`None`: not waiting).
+    jam_wait: Option<u32>,
 }
 
 impl Strategy {
@@ -104,7 +141,60 @@ impl Strategy {
             task: None,
             reports: Vec::new(),
             dirty: false,
+            learned: Vec::new(),
+            social: Directives::default(),
+            advised: Vec::new(),
+            jam_wait: None,
         }
+    }
+
+    /// The social layer's directives for this tick. New advice replaces queued advice.
+    pub fn direct(&mut self, mut d: Directives) {
+        if let Some(a) = d.advice.take() {
+            self.jam_wait = None;
+            self.advised = match a {
+                Advice::Reorient(k) => vec![
+                    Decision {
+                        arg: (k % 4).max(1) as i8,
+                        ..Decision::of(CommandKind::Rotate)
+                    },
+                    Decision::of(CommandKind::Insert),
+                ],
+                Advice::Wiggle => vec![Decision {
+                    arg: 1,
+                    ..Decision::of(CommandKind::Insert)
+                }],
+                Advice::StandClear => vec![Decision::step([0, 0, 1])],
+            };
+        }
+        self.social = d;
+    }
+
+    /// The task under way: its part, if any.
+    pub fn current_part(&self) -> Option<u8> {
+        self.task.as_ref().map(|(p, _)| *p)
+    }
+
+    /// The class of the current map, if recognized.
+    pub fn class(&self) -> Option<u32> {
+        self.class
+    }
+
+    /// Cost (moves) of the stored plans of `part` in the current class, if both
+    /// phases have one.
+    pub fn plan_cost(&self, part: u8) -> Option<u32> {
+        let c = self.experience.class(self.class?)?;
+        Some(c.plan(part, Phase::Fetch)?.cost + c.plan(part, Phase::Carry)?.cost)
+    }
+
+    /// Plans stored or improved since the last call: (class, part, phase).
+    pub fn take_learned(&mut self) -> Vec<(u32, u8, Phase)> {
+        std::mem::take(&mut self.learned)
+    }
+
+    pub fn experience_mut(&mut self) -> &mut ExperienceStore {
+        self.dirty = true;
+        &mut self.experience
     }
 
     /// Starts from stored experience.
@@ -211,12 +301,18 @@ impl Strategy {
                 }
             }
             Outcome::Jammed if JamReason::from_code(fb.detail) == Some(JamReason::Misfit) => {
-                self.insert_step += 1
+                self.insert_step += 1;
+                if self.social.fixture_agent {
+                    self.advised.clear();
+                    self.jam_wait = Some(0);
+                }
             }
             Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => self.insert_step += 1,
             Outcome::Grasped => self.finish_phase(Phase::Fetch),
             Outcome::Inserted => {
                 self.insert_step = 0;
+                self.jam_wait = None;
+                self.advised.clear();
                 self.finish_phase(Phase::Carry);
                 if let Some((part, stats)) = self.task.take() {
                     self.reports.push(TaskReport {
@@ -307,13 +403,15 @@ impl Strategy {
             used_plan: t.plan.is_some(),
             kept: t.kept_share(),
         };
-        self.experience.record(
+        if self.experience.record(
             class,
             (&self.map_cells, b.width, b.height),
             t.part,
             phase,
             result,
-        );
+        ) {
+            self.learned.push((class, t.part, phase));
+        }
         self.dirty = true;
     }
 
@@ -362,13 +460,29 @@ impl Strategy {
             let Some(task) = tasks.iter().find(|t| t.part == me.holding) else {
                 return Decision::of(CommandKind::Release);
             };
-            if task.order != state.next_order {
+            if !self.social.awarded.contains(&task.part) {
+                // The leader took the task back: put the part down for its new winner.
+                return Decision::of(CommandKind::Release);
+            }
+            if !self.advised.is_empty() {
+                return self.advised.remove(0);
+            }
+            if self.social.stopped {
+                return Decision::of(CommandKind::Noop); // inhibited: stop here
+            }
+            if !self.social.fixture_agent && task.order != state.next_order {
                 return Decision::of(CommandKind::Noop); // not our turn yet: wait
             }
             self.ensure_phase(task.part, Phase::Carry, here);
             if here == insertion {
-                if task.needs_hold == 1 && !self.holder_beside(state, insertion) {
+                if task.needs_hold == 1 && !self.holder_beside(state) {
                     return Decision::of(CommandKind::Noop); // wait for the holder
+                }
+                if let Some(waited) = self.jam_wait.as_mut() {
+                    if *waited < self.social.help_wait {
+                        *waited += 1;
+                        return Decision::of(CommandKind::Noop); // the fixture will advise
+                    }
                 }
                 return self.insert_procedure();
             }
@@ -377,10 +491,14 @@ impl Strategy {
         if self.is_holder(state) {
             return self.hold(state, here, insertion);
         }
+        if self.social.stopped {
+            return Decision::of(CommandKind::Noop);
+        }
+        // Of the parts awarded, the one the fixture takes first.
         let mine = tasks
             .iter()
             .filter(|t| {
-                t.assigned == self.id
+                self.social.awarded.contains(&t.part)
                     && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
             })
             .min_by_key(|t| t.order);
@@ -405,10 +523,17 @@ impl Strategy {
         self.go(state, here, home)
     }
 
-    /// The fixed rule for two-robot insertions (until task allocation lands): when
-    /// the next part needs a holder and a robot carries it, the lowest-id other
-    /// registered robot with empty hands holds.
+    /// Whether this robot holds now: the fixture accepted it as holder; without a
+    /// fixture agent, the fixed rule — when the next part needs a holder and a
+    /// robot carries it, the lowest-id other registered robot with empty hands holds.
     fn is_holder(&self, state: &SimState) -> bool {
+        if self.social.fixture_agent {
+            return self.social.hold_for.is_some_and(|p| {
+                state.tasks().iter().any(|t| {
+                    t.part == p && TaskStatus::from_code(t.status) != Some(TaskStatus::Inserted)
+                })
+            });
+        }
         let next = state.tasks().iter().find(|t| {
             t.order == state.next_order
                 && t.needs_hold == 1
@@ -434,12 +559,12 @@ impl Strategy {
             .collect()
     }
 
-    fn holder_beside(&self, state: &SimState, insertion: Voxel) -> bool {
-        let spots = Self::hold_spots(state, insertion);
+    /// Another robot held the fixture's part last tick.
+    fn holder_beside(&self, state: &SimState) -> bool {
         state
             .robots()
             .iter()
-            .any(|r| r.id != self.id && spots.contains(&(r.x, r.y, r.z)))
+            .any(|r| r.id != self.id && r.registered == 1 && r.holds_fixture == 1)
     }
 
     fn hold(&mut self, state: &SimState, here: Voxel, insertion: Voxel) -> Decision {

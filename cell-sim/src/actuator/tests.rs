@@ -30,7 +30,7 @@ fn part(pos: Voxel, order: u8) -> Part {
         order,
         inserted: false,
         by: 0,
-        assigned: 1,
+        queued: false,
     }
 }
 
@@ -40,6 +40,7 @@ fn world() -> World {
     s.fill(5, 5, 0, 2);
     s.fill(7, 5, 0, 4);
     World {
+        jam: None,
         structure: s,
         fixture: (8, 8),
         robots: vec![robot(1, (4, 5, 0)), robot(2, (0, 0, 3))],

@@ -2,12 +2,14 @@
 //! key takes its default, and the default cell is embedded.
 
 mod recognition;
+mod social;
 mod validate;
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
+pub use social::{Addressing, MotivationConfig, RuleConfig, SocialConfig};
 pub use validate::ConfigError;
 
 /// Text of the embedded default cell.
@@ -26,6 +28,7 @@ pub struct CellConfig {
     pub scenario: ScenarioConfig,
     pub ipc: IpcConfig,
     pub recognition: RecognitionConfig,
+    pub social: SocialConfig,
     pub agents: Vec<AgentConfig>,
 }
 
@@ -110,6 +113,10 @@ pub struct IpcConfig {
 #[serde(rename_all = "snake_case")]
 pub enum AgentKind {
     Robot,
+    /// Brings parts to their pickup slots and announces them.
+    Feeder,
+    /// Holds the product, knows the insertion order, asks for help.
+    Fixture,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -120,6 +127,8 @@ pub enum Role {
     Helper,
     Teacher,
     Opponent,
+    /// The fixture's: coordinates the robots at its insertion point.
+    Coordinator,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -133,6 +142,9 @@ pub struct AgentConfig {
     /// Home of a robot's gripper (x, y); it starts there at the top level.
     #[serde(default)]
     pub home: Option<[u16; 2]>,
+    /// Groups the agent belongs to (for messages addressed to a group).
+    #[serde(default)]
+    pub groups: Vec<u32>,
     /// Free parameters of the agent (read by the agent itself).
     #[serde(default)]
     pub params: toml::Table,
@@ -143,6 +155,8 @@ impl AgentConfig {
     pub fn name(&self) -> String {
         match self.kind {
             AgentKind::Robot => format!("robot-{}", self.id),
+            AgentKind::Feeder => format!("feeder-{}", self.id),
+            AgentKind::Fixture => format!("fixture-{}", self.id),
         }
     }
 }
@@ -158,6 +172,7 @@ impl Default for CellConfig {
             scenario: ScenarioConfig::default(),
             ipc: IpcConfig::default(),
             recognition: RecognitionConfig::default(),
+            social: SocialConfig::default(),
             agents: Vec::new(),
         }
     }
@@ -203,7 +218,7 @@ impl Default for ScenarioConfig {
             pockets: 1,
             misaligned: 1,
             tight: 1,
-            two_robot_insertions: false,
+            two_robot_insertions: true,
             max_ticks_per_episode: 1500,
         }
     }

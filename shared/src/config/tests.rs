@@ -12,6 +12,7 @@ fn embedded_default_cell_is_valid_and_matches_impl_default_values() {
     assert_eq!(cell.ipc, d.ipc);
     assert_eq!(cell.fixture, d.fixture);
     assert_eq!(cell.recognition, d.recognition);
+    assert_eq!(cell.social, d.social);
 }
 
 #[test]
@@ -25,7 +26,10 @@ fn refused(text: &str) -> ConfigError {
     CellConfig::from_toml_str(text, "bad.toml").expect_err("must be refused")
 }
 
-const ONE_ROBOT: &str = "[[agents]]\nkind = \"robot\"\nid = 1\n";
+const ONE_ROBOT: &str = "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\n";
+/// A valid one-robot cell (one robot cannot do two-robot insertions).
+const ONE_ROBOT_CELL: &str =
+    "[scenario]\ntwo_robot_insertions = false\n[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\n";
 
 #[test]
 fn unknown_key_is_named() {
@@ -90,4 +94,60 @@ fn agent_errors_name_the_agent() {
 fn missing_file_is_a_read_error() {
     let e = CellConfig::load(Path::new("/nonexistent/cell.toml")).expect_err("no file");
     assert!(matches!(e, ConfigError::Read { .. }));
+}
+
+#[test]
+fn an_impossible_organization_is_refused_with_the_key() {
+    let no_leader = "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"follower\"]\n";
+    let e = refused(no_leader);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, reason, .. } if key == "agents" && reason.contains("leader")),
+        "{e}"
+    );
+    let unknown_role = format!(
+        "{ONE_ROBOT}[social.rules.boss]\ninitiate = true\nsend = [\"propose\"]\nto = [\"one\"]\n"
+    );
+    let e = refused(&unknown_role);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, reason, .. } if key == "social.rules.boss" && reason.contains("unknown role")),
+        "{e}"
+    );
+    let negative = format!("{ONE_ROBOT}[social.rules.helper]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\"]\nrange = -3\n");
+    let e = refused(&negative);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, reason, .. } if key == "social.rules.helper.range" && reason.contains("negative")),
+        "{e}"
+    );
+    let unknown_kind = format!(
+        "{ONE_ROBOT}[social.rules.helper]\ninitiate = false\nsend = [\"shout\"]\nto = [\"one\"]\n"
+    );
+    assert!(refused(&unknown_kind).to_string().contains("shout"));
+    let two_feeders = format!(
+        "{ONE_ROBOT}[[agents]]\nkind = \"feeder\"\nid = 8\n[[agents]]\nkind = \"feeder\"\nid = 9\n"
+    );
+    assert!(
+        matches!(refused(&two_feeders), ConfigError::Invalid { key, .. } if key == "agents[2].kind")
+    );
+    let deadline = format!("{ONE_ROBOT}[social]\nheartbeat_every = 10\nheartbeat_deadline = 10\n");
+    assert!(
+        matches!(refused(&deadline), ConfigError::Invalid { key, .. } if key == "social.heartbeat_deadline")
+    );
+}
+
+#[test]
+fn a_rule_in_the_file_replaces_only_its_role() {
+    let text = format!("{ONE_ROBOT_CELL}[social.rules.helper]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\"]\nrange = 5\n");
+    let cell = CellConfig::from_toml_str(&text, "t").expect("valid");
+    assert_eq!(cell.social.rule(Role::Helper).range, Some(5));
+    assert_eq!(cell.social.rule(Role::Leader), Role::Leader.default_rule());
+}
+
+#[test]
+fn two_robot_insertions_need_two_robots() {
+    let e = refused(ONE_ROBOT);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, .. } if key == "scenario.two_robot_insertions"),
+        "{e}"
+    );
+    CellConfig::from_toml_str(ONE_ROBOT_CELL, "t").expect("valid without them");
 }

@@ -1,6 +1,6 @@
 //! Checks of a cell file beyond its syntax: every error names the key.
 
-use super::{AgentKind, CellConfig, ClockMode};
+use super::{AgentKind, CellConfig, ClockMode, Role};
 use crate::frames::{MAX_MAP_SIDE, MAX_ROBOTS, MAX_TASKS};
 use std::collections::HashSet;
 
@@ -108,7 +108,89 @@ impl CellConfig {
                 )
             })?;
         self.validate_scenario()?;
-        self.validate_agents()
+        self.validate_agents()?;
+        self.validate_social()
+    }
+
+    /// The organization must be able to work: someone to lead, rules for known
+    /// roles only, ranges that are distances.
+    fn validate_social(&self) -> Result<(), ConfigError> {
+        let s = &self.social;
+        if self.leader_capable().is_empty() {
+            return Err(invalid(
+                "agents",
+                "no robot may lead: give at least one robot the role \"leader\"",
+            ));
+        }
+        for (name, rule) in &s.rules {
+            let key = format!("social.rules.{name}");
+            if Role::from_name(name).is_none() {
+                let known: Vec<&str> = Role::ALL.iter().map(|r| r.name()).collect();
+                return Err(invalid(
+                    key,
+                    format!("unknown role {name:?}; the roles are {}", known.join(", ")),
+                ));
+            }
+            if let Some(r) = rule.range.filter(|r| *r < 0) {
+                return Err(invalid(
+                    format!("{key}.range"),
+                    format!("{r} is negative: a range is a distance in cells (leave it out for the whole grid)"),
+                ));
+            }
+            if rule.to.is_empty() && !rule.send.is_empty() {
+                return Err(invalid(
+                    format!("{key}.to"),
+                    "is empty while `send` names kinds: say to whom they may go",
+                ));
+            }
+        }
+        for (key, v) in [
+            ("social.bid_window", s.bid_window),
+            ("social.heartbeat_every", s.heartbeat_every),
+            ("social.stall_ticks", s.stall_ticks),
+        ] {
+            if v == 0 {
+                return Err(invalid(key, "must be at least 1"));
+            }
+        }
+        if s.heartbeat_deadline <= s.heartbeat_every {
+            return Err(invalid(
+                "social.heartbeat_deadline",
+                format!(
+                    "{} ticks is not longer than heartbeat_every ({}): every agent would count as gone",
+                    s.heartbeat_deadline, s.heartbeat_every
+                ),
+            ));
+        }
+        let m = &s.motivation;
+        for (key, v) in [
+            ("social.motivation.baseline", m.baseline),
+            ("social.motivation.decay", m.decay),
+            ("social.motivation.excite", m.excite),
+            ("social.motivation.inhibit", m.inhibit),
+            ("social.motivation.stop_below", m.stop_below),
+            ("social.motivation.help_below", m.help_below),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(invalid(key, format!("{v} is outside 0..=1")));
+            }
+        }
+        if m.baseline <= m.stop_below || m.baseline <= m.help_below {
+            return Err(invalid(
+                "social.motivation.baseline",
+                format!(
+                    "{} is not above stop_below ({}) and help_below ({}): a rested agent would never act",
+                    m.baseline, m.stop_below, m.help_below
+                ),
+            ));
+        }
+        if self.scenario.two_robot_insertions && self.robots().count() < 2 {
+            return Err(invalid(
+                "scenario.two_robot_insertions",
+                "needs at least two robots (one holds while the other inserts)",
+            ));
+        }
+        Ok(())
     }
 
     fn validate_scenario(&self) -> Result<(), ConfigError> {
@@ -185,6 +267,26 @@ impl CellConfig {
                     format!("{key}.id"),
                     format!("id {} is used twice", agent.id),
                 ));
+            }
+            if agent.kind != AgentKind::Robot
+                && self.agents[..i].iter().any(|a| a.kind == agent.kind)
+            {
+                return Err(invalid(
+                    format!("{key}.kind"),
+                    format!(
+                        "a second {:?}: a cell has at most one feeder and one fixture",
+                        agent.kind
+                    ),
+                ));
+            }
+            if agent.kind == AgentKind::Feeder {
+                let [x, y] = self.position_of(agent);
+                if x >= self.grid.width || y >= self.grid.height {
+                    return Err(invalid(
+                        format!("{key}.home"),
+                        format!("({x}, {y}) is outside the grid"),
+                    ));
+                }
             }
             if agent.kind == AgentKind::Robot {
                 let home = self.home_of(agent);

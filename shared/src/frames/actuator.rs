@@ -29,6 +29,8 @@ pub enum CommandKind {
     Register = 7,
     /// Leave the cell.
     Deregister = 8,
+    /// The feeder: bring part `arg` to its pickup slot.
+    Deliver = 9,
 }
 
 impl CommandKind {
@@ -44,6 +46,7 @@ impl CommandKind {
             6 => Hold,
             7 => Register,
             8 => Deregister,
+            9 => Deliver,
             _ => return None,
         })
     }
@@ -205,6 +208,10 @@ pub enum RejectReason {
     NotOwner = 8,
     /// A rotation with nothing held.
     NothingHeld = 9,
+    /// A command this kind of agent cannot give (a robot delivering, a feeder moving).
+    WrongAgent = 10,
+    /// Nothing to deliver: the part is unknown, delivered already, or its slot is taken.
+    NothingToDeliver = 11,
 }
 
 macro_rules! code_enum {
@@ -221,7 +228,8 @@ code_enum!(GraspFailure { NoPart = 1, HandFull = 2 });
 code_enum!(JamReason { Misfit = 1, OutOfOrder = 2, NeedsHold = 3, NotAtFixture = 4 });
 code_enum!(RejectReason {
     UnknownCommand = 1, UnknownRobot = 2, OutOfRange = 3, NotRegistered = 4,
-    Duplicate = 5, WrongTick = 6, NotRunning = 7, NotOwner = 8, NothingHeld = 9
+    Duplicate = 5, WrongTick = 6, NotRunning = 7, NotOwner = 8, NothingHeld = 9,
+    WrongAgent = 10, NothingToDeliver = 11
 });
 
 /// Sentinel for "holds nothing" in [`ActuatorFeedback::holding`].

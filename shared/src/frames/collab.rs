@@ -30,6 +30,25 @@ pub enum CollabKind {
 }
 
 impl CollabKind {
+    pub const ALL: [CollabKind; 13] = {
+        use CollabKind::*;
+        [
+            CallForProposals,
+            Propose,
+            Refuse,
+            Accept,
+            Reject,
+            InformDone,
+            Failure,
+            RequestHelp,
+            Excite,
+            Inhibit,
+            ShareExperience,
+            Evaluation,
+            Heartbeat,
+        ]
+    };
+
     pub fn from_code(code: u8) -> Option<Self> {
         use CollabKind::*;
         Some(match code {
@@ -94,4 +113,112 @@ pub struct ExperienceHeader {
     pub successes: u32,
     pub failures: u32,
     pub _pad: u32,
+}
+
+/// Task value when a message is about no task.
+pub const NO_TASK: u32 = u32::MAX;
+
+/// The task id of part `part` of episode `episode` (unique in a run).
+pub fn task_id(episode: u32, part: u8) -> u32 {
+    (episode << 8) | part as u32
+}
+
+/// Episode and part of a task id.
+pub fn task_parts(task: u32) -> (u32, u8) {
+    (task >> 8, (task & 0xFF) as u8)
+}
+
+/// What a `request_help` asks for (payload byte 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HelpKind {
+    /// Hold the part in the fixture while the carrier inserts.
+    Hold = 1,
+    /// Turn the held part by `value` quarter turns, then insert.
+    Reorient = 2,
+    /// Wiggle the part in.
+    Wiggle = 3,
+    /// Take the part away (it is not the fixture's next).
+    Remove = 4,
+}
+
+impl HelpKind {
+    pub fn from_code(code: u8) -> Option<Self> {
+        Some(match code {
+            1 => HelpKind::Hold,
+            2 => HelpKind::Reorient,
+            3 => HelpKind::Wiggle,
+            4 => HelpKind::Remove,
+            _ => return None,
+        })
+    }
+}
+
+/// Which drive an `excite` or `inhibit` is for (payload byte 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Drive {
+    /// To help others (answer calls and requests).
+    Help = 1,
+    /// To persist with the current action (low: stop it).
+    Persist = 2,
+}
+
+impl Drive {
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            1 => Some(Drive::Help),
+            2 => Some(Drive::Persist),
+            _ => None,
+        }
+    }
+}
+
+/// What an `evaluation` tells (payload byte 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The experience used was good: keep it.
+    Reinforce = 1,
+    /// It was bad: penalize it.
+    Penalize = 2,
+    /// Neither.
+    Neutral = 3,
+}
+
+impl Verdict {
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            1 => Some(Verdict::Reinforce),
+            2 => Some(Verdict::Penalize),
+            3 => Some(Verdict::Neutral),
+            _ => None,
+        }
+    }
+}
+
+impl Collab {
+    pub fn new(header: Header, kind: CollabKind, to: u32, task: u32) -> Self {
+        Self {
+            header,
+            kind: kind as u8,
+            to,
+            task,
+            ..Default::default()
+        }
+    }
+
+    pub fn kind(&self) -> Option<CollabKind> {
+        CollabKind::from_code(self.kind)
+    }
+
+    /// Payload bytes 0..4 as a little-endian u32.
+    pub fn word(&self, at: usize) -> u32 {
+        let b = &self.payload[at * 4..at * 4 + 4];
+        u32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    }
+
+    pub fn set_word(&mut self, at: usize, v: u32) {
+        self.payload[at * 4..at * 4 + 4].copy_from_slice(&v.to_le_bytes());
+    }
 }

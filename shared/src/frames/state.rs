@@ -43,6 +43,8 @@ pub enum TaskStatus {
     Carried = 1,
     /// The part is in the fixture.
     Inserted = 2,
+    /// Still in the feeder: not yet delivered to its slot.
+    Queued = 3,
 }
 
 impl TaskStatus {
@@ -51,6 +53,7 @@ impl TaskStatus {
             0 => Some(Self::Waiting),
             1 => Some(Self::Carried),
             2 => Some(Self::Inserted),
+            3 => Some(Self::Queued),
             _ => None,
         }
     }
@@ -66,7 +69,9 @@ pub struct RobotState {
     pub registered: u8,
     /// Part held, `NO_PART` if none.
     pub holding: u8,
-    pub _pad: [u8; 2],
+    /// 1 when it held the fixture's part last tick.
+    pub holds_fixture: u8,
+    pub _pad: u8,
     pub x: u16,
     pub y: u16,
     pub z: u16,
@@ -99,8 +104,6 @@ pub struct TaskState {
     pub part_y: u16,
     pub part_z: u16,
     pub _pad: u16,
-    /// Robot the fixed split gives the task to (0 = none).
-    pub assigned: u32,
     /// Robot that holds or inserted it (0 = none).
     pub by: u32,
 }
@@ -130,7 +133,9 @@ pub struct SimState {
     pub fixture_y: u16,
     /// Order position of the next part the fixture takes.
     pub next_order: u8,
-    pub _pad: u8,
+    /// The fixture's sensor: the part a carrier holds at the insertion point
+    /// (`NO_PART` if none), for the fixture agent.
+    pub fixture_part: u8,
     /// `map_seq` of the current map.
     pub map_seq: u64,
     pub tasks_done_total: u32,
@@ -140,6 +145,15 @@ pub struct SimState {
     pub frames_ignored: u32,
     pub robots: [RobotState; MAX_ROBOTS],
     pub tasks: [TaskState; MAX_TASKS],
+    /// The fixture's sensor, for the fixture agent (robots do not read it): quarter
+    /// turns `fixture_part` still needs to fit, 1 if it only goes in wiggled.
+    pub fixture_turns: u8,
+    pub fixture_tight: u8,
+    /// The last insertion that jammed at the fixture this tick: a `JamReason` code
+    /// (0 = none) and the robot.
+    pub fixture_jam: u8,
+    pub _pad3: u8,
+    pub fixture_jam_robot: u32,
     /// Digest of the world's state after this tick (see `cell-sim`): equal digests,
     /// equal worlds. Time stamps are not in it.
     pub digest: u64,

@@ -15,7 +15,7 @@ use super::median;
 use anyhow::{Context, Result};
 use cell_agents::learning::engine::MOVES;
 use cell_agents::recognition::{AfsNetwork, BinaryMap};
-use cell_agents::robot::strategy::Strategy;
+use cell_agents::robot::strategy::{Directives, Strategy};
 use cell_agents::robot::tracker::TaskReport;
 use cell_shared::config::{CellConfig, SequenceStep};
 use cell_shared::frames::*;
@@ -47,7 +47,9 @@ pub struct LearningArgs {
 fn one_robot_cell(seed: u64, families: u32) -> CellConfig {
     let mut cell = CellConfig::default_cell();
     cell.seed = seed;
+    // One robot: no feeder, no fixture agent, no two-robot insertions.
     cell.agents.truncate(1);
+    cell.scenario.two_robot_insertions = false;
     cell.scenario.families = families;
     cell.scenario.unrelated = families;
     cell
@@ -104,6 +106,11 @@ fn run_episode(
         map_seq,
     };
     robot.strategy.on_map(&header, &cells, z, class);
+    // Alone in the cell, the robot is awarded every task.
+    robot.strategy.direct(Directives {
+        awarded: (0..world.parts.len() as u8).collect(),
+        ..Default::default()
+    });
     for r in &mut world.robots {
         r.registered = true;
     }

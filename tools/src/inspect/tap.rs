@@ -27,6 +27,7 @@ framed!(
     ActuatorFeedback,
     Collab,
     TaskMetrics,
+    SocialState,
     MapHeader,
     VisionAgentHeader,
     ExperienceHeader
@@ -165,6 +166,7 @@ pub fn type_name(topic: Topic) -> &'static str {
         Topic::Collab => "cell::Collab",
         Topic::CollabExperience => "[u8] with cell::ExperienceHeader",
         Topic::AgentMetrics => "cell::TaskMetrics",
+        Topic::AgentSocial => "cell::SocialState",
     }
 }
 
@@ -199,6 +201,7 @@ pub fn open(
         Topic::ActuatorFeedback => fixed::<ActuatorFeedback>(node, services, topic),
         Topic::Collab => fixed::<Collab>(node, services, topic),
         Topic::AgentMetrics => fixed::<TaskMetrics>(node, services, topic),
+        Topic::AgentSocial => fixed::<SocialState>(node, services, topic),
     };
     tap.with_context(|| {
         format!(
@@ -232,5 +235,6 @@ pub fn counts(node: &Node<Ipc>, services: &CellServices, topic: Topic) -> Option
         Topic::ActuatorFeedback => c!(services.open_fixed::<ActuatorFeedback>(node, topic)),
         Topic::Collab => c!(services.open_fixed::<Collab>(node, topic)),
         Topic::AgentMetrics => c!(services.open_fixed::<TaskMetrics>(node, topic)),
+        Topic::AgentSocial => c!(services.open_fixed::<SocialState>(node, topic)),
     }
 }

@@ -133,16 +133,6 @@ impl Watcher {
                         t.by == id && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
                     })
                     .map(|t| format!("carrying part {}", t.part))
-                    .or_else(|| {
-                        tasks
-                            .iter()
-                            .filter(|t| {
-                                t.assigned == id
-                                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
-                            })
-                            .min_by_key(|t| t.order)
-                            .map(|t| format!("fetching part {}", t.part))
-                    })
                     .unwrap_or_else(|| "idle".into());
                 row.class = self.classes.get(&id).copied();
             }

@@ -284,6 +284,7 @@ fn create_services(
             Topic::Collab => keep.push(Box::new(services.collab(node)?)),
             Topic::CollabExperience => keep.push(Box::new(services.collab_experience(node)?)),
             Topic::AgentMetrics => keep.push(Box::new(services.agent_metrics(node)?)),
+            Topic::AgentSocial => keep.push(Box::new(services.agent_social(node)?)),
         }
     }
     Ok(keep)

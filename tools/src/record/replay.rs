@@ -107,6 +107,7 @@ fn injector(
         Topic::ActuatorFeedback => fixed!(ActuatorFeedback, actuator_feedback),
         Topic::Collab => fixed!(Collab, collab),
         Topic::AgentMetrics => fixed!(TaskMetrics, agent_metrics),
+        Topic::AgentSocial => fixed!(SocialState, agent_social),
     })
 }
 

@@ -1,0 +1,437 @@
+//! The fixture agent: it holds the product and knows the insertion order. It
+//! keeps robots whose part is not next away from its insertion point (inhibits
+//! their drive to persist, excites the next part's carrier), advises a carrier
+//! whose part jammed (turn it by so much, wiggle it, take it away), and asks for a
+//! second robot to hold when a part needs one: it calls for help, accepts the
+//! nearest offer, and tells the holder when the part is in. The sim keeps the
+//! physics (its sensor in `sim/state` tells what lies at the insertion point);
+//! the decisions are the fixture's.
+
+use crate::runtime::{self, Brain, Taught, Turn};
+use crate::social::rules::{addressing, distance, Organization};
+use anyhow::Result;
+use cell_shared::config::CellConfig;
+use cell_shared::frames::*;
+use std::collections::BTreeMap;
+use tracing::info;
+
+/// City-block cells around the insertion point inside which a carrier whose part
+/// is not next is inhibited.
+pub const GUARD: u32 = 4;
+/// Ticks between inhibitions of one robot while it stays too close.
+pub const INHIBIT_EVERY: u64 = 5;
+
+/// A call for a holder.
+#[derive(Debug, Clone, PartialEq)]
+struct HoldCall {
+    task: u32,
+    part: u8,
+    opened: u64,
+    offers: BTreeMap<u32, f32>,
+    /// The robot accepted, and when.
+    holder: Option<(u32, u64)>,
+}
+
+#[derive(Debug)]
+pub struct Fixture {
+    pub id: u32,
+    pos: [u16; 2],
+    org: Organization,
+    bid_window: u64,
+    hold_deadline: u64,
+    heartbeat_every: u64,
+    episode: u32,
+    next_seen: Option<(u32, u8)>,
+    excited: Option<u32>,
+    inhibited: BTreeMap<u32, u64>,
+    call: Option<HoldCall>,
+    pub stats: SocialState,
+}
+
+impl Fixture {
+    pub fn new(cell: &CellConfig, id: u32) -> Self {
+        let org = Organization::new(cell);
+        let roles = org.permissions(id).map_or(0, |p| p.role_bits());
+        Self {
+            id,
+            pos: [cell.fixture.x, cell.fixture.y],
+            org,
+            bid_window: cell.social.bid_window as u64,
+            hold_deadline: cell.social.stall_ticks as u64,
+            heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
+            episode: u32::MAX,
+            next_seen: None,
+            excited: None,
+            inhibited: BTreeMap::new(),
+            call: None,
+            stats: SocialState {
+                roles,
+                task: NO_TASK,
+                ..Default::default()
+            },
+        }
+    }
+
+    fn say(&mut self, mut c: Collab, out: &mut Vec<Collab>) {
+        let Some(kind) = c.kind() else { return };
+        if self
+            .org
+            .may_send(self.id, kind, addressing(&c), None)
+            .is_err()
+        {
+            self.stats.suppressed += 1;
+            return;
+        }
+        c.x = self.pos[0];
+        c.y = self.pos[1];
+        out.push(c);
+        self.stats.sent += 1;
+    }
+
+    fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
+        Collab::new(Header::default(), kind, to, task)
+    }
+
+    pub fn turn(&mut self, state: &SimState, due: &[Collab]) -> Turn {
+        let mut out = Vec::new();
+        let tick = state.header.tick;
+        if state.episode != self.episode {
+            self.episode = state.episode;
+            self.call = None;
+            self.excited = None;
+            self.next_seen = None;
+            self.inhibited.clear();
+        }
+        for f in due.iter().filter(|f| self.org.addressed_to(f, self.id)) {
+            if let Err(why) = self.org.admit(f, self.id, self.pos) {
+                self.stats.dropped[why as usize] += 1;
+                continue;
+            }
+            self.stats.received += 1;
+            if let Some(call) = self
+                .call
+                .as_mut()
+                .filter(|c| c.task == f.task && c.holder.is_none())
+            {
+                if f.kind() == Some(CollabKind::Propose) && f.value.is_finite() {
+                    call.offers.insert(f.header.sender, f.value);
+                }
+            }
+        }
+        self.guard_order(state, tick, &mut out);
+        self.advise(state, &mut out);
+        self.call_holder(state, tick, &mut out);
+        if tick.is_multiple_of(self.heartbeat_every) {
+            let hb = Self::msg(CollabKind::Heartbeat, BROADCAST, self.stats.task);
+            self.say(hb, &mut out);
+        }
+        Turn {
+            kind: Some(CommandKind::Noop),
+            collab: out,
+            social: tick
+                .is_multiple_of(self.heartbeat_every)
+                .then_some(self.stats),
+            ..Default::default()
+        }
+    }
+
+    /// The next part's carrier is excited to come; carriers of later parts near
+    /// the insertion point are inhibited until their turn.
+    fn guard_order(&mut self, state: &SimState, tick: u64, out: &mut Vec<Collab>) {
+        let next = state.tasks().iter().find(|t| t.order == state.next_order);
+        self.stats.task = next.map_or(NO_TASK, |t| task_id(state.episode, t.part));
+        if let Some(t) =
+            next.filter(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Carried))
+        {
+            let task = task_id(state.episode, t.part);
+            if self.excited != Some(task) {
+                self.excited = Some(task);
+                let mut m = Self::msg(CollabKind::Excite, t.by, task);
+                m.payload[0] = Drive::Persist as u8;
+                self.say(m, out);
+            }
+        }
+        for t in state.tasks() {
+            if t.order == state.next_order
+                || TaskStatus::from_code(t.status) != Some(TaskStatus::Carried)
+            {
+                continue;
+            }
+            let Some(r) = state.robot(t.by) else { continue };
+            let near = distance([r.x, r.y], self.pos) <= GUARD;
+            let due = self
+                .inhibited
+                .get(&r.id)
+                .is_none_or(|&at| tick >= at + INHIBIT_EVERY);
+            if near && due {
+                self.inhibited.insert(r.id, tick);
+                let mut m = Self::msg(CollabKind::Inhibit, r.id, task_id(state.episode, t.part));
+                m.payload[0] = Drive::Persist as u8;
+                self.say(m, out);
+            }
+        }
+    }
+
+    /// A jam at the insertion point: the fixture's sensor knows how the part sits.
+    fn advise(&mut self, state: &SimState, out: &mut Vec<Collab>) {
+        let Some(reason) = JamReason::from_code(state.fixture_jam) else {
+            return;
+        };
+        let robot = state.fixture_jam_robot;
+        let part = state.fixture_part;
+        if part == NO_PART {
+            return;
+        }
+        let task = task_id(state.episode, part);
+        let mut m = Self::msg(CollabKind::RequestHelp, robot, task);
+        match reason {
+            JamReason::Misfit if state.fixture_turns > 0 => {
+                m.payload[0] = HelpKind::Reorient as u8;
+                m.value = state.fixture_turns as f32;
+            }
+            JamReason::Misfit if state.fixture_tight == 1 => m.payload[0] = HelpKind::Wiggle as u8,
+            JamReason::OutOfOrder => m.payload[0] = HelpKind::Remove as u8,
+            _ => return,
+        }
+        self.say(m, out);
+    }
+
+    /// A part that needs a holder is on its way or at the insertion point: call
+    /// for one, accept the nearest offer, call again when the holder does not come
+    /// or leaves; tell the holder when the part is in.
+    fn call_holder(&mut self, state: &SimState, tick: u64, out: &mut Vec<Collab>) {
+        if let Some(call) = self.call.clone() {
+            let t = state.tasks().iter().find(|t| t.part == call.part);
+            if t.is_none_or(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Inserted)) {
+                if let Some((holder, _)) = call.holder {
+                    let m = Self::msg(CollabKind::InformDone, holder, call.task);
+                    self.say(m, out);
+                }
+                self.call = None;
+                return;
+            }
+            match call.holder {
+                None if tick >= call.opened + self.bid_window => {
+                    let best = call
+                        .offers
+                        .iter()
+                        .filter(|(id, _)| {
+                            state
+                                .robot(**id)
+                                .is_some_and(|r| r.registered == 1 && r.holding == NO_PART)
+                        })
+                        .min_by(|a, b| a.1.total_cmp(b.1).then(a.0.cmp(b.0)))
+                        .map(|(id, _)| *id);
+                    match best {
+                        Some(holder) => {
+                            let m = Self::msg(CollabKind::Accept, holder, call.task);
+                            self.say(m, out);
+                            for &other in call.offers.keys().filter(|&&o| o != holder) {
+                                let m = Self::msg(CollabKind::Reject, other, call.task);
+                                self.say(m, out);
+                            }
+                            self.stats.helped += 1;
+                            self.call = Some(HoldCall {
+                                holder: Some((holder, tick)),
+                                ..call
+                            });
+                        }
+                        None => self.open_call(call.task, call.part, tick, out),
+                    }
+                }
+                Some((holder, since)) => {
+                    let r = state.robot(holder);
+                    let gone = r.is_none_or(|r| r.registered == 0);
+                    let late = r.is_some_and(|r| r.holds_fixture == 0)
+                        && tick >= since + self.hold_deadline;
+                    if gone || late {
+                        self.open_call(call.task, call.part, tick, out);
+                    }
+                }
+                None => {}
+            }
+            return;
+        }
+        let wanted = state.tasks().iter().find(|t| {
+            t.order == state.next_order
+                && t.needs_hold == 1
+                && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
+        });
+        if let Some(t) = wanted {
+            self.open_call(task_id(state.episode, t.part), t.part, tick, out);
+        }
+    }
+
+    fn open_call(&mut self, task: u32, part: u8, tick: u64, out: &mut Vec<Collab>) {
+        self.call = Some(HoldCall {
+            task,
+            part,
+            opened: tick,
+            offers: BTreeMap::new(),
+            holder: None,
+        });
+        let mut m = Self::msg(CollabKind::RequestHelp, BROADCAST, task);
+        m.payload[0] = HelpKind::Hold as u8;
+        self.say(m, out);
+    }
+}
+
+impl Brain for Fixture {
+    fn on_feedback(&mut self, _f: &ActuatorFeedback) {}
+
+    fn on_tick(
+        &mut self,
+        state: &SimState,
+        due: Vec<Collab>,
+        _taught: Vec<Taught>,
+        _now: u64,
+    ) -> Turn {
+        self.turn(state, &due)
+    }
+}
+
+/// Runs the fixture `id` of `cell` until SIGINT or SIGTERM.
+pub fn run(cell: CellConfig, id: u32) -> Result<()> {
+    let agent = cell
+        .agent(id)
+        .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?
+        .clone();
+    info!(fixture = id, "fixture up");
+    let mut fixture = Fixture::new(&cell, id);
+    runtime::run(&cell, id, &agent.name(), &mut fixture)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> SimState {
+        let mut s = SimState {
+            task_count: 2,
+            robot_count: 2,
+            fixture_x: 28,
+            fixture_y: 16,
+            fixture_part: NO_PART,
+            ..Default::default()
+        };
+        s.robots[0] = RobotState {
+            id: 1,
+            registered: 1,
+            holding: 1,
+            x: 27,
+            y: 16,
+            z: 2,
+            ..Default::default()
+        };
+        s.robots[1] = RobotState {
+            id: 2,
+            registered: 1,
+            holding: NO_PART,
+            x: 10,
+            y: 10,
+            z: 7,
+            ..Default::default()
+        };
+        s.tasks[0] = TaskState {
+            part: 0,
+            order: 0,
+            status: TaskStatus::Waiting as u8,
+            ..Default::default()
+        };
+        s.tasks[1] = TaskState {
+            part: 1,
+            order: 1,
+            status: TaskStatus::Carried as u8,
+            by: 1,
+            needs_hold: 1,
+            ..Default::default()
+        };
+        s
+    }
+
+    fn kinds(t: &Turn) -> Vec<(CollabKind, u32)> {
+        t.collab
+            .iter()
+            .filter_map(|c| Some((c.kind()?, c.to)))
+            .collect()
+    }
+
+    #[test]
+    fn a_carrier_of_a_later_part_near_the_fixture_is_inhibited_then_excited() {
+        let cell = CellConfig::default_cell();
+        let mut f = Fixture::new(&cell, 9);
+        let mut s = state();
+        s.header.tick = 1;
+        let t = f.turn(&s, &[]);
+        assert!(kinds(&t).contains(&(CollabKind::Inhibit, 1)));
+        s.header.tick = 2;
+        assert!(
+            !kinds(&f.turn(&s, &[])).contains(&(CollabKind::Inhibit, 1)),
+            "not every tick"
+        );
+        s.tasks[0].status = TaskStatus::Inserted as u8;
+        s.next_order = 1;
+        s.header.tick = 3;
+        let t = f.turn(&s, &[]);
+        assert!(kinds(&t).contains(&(CollabKind::Excite, 1)));
+        assert!(
+            kinds(&t).contains(&(CollabKind::RequestHelp, BROADCAST)),
+            "part 1 needs a holder"
+        );
+    }
+
+    #[test]
+    fn the_nearest_offer_holds_and_hears_when_the_part_is_in() {
+        let cell = CellConfig::default_cell();
+        let mut f = Fixture::new(&cell, 9);
+        let mut s = state();
+        s.tasks[0].status = TaskStatus::Inserted as u8;
+        s.next_order = 1;
+        f.turn(&s, &[]);
+        let task = task_id(0, 1);
+        let mut offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
+        offer.value = 20.0;
+        s.header.tick = 2;
+        let t = f.turn(&s, &[offer]);
+        assert!(
+            kinds(&t).contains(&(CollabKind::Accept, 2)),
+            "{:?}",
+            kinds(&t)
+        );
+        s.tasks[1].status = TaskStatus::Inserted as u8;
+        s.header.tick = 3;
+        let t = f.turn(&s, &[]);
+        assert!(kinds(&t).contains(&(CollabKind::InformDone, 2)));
+    }
+
+    #[test]
+    fn a_misaligned_part_gets_turned_a_tight_one_wiggled() {
+        let cell = CellConfig::default_cell();
+        let mut f = Fixture::new(&cell, 9);
+        let mut s = state();
+        s.fixture_part = 0;
+        s.fixture_jam = JamReason::Misfit as u8;
+        s.fixture_jam_robot = 1;
+        s.fixture_turns = 3;
+        let t = f.turn(&s, &[]);
+        let help = t
+            .collab
+            .iter()
+            .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
+            .expect("advice");
+        assert_eq!(
+            (help.payload[0], help.value),
+            (HelpKind::Reorient as u8, 3.0)
+        );
+        s.fixture_turns = 0;
+        s.fixture_tight = 1;
+        s.header.tick = 1;
+        let t = f.turn(&s, &[]);
+        let help = t
+            .collab
+            .iter()
+            .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
+            .expect("advice");
+        assert_eq!(help.payload[0], HelpKind::Wiggle as u8);
+    }
+}

@@ -1,0 +1,581 @@
+//! The robot's social side, pure: it reads the collaboration frames due this tick,
+//! bids for announced tasks, takes awards, answers the fixture's requests, follows
+//! its motivation, reports what it finished, and — while it is the leader — runs
+//! the contract net and the arbitration function. What it wants sent it leaves in
+//! [`Society::outbox`]; what it wants of the strategy it gives as [`Directives`].
+
+use super::strategy::{Advice, Directives, Strategy};
+use super::tracker::TaskReport;
+use crate::social::arbitration::Arbiter;
+use crate::social::contract_net::{Allocator, Out};
+use crate::social::liveness::Liveness;
+use crate::social::motivation::Motivation;
+use crate::social::rules::{distance, Organization};
+use cell_shared::config::{AgentKind, CellConfig, Role, SocialConfig};
+use cell_shared::frames::*;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Payload flags of a `propose` and a `reject`.
+pub const PROPOSE_ALTERNATIVE: u8 = 1;
+pub const REJECT_CANCEL: u8 = 2;
+/// A bid's cost for every task already awarded to the bidder.
+const LOAD_COST: f64 = 40.0;
+/// Cost taken off a bid when the bidder has a plan for the task.
+const PLAN_BONUS: f64 = 10.0;
+/// Faults on one task after which the robot gives it up and reports failure.
+const GIVE_UP_FAULTS: u32 = 60;
+
+#[derive(Debug)]
+pub struct Society {
+    pub me: u32,
+    org: Organization,
+    config: SocialConfig,
+    pub motivation: Motivation,
+    liveness: Liveness,
+    allocator: Allocator,
+    arbiter: Arbiter,
+    pub leader: Option<u32>,
+    episode: u32,
+    /// Tasks the feeder announced (or, with no feeder, found waiting).
+    delivered: BTreeSet<u32>,
+    /// Tasks awarded to this robot and not done, in award order.
+    awarded: Vec<u32>,
+    /// The fixture accepted this robot as holder: task and fixture.
+    hold: Option<(u32, u32)>,
+    advice: Option<Advice>,
+    /// Tasks peers say they work on (from heartbeats), for a new leader.
+    peer_tasks: BTreeMap<u32, u32>,
+    fixture_agent: Option<u32>,
+    feeder: bool,
+    /// Faults of the current task seen so far (to give it up).
+    faults_on_task: u32,
+    pub outbox: Vec<Collab>,
+    pub stats: SocialState,
+    last_heartbeat: Option<u64>,
+}
+
+impl Society {
+    pub fn new(cell: &CellConfig, me: u32, start: u64, lockstep: bool) -> Self {
+        let org = Organization::new(cell);
+        let deadline = if lockstep {
+            cell.social.heartbeat_deadline as u64
+        } else {
+            cell.social.heartbeat_deadline_ms
+        };
+        let mut stats = SocialState::default();
+        if let Some(p) = org.permissions(me) {
+            stats.roles = p.role_bits();
+        }
+        Self {
+            me,
+            motivation: Motivation::new(cell.social.motivation),
+            liveness: Liveness::new(me, deadline, start),
+            allocator: Allocator::new(
+                cell.social.bid_window as u64,
+                cell.social.stall_ticks as u64,
+            ),
+            arbiter: Arbiter::default(),
+            leader: None,
+            episode: u32::MAX,
+            delivered: BTreeSet::new(),
+            awarded: Vec::new(),
+            hold: None,
+            advice: None,
+            peer_tasks: BTreeMap::new(),
+            fixture_agent: cell.fixture_agent().map(|a| a.id),
+            feeder: cell.feeder().is_some(),
+            faults_on_task: 0,
+            outbox: Vec::new(),
+            stats,
+            last_heartbeat: None,
+            config: cell.social.clone(),
+            org,
+        }
+    }
+
+    pub fn leading(&self) -> bool {
+        self.leader == Some(self.me)
+    }
+
+    /// Queues a message if this robot's rules allow it; counts it otherwise.
+    fn send(&mut self, mut c: Collab, here: [u16; 2], to_pos: Option<[u16; 2]>) -> bool {
+        let Some(kind) = c.kind() else { return false };
+        let how = crate::social::rules::addressing(&c);
+        let d = to_pos.map(|p| distance(here, p));
+        match self.org.may_send(self.me, kind, how, d) {
+            Ok(()) => {
+                c.x = here[0];
+                c.y = here[1];
+                self.outbox.push(c);
+                self.stats.sent += 1;
+                true
+            }
+            Err(why) => {
+                tracing::debug!(robot = self.me, "not sent ({why:?}): {kind:?}");
+                self.stats.suppressed += 1;
+                false
+            }
+        }
+    }
+
+    fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
+        Collab::new(Header::default(), kind, to, task)
+    }
+
+    /// The tick's time for heartbeats: ticks in lockstep, ms in real time.
+    pub fn on_tick(
+        &mut self,
+        state: &SimState,
+        due: Vec<Collab>,
+        now: u64,
+        strategy: &mut Strategy,
+    ) -> Directives {
+        let tick = state.header.tick;
+        let Some(me) = state.robot(self.me).copied() else {
+            return self.directives();
+        };
+        let here = [me.x, me.y];
+        if state.episode != self.episode {
+            self.episode = state.episode;
+            self.awarded.clear();
+            self.hold = None;
+            self.advice = None;
+            self.allocator.clear();
+            self.faults_on_task = 0;
+        }
+        // Robots the sim no longer counts are gone at once.
+        for r in state.robots() {
+            if r.registered == 0 && r.id != self.me {
+                self.liveness.gone(r.id);
+            }
+        }
+        for f in due {
+            self.receive(&f, state, here, now, strategy);
+        }
+        self.motivation.decay();
+        self.leader = self.liveness.leader(&self.org.leader_capable, now);
+        if self.leading() {
+            self.lead(state, here, tick, strategy);
+        }
+        // Tasks done or taken by another leave the list.
+        let status = |t: u32| {
+            let (ep, part) = task_parts(t);
+            state
+                .tasks()
+                .iter()
+                .find(|s| s.part == part && ep == state.episode)
+                .map(|s| (TaskStatus::from_code(s.status), s.by))
+        };
+        let me_id = self.me;
+        self.awarded.retain(|&t| match status(t) {
+            Some((Some(TaskStatus::Inserted), _)) | None => false,
+            Some((Some(TaskStatus::Carried), by)) => by == me_id,
+            _ => true,
+        });
+        if self
+            .hold
+            .is_some_and(|(t, _)| matches!(status(t), Some((Some(TaskStatus::Inserted), _)) | None))
+        {
+            self.hold = None;
+        }
+        if self
+            .last_heartbeat
+            .is_none_or(|t| tick >= t + self.config.heartbeat_every as u64)
+        {
+            self.last_heartbeat = Some(tick);
+            let mut hb = Self::msg(
+                CollabKind::Heartbeat,
+                BROADCAST,
+                self.current_task(strategy),
+            );
+            hb.value = self.awarded.len() as f32;
+            hb.set_word(0, self.leader.unwrap_or(0));
+            hb.payload[4] = self.stats.roles;
+            self.send(hb, here, None);
+        }
+        self.fill_stats(strategy);
+        self.directives()
+    }
+
+    fn current_task(&self, strategy: &Strategy) -> u32 {
+        strategy
+            .current_part()
+            .map(|p| task_id(self.episode, p))
+            .or(self.awarded.first().copied())
+            .unwrap_or(NO_TASK)
+    }
+
+    fn fill_stats(&mut self, strategy: &Strategy) {
+        self.stats.leading = self.leading() as u8;
+        self.stats.leader = self.leader.unwrap_or(0);
+        self.stats.task = self.current_task(strategy);
+        self.stats.load = self.awarded.len() as u32;
+        self.stats.help = self.motivation.help as f32;
+        self.stats.persist = self.motivation.persist as f32;
+        self.stats.announced = self.allocator.announced;
+        self.stats.awarded = self.allocator.awarded;
+        self.stats.reannounced = self.allocator.reannounced;
+    }
+
+    fn directives(&mut self) -> Directives {
+        Directives {
+            awarded: self.awarded.iter().map(|&t| task_parts(t).1).collect(),
+            hold_for: self.hold.map(|(t, _)| task_parts(t).1),
+            stopped: self.motivation.stopped(),
+            advice: self.advice.take(),
+            fixture_agent: self.fixture_agent.is_some(),
+            help_wait: self.config.help_wait,
+        }
+    }
+
+    fn drop_frame(&mut self, why: DropReason) {
+        self.stats.dropped[why as usize] += 1;
+    }
+
+    fn receive(
+        &mut self,
+        f: &Collab,
+        state: &SimState,
+        here: [u16; 2],
+        now: u64,
+        strategy: &mut Strategy,
+    ) {
+        if !self.org.addressed_to(f, self.me) {
+            return;
+        }
+        if let Err(why) = self.org.admit(f, self.me, here) {
+            self.drop_frame(why);
+            return;
+        }
+        self.stats.received += 1;
+        let from = f.header.sender;
+        self.liveness.heard(from, now);
+        let Some(kind) = f.kind() else { return };
+        let from_leader = Some(from) == self.leader;
+        let from_fixture = Some(from) == self.fixture_agent;
+        let (ep, part) = task_parts(f.task);
+        let this_episode = ep == state.episode;
+        match kind {
+            CollabKind::Heartbeat => {
+                if f.task != NO_TASK && self.org.kind(from) == Some(AgentKind::Robot) {
+                    self.peer_tasks.insert(from, f.task);
+                } else {
+                    self.peer_tasks.remove(&from);
+                }
+            }
+            CollabKind::InformDone if self.org.kind(from) == Some(AgentKind::Feeder) => {
+                self.delivered.insert(f.task);
+            }
+            CollabKind::InformDone if from_fixture => self.hold_done(f.task),
+            CollabKind::CallForProposals | CollabKind::Accept | CollabKind::Reject
+                if !(from_leader || from_fixture && kind != CollabKind::CallForProposals) =>
+            {
+                self.drop_frame(DropReason::NotLeader);
+            }
+            CollabKind::CallForProposals if this_episode => {
+                self.bid(f.task, part, state, here, strategy)
+            }
+            CollabKind::Accept if from_fixture => {
+                self.hold = Some((f.task, from));
+                self.motivation.excite(Drive::Help, 1.0);
+            }
+            CollabKind::Accept if this_episode && !self.awarded.contains(&f.task) => {
+                self.awarded.push(f.task);
+            }
+            CollabKind::Reject if f.payload[0] == REJECT_CANCEL => {
+                self.awarded.retain(|&t| t != f.task);
+            }
+            CollabKind::Reject if this_episode && !from_fixture => {
+                self.criticize(f, part, state, here, strategy)
+            }
+            CollabKind::RequestHelp => self.on_help_request(f, state, here),
+            CollabKind::Excite | CollabKind::Inhibit => {
+                let drive = Drive::from_code(f.payload[0]).unwrap_or(Drive::Persist);
+                let strength = if f.value > 0.0 { f.value as f64 } else { 1.0 };
+                if kind == CollabKind::Excite {
+                    self.motivation.excite(drive, strength);
+                } else {
+                    self.motivation.inhibit(drive, strength);
+                }
+            }
+            CollabKind::Evaluation => {
+                self.stats.score = f.value;
+                if let Some(v) = Verdict::from_code(f.payload[0]) {
+                    if v != Verdict::Neutral {
+                        if let Some(class) = strategy.class() {
+                            strategy
+                                .experience_mut()
+                                .judge(class, part, v == Verdict::Reinforce);
+                        }
+                    }
+                }
+            }
+            CollabKind::Propose if self.leading() => {
+                if f.payload[0] == PROPOSE_ALTERNATIVE {
+                    let mut out = Vec::new();
+                    self.allocator.alternative(
+                        f.task,
+                        from,
+                        f.value as f64,
+                        state.header.tick,
+                        &mut out,
+                    );
+                    self.emit(out, here);
+                } else {
+                    self.allocator.bid(f.task, from, f.value as f64);
+                }
+            }
+            CollabKind::InformDone if self.leading() => {
+                self.allocator.done(f.task);
+                let verdict = self.arbiter.done(from, f.word(0), f.payload[4] == 1);
+                let mut e = Self::msg(CollabKind::Evaluation, from, f.task);
+                e.payload[0] = verdict as u8;
+                e.value = self.arbiter.score(from) as f32;
+                self.send(e, here, None);
+            }
+            CollabKind::Failure if self.leading() => {
+                self.arbiter.failed(from);
+                let mut out = Vec::new();
+                self.allocator
+                    .failed(f.task, from, state.header.tick, &mut out);
+                self.emit(out, here);
+            }
+            _ => {}
+        }
+    }
+
+    /// The part this robot held is in: its help is done.
+    fn hold_done(&mut self, task: u32) {
+        if self.hold.is_some_and(|(t, _)| t == task) {
+            self.hold = None;
+            self.stats.helped += 1;
+        }
+    }
+
+    /// The cost of doing `part`: the way to it and on to the fixture, the tasks
+    /// already in hand, less a bonus for a plan in hand; scaled by motivation.
+    fn cost(&self, part: u8, state: &SimState, here: [u16; 2], strategy: &Strategy) -> Option<f64> {
+        let t = state.tasks().iter().find(|t| t.part == part)?;
+        let slot = [t.part_x, t.part_y];
+        let fixture = [state.fixture_x, state.fixture_y];
+        let mut cost = (distance(here, slot) + distance(slot, fixture)) as f64
+            + LOAD_COST * self.awarded.len() as f64;
+        if strategy.plan_cost(part).is_some() {
+            cost -= PLAN_BONUS;
+        }
+        Some(self.motivation.scale_bid(cost.max(0.0)))
+    }
+
+    fn bid(&mut self, task: u32, part: u8, state: &SimState, here: [u16; 2], strategy: &Strategy) {
+        let cost = self
+            .cost(part, state, here, strategy)
+            .filter(|_| self.motivation.willing());
+        if self.leading() {
+            if let Some(c) = cost {
+                self.allocator.bid(task, self.me, c);
+            }
+            return;
+        }
+        let leader = self.leader.unwrap_or(0);
+        let mut m = Self::msg(
+            if cost.is_some() {
+                CollabKind::Propose
+            } else {
+                CollabKind::Refuse
+            },
+            leader,
+            task,
+        );
+        m.value = cost.unwrap_or(0.0) as f32;
+        self.send(m, here, None);
+    }
+
+    /// An opponent that lost a task but holds a cheaper plan for it says so.
+    fn criticize(
+        &mut self,
+        f: &Collab,
+        part: u8,
+        state: &SimState,
+        here: [u16; 2],
+        strategy: &Strategy,
+    ) {
+        let opponent = self
+            .org
+            .permissions(self.me)
+            .is_some_and(|p| p.roles.contains(&Role::Opponent));
+        let Some(plan) = strategy.plan_cost(part) else {
+            return;
+        };
+        let waiting = state.tasks().iter().any(|t| {
+            t.part == part && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+        });
+        let Some(mine) = self.cost(part, state, here, strategy) else {
+            return;
+        };
+        // The alternative's cost: the plan's moves, on the same scale as bids.
+        let alternative = (plan as f64).min(mine);
+        if opponent && waiting && alternative < f.value as f64 {
+            let mut m = Self::msg(CollabKind::Propose, f.header.sender, f.task);
+            m.value = alternative as f32;
+            m.payload[0] = PROPOSE_ALTERNATIVE;
+            self.send(m, here, None);
+        }
+    }
+
+    fn on_help_request(&mut self, f: &Collab, state: &SimState, here: [u16; 2]) {
+        let me = state.robot(self.me).copied();
+        let carrying = me.is_some_and(|r| r.holding != NO_PART);
+        let fixture = f.header.sender;
+        match HelpKind::from_code(f.payload[0]) {
+            Some(HelpKind::Hold) => {
+                let can = !carrying && self.motivation.willing() && self.hold.is_none();
+                let mut m = Self::msg(
+                    if can {
+                        CollabKind::Propose
+                    } else {
+                        CollabKind::Refuse
+                    },
+                    fixture,
+                    f.task,
+                );
+                m.value = distance(here, [state.fixture_x, state.fixture_y]) as f32;
+                self.send(m, here, None);
+            }
+            Some(kind) if f.to == self.me && carrying => {
+                self.advice = Some(match kind {
+                    HelpKind::Reorient => Advice::Reorient(f.value.clamp(1.0, 3.0) as u8),
+                    HelpKind::Wiggle => Advice::Wiggle,
+                    _ => Advice::StandClear,
+                });
+                self.stats.was_helped += 1;
+                let m = Self::msg(CollabKind::Accept, fixture, f.task);
+                self.send(m, here, None);
+            }
+            _ => {}
+        }
+    }
+
+    /// The leader's round: tasks the feeder delivered (or, without a feeder, those
+    /// waiting) are opened, awards adopted from what peers carry, windows closed.
+    fn lead(&mut self, state: &SimState, here: [u16; 2], tick: u64, strategy: &Strategy) {
+        let mut out = Vec::new();
+        for t in state.tasks() {
+            let task = task_id(state.episode, t.part);
+            match TaskStatus::from_code(t.status) {
+                Some(TaskStatus::Carried) => {
+                    self.allocator.adopt(task, t.by, tick);
+                    if self.allocator.winner(task) == Some(t.by) {
+                        self.allocator.touch(task, tick);
+                    }
+                }
+                Some(TaskStatus::Waiting) if !self.feeder || self.delivered.contains(&task) => {
+                    if let Some((&peer, _)) = self.peer_tasks.iter().find(|(_, &pt)| pt == task) {
+                        self.allocator.adopt(task, peer, tick);
+                    }
+                    self.allocator.open(task, tick, &mut out);
+                }
+                Some(TaskStatus::Inserted) => self.allocator.done(task),
+                _ => {}
+            }
+        }
+        let registered: BTreeSet<u32> = state
+            .robots()
+            .iter()
+            .filter(|r| r.registered == 1)
+            .map(|r| r.id)
+            .collect();
+        let actions: BTreeMap<u32, u32> =
+            state.robots().iter().map(|r| (r.id, r.actions)).collect();
+        self.allocator.tick(
+            tick,
+            |id| registered.contains(&id),
+            |id| actions.get(&id).copied(),
+            &mut out,
+        );
+        // The leader bids on its own calls at once (it does not message itself).
+        for o in &out {
+            if let Out::CallForProposals { task } = *o {
+                let (_, part) = task_parts(task);
+                if let Some(c) = self
+                    .cost(part, state, here, strategy)
+                    .filter(|_| self.motivation.willing())
+                {
+                    self.allocator.bid(task, self.me, c);
+                }
+            }
+        }
+        self.emit(out, here);
+    }
+
+    fn emit(&mut self, out: Vec<Out>, here: [u16; 2]) {
+        for o in out {
+            let m = match o {
+                Out::CallForProposals { task } => {
+                    Self::msg(CollabKind::CallForProposals, BROADCAST, task)
+                }
+                Out::Accept { task, to, cost } => {
+                    if to == self.me && !self.awarded.contains(&task) {
+                        self.awarded.push(task);
+                    }
+                    let mut m = Self::msg(CollabKind::Accept, to, task);
+                    m.value = cost as f32;
+                    m
+                }
+                Out::Reject { task, to, winning } => {
+                    let mut m = Self::msg(CollabKind::Reject, to, task);
+                    m.value = winning as f32;
+                    m
+                }
+                Out::Cancel { task, to } => {
+                    if to == self.me {
+                        self.awarded.retain(|&t| t != task);
+                    }
+                    let mut m = Self::msg(CollabKind::Reject, to, task);
+                    m.payload[0] = REJECT_CANCEL;
+                    m
+                }
+            };
+            self.send(m, here, None);
+        }
+    }
+
+    /// A fault on the current task; too many and the robot gives it up.
+    pub fn on_fault(&mut self, strategy: &Strategy, here: [u16; 2]) {
+        self.faults_on_task += 1;
+        if self.faults_on_task < GIVE_UP_FAULTS {
+            return;
+        }
+        self.faults_on_task = 0;
+        if let Some(part) = strategy.current_part() {
+            let task = task_id(self.episode, part);
+            self.awarded.retain(|&t| t != task);
+            let m = Self::msg(CollabKind::Failure, self.leader.unwrap_or(0), task);
+            self.send(m, here, None);
+        }
+    }
+
+    /// A task this robot finished: the leader hears of it.
+    pub fn on_done(&mut self, report: &TaskReport, here: [u16; 2], strategy: &mut Strategy) {
+        self.faults_on_task = 0;
+        let task = task_id(report.episode, report.part);
+        self.awarded.retain(|&t| t != task);
+        let mut m = Self::msg(CollabKind::InformDone, self.leader.unwrap_or(0), task);
+        m.value = report.stats.actions as f32;
+        m.set_word(0, report.stats.faults);
+        m.payload[4] = report.stats.experience_used as u8;
+        if self.leading() {
+            // Its own report goes straight to its arbitration.
+            self.allocator.done(task);
+            let verdict =
+                self.arbiter
+                    .done(self.me, report.stats.faults, report.stats.experience_used);
+            self.stats.score = self.arbiter.score(self.me) as f32;
+            if let (Some(class), false) = (report.class, verdict == Verdict::Neutral) {
+                strategy
+                    .experience_mut()
+                    .judge(class, report.part, verdict == Verdict::Reinforce);
+            }
+        }
+        self.send(m, here, None);
+    }
+}

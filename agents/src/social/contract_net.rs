@@ -1,0 +1,364 @@
+//! The contract net, leader side: tasks are announced (call for proposals), bids
+//! come in for a window of ticks, the cheapest bid wins (ties: lowest id), losers
+//! are told with the winning cost; a task whose winner fails, stalls or dies is
+//! announced again; an opponent's cheaper alternative takes the task over while
+//! its part still lies waiting (distributed criticism).
+
+use std::collections::BTreeMap;
+
+/// Where a task stands.
+#[derive(Debug, Clone, PartialEq)]
+enum Stage {
+    Announced {
+        at: u64,
+        bids: BTreeMap<u32, f64>,
+    },
+    Awarded {
+        to: u32,
+        cost: f64,
+        last_active: u64,
+        last_actions: Option<u32>,
+    },
+    Done,
+}
+
+/// What the leader sends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Out {
+    CallForProposals {
+        task: u32,
+    },
+    Accept {
+        task: u32,
+        to: u32,
+        cost: f64,
+    },
+    /// A losing bid, with the winning cost.
+    Reject {
+        task: u32,
+        to: u32,
+        winning: f64,
+    },
+    /// The task is taken back from `to` (it stalled, or an alternative won).
+    Cancel {
+        task: u32,
+        to: u32,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct Allocator {
+    tasks: BTreeMap<u32, Stage>,
+    bid_window: u64,
+    stall: u64,
+    pub announced: u32,
+    pub awarded: u32,
+    pub reannounced: u32,
+}
+
+impl Allocator {
+    pub fn new(bid_window: u64, stall: u64) -> Self {
+        Self {
+            tasks: BTreeMap::new(),
+            bid_window,
+            stall,
+            announced: 0,
+            awarded: 0,
+            reannounced: 0,
+        }
+    }
+
+    /// A task becomes known (its part was delivered): announced unless it is already.
+    pub fn open(&mut self, task: u32, now: u64, out: &mut Vec<Out>) {
+        if self.tasks.contains_key(&task) {
+            return;
+        }
+        self.announce(task, now, out);
+        self.announced += 1;
+    }
+
+    fn announce(&mut self, task: u32, now: u64, out: &mut Vec<Out>) {
+        self.tasks.insert(
+            task,
+            Stage::Announced {
+                at: now,
+                bids: BTreeMap::new(),
+            },
+        );
+        out.push(Out::CallForProposals { task });
+    }
+
+    fn again(&mut self, task: u32, now: u64, out: &mut Vec<Out>) {
+        self.reannounced += 1;
+        self.announce(task, now, out);
+    }
+
+    /// A task awarded before this agent led (it learns so from heartbeats and from
+    /// who carries what); a task it knows already keeps its stage.
+    pub fn adopt(&mut self, task: u32, to: u32, now: u64) {
+        self.tasks.entry(task).or_insert(Stage::Awarded {
+            to,
+            cost: f64::INFINITY,
+            last_active: now,
+            last_actions: None,
+        });
+    }
+
+    pub fn bid(&mut self, task: u32, from: u32, cost: f64) {
+        if let Some(Stage::Announced { bids, .. }) = self.tasks.get_mut(&task) {
+            if cost.is_finite() && cost >= 0.0 {
+                bids.insert(from, cost);
+            }
+        }
+    }
+
+    /// An opponent proposes a cheaper plan for an awarded task whose part still
+    /// waits: it takes the task over.
+    pub fn alternative(&mut self, task: u32, from: u32, cost: f64, now: u64, out: &mut Vec<Out>) {
+        let Some(Stage::Awarded { to, cost: won, .. }) = self.tasks.get(&task).cloned() else {
+            return;
+        };
+        if from == to || !(cost.is_finite() && cost < won) {
+            return;
+        }
+        out.push(Out::Cancel { task, to });
+        out.push(Out::Accept {
+            task,
+            to: from,
+            cost,
+        });
+        self.awarded += 1;
+        self.tasks.insert(
+            task,
+            Stage::Awarded {
+                to: from,
+                cost,
+                last_active: now,
+                last_actions: None,
+            },
+        );
+    }
+
+    /// The winner is busy with the task in a way its action count does not show
+    /// (it carries the part and waits for its turn): not stalled.
+    pub fn touch(&mut self, task: u32, now: u64) {
+        if let Some(Stage::Awarded { last_active, .. }) = self.tasks.get_mut(&task) {
+            *last_active = now;
+        }
+    }
+
+    pub fn done(&mut self, task: u32) {
+        self.tasks.insert(task, Stage::Done);
+    }
+
+    /// The winner reports failure: the task is announced again.
+    pub fn failed(&mut self, task: u32, from: u32, now: u64, out: &mut Vec<Out>) {
+        if matches!(self.tasks.get(&task), Some(Stage::Awarded { to, .. }) if *to == from) {
+            self.again(task, now, out);
+        }
+    }
+
+    /// Whom a task is awarded to.
+    pub fn winner(&self, task: u32) -> Option<u32> {
+        match self.tasks.get(&task) {
+            Some(Stage::Awarded { to, .. }) => Some(*to),
+            _ => None,
+        }
+    }
+
+    /// Tasks awarded to `agent` and not done.
+    pub fn load(&self, agent: u32) -> usize {
+        self.tasks
+            .values()
+            .filter(|s| matches!(s, Stage::Awarded { to, .. } if *to == agent))
+            .count()
+    }
+
+    /// Tasks not done.
+    pub fn open_tasks(&self) -> impl Iterator<Item = u32> + '_ {
+        self.tasks
+            .iter()
+            .filter(|(_, s)| **s != Stage::Done)
+            .map(|(t, _)| *t)
+    }
+
+    /// Forgets every task (a new episode).
+    pub fn clear(&mut self) {
+        self.tasks.clear();
+    }
+
+    /// A tick passes: windows close and awards are made; winners that died or
+    /// stalled (their action count unchanged for the stall time) lose their task.
+    pub fn tick(
+        &mut self,
+        now: u64,
+        alive: impl Fn(u32) -> bool,
+        actions: impl Fn(u32) -> Option<u32>,
+        out: &mut Vec<Out>,
+    ) {
+        let tasks: Vec<u32> = self.tasks.keys().copied().collect();
+        for task in tasks {
+            match self.tasks.get(&task).cloned() {
+                Some(Stage::Announced { at, bids }) if now >= at + self.bid_window => {
+                    let live: Vec<(u32, f64)> =
+                        bids.into_iter().filter(|(id, _)| alive(*id)).collect();
+                    let best = live
+                        .iter()
+                        .copied()
+                        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                    let Some((to, cost)) = best else {
+                        // Nobody bid: ask again.
+                        self.announce(task, now, out);
+                        continue;
+                    };
+                    out.push(Out::Accept { task, to, cost });
+                    for &(id, _) in live.iter().filter(|(id, _)| *id != to) {
+                        out.push(Out::Reject {
+                            task,
+                            to: id,
+                            winning: cost,
+                        });
+                    }
+                    self.awarded += 1;
+                    self.tasks.insert(
+                        task,
+                        Stage::Awarded {
+                            to,
+                            cost,
+                            last_active: now,
+                            last_actions: actions(to),
+                        },
+                    );
+                }
+                Some(Stage::Awarded {
+                    to,
+                    cost,
+                    last_active,
+                    last_actions,
+                }) => {
+                    if !alive(to) {
+                        self.again(task, now, out);
+                        continue;
+                    }
+                    let seen = actions(to);
+                    let active = seen != last_actions;
+                    if !active && now.saturating_sub(last_active) >= self.stall {
+                        out.push(Out::Cancel { task, to });
+                        self.again(task, now, out);
+                        continue;
+                    }
+                    self.tasks.insert(
+                        task,
+                        Stage::Awarded {
+                            to,
+                            cost,
+                            last_active: if active { now } else { last_active },
+                            last_actions: seen,
+                        },
+                    );
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cheapest_bid_wins_after_the_window_and_losers_hear_the_price() {
+        let mut a = Allocator::new(2, 100);
+        let mut out = Vec::new();
+        a.open(7, 0, &mut out);
+        assert_eq!(out, vec![Out::CallForProposals { task: 7 }]);
+        a.bid(7, 3, 12.0);
+        a.bid(7, 2, 12.0);
+        a.bid(7, 1, 20.0);
+        out.clear();
+        a.tick(1, |_| true, |_| Some(0), &mut out);
+        assert!(out.is_empty(), "the window is still open");
+        a.tick(2, |_| true, |_| Some(0), &mut out);
+        assert_eq!(
+            out[0],
+            Out::Accept {
+                task: 7,
+                to: 2,
+                cost: 12.0
+            },
+            "tie: lowest id"
+        );
+        assert!(out.contains(&Out::Reject {
+            task: 7,
+            to: 1,
+            winning: 12.0
+        }));
+        assert_eq!(a.winner(7), Some(2));
+    }
+
+    #[test]
+    fn a_dead_failed_or_stalled_winner_loses_the_task() {
+        let mut a = Allocator::new(1, 10);
+        let mut out = Vec::new();
+        a.open(1, 0, &mut out);
+        a.bid(1, 2, 5.0);
+        a.tick(1, |_| true, |_| Some(0), &mut out);
+        out.clear();
+        a.tick(2, |id| id != 2, |_| Some(0), &mut out);
+        assert_eq!(out, vec![Out::CallForProposals { task: 1 }], "dead winner");
+        a.bid(1, 3, 5.0);
+        a.tick(3, |_| true, |_| Some(0), &mut out);
+        out.clear();
+        a.failed(1, 3, 4, &mut out);
+        assert_eq!(out, vec![Out::CallForProposals { task: 1 }], "failure");
+        a.bid(1, 3, 5.0);
+        a.tick(5, |_| true, |_| Some(0), &mut out);
+        out.clear();
+        for t in 6..20 {
+            a.tick(t, |_| true, |_| Some(0), &mut out);
+        }
+        assert_eq!(
+            out[..2],
+            [
+                Out::Cancel { task: 1, to: 3 },
+                Out::CallForProposals { task: 1 }
+            ],
+            "stalled"
+        );
+        assert!(
+            out[2..]
+                .iter()
+                .all(|o| *o == Out::CallForProposals { task: 1 }),
+            "asked again while nobody bids"
+        );
+        assert_eq!(a.reannounced, 3);
+    }
+
+    #[test]
+    fn nobody_bidding_means_asking_again_and_a_cheaper_alternative_takes_over() {
+        let mut a = Allocator::new(1, 100);
+        let mut out = Vec::new();
+        a.open(4, 0, &mut out);
+        out.clear();
+        a.tick(1, |_| true, |_| None, &mut out);
+        assert_eq!(out, vec![Out::CallForProposals { task: 4 }]);
+        a.bid(4, 1, 30.0);
+        a.tick(2, |_| true, |_| None, &mut out);
+        out.clear();
+        a.alternative(4, 5, 40.0, 3, &mut out);
+        assert!(out.is_empty(), "not cheaper");
+        a.alternative(4, 5, 20.0, 3, &mut out);
+        assert_eq!(
+            out,
+            vec![
+                Out::Cancel { task: 4, to: 1 },
+                Out::Accept {
+                    task: 4,
+                    to: 5,
+                    cost: 20.0
+                }
+            ]
+        );
+    }
+}

@@ -1,0 +1,291 @@
+//! Communication rules, enforced on both sides: a sender asks [`Organization::may_send`]
+//! before it sends; a receiver asks [`Organization::admit`] before it acts, and
+//! counts what it drops by reason.
+
+use cell_shared::config::{Addressing, AgentKind, CellConfig, Role, RuleConfig};
+use cell_shared::frames::{Collab, CollabKind, DropReason, BROADCAST};
+use std::collections::BTreeMap;
+
+/// What one agent may do: the union of its roles' rules.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Permissions {
+    pub roles: Vec<Role>,
+    pub initiate: bool,
+    pub send: Vec<CollabKind>,
+    pub to: Vec<Addressing>,
+    /// City-block cells; `None`: the whole grid.
+    pub range: Option<u32>,
+}
+
+impl Permissions {
+    fn of(roles: &[Role], rule: impl Fn(Role) -> RuleConfig) -> Self {
+        let mut p = Permissions {
+            roles: roles.to_vec(),
+            initiate: false,
+            send: Vec::new(),
+            to: Vec::new(),
+            range: Some(0),
+        };
+        for &role in roles {
+            let r = rule(role);
+            p.initiate |= r.initiate;
+            for k in r.send {
+                if !p.send.contains(&k) {
+                    p.send.push(k);
+                }
+            }
+            for a in r.to {
+                if !p.to.contains(&a) {
+                    p.to.push(a);
+                }
+            }
+            // The widest of its roles' ranges (validated non-negative).
+            p.range = match (p.range, r.range) {
+                (None, _) | (_, None) => None,
+                (Some(a), Some(b)) => Some(a.max(b.max(0) as u32)),
+            };
+        }
+        p
+    }
+
+    pub fn role_bits(&self) -> u8 {
+        self.roles.iter().fold(0, |b, r| b | r.bit())
+    }
+}
+
+/// Why a sender did not send.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Suppressed {
+    /// Its roles do not allow the kind.
+    Kind,
+    /// It may not start a conversation.
+    Initiate,
+    /// Its roles do not allow the addressing.
+    Addressing,
+    /// The addressee is out of range.
+    Range,
+}
+
+/// The addressing of a frame.
+pub fn addressing(frame: &Collab) -> Addressing {
+    if frame.to != BROADCAST {
+        Addressing::One
+    } else if frame.group != 0 {
+        Addressing::Group
+    } else {
+        Addressing::Broadcast
+    }
+}
+
+/// City-block distance on the grid.
+pub fn distance(a: [u16; 2], b: [u16; 2]) -> u32 {
+    a[0].abs_diff(b[0]) as u32 + a[1].abs_diff(b[1]) as u32
+}
+
+/// The cell's organization as every agent knows it from the cell file.
+#[derive(Debug, Clone)]
+pub struct Organization {
+    agents: BTreeMap<u32, (AgentKind, Permissions, Vec<u32>)>,
+    /// Agents that may lead, lowest id first.
+    pub leader_capable: Vec<u32>,
+}
+
+impl Organization {
+    pub fn new(cell: &CellConfig) -> Self {
+        let agents = cell
+            .agents
+            .iter()
+            .map(|a| {
+                let p = Permissions::of(&a.roles, |r| cell.social.rule(r));
+                (a.id, (a.kind, p, a.groups.clone()))
+            })
+            .collect();
+        Self {
+            agents,
+            leader_capable: cell.leader_capable(),
+        }
+    }
+
+    pub fn permissions(&self, id: u32) -> Option<&Permissions> {
+        self.agents.get(&id).map(|(_, p, _)| p)
+    }
+
+    pub fn kind(&self, id: u32) -> Option<AgentKind> {
+        self.agents.get(&id).map(|(k, _, _)| *k)
+    }
+
+    pub fn robots(&self) -> impl Iterator<Item = u32> + '_ {
+        self.agents
+            .iter()
+            .filter(|(_, (k, _, _))| *k == AgentKind::Robot)
+            .map(|(id, _)| *id)
+    }
+
+    pub fn in_group(&self, id: u32, group: u32) -> bool {
+        self.agents
+            .get(&id)
+            .is_some_and(|(_, _, g)| g.contains(&group))
+    }
+
+    /// Whether `from` may send `kind` with this addressing, and — for a message to
+    /// one agent whose position is known — whether it is in range.
+    pub fn may_send(
+        &self,
+        from: u32,
+        kind: CollabKind,
+        how: Addressing,
+        distance_to: Option<u32>,
+    ) -> Result<(), Suppressed> {
+        let Some(p) = self.permissions(from) else {
+            return Err(Suppressed::Kind);
+        };
+        if !p.send.contains(&kind) {
+            return Err(Suppressed::Kind);
+        }
+        if kind.initiates() && !p.initiate {
+            return Err(Suppressed::Initiate);
+        }
+        if !p.to.contains(&how) {
+            return Err(Suppressed::Addressing);
+        }
+        if let (Some(r), Some(d)) = (p.range, distance_to) {
+            if d > r {
+                return Err(Suppressed::Range);
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the frame is meant for agent `me` at all (not counted when not).
+    pub fn addressed_to(&self, frame: &Collab, me: u32) -> bool {
+        frame.header.sender != me
+            && match addressing(frame) {
+                Addressing::One => frame.to == me,
+                Addressing::Group => self.in_group(me, frame.group),
+                Addressing::Broadcast => true,
+            }
+    }
+
+    /// Whether agent `me`, standing at `here`, acts on `frame`. Checks the kind,
+    /// the sender, its rules, and the range (the sender's and the receiver's).
+    pub fn admit(&self, frame: &Collab, me: u32, here: [u16; 2]) -> Result<(), DropReason> {
+        if !frame.header.is_current() {
+            return Err(DropReason::ContractVersion);
+        }
+        let Some(kind) = frame.kind() else {
+            return Err(DropReason::Malformed);
+        };
+        let Some(sender) = self.permissions(frame.header.sender) else {
+            return Err(DropReason::UnknownSender);
+        };
+        if !sender.send.contains(&kind)
+            || (kind.initiates() && !sender.initiate)
+            || !sender.to.contains(&addressing(frame))
+        {
+            return Err(DropReason::NotAllowed);
+        }
+        let d = distance([frame.x, frame.y], here);
+        let mine = self.permissions(me).and_then(|p| p.range);
+        let reach = match (sender.range, mine) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        if reach.is_some_and(|r| d > r) {
+            return Err(DropReason::OutOfRange);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_shared::frames::Header;
+
+    fn cell(extra: &str) -> CellConfig {
+        let text = format!(
+            "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [0, 0]\n\
+             [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\"]\nhome = [20, 0]\n\
+             [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\n{extra}"
+        );
+        CellConfig::from_toml_str(&text, "t").expect("valid")
+    }
+
+    fn frame(from: u32, kind: CollabKind, to: u32, at: [u16; 2]) -> Collab {
+        let mut c = Collab::new(Header::new(from, 0, 0, 0), kind, to, 0);
+        c.x = at[0];
+        c.y = at[1];
+        c
+    }
+
+    #[test]
+    fn a_follower_may_answer_but_not_call_for_proposals() {
+        let org = Organization::new(&cell(""));
+        use Addressing::*;
+        assert_eq!(
+            org.may_send(2, CollabKind::CallForProposals, Broadcast, None),
+            Err(Suppressed::Kind)
+        );
+        assert_eq!(org.may_send(2, CollabKind::Propose, One, None), Ok(()));
+        assert_eq!(
+            org.may_send(1, CollabKind::CallForProposals, Broadcast, None),
+            Ok(())
+        );
+        // A receiver drops a call the sender's roles do not allow.
+        let cfp = frame(2, CollabKind::CallForProposals, BROADCAST, [20, 0]);
+        assert_eq!(org.admit(&cfp, 1, [0, 0]), Err(DropReason::NotAllowed));
+    }
+
+    #[test]
+    fn a_rule_that_may_send_a_kind_but_not_initiate_still_may_not_start() {
+        let org = Organization::new(&cell(
+            "[social.rules.follower]\ninitiate = false\nsend = [\"call_for_proposals\", \"propose\"]\nto = [\"broadcast\", \"one\"]\n",
+        ));
+        assert_eq!(
+            org.may_send(2, CollabKind::CallForProposals, Addressing::Broadcast, None),
+            Err(Suppressed::Initiate)
+        );
+    }
+
+    #[test]
+    fn range_is_the_narrower_of_sender_and_receiver() {
+        let org = Organization::new(&cell(
+            "[social.rules.follower]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\", \"broadcast\"]\nrange = 5\n",
+        ));
+        let help = frame(9, CollabKind::RequestHelp, BROADCAST, [28, 16]);
+        assert_eq!(org.admit(&help, 2, [26, 14]), Ok(()));
+        assert_eq!(org.admit(&help, 2, [20, 0]), Err(DropReason::OutOfRange));
+        // The leader listens over the whole grid.
+        assert_eq!(org.admit(&help, 1, [0, 0]), Ok(()));
+        assert_eq!(
+            org.may_send(2, CollabKind::Propose, Addressing::One, Some(6)),
+            Err(Suppressed::Range)
+        );
+    }
+
+    #[test]
+    fn unknown_kinds_senders_and_versions_are_dropped_by_reason() {
+        let org = Organization::new(&cell(""));
+        let mut bad = frame(1, CollabKind::Propose, 2, [0, 0]);
+        bad.kind = 200;
+        assert_eq!(org.admit(&bad, 2, [0, 0]), Err(DropReason::Malformed));
+        let stranger = frame(77, CollabKind::Propose, 2, [0, 0]);
+        assert_eq!(
+            org.admit(&stranger, 2, [0, 0]),
+            Err(DropReason::UnknownSender)
+        );
+        let mut old = frame(1, CollabKind::Propose, 2, [0, 0]);
+        old.header.contract_version = 0;
+        assert_eq!(org.admit(&old, 2, [0, 0]), Err(DropReason::ContractVersion));
+    }
+
+    #[test]
+    fn only_frames_for_me_are_addressed_to_me() {
+        let org = Organization::new(&cell(""));
+        let one = frame(1, CollabKind::Accept, 2, [0, 0]);
+        assert!(org.addressed_to(&one, 2));
+        assert!(!org.addressed_to(&one, 9));
+        let all = frame(1, CollabKind::CallForProposals, BROADCAST, [0, 0]);
+        assert!(org.addressed_to(&all, 2) && !org.addressed_to(&all, 1));
+    }
+}

@@ -1,0 +1,168 @@
+//! A taught plan on `collab/experience`: the class prototype (the map the plan was
+//! learned on, one byte a cell) followed by the plan — part, phase, and its path.
+//! Class numbers are private to each network, so the receiver recognizes the
+//! prototype with its own and files the plan under its own class.
+
+use crate::learning::experience::Phase;
+use crate::robot::belief::Voxel;
+use cell_shared::frames::{ExperienceHeader, Header, BROADCAST};
+
+/// A plan as taught.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaughtPlan {
+    pub width: u16,
+    pub height: u16,
+    pub prototype: Vec<u8>,
+    pub part: u8,
+    pub phase: Phase,
+    pub path: Vec<Voxel>,
+    pub successes: u32,
+    pub failures: u32,
+}
+
+/// Why a received plan was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TeachError {
+    /// The lengths in the header do not add up to the payload.
+    #[error("lengths do not add up: prototype {prototype} + plan {plan} bytes, payload {payload}")]
+    Lengths {
+        prototype: u32,
+        plan: u32,
+        payload: usize,
+    },
+    /// The prototype is not width × height cells of 0 and 1.
+    #[error("the prototype is not {0}x{1} cells of 0 and 1")]
+    Prototype(u16, u16),
+    /// The plan's encoding is broken.
+    #[error("the plan is malformed: {0}")]
+    Plan(&'static str),
+}
+
+const PHASE_FETCH: u8 = 1;
+const PHASE_CARRY: u8 = 2;
+
+pub fn encode(plan: &TaughtPlan, header: Header) -> (ExperienceHeader, Vec<u8>) {
+    let mut bytes = plan.prototype.clone();
+    bytes.push(plan.part);
+    bytes.push(match plan.phase {
+        Phase::Fetch => PHASE_FETCH,
+        Phase::Carry => PHASE_CARRY,
+    });
+    bytes.extend_from_slice(&(plan.path.len() as u16).to_le_bytes());
+    for &(x, y, z) in &plan.path {
+        for v in [x, y, z] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let h = ExperienceHeader {
+        header,
+        to: BROADCAST,
+        width: plan.width,
+        height: plan.height,
+        prototype_len: plan.prototype.len() as u32,
+        plan_len: (bytes.len() - plan.prototype.len()) as u32,
+        cost: plan.path.len().saturating_sub(1) as u32,
+        successes: plan.successes,
+        failures: plan.failures,
+        _pad: 0,
+    };
+    (h, bytes)
+}
+
+pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachError> {
+    let lengths = TeachError::Lengths {
+        prototype: h.prototype_len,
+        plan: h.plan_len,
+        payload: payload.len(),
+    };
+    let (p, n) = (h.prototype_len as usize, h.plan_len as usize);
+    if p.checked_add(n) != Some(payload.len()) {
+        return Err(lengths);
+    }
+    if p != h.width as usize * h.height as usize || payload[..p].iter().any(|&c| c > 1) {
+        return Err(TeachError::Prototype(h.width, h.height));
+    }
+    let plan = &payload[p..];
+    if plan.len() < 4 {
+        return Err(TeachError::Plan("shorter than its head"));
+    }
+    let phase = match plan[1] {
+        PHASE_FETCH => Phase::Fetch,
+        PHASE_CARRY => Phase::Carry,
+        _ => return Err(TeachError::Plan("unknown phase")),
+    };
+    let steps = u16::from_le_bytes([plan[2], plan[3]]) as usize;
+    if plan.len() != 4 + 6 * steps || steps < 2 {
+        return Err(TeachError::Plan("the path length does not match"));
+    }
+    let word = |i: usize| u16::from_le_bytes([plan[i], plan[i + 1]]);
+    let path: Vec<Voxel> = (0..steps)
+        .map(|k| {
+            let at = 4 + 6 * k;
+            (word(at), word(at + 2), word(at + 4))
+        })
+        .collect();
+    if path.iter().any(|v| v.0 >= h.width || v.1 >= h.height) {
+        return Err(TeachError::Plan("a step lies outside the map"));
+    }
+    Ok(TaughtPlan {
+        width: h.width,
+        height: h.height,
+        prototype: payload[..p].to_vec(),
+        part: plan[0],
+        phase,
+        path,
+        successes: h.successes,
+        failures: h.failures,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> TaughtPlan {
+        TaughtPlan {
+            width: 4,
+            height: 2,
+            prototype: vec![0, 1, 0, 0, 1, 1, 0, 0],
+            part: 2,
+            phase: Phase::Carry,
+            path: vec![(0, 0, 3), (1, 0, 3), (1, 1, 3)],
+            successes: 3,
+            failures: 1,
+        }
+    }
+
+    #[test]
+    fn a_plan_round_trips() {
+        let (h, bytes) = encode(&plan(), Header::new(1, 0, 0, 0));
+        assert_eq!(h.cost, 2);
+        assert_eq!(decode(&h, &bytes), Ok(plan()));
+    }
+
+    #[test]
+    fn broken_plans_are_refused_not_trusted() {
+        let (h, bytes) = encode(&plan(), Header::new(1, 0, 0, 0));
+        assert!(matches!(
+            decode(&h, &bytes[..bytes.len() - 1]),
+            Err(TeachError::Lengths { .. })
+        ));
+        let mut bad = bytes.clone();
+        bad[0] = 7;
+        assert_eq!(decode(&h, &bad), Err(TeachError::Prototype(4, 2)));
+        let mut bad = bytes.clone();
+        bad[9] = 9;
+        assert_eq!(decode(&h, &bad), Err(TeachError::Plan("unknown phase")));
+        let mut bad = bytes.clone();
+        let x = 8 + 4;
+        bad[x] = 40;
+        assert_eq!(
+            decode(&h, &bad),
+            Err(TeachError::Plan("a step lies outside the map"))
+        );
+        let mut short = h;
+        short.width = 0;
+        assert!(decode(&short, &bytes).is_err());
+    }
+}

@@ -1,0 +1,234 @@
+//! `[social]` of the cell file: the organization. Roles come with communication
+//! rules (who may start a conversation, which kinds it may send, to whom, how far);
+//! the contract net, heartbeats, motivation and teaching have their numbers here.
+
+use super::{AgentKind, CellConfig, Role};
+use crate::frames::CollabKind;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Whom a message may be addressed to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Addressing {
+    /// Every agent.
+    Broadcast,
+    /// The agents of one group.
+    Group,
+    /// One agent.
+    One,
+}
+
+/// The communication rule of one role.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RuleConfig {
+    /// Whether the role may start a conversation (call for proposals, request help,
+    /// excite, inhibit, share experience, evaluate); replies and heartbeats need not.
+    pub initiate: bool,
+    /// Kinds the role may send.
+    pub send: Vec<CollabKind>,
+    /// Addressings the role may use.
+    pub to: Vec<Addressing>,
+    /// How far (city-block cells on the grid) its messages reach and it listens;
+    /// absent: the whole grid.
+    #[serde(default)]
+    pub range: Option<i64>,
+}
+
+/// Motivation: drives in 0..=1 that excitatory and inhibitory messages raise and
+/// lower, and that decay back to a baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotivationConfig {
+    /// Where every drive rests.
+    pub baseline: f64,
+    /// Share of the distance to the baseline recovered every tick.
+    pub decay: f64,
+    /// Rise on an excitatory message.
+    pub excite: f64,
+    /// Fall on an inhibitory message.
+    pub inhibit: f64,
+    /// Below this the drive to persist stops the current action.
+    pub stop_below: f64,
+    /// Below this the drive to help refuses requests for help and calls.
+    pub help_below: f64,
+}
+
+/// The organization's numbers and rules.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SocialConfig {
+    /// Ticks a call for proposals stays open for bids.
+    pub bid_window: u32,
+    /// Ticks between an agent's heartbeats.
+    pub heartbeat_every: u32,
+    /// Lockstep: ticks without a heartbeat after which an agent counts as gone.
+    pub heartbeat_deadline: u32,
+    /// Real time: milliseconds without a heartbeat after which an agent counts as
+    /// gone (generous: 10+ processes share 2 cores).
+    pub heartbeat_deadline_ms: u64,
+    /// Ticks an awarded task may go without its winner acting before it is
+    /// announced again.
+    pub stall_ticks: u32,
+    /// Ticks a jammed robot waits for the fixture's advice before it tries its own
+    /// procedure.
+    pub help_wait: u32,
+    /// Whether teachers share the plans they learn.
+    pub teaching: bool,
+    pub motivation: MotivationConfig,
+    /// Rules by role name; a role not named keeps its default rule.
+    pub rules: BTreeMap<String, RuleConfig>,
+}
+
+impl Default for MotivationConfig {
+    fn default() -> Self {
+        Self {
+            baseline: 0.6,
+            decay: 0.02,
+            excite: 0.3,
+            inhibit: 0.5,
+            stop_below: 0.3,
+            help_below: 0.3,
+        }
+    }
+}
+
+impl Default for SocialConfig {
+    fn default() -> Self {
+        Self {
+            bid_window: 2,
+            heartbeat_every: 10,
+            heartbeat_deadline: 60,
+            heartbeat_deadline_ms: 3000,
+            stall_ticks: 200,
+            help_wait: 6,
+            teaching: true,
+            motivation: MotivationConfig::default(),
+            rules: BTreeMap::new(),
+        }
+    }
+}
+
+impl Role {
+    pub const ALL: [Role; 6] = [
+        Role::Leader,
+        Role::Follower,
+        Role::Helper,
+        Role::Teacher,
+        Role::Opponent,
+        Role::Coordinator,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Leader => "leader",
+            Role::Follower => "follower",
+            Role::Helper => "helper",
+            Role::Teacher => "teacher",
+            Role::Opponent => "opponent",
+            Role::Coordinator => "coordinator",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Role> {
+        Role::ALL.into_iter().find(|r| r.name() == name)
+    }
+
+    /// Bit of the role in a role set.
+    pub fn bit(self) -> u8 {
+        1 << Role::ALL.iter().position(|&r| r == self).unwrap_or(0)
+    }
+
+    /// The rule a role has unless the cell file says otherwise.
+    pub fn default_rule(self) -> RuleConfig {
+        use Addressing::*;
+        use CollabKind::*;
+        let replies = [Propose, Refuse, Accept, InformDone, Failure, Heartbeat];
+        let (initiate, send, to): (bool, Vec<CollabKind>, Vec<Addressing>) = match self {
+            Role::Leader => (true, CollabKind::ALL.to_vec(), vec![Broadcast, Group, One]),
+            Role::Follower | Role::Helper | Role::Opponent => {
+                (false, replies.to_vec(), vec![Broadcast, One])
+            }
+            Role::Teacher => (
+                true,
+                vec![ShareExperience, Excite, Heartbeat],
+                vec![Broadcast, Group, One],
+            ),
+            // The fixture's: it asks for help, accepts and rejects offers, and
+            // excites or inhibits the robots at its insertion point.
+            Role::Coordinator => (
+                true,
+                vec![
+                    RequestHelp,
+                    Accept,
+                    Reject,
+                    InformDone,
+                    Excite,
+                    Inhibit,
+                    Heartbeat,
+                ],
+                vec![Broadcast, Group, One],
+            ),
+        };
+        RuleConfig {
+            initiate,
+            send,
+            to,
+            range: None,
+        }
+    }
+}
+
+impl CollabKind {
+    /// Kinds that start a conversation (a role that may not initiate may not send them).
+    pub fn initiates(self) -> bool {
+        use CollabKind::*;
+        matches!(
+            self,
+            CallForProposals | RequestHelp | Excite | Inhibit | ShareExperience | Evaluation
+        )
+    }
+}
+
+impl SocialConfig {
+    /// The rule of `role`: the cell file's, or the default.
+    pub fn rule(&self, role: Role) -> RuleConfig {
+        self.rules
+            .get(role.name())
+            .cloned()
+            .unwrap_or_else(|| role.default_rule())
+    }
+}
+
+impl CellConfig {
+    /// Agents that may lead, lowest id first: the leader is the first of them alive.
+    pub fn leader_capable(&self) -> Vec<u32> {
+        let mut ids: Vec<u32> = self
+            .agents
+            .iter()
+            .filter(|a| a.kind == AgentKind::Robot && a.roles.contains(&Role::Leader))
+            .map(|a| a.id)
+            .collect();
+        ids.sort_unstable();
+        ids
+    }
+
+    pub fn feeder(&self) -> Option<&super::AgentConfig> {
+        self.agents.iter().find(|a| a.kind == AgentKind::Feeder)
+    }
+
+    pub fn fixture_agent(&self) -> Option<&super::AgentConfig> {
+        self.agents.iter().find(|a| a.kind == AgentKind::Fixture)
+    }
+
+    /// Where an agent is on the grid for range rules: a robot at its home until the
+    /// sim says otherwise, the fixture at the fixture, the feeder at its home.
+    pub fn position_of(&self, agent: &super::AgentConfig) -> [u16; 2] {
+        match agent.kind {
+            AgentKind::Robot => self.home_of(agent),
+            AgentKind::Fixture => [self.fixture.x, self.fixture.y],
+            AgentKind::Feeder => agent.home.unwrap_or([0, self.grid.height / 2]),
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! `agent/social`: what an agent's social layer is doing, for a person to watch —
+//! roles, the leader it follows, its task, its motivation, what it sent, received
+//! and dropped (by reason).
+
+use super::Header;
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Why a received collaboration frame was dropped (index into `dropped`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DropReason {
+    /// An unknown kind or a field out of its range.
+    Malformed = 0,
+    /// Another contract version.
+    ContractVersion = 1,
+    /// A sender that is not an agent of the cell.
+    UnknownSender = 2,
+    /// The sender's roles do not allow this kind or addressing.
+    NotAllowed = 3,
+    /// Farther than the sender's or the receiver's range.
+    OutOfRange = 4,
+    /// An award or call from an agent that is not the leader.
+    NotLeader = 5,
+}
+
+impl DropReason {
+    pub const ALL: [DropReason; 6] = [
+        DropReason::Malformed,
+        DropReason::ContractVersion,
+        DropReason::UnknownSender,
+        DropReason::NotAllowed,
+        DropReason::OutOfRange,
+        DropReason::NotLeader,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DropReason::Malformed => "malformed",
+            DropReason::ContractVersion => "contract_version",
+            DropReason::UnknownSender => "unknown_sender",
+            DropReason::NotAllowed => "not_allowed",
+            DropReason::OutOfRange => "out_of_range",
+            DropReason::NotLeader => "not_leader",
+        }
+    }
+}
+
+/// Slots in [`SocialState::dropped`].
+pub const DROP_REASONS: usize = 8;
+
+/// `agent/social`: one agent's social state, every heartbeat and on change.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("cell::SocialState")]
+#[repr(C)]
+pub struct SocialState {
+    pub header: Header,
+    /// Role bits (see `Role::bit`).
+    pub roles: u8,
+    /// 1 when this agent leads now.
+    pub leading: u8,
+    pub _pad: [u8; 2],
+    /// The leader this agent follows (0: none known).
+    pub leader: u32,
+    /// The task it works on (`NO_TASK` if none).
+    pub task: u32,
+    /// Tasks awarded to it and not yet done.
+    pub load: u32,
+    /// Motivation: drive to help others, drive to persist with its action (0..=1).
+    pub help: f32,
+    pub persist: f32,
+    /// The arbitration's latest score of this agent (leader's evaluations).
+    pub score: f32,
+    pub sent: u32,
+    pub received: u32,
+    /// Messages its own rules kept it from sending.
+    pub suppressed: u32,
+    /// Received frames dropped, by [`DropReason`].
+    pub dropped: [u32; DROP_REASONS],
+    /// Help given (requests answered and carried out) and received.
+    pub helped: u32,
+    pub was_helped: u32,
+    /// Plans taught to others and learnt from others.
+    pub taught: u32,
+    pub learnt: u32,
+    /// Tasks announced, awarded and announced again (as leader).
+    pub announced: u32,
+    pub awarded: u32,
+    pub reannounced: u32,
+    pub _pad2: u32,
+}
+
+impl SocialState {
+    pub fn dropped_total(&self) -> u32 {
+        self.dropped.iter().sum()
+    }
+}
