@@ -303,3 +303,42 @@ pub fn read_json(path: &Path) -> serde_json::Value {
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
+
+/// One message of a recording: its topic (after `cell/<name>/`), log time and frame.
+#[derive(Debug, Clone)]
+pub struct Recorded {
+    pub topic: String,
+    pub log_time: u64,
+    pub frame: serde_json::Value,
+}
+
+/// Every message of an MCAP recording in log-time order (the work-space grids
+/// left out).
+pub fn read_recording(path: &Path) -> Vec<Recorded> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out: Vec<Recorded> = mcap::MessageStream::new(&bytes)
+        .expect("an MCAP file")
+        .map(|m| m.expect("a whole message"))
+        .filter(|m| !m.channel.topic.ends_with("/grid"))
+        .map(|m| Recorded {
+            topic: m
+                .channel
+                .topic
+                .splitn(3, '/')
+                .nth(2)
+                .unwrap_or_default()
+                .to_string(),
+            log_time: m.log_time,
+            frame: serde_json::from_slice(&m.data).expect("a JSON message"),
+        })
+        .collect();
+    out.sort_by_key(|r| r.log_time);
+    out
+}
+
+/// The recorder's own account (the `record.json` beside the recording).
+pub fn recorder_lost(cell: &TestCell) -> u64 {
+    read_json(&cell.run_dir().join("record.json"))["lost"]
+        .as_u64()
+        .unwrap_or(u64::MAX)
+}

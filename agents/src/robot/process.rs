@@ -6,7 +6,7 @@
 use super::recognizer::{self, Recognizer};
 use super::society::Society;
 use super::strategy::Strategy;
-use crate::learning::experience::{ExperienceStore, Plan};
+use crate::learning::experience::{ExperienceStore, Phase, Plan};
 use crate::runtime::{self, Brain, Taught, Turn, VisionOut};
 use crate::social::teaching::{self, TaughtPlan};
 use anyhow::Result;
@@ -75,6 +75,7 @@ impl Robot {
     /// Plans taught by others: the prototype through this robot's own network
     /// gives the class to file the plan under.
     fn learn_taught(&mut self, taught: Vec<Taught>) {
+        let mut any = false;
         for (h, payload) in taught {
             if h.header.sender == self.id || (h.to != BROADCAST && h.to != self.id) {
                 continue;
@@ -110,6 +111,7 @@ impl Robot {
                 },
             );
             if filed {
+                any = true;
                 self.society.stats.learnt += 1;
                 info!(
                     robot = self.id,
@@ -120,16 +122,32 @@ impl Robot {
                 );
             }
         }
+        if any {
+            self.strategy.taught();
+        }
     }
 
-    /// What this robot learnt since the last tick, for the others.
+    /// What this robot learnt since the last tick, for everyone; and every plan of
+    /// the current class for a peer that said it has none.
     fn teach(&mut self) -> Vec<Taught> {
         let learned = self.strategy.take_learned();
+        let lacking = self.society.take_lacking();
         if !self.teacher {
             return Vec::new();
         }
+        let mut wanted: Vec<(u32, u8, Phase, u32)> = learned
+            .into_iter()
+            .map(|(c, p, ph)| (c, p, ph, BROADCAST))
+            .collect();
+        if let Some(class) = self.strategy.class() {
+            if let Some(c) = self.strategy.experience().class(class) {
+                for &peer in &lacking {
+                    wanted.extend(c.plans.iter().map(|((p, ph), _)| (class, *p, *ph, peer)));
+                }
+            }
+        }
         let mut out = Vec::new();
-        for (class, part, phase) in learned {
+        for (class, part, phase, to) in wanted {
             let Some(c) = self.strategy.experience().class(class) else {
                 continue;
             };
@@ -147,7 +165,9 @@ impl Robot {
                 failures: p.failures,
             };
             if plan.path.len() >= 2 && plan.path.len() <= runtime::MAX_TAUGHT_STEPS {
-                out.push(teaching::encode(&plan, Header::default()));
+                let (mut h, bytes) = teaching::encode(&plan, Header::default());
+                h.to = to;
+                out.push((h, bytes));
                 self.society.stats.taught += 1;
             }
         }

@@ -18,6 +18,8 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Payload flags of a `propose` and a `reject`.
 pub const PROPOSE_ALTERNATIVE: u8 = 1;
 pub const REJECT_CANCEL: u8 = 2;
+/// Heartbeat payload byte: 1 when the sender has no plan for its current map.
+pub const HEARTBEAT_LACKS: usize = 5;
 /// A bid's cost for every task already awarded to the bidder.
 const LOAD_COST: f64 = 40.0;
 /// Cost taken off a bid when the bidder has a plan for the task.
@@ -50,6 +52,8 @@ pub struct Society {
     /// Faults of the current task seen so far (to give it up).
     faults_on_task: u32,
     pub outbox: Vec<Collab>,
+    /// Peers that said they have no plan for their map (for a teacher).
+    lacking: BTreeSet<u32>,
     pub stats: SocialState,
     last_heartbeat: Option<u64>,
 }
@@ -86,6 +90,7 @@ impl Society {
             feeder: cell.feeder().is_some(),
             faults_on_task: 0,
             outbox: Vec::new(),
+            lacking: BTreeSet::new(),
             stats,
             last_heartbeat: None,
             config: cell.social.clone(),
@@ -191,10 +196,16 @@ impl Society {
             hb.value = self.awarded.len() as f32;
             hb.set_word(0, self.leader.unwrap_or(0));
             hb.payload[4] = self.stats.roles;
+            hb.payload[HEARTBEAT_LACKS] = strategy.lacks_plans() as u8;
             self.send(hb, here, None);
         }
         self.fill_stats(strategy);
         self.directives()
+    }
+
+    /// Peers that said they lack plans since the last call.
+    pub fn take_lacking(&mut self) -> Vec<u32> {
+        std::mem::take(&mut self.lacking).into_iter().collect()
     }
 
     fn current_task(&self, strategy: &Strategy) -> u32 {
@@ -257,6 +268,10 @@ impl Society {
         let this_episode = ep == state.episode;
         match kind {
             CollabKind::Heartbeat => {
+                if f.payload[HEARTBEAT_LACKS] == 1 && self.org.kind(from) == Some(AgentKind::Robot)
+                {
+                    self.lacking.insert(from);
+                }
                 if f.task != NO_TASK && self.org.kind(from) == Some(AgentKind::Robot) {
                     self.peer_tasks.insert(from, f.task);
                 } else {

@@ -245,6 +245,35 @@ impl Strategy {
         }
     }
 
+    /// Plans were taught for the current class: the map is aligned with the
+    /// class prototype again, and a phase under way without a plan starts over
+    /// with the taught one (its counts go on).
+    pub fn taught(&mut self) {
+        let Some(known) = self.class.and_then(|c| self.experience.class(c)) else {
+            return;
+        };
+        let Some(b) = &self.belief else { return };
+        if (known.width, known.height) == (b.width, b.height) {
+            self.shift = best_shift(
+                &known.prototype_cells(),
+                &self.map_cells,
+                b.width as usize,
+                b.height as usize,
+                ALIGN_REACH,
+            );
+        }
+        if self.tracker.as_ref().is_some_and(|t| t.plan.is_none()) {
+            self.tracker = None;
+        }
+    }
+
+    /// Whether the current class has no plan at all (a teacher may help).
+    pub fn lacks_plans(&self) -> bool {
+        self.class
+            .and_then(|c| self.experience.class(c))
+            .is_none_or(|c| c.plans.is_empty())
+    }
+
     /// The class of the current map and its shift onto the class prototype.
     pub fn anchoring(&self) -> (Option<u32>, (i32, i32)) {
         (self.class, self.shift)
@@ -337,7 +366,8 @@ impl Strategy {
         {
             return;
         }
-        if phase == Phase::Fetch || self.task.as_ref().is_none_or(|(p, _)| *p != part) {
+        // A new part starts new counts (a phase begun again keeps them).
+        if self.task.as_ref().is_none_or(|(p, _)| *p != part) {
             self.task = Some((
                 part,
                 TaskStats {
