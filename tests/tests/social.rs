@@ -128,7 +128,7 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
         );
         let holders: Vec<u64> = before["robots"]
             .as_array()
-            .unwrap()
+            .expect("robots")
             .iter()
             .filter(|r| u(&r["holds_fixture"]) == 1)
             .map(|r| u(&r["id"]))
@@ -257,10 +257,8 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     for st in frames(&rec, "sim/state") {
         let r3 = st["robots"]
             .as_array()
-            .unwrap()
-            .iter()
-            .find(|r| u(&r["id"]) == 3)
-            .unwrap();
+            .and_then(|rs| rs.iter().find(|r| u(&r["id"]) == 3))
+            .expect("robot 3 in the state");
         assert_eq!(u(&r3["holds_fixture"]), 0, "robot 3 never held");
     }
     let last = frames(&rec, "agent/social")
@@ -383,4 +381,46 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
     assert_eq!(u(&social["leader"]), 2, "robot 3 follows the new leader");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
+    let cell = TestCell::with_cell("garbage", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("rate_hz = 50.0", "rate_hz = 100.0");
+    });
+    let mut up = start(&cell);
+    wait_for(Duration::from_secs(90), || {
+        let s = latest_state(&cell)?;
+        (u(&s["phase"]) == 1).then_some(())
+    })
+    .expect("the episode runs");
+    let mut g = cell.command("collab-garbage");
+    g.arg(&cell.cell_file).arg("20").stderr(Stdio::piped());
+    let mut garbage = Guarded::spawn("collab-garbage", g);
+    assert!(
+        garbage.wait(Duration::from_secs(60)).success(),
+        "{}",
+        garbage.stderr_text()
+    );
+    assert!(
+        up.wait(Duration::from_secs(240)).success(),
+        "{}",
+        up.stderr_text()
+    );
+    let s = read_json(&cell.dir.join("summary.json"));
+    assert_eq!(s["tasks_done"], s["tasks_total"], "the cell went on: {s}");
+    let rec = read_recording(&cell.run_dir().join("record.mcap"));
+    for agent in [2, 3, 9] {
+        let last = frames(&rec, "agent/social")
+            .filter(|f| sender(f) == agent)
+            .last()
+            .expect("a social state");
+        let d = &last["dropped"];
+        assert!(
+            u(&d[0]) > 0 && u(&d[1]) > 0 && u(&d[2]) > 0,
+            "agent {agent} counted malformed, other-version and unknown-sender frames: {d}"
+        );
+    }
 }

@@ -77,6 +77,7 @@ impl Society {
             allocator: Allocator::new(
                 cell.social.bid_window as u64,
                 cell.social.stall_ticks as u64,
+                LOAD_COST,
             ),
             arbiter: Arbiter::default(),
             leader: None,
@@ -367,14 +368,13 @@ impl Society {
         }
     }
 
-    /// The cost of doing `part`: the way to it and on to the fixture, the tasks
-    /// already in hand, less a bonus for a plan in hand; scaled by motivation.
+    /// The cost of doing `part`: the way to it and on to the fixture, less a bonus
+    /// for a plan in hand; scaled by motivation. (The leader adds the load.)
     fn cost(&self, part: u8, state: &SimState, here: [u16; 2], strategy: &Strategy) -> Option<f64> {
         let t = state.tasks().iter().find(|t| t.part == part)?;
         let slot = [t.part_x, t.part_y];
         let fixture = [state.fixture_x, state.fixture_y];
-        let mut cost = (distance(here, slot) + distance(slot, fixture)) as f64
-            + LOAD_COST * self.awarded.len() as f64;
+        let mut cost = (distance(here, slot) + distance(slot, fixture)) as f64;
         if strategy.plan_cost(part).is_some() {
             cost -= PLAN_BONUS;
         }

@@ -51,17 +51,21 @@ pub struct Allocator {
     tasks: BTreeMap<u32, Stage>,
     bid_window: u64,
     stall: u64,
+    /// Added to a bid, when awards are made, for every task the bidder holds
+    /// already (bids are made before the awards they compete with).
+    load_cost: f64,
     pub announced: u32,
     pub awarded: u32,
     pub reannounced: u32,
 }
 
 impl Allocator {
-    pub fn new(bid_window: u64, stall: u64) -> Self {
+    pub fn new(bid_window: u64, stall: u64, load_cost: f64) -> Self {
         Self {
             tasks: BTreeMap::new(),
             bid_window,
             stall,
+            load_cost,
             announced: 0,
             awarded: 0,
             reannounced: 0,
@@ -200,8 +204,11 @@ impl Allocator {
         for task in tasks {
             match self.tasks.get(&task).cloned() {
                 Some(Stage::Announced { at, bids }) if now >= at + self.bid_window => {
-                    let live: Vec<(u32, f64)> =
-                        bids.into_iter().filter(|(id, _)| alive(*id)).collect();
+                    let live: Vec<(u32, f64)> = bids
+                        .into_iter()
+                        .filter(|(id, _)| alive(*id))
+                        .map(|(id, c)| (id, c + self.load_cost * self.load(id) as f64))
+                        .collect();
                     let best = live
                         .iter()
                         .copied()
@@ -269,7 +276,7 @@ mod tests {
 
     #[test]
     fn the_cheapest_bid_wins_after_the_window_and_losers_hear_the_price() {
-        let mut a = Allocator::new(2, 100);
+        let mut a = Allocator::new(2, 100, 40.0);
         let mut out = Vec::new();
         a.open(7, 0, &mut out);
         assert_eq!(out, vec![Out::CallForProposals { task: 7 }]);
@@ -299,7 +306,7 @@ mod tests {
 
     #[test]
     fn a_dead_failed_or_stalled_winner_loses_the_task() {
-        let mut a = Allocator::new(1, 10);
+        let mut a = Allocator::new(1, 10, 40.0);
         let mut out = Vec::new();
         a.open(1, 0, &mut out);
         a.bid(1, 2, 5.0);
@@ -336,8 +343,21 @@ mod tests {
     }
 
     #[test]
+    fn tasks_awarded_in_one_round_spread_over_the_bidders() {
+        let mut a = Allocator::new(1, 100, 40.0);
+        let mut out = Vec::new();
+        for task in [1, 2] {
+            a.open(task, 0, &mut out);
+            a.bid(task, 1, 10.0);
+            a.bid(task, 2, 30.0);
+        }
+        a.tick(1, |_| true, |_| None, &mut out);
+        assert_eq!((a.winner(1), a.winner(2)), (Some(1), Some(2)));
+    }
+
+    #[test]
     fn nobody_bidding_means_asking_again_and_a_cheaper_alternative_takes_over() {
-        let mut a = Allocator::new(1, 100);
+        let mut a = Allocator::new(1, 100, 40.0);
         let mut out = Vec::new();
         a.open(4, 0, &mut out);
         out.clear();

@@ -11,12 +11,16 @@ struct Key {
     tick: u64,
     sender: u32,
     seq: u64,
+    /// Arrival order: two frames claiming the same sender and sequence (a faulty
+    /// or foreign process) are both kept.
+    arrival: u64,
 }
 
 #[derive(Debug, Clone)]
 pub struct Inbox<T> {
     waiting: BTreeMap<Key, T>,
     lockstep: bool,
+    arrivals: u64,
 }
 
 impl<T> Inbox<T> {
@@ -24,11 +28,22 @@ impl<T> Inbox<T> {
         Self {
             waiting: BTreeMap::new(),
             lockstep,
+            arrivals: 0,
         }
     }
 
     pub fn push(&mut self, tick: u64, sender: u32, seq: u64, frame: T) {
-        self.waiting.insert(Key { tick, sender, seq }, frame);
+        self.arrivals += 1;
+        let arrival = self.arrivals;
+        self.waiting.insert(
+            Key {
+                tick,
+                sender,
+                seq,
+                arrival,
+            },
+            frame,
+        );
     }
 
     /// Frames due at tick `now`, in order: those sent before it (lockstep), or all.
@@ -38,6 +53,7 @@ impl<T> Inbox<T> {
                 tick: now,
                 sender: 0,
                 seq: 0,
+                arrival: 0,
             })
         } else {
             BTreeMap::new()
@@ -68,7 +84,8 @@ mod tests {
         inbox.push(6, 0, 0, "later");
         inbox.push(5, 1, 6, "a1");
         inbox.push(4, 9, 0, "old");
-        assert_eq!(inbox.due(6), vec!["old", "a1", "a2", "c"]);
+        inbox.push(4, 9, 0, "old twin");
+        assert_eq!(inbox.due(6), vec!["old", "old twin", "a1", "a2", "c"]);
         assert_eq!(inbox.due(6), Vec::<&str>::new());
         assert_eq!(inbox.due(7), vec!["later"]);
     }
