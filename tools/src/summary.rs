@@ -42,6 +42,8 @@ pub struct Summary {
     pub faults: u32,
     /// Ticks of the whole run.
     pub ticks: u64,
+    /// Sim time from the first running tick to the last state seen.
+    pub running_seconds: f64,
     /// Commands the sim ignored (unknown sender, other contract version).
     pub frames_ignored: u32,
     pub agents: BTreeMap<String, AgentSummary>,
@@ -73,6 +75,7 @@ impl Summary {
                 tasks_total: 0,
                 faults: 0,
                 ticks: 0,
+                running_seconds: 0.0,
                 frames_ignored: 0,
                 agents: BTreeMap::new(),
                 deaths,
@@ -110,6 +113,7 @@ impl Summary {
             tasks_total: s.tasks_total,
             faults: s.faults_total,
             ticks: s.header.tick,
+            running_seconds: 0.0,
             frames_ignored: s.frames_ignored,
             agents,
             deaths,

@@ -298,6 +298,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         sim,
         agents,
         latest: None,
+        running_ns: None,
         task_metrics: Vec::new(),
         optimal: std::collections::BTreeMap::new(),
         deaths: Vec::new(),
@@ -364,6 +365,9 @@ pub fn run(args: UpArgs) -> Result<u8> {
     let mut summary =
         Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
     summary.set_tasks(&sup.task_metrics, &sup.optimal);
+    summary.running_seconds = sup
+        .running_ns
+        .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
     summary.recording = std::fs::read(run_dir.join("record.json"))
         .ok()
         .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
@@ -411,6 +415,8 @@ struct Supervisor<'a> {
     sim: ChildProc,
     agents: Vec<ChildProc>,
     latest: Option<SimState>,
+    /// Sim time stamps (ns) of the first running state and of the latest state.
+    running_ns: Option<(u64, u64)>,
     task_metrics: Vec<TaskMetrics>,
     /// Optimal action counts by episode (from sim/truth).
     optimal: std::collections::BTreeMap<u32, Vec<u32>>,
@@ -444,6 +450,12 @@ impl Supervisor<'_> {
         inlet.clear_events()?;
         while let Some(s) = inlet.receive()? {
             if s.header.is_current() {
+                let stamp = s.header.stamp_ns;
+                self.running_ns = match self.running_ns {
+                    Some((first, _)) => Some((first, stamp)),
+                    None if s.phase() == Some(SimPhase::Running) => Some((stamp, stamp)),
+                    None => None,
+                };
                 self.latest = Some(*s.payload());
             }
         }

@@ -6,10 +6,21 @@
 //! might be low), and is raised from experience as the robot learns where that
 //! guess was wrong. The robot takes the move of least cost plus value; a small
 //! share of moves is random (exploration).
+//!
+//! Before each move the engine looks ahead a bounded number of voxels (A* on what
+//! it believes) and raises the values of the voxels it looked at to what the
+//! frontier says (local-search-space LRTA*): one move then carries what many
+//! single-step updates would have learnt, so a basin of the optimistic guess (a
+//! pocket walled by obstacles of unknown height) is left in a few moves, not in
+//! a sweep of the whole basin.
 
 use crate::robot::belief::{Belief, Voxel};
 use cell_shared::rng::SplitMix64;
-use std::collections::HashMap;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap, HashSet};
+
+/// Voxels expanded by the lookahead before each move.
+pub const LOOKAHEAD: usize = 96;
 
 /// The six unit moves.
 pub const MOVES: [[i8; 3]; 6] = [
@@ -20,6 +31,9 @@ pub const MOVES: [[i8; 3]; 6] = [
     [0, 0, 1],
     [0, 0, -1],
 ];
+
+/// Value of a voxel the lookahead found no way out of.
+const DEAD_END: u32 = 1_000_000;
 
 /// Learned values for one goal.
 #[derive(Debug, Clone, Default)]
@@ -32,7 +46,88 @@ fn distance(a: Voxel, b: Voxel) -> u32 {
     a.0.abs_diff(b.0) as u32 + a.1.abs_diff(b.1) as u32 + a.2.abs_diff(b.2) as u32
 }
 
+/// The voxels one move from `v` inside the belief's grid.
+fn neighbours(belief: &Belief, v: Voxel) -> impl Iterator<Item = Voxel> + '_ {
+    MOVES.iter().filter_map(move |m| {
+        let (x, y, z) = (
+            v.0 as i32 + m[0] as i32,
+            v.1 as i32 + m[1] as i32,
+            v.2 as i32 + m[2] as i32,
+        );
+        belief
+            .in_grid(x, y, z)
+            .then_some((x as u16, y as u16, z as u16))
+    })
+}
+
 impl Engine {
+    /// The cost of entering `n`, `None` if it is believed solid or blocked.
+    fn enter(belief: &Belief, n: Voxel, goal: Voxel, blocked: &[Voxel]) -> Option<u32> {
+        if n == goal {
+            Some(1)
+        } else if blocked.contains(&n) {
+            None
+        } else {
+            belief.cost(n)
+        }
+    }
+
+    /// A* from `here` for up to [`LOOKAHEAD`] expansions, then the values of the
+    /// expanded voxels are raised to their cost to the frontier plus the
+    /// frontier's value (Dijkstra backwards from the frontier).
+    fn look_ahead(&mut self, belief: &Belief, here: Voxel, goal: Voxel, blocked: &[Voxel]) {
+        let mut g: HashMap<Voxel, u32> = HashMap::from([(here, 0)]);
+        let mut open = BinaryHeap::from([Reverse((self.value(here), here))]);
+        let mut closed: HashSet<Voxel> = HashSet::new();
+        while let Some(Reverse((_, s))) = open.pop() {
+            if closed.contains(&s) {
+                continue;
+            }
+            if s == goal || closed.len() >= LOOKAHEAD {
+                break;
+            }
+            closed.insert(s);
+            let gs = g[&s];
+            for n in neighbours(belief, s) {
+                let Some(c) = Self::enter(belief, n, goal, blocked) else {
+                    continue;
+                };
+                let ng = gs.saturating_add(c);
+                if g.get(&n).is_none_or(|&old| ng < old) {
+                    g.insert(n, ng);
+                    open.push(Reverse((ng.saturating_add(self.value(n)), n)));
+                }
+            }
+        }
+        // Backwards from the frontier (seen, not expanded) into the expanded voxels.
+        let mut h: HashMap<Voxel, u32> = closed.iter().map(|&s| (s, u32::MAX)).collect();
+        let mut queue: BinaryHeap<Reverse<(u32, Voxel)>> = g
+            .keys()
+            .filter(|v| !closed.contains(v))
+            .map(|&v| Reverse((self.value(v), v)))
+            .collect();
+        while let Some(Reverse((hv, v))) = queue.pop() {
+            if h.get(&v).is_some_and(|&known| hv > known) {
+                continue;
+            }
+            let Some(c) = Self::enter(belief, v, goal, blocked) else {
+                continue;
+            };
+            for p in neighbours(belief, v).filter(|p| closed.contains(p)) {
+                let through = c.saturating_add(hv);
+                if through < h[&p] {
+                    h.insert(p, through);
+                    queue.push(Reverse((through, p)));
+                }
+            }
+        }
+        for (s, hv) in h {
+            // Values only rise; a voxel that reaches no frontier is a dead end.
+            let v = self.value(s).max(hv.min(DEAD_END));
+            self.values.insert(s, v);
+        }
+    }
+
     /// The value of `v`: learned, or the optimistic distance to the goal.
     pub fn value(&self, v: Voxel) -> u32 {
         let g = self.goal.unwrap_or(v);
@@ -58,6 +153,7 @@ impl Engine {
             self.goal = Some(goal);
             self.values.clear();
         }
+        self.look_ahead(belief, here, goal, blocked);
         let mut options: Vec<([i8; 3], u32)> = Vec::with_capacity(6);
         for m in MOVES {
             let (x, y, z) = (

@@ -80,21 +80,25 @@ impl Belief {
     }
 
     /// Cost of entering `v`, `None` if believed solid. Voxels over a seen obstacle
-    /// whose height is unknown cost more: the robot prefers open space but will
-    /// try to go over.
+    /// whose height is unknown cost more, the more the lower they lie (obstacles
+    /// stand on the floor): the robot prefers open space, and crosses an obstacle
+    /// from above, where one bump tells the whole column.
     pub fn cost(&self, v: Voxel) -> Option<u32> {
         if self.known_solid(v) {
             None
         } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
             Some(1)
         } else {
-            Some(1 + UNKNOWN_PENALTY)
+            let depth = self.z_levels.saturating_sub(1).saturating_sub(v.2) as u32;
+            Some(1 + UNKNOWN_PENALTY + DEPTH_PENALTY * depth)
         }
     }
 }
 
 /// Extra cost of a voxel whose freedom is unknown.
 pub const UNKNOWN_PENALTY: u32 = 3;
+/// Extra cost of such a voxel for every level below the top.
+pub const DEPTH_PENALTY: u32 = 2;
 
 #[cfg(test)]
 mod tests {
@@ -109,7 +113,20 @@ mod tests {
         b.bumped((1, 1, 2));
         assert!(b.known_solid((1, 1, 2)) && b.known_solid((1, 1, 1)));
         assert!(!b.known_solid((1, 1, 0)), "known free stays free");
-        assert_eq!(b.cost((1, 1, 3)), Some(1 + UNKNOWN_PENALTY));
+        assert_eq!(
+            b.cost((1, 1, 3)),
+            Some(1 + UNKNOWN_PENALTY),
+            "the top level"
+        );
+        b.visited((1, 1, 0));
+        let mut low = Belief::new(4, 4, 4, &map);
+        assert_eq!(
+            low.cost((1, 1, 0)),
+            Some(1 + UNKNOWN_PENALTY + 3 * DEPTH_PENALTY),
+            "low over an obstacle costs more"
+        );
+        low.visited((1, 1, 0));
+        assert_eq!(low.cost((1, 1, 0)), Some(1));
         assert_eq!(b.cost((1, 1, 2)), None);
         assert_eq!(b.cost((0, 0, 0)), Some(1));
     }

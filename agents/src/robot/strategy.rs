@@ -75,6 +75,10 @@ impl Decision {
 const STALL_TICKS: u32 = 12;
 /// Share of moves made at random while searching without a plan (exploration).
 const EXPLORE: f64 = 0.02;
+/// Faults while following a plan after which the plan is given up for the phase.
+const PLAN_GIVE_UP: u32 = 4;
+/// Moves without reaching the plan's next voxel after which it is given up.
+const PLAN_PATIENCE: u32 = 24;
 /// How far (cells) a new map is searched for the shift onto a class prototype.
 const ALIGN_REACH: i32 = 4;
 
@@ -116,6 +120,12 @@ pub struct Strategy {
     advised: Vec<Decision>,
     /// Ticks waited for advice since the last jam (`None`: not waiting).
     jam_wait: Option<u32>,
+    /// The spot beside the fixture this robot goes to hold from (kept, so the
+    /// engine learns the way to one goal).
+    hold_spot: Option<Voxel>,
+    /// The last command was help (holding, or on the way to hold): its outcome
+    /// is not the task's.
+    helping: bool,
 }
 
 impl Strategy {
@@ -145,6 +155,8 @@ impl Strategy {
             social: Directives::default(),
             advised: Vec::new(),
             jam_wait: None,
+            hold_spot: None,
+            helping: false,
         }
     }
 
@@ -289,13 +301,16 @@ impl Strategy {
         let here = (fb.x, fb.y, fb.z);
         let counted = !matches!(outcome, Outcome::Rejected | Outcome::Registered)
             && fb.cmd_kind != CommandKind::Noop as u8;
-        if let Some((_, stats)) = &mut self.task {
+        if let Some((_, stats)) = self.task.as_mut().filter(|_| !self.helping) {
             if counted {
                 stats.actions += 1;
             }
             if outcome.is_fault(fb.detail) {
                 stats.faults += 1;
                 stats.trials += 1;
+                if let Some(t) = &mut self.tracker {
+                    t.fault(PLAN_GIVE_UP);
+                }
             }
         }
         if outcome == Outcome::Ok && fb.cmd_kind == CommandKind::Move as u8 {
@@ -428,10 +443,11 @@ impl Strategy {
                 (px >= 0 && py >= 0 && px < w && py < h).then_some((px as u16, py as u16, z))
             })
             .collect();
+        // A plan given up counts as a plan that failed.
         let result = PhaseResult {
             path,
-            used_plan: t.plan.is_some(),
-            kept: t.kept_share(),
+            used_plan: t.plan.is_some() || t.abandoned,
+            kept: if t.abandoned { 0.0 } else { t.kept_share() },
         };
         if self.experience.record(
             class,
@@ -467,6 +483,7 @@ impl Strategy {
     }
 
     fn choose(&mut self, state: &SimState) -> Decision {
+        self.helping = false;
         if state.phase() != Some(SimPhase::Running)
             || state.map_seq != self.map_seq
             || self.mismatch(state).is_some()
@@ -519,8 +536,10 @@ impl Strategy {
             return self.go(state, here, insertion);
         }
         if self.is_holder(state) {
+            self.helping = true;
             return self.hold(state, here, insertion);
         }
+        self.hold_spot = None;
         if self.social.stopped {
             return Decision::of(CommandKind::Noop);
         }
@@ -602,10 +621,15 @@ impl Strategy {
         if spots.contains(&here) {
             return Decision::of(CommandKind::Hold);
         }
-        let reachable = spots
-            .into_iter()
-            .filter(|&s| self.belief.as_ref().is_some_and(|b| b.cost(s).is_some()))
-            .min_by_key(|s| s.0.abs_diff(here.0) + s.1.abs_diff(here.1) + s.2.abs_diff(here.2));
+        let free = |s: &Voxel| self.belief.as_ref().is_some_and(|b| b.cost(*s).is_some());
+        let kept = self.hold_spot.filter(|s| spots.contains(s) && free(s));
+        let reachable =
+            kept.or_else(|| {
+                spots.iter().copied().filter(free).min_by_key(|s| {
+                    s.0.abs_diff(here.0) + s.1.abs_diff(here.1) + s.2.abs_diff(here.2)
+                })
+            });
+        self.hold_spot = reachable;
         match reachable {
             Some(spot) => {
                 // On the way to hold, not on the task's plan.
@@ -647,6 +671,9 @@ impl Strategy {
         // Following a plan: steer to its next voxel (the engine repairs around what
         // changed); without one, the engine searches, a small share of its moves
         // at random.
+        if let Some(t) = &mut self.tracker {
+            t.check_progress(PLAN_PATIENCE);
+        }
         let waypoint = self
             .tracker
             .as_ref()

@@ -20,6 +20,12 @@ pub struct PhaseTracker {
     pub kept: usize,
     /// Index of the plan voxel the robot joined the plan at.
     pub joined: usize,
+    /// Faults while following the plan.
+    pub plan_faults: u32,
+    /// The plan was given up in this phase.
+    pub abandoned: bool,
+    /// Moves since a plan voxel was last reached.
+    pub moves_without_progress: u32,
 }
 
 impl PhaseTracker {
@@ -45,6 +51,9 @@ impl PhaseTracker {
             at: joined.checked_sub(1),
             kept: 0,
             joined,
+            plan_faults: 0,
+            abandoned: false,
+            moves_without_progress: 0,
         }
     }
 
@@ -58,8 +67,43 @@ impl PhaseTracker {
             if let Some(j) = plan[from.min(plan.len())..].iter().position(|&v| v == here) {
                 self.kept += 1;
                 self.at = Some(from + j);
+                self.moves_without_progress = 0;
+            } else {
+                self.moves_without_progress += 1;
             }
         }
+    }
+
+    /// A fault while following the plan; after `give_up` of them the plan is
+    /// dropped for this phase (it leads where this map does not let the robot
+    /// go) and the engine goes on alone. Returns whether it was dropped now.
+    pub fn fault(&mut self, give_up: u32) -> bool {
+        if self.plan.is_none() {
+            return false;
+        }
+        self.plan_faults += 1;
+        if self.plan_faults >= give_up {
+            self.abandon();
+            return true;
+        }
+        false
+    }
+
+    /// Gives the plan up when `patience` moves went by without reaching its next
+    /// voxel (it leads somewhere this map does not let the robot reach). Returns
+    /// whether it was given up now.
+    pub fn check_progress(&mut self, patience: u32) -> bool {
+        if self.plan.is_some() && self.moves_without_progress > patience {
+            self.abandon();
+            return true;
+        }
+        false
+    }
+
+    fn abandon(&mut self) {
+        self.plan = None;
+        self.at = None;
+        self.abandoned = true;
     }
 
     /// The plan voxel to steer to next: the one after the last reached, skipping
@@ -137,5 +181,27 @@ mod tests {
         assert_eq!(t.waypoint(&b), None, "plan done");
         assert_eq!(t.kept, 5, "all but the blocked voxel");
         assert_eq!(t.plan_steps(), 5);
+    }
+
+    #[test]
+    fn a_plan_that_keeps_faulting_is_given_up() {
+        let plan: Vec<Voxel> = (0..6).map(|x| (x, 0, 0)).collect();
+        let mut t = PhaseTracker::new(0, Phase::Fetch, (0, 0, 0), Some(plan));
+        assert!(!t.fault(3) && !t.fault(3));
+        assert!(t.fault(3), "the third fault gives it up");
+        assert!(t.plan.is_none() && t.abandoned);
+        assert!(!t.fault(3), "nothing left to give up");
+    }
+
+    #[test]
+    fn a_plan_that_leads_nowhere_is_given_up() {
+        let plan: Vec<Voxel> = (0..6).map(|x| (x, 0, 0)).collect();
+        let mut t = PhaseTracker::new(0, Phase::Fetch, (0, 5, 0), Some(plan));
+        for y in 0..4 {
+            t.moved((7, y, 0));
+        }
+        assert!(!t.check_progress(4));
+        t.moved((7, 4, 0));
+        assert!(t.check_progress(4) && t.abandoned);
     }
 }

@@ -4,6 +4,7 @@
 pub mod afs;
 pub mod learning;
 pub mod record;
+pub mod social;
 pub mod transport;
 
 /// The median (the mean of the middle two for an even count; NaN when empty).

@@ -78,6 +78,9 @@ enum Bench {
     Learning(cell_tools::bench::learning::LearningArgs),
     /// The recorder's highest lossless input rate on maps, against raw disk writes.
     Record(cell_tools::bench::record::RecordBenchArgs),
+    /// The organization on real cells: teaching against isolated robots, task
+    /// throughput for 1, 2, 4 and 8 robots, messages per task, lockstep rate.
+    Social(cell_tools::bench::social::SocialBenchArgs),
     /// (internal) The receiving process of `bench transport`.
     #[command(hide = true)]
     TransportPeer(cell_tools::bench::transport::PeerArgs),
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),
         Cmd::Bench(Bench::Record(args)) => cell_tools::bench::record::run(args),
+        Cmd::Bench(Bench::Social(args)) => cell_tools::bench::social::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
     };
     match result {

@@ -28,6 +28,51 @@ pub struct EchoArgs {
     /// Include the payload of slice topics (maps) in full.
     #[arg(long)]
     pub payload: bool,
+    /// Read the frames from a recording (MCAP) instead of a running cell.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub file: Option<std::path::PathBuf>,
+}
+
+/// `echo --file`: the recorded frames of the topic, in log-time order.
+fn run_file(args: &EchoArgs, path: &std::path::Path, filters: &[Filter]) -> Result<u8> {
+    use anyhow::Context;
+    let topic = tap::parse_topic(&args.cell, &args.service)?;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if !bytes.starts_with(mcap::MAGIC) {
+        bail!("{} is not an MCAP recording", path.display());
+    }
+    let mut frames = Vec::new();
+    for m in mcap::MessageStream::new(&bytes)? {
+        let m = m.with_context(|| {
+            format!(
+                "{} is damaged (cellctl record recover salvages it)",
+                path.display()
+            )
+        })?;
+        if m.channel.topic.splitn(3, '/').nth(2) != Some(topic.path()) {
+            continue;
+        }
+        let mut v: Value = serde_json::from_slice(&m.data)
+            .with_context(|| format!("a {} message is not JSON", m.channel.topic))?;
+        // A slice topic's payload (a map) only when asked, as live.
+        if !args.payload && v.get("user_header").is_some() {
+            if let Some(o) = v.as_object_mut() {
+                o.remove("payload");
+            }
+        }
+        if filters.iter().all(|f| f.matches(&v)) {
+            frames.push((m.log_time, v));
+        }
+    }
+    frames.sort_by_key(|(t, _)| *t);
+    let mut out = std::io::stdout().lock();
+    for (_, v) in frames
+        .iter()
+        .take(args.count.map_or(usize::MAX, |c| c as usize))
+    {
+        writeln!(out, "{v}")?;
+    }
+    Ok(0)
 }
 
 /// A field filter: a dotted path and the value it must have: a string field
@@ -78,6 +123,9 @@ pub fn run(args: EchoArgs) -> Result<u8> {
         .iter()
         .map(|f| Filter::parse(f))
         .collect::<Result<_>>()?;
+    if let Some(path) = &args.file {
+        return run_file(&args, path, &filters);
+    }
     let (node, services) = super::attach(&args.cell, "echo")?;
     let tap = tap::open(&node, &services, topic, args.payload)?;
     let waitset = cell_shared::ipc::waitset()?;

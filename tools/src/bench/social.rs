@@ -1,0 +1,304 @@
+//! `cellctl bench social`: the organization measured on real cells (every agent
+//! its own process, `cellctl up` as a person runs it).
+//!
+//! * Teaching: a team of 4 robots, every one a teacher, on a sequence of similar
+//!   episodes, against the same 4 robots with teaching off (no sharing), both from
+//!   empty experience; total trials (attempts: one a task plus one a fault) over
+//!   several seeds; ratio `teaching_trials` = isolated ÷ teaching.
+//! * Throughput: tasks per 1000 ticks for 1, 2, 4 and 8 robots, in lockstep and in
+//!   real time; collaboration messages per task; and the lockstep rate in agent
+//!   steps (every agent answers every tick) per second of sim time.
+
+use super::median;
+use anyhow::{bail, Context, Result};
+use cell_shared::config::{AgentConfig, AgentKind, CellConfig, ClockMode, Role, SequenceStep};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct SocialBenchArgs {
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Seeds of the teaching comparison.
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Episodes of each throughput run.
+    #[arg(long, default_value_t = 3)]
+    pub episodes: u32,
+    /// Real-time tick rate of the throughput runs.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate_hz: f64,
+}
+
+/// Homes around the grid's edge, far from the fixture (right middle).
+const HOMES: [[u16; 2]; 8] = [
+    [2, 1],
+    [2, 30],
+    [16, 1],
+    [16, 30],
+    [9, 1],
+    [9, 30],
+    [23, 1],
+    [23, 30],
+];
+
+/// A cell of `robots` robots (robot 1 leads, robot 2 may take over), a feeder and
+/// a fixture; `teachers`: every robot teaches.
+fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
+    let mut cell = CellConfig::default_cell();
+    cell.name = "bench-social".into();
+    cell.seed = seed;
+    cell.agents.clear();
+    for (i, home) in HOMES.iter().take(robots).enumerate() {
+        let mut roles = match i {
+            0 => vec![Role::Leader],
+            1 => vec![Role::Follower, Role::Helper, Role::Leader],
+            _ => vec![Role::Follower, Role::Helper, Role::Opponent],
+        };
+        if teachers || i == 0 {
+            roles.push(Role::Teacher);
+        }
+        cell.agents.push(AgentConfig {
+            kind: AgentKind::Robot,
+            id: i as u32 + 1,
+            roles,
+            home: Some(*home),
+            groups: Vec::new(),
+            params: Default::default(),
+        });
+    }
+    let n = robots as u32;
+    for (kind, id, roles) in [
+        (AgentKind::Feeder, n + 1, vec![Role::Follower]),
+        (AgentKind::Fixture, n + 2, vec![Role::Coordinator]),
+    ] {
+        cell.agents.push(AgentConfig {
+            kind,
+            id,
+            roles,
+            home: None,
+            groups: Vec::new(),
+            params: Default::default(),
+        });
+    }
+    cell.scenario.two_robot_insertions = robots >= 2;
+    cell
+}
+
+/// What one run of `cellctl up` gave.
+#[derive(Debug, Clone, Serialize)]
+struct Run {
+    robots: usize,
+    mode: String,
+    tasks_done: u64,
+    tasks_total: u64,
+    ticks: u64,
+    running_seconds: f64,
+    trials: u64,
+    collab_messages: u64,
+    lost: u64,
+}
+
+/// Runs `cellctl up --fresh` on `cell` in `dir` (its own state folder, one
+/// iceoryx2 prefix for the bench) and reads its summary and the recorder's account.
+fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
+    let file = dir.join("cell.toml");
+    std::fs::write(&file, cell.to_toml())?;
+    let summary = dir.join("summary.json");
+    let _ = std::fs::remove_file(&summary);
+    let exe = std::env::current_exe()?;
+    let mut child = Command::new(exe)
+        .args([
+            "up",
+            "--fresh",
+            "--quiet",
+            "--episodes",
+            &episodes.to_string(),
+            "--summary",
+        ])
+        .arg(&summary)
+        .arg(&file)
+        .env(cell_shared::paths::STATE_DIR_ENV, dir.join("state"))
+        .env(
+            cell_shared::ipc::PREFIX_ENV,
+            format!("bsoc{}_", std::process::id()),
+        )
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("cannot start cellctl up")?;
+    let deadline = Instant::now() + Duration::from_secs(600);
+    let status = loop {
+        if let Some(s) = child.try_wait()? {
+            break s;
+        }
+        if Instant::now() > deadline {
+            // SAFETY: our own child, by pid.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            let _ = child.wait();
+            bail!("a cell of the bench ran past 600 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    if !status.success() {
+        bail!("cellctl up failed ({status}); see {}", dir.display());
+    }
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary)?)?;
+    let record: serde_json::Value = std::fs::read(dir.join("state/bench-social/run/record.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default();
+    let received = |topic: &str| -> u64 {
+        record["gaps"]["by_service"][format!("cell/bench-social/{topic}")]
+            .as_object()
+            .map_or(0, |m| {
+                m.values()
+                    .map(|p| p["received"].as_u64().unwrap_or(0))
+                    .sum()
+            })
+    };
+    let u = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+    Ok(Run {
+        robots: cell.robots().count(),
+        mode: format!("{:?}", cell.clock.mode).to_lowercase(),
+        tasks_done: u(&s["tasks_done"]),
+        tasks_total: u(&s["tasks_total"]),
+        ticks: u(&s["ticks"]),
+        running_seconds: s["running_seconds"].as_f64().unwrap_or(0.0),
+        trials: s["task_records"]
+            .as_array()
+            .map_or(0, |r| r.iter().map(|t| u(&t["trials"])).sum()),
+        collab_messages: received("collab") + received("collab/experience"),
+        lost: u(&record["lost"]),
+    })
+}
+
+#[derive(Debug, Serialize)]
+struct Throughput {
+    robots: usize,
+    mode: String,
+    tasks_per_1000_ticks: f64,
+    messages_per_task: f64,
+    agent_steps_per_s: Option<f64>,
+    tasks_done: u64,
+    tasks_total: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    teaching: Vec<(u64, u64, u64)>,
+    teaching_trials_total: u64,
+    isolated_trials_total: u64,
+    throughput: Vec<Throughput>,
+    ratios: serde_json::Map<String, serde_json::Value>,
+}
+
+pub fn run(args: SocialBenchArgs) -> Result<u8> {
+    let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let result = measure(&args, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = result?;
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(0)
+}
+
+fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
+    println!("teaching: 4 robots, similar episodes, from empty experience");
+    println!(
+        "{:>6} {:>10} {:>10} {:>7}",
+        "seed", "teaching", "isolated", "ratio"
+    );
+    let mut teaching = Vec::new();
+    let mut ratios_by_seed = Vec::new();
+    for seed in 1..=args.seeds {
+        let mut trials = [0u64; 2];
+        for (k, teach) in [true, false].into_iter().enumerate() {
+            let mut cell = team(4, seed, teach);
+            cell.social.teaching = teach;
+            cell.scenario.families = 1;
+            cell.scenario.unrelated = 0;
+            cell.scenario.tasks_per_episode = 6;
+            use SequenceStep::*;
+            cell.scenario.sequence = vec![Base, Shift, Shift, Reshape, Shift, Rotate];
+            let n = cell.scenario.sequence_len();
+            let r = run_cell(&cell, dir, n)?;
+            if r.tasks_done < r.tasks_total {
+                println!(
+                    "  (seed {seed}: {}/{} tasks done)",
+                    r.tasks_done, r.tasks_total
+                );
+            }
+            trials[k] = r.trials;
+        }
+        let ratio = trials[1] as f64 / trials[0].max(1) as f64;
+        println!("{seed:>6} {:>10} {:>10} {ratio:>7.2}", trials[0], trials[1]);
+        teaching.push((seed, trials[0], trials[1]));
+        ratios_by_seed.push(ratio);
+    }
+    let (t_total, i_total): (u64, u64) =
+        teaching.iter().fold((0, 0), |a, t| (a.0 + t.1, a.1 + t.2));
+    println!(
+        "\nthroughput: {} episodes of 3 tasks each, real time at {} Hz",
+        args.episodes, args.rate_hz
+    );
+    println!(
+        "{:>6} {:>9} {:>12} {:>10} {:>14} {:>7}",
+        "robots", "mode", "tasks/1000t", "msg/task", "agent-steps/s", "done"
+    );
+    let mut throughput = Vec::new();
+    for robots in [1, 2, 4, 8] {
+        for mode in [ClockMode::Lockstep, ClockMode::Realtime] {
+            let mut cell = team(robots, 7, false);
+            cell.scenario.two_robot_insertions = false;
+            cell.clock.mode = mode;
+            cell.clock.rate_hz = args.rate_hz;
+            let r = run_cell(&cell, dir, args.episodes)?;
+            let agents = cell.agents.len() as f64;
+            let t = Throughput {
+                robots,
+                mode: r.mode.clone(),
+                tasks_per_1000_ticks: r.tasks_done as f64 * 1000.0 / r.ticks.max(1) as f64,
+                messages_per_task: r.collab_messages as f64 / r.tasks_done.max(1) as f64,
+                agent_steps_per_s: (mode == ClockMode::Lockstep && r.running_seconds > 0.0)
+                    .then(|| r.ticks as f64 * agents / r.running_seconds),
+                tasks_done: r.tasks_done,
+                tasks_total: r.tasks_total,
+            };
+            println!(
+                "{:>6} {:>9} {:>12.2} {:>10.1} {:>14} {:>3}/{}",
+                robots,
+                t.mode,
+                t.tasks_per_1000_ticks,
+                t.messages_per_task,
+                t.agent_steps_per_s
+                    .map_or("-".into(), |v| format!("{v:.0}")),
+                t.tasks_done,
+                t.tasks_total
+            );
+            throughput.push(t);
+        }
+    }
+    let ratio = i_total as f64 / t_total.max(1) as f64;
+    let mut ratios = serde_json::Map::new();
+    ratios.insert("teaching_trials".into(), serde_json::json!(ratio));
+    ratios.insert(
+        "teaching_trials_median_seed".into(),
+        serde_json::json!(median(ratios_by_seed)),
+    );
+    println!("\nteaching_trials = {ratio:.2} (isolated {i_total} ÷ teaching {t_total} trials; target >= 2)");
+    Ok(Report {
+        teaching,
+        teaching_trials_total: t_total,
+        isolated_trials_total: i_total,
+        throughput,
+        ratios,
+    })
+}
