@@ -33,6 +33,9 @@ pub struct SocialBenchArgs {
     pub rate_hz: f64,
 }
 
+/// Tasks an episode of the throughput runs.
+const THROUGHPUT_TASKS: u32 = 8;
+
 /// Homes around the grid's edge, far from the fixture (right middle).
 const HOMES: [[u16; 2]; 8] = [
     [2, 1],
@@ -246,7 +249,7 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
     let (t_total, i_total): (u64, u64) =
         teaching.iter().fold((0, 0), |a, t| (a.0 + t.1, a.1 + t.2));
     println!(
-        "\nthroughput: {} episodes of 3 tasks each, real time at {} Hz",
+        "\nthroughput: {} episodes of {THROUGHPUT_TASKS} tasks each, real time at {} Hz",
         args.episodes, args.rate_hz
     );
     println!(
@@ -258,6 +261,8 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
         for mode in [ClockMode::Lockstep, ClockMode::Realtime] {
             let mut cell = team(robots, 7, false);
             cell.scenario.two_robot_insertions = false;
+            // Work for up to 8 robots at once.
+            cell.scenario.tasks_per_episode = THROUGHPUT_TASKS;
             cell.clock.mode = mode;
             cell.clock.rate_hz = args.rate_hz;
             let r = run_cell(&cell, dir, args.episodes)?;
