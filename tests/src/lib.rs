@@ -329,11 +329,25 @@ pub fn read_recording(path: &Path) -> Vec<Recorded> {
                 .unwrap_or_default()
                 .to_string(),
             log_time: m.log_time,
-            frame: serde_json::from_slice(&m.data).expect("a JSON message"),
+            frame: message_json(&m),
         })
         .collect();
     out.sort_by_key(|r| r.log_time);
     out
+}
+
+/// A recorded message as JSON; a protobuf map frame decoded into the same shape
+/// (`user_header`, `len`, `payload`).
+pub fn message_json(m: &mcap::Message) -> serde_json::Value {
+    if m.channel.message_encoding == "protobuf" {
+        let (h, cells) = cell_shared::frames::map_proto::decode(&m.data).expect("a cell.MapFrame");
+        return serde_json::json!({
+            "user_header": serde_json::to_value(h).expect("a header"),
+            "len": cells.len(),
+            "payload": cells,
+        });
+    }
+    serde_json::from_slice(&m.data).expect("a JSON message")
 }
 
 /// The recorder's own account (the `record.json` beside the recording).

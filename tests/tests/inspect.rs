@@ -132,6 +132,10 @@ fn ls_echo_and_hz_on_a_running_cell() {
         "{r1}"
     );
     assert!(
+        r1["help"].as_f64().is_some() && r1["persist"].as_f64().is_some(),
+        "robot-1's motivation from agent/social: {r1}"
+    );
+    assert!(
         r1["rss_mb"].as_f64().unwrap_or(0.0) > 0.0 && r1["pid"].as_i64().is_some(),
         "{r1}"
     );

@@ -1,15 +1,20 @@
-//! A robot that solved a structure solves a shifted variant in the next episode
-//! with fewer faults (lockstep, fixed seed), against the same robot meeting that
-//! variant without experience of its family.
+//! A robot that solved a structure does its shifted variant in the next episode
+//! with fewer actions and no more faults (lockstep, fixed seeds), against the same
+//! robot meeting that variant without experience of its family. (The tabula-rasa
+//! robot is near the optimum already — see BENCHMARKS.md — so the margin is small;
+//! two seeds together keep the comparison from resting on one layout.)
 
 use cell_tests::*;
 
-/// One robot, family 0 only: `first` then `shift`; returns the faults of the
-/// tasks of episode 1 (the shifted variant) and whether experience was used.
-fn faults_on_the_shift(test: &str, first: &str) -> (u64, bool) {
+/// One robot, family 0 only: `first` then `shift`, six tasks an episode; returns
+/// the actions and faults of the tasks of episode 1 (the shifted variant) and
+/// whether experience was used.
+fn on_the_shift(test: &str, seed: u64, first: &str) -> (u64, u64, bool) {
     let cell = TestCell::one_robot(test, |t| {
         *t = t
+            .replace("seed = 7", &format!("seed = {seed}"))
             .replace("families = 2", "families = 1")
+            .replace("tasks_per_episode = 3", "tasks_per_episode = 6")
             .replace(
                 "sequence = [\"base\", \"shift\", \"rotate\", \"reshape\", \"rot90\"]",
                 &format!("sequence = [\"{first}\", \"shift\"]"),
@@ -21,27 +26,35 @@ fn faults_on_the_shift(test: &str, first: &str) -> (u64, bool) {
     let shifted: Vec<_> = records.iter().filter(|r| r["episode"] == 1).collect();
     assert_eq!(
         shifted.len(),
-        3,
+        6,
         "every task of the shifted variant is done: {s}"
     );
-    let faults = shifted
-        .iter()
-        .map(|r| r["faults"].as_u64().unwrap_or(0))
-        .sum();
+    let sum = |k: &str| -> u64 { shifted.iter().map(|r| r[k].as_u64().unwrap_or(0)).sum() };
     let used = shifted.iter().any(|r| r["experience_used"] == true);
-    (faults, used)
+    (sum("actions"), sum("faults"), used)
 }
 
 #[test]
-fn experience_of_a_structure_means_fewer_faults_on_its_shifted_variant() {
+fn experience_of_a_structure_means_fewer_actions_on_its_shifted_variant() {
     // The control meets the same shifted variant (same tasks) after a structure of
     // another class (the base turned by 90°, which the network does not match).
-    let (with, used) = faults_on_the_shift("learn-with", "base");
-    let (without, used_control) = faults_on_the_shift("learn-without", "rot90");
-    assert!(used, "the robot followed its plans on the variant");
-    assert!(!used_control, "the control had no experience of the family");
+    let (mut with, mut without) = ((0, 0), (0, 0));
+    for seed in [7, 11] {
+        let (a, f, used) = on_the_shift(&format!("learn-with-{seed}"), seed, "base");
+        let (ca, cf, used_control) = on_the_shift(&format!("learn-without-{seed}"), seed, "rot90");
+        assert!(
+            used,
+            "seed {seed}: the robot followed its plans on the variant"
+        );
+        assert!(
+            !used_control,
+            "seed {seed}: the control had no experience of the family"
+        );
+        with = (with.0 + a, with.1 + f);
+        without = (without.0 + ca, without.1 + cf);
+    }
     assert!(
-        with < without,
-        "faults with experience {with}, without {without}"
+        with.0 < without.0 && with.1 <= without.1,
+        "actions and faults with experience {with:?}, without {without:?}"
     );
 }

@@ -43,10 +43,17 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
         let m = m.expect("a whole message");
         let schema = m.channel.schema.as_ref().expect("a schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        let _: serde_json::Value =
-            serde_json::from_slice(&schema.data).expect("the schema is JSON");
-        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("the message is JSON");
+        if m.channel.message_encoding == "protobuf" {
+            // The map, large: protobuf with its descriptor set.
+            assert_eq!(schema.name, "cell.MapFrame");
+            assert_eq!(schema.encoding, "protobuf");
+            assert!(m.channel.topic.ends_with("/vision/map"));
+        } else {
+            assert_eq!(schema.encoding, "jsonschema");
+            let _: serde_json::Value =
+                serde_json::from_slice(&schema.data).expect("the schema is JSON");
+        }
+        let v = message_json(&m);
         count += 1;
         if m.channel.topic.ends_with("/vision/map/grid") {
             assert_eq!(schema.name, "foxglove.Grid");
@@ -87,7 +94,13 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
         &report_dir.display().to_string(),
     ]);
     assert_eq!(code, 0, "{err}");
-    for f in ["index.html", "learning.png", "faults.png", "map-0.png"] {
+    for f in [
+        "index.html",
+        "learning.png",
+        "faults.png",
+        "motivation.png",
+        "map-0.png",
+    ] {
         assert!(report_dir.join(f).is_file(), "{f} in the report");
     }
     let html = std::fs::read_to_string(report_dir.join("index.html")).expect("page");

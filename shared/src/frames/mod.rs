@@ -6,6 +6,7 @@ mod actuator;
 mod collab;
 mod header;
 mod map;
+pub mod map_proto;
 mod metrics;
 mod social;
 mod state;

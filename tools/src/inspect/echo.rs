@@ -52,8 +52,7 @@ fn run_file(args: &EchoArgs, path: &std::path::Path, filters: &[Filter]) -> Resu
         if m.channel.topic.splitn(3, '/').nth(2) != Some(topic.path()) {
             continue;
         }
-        let mut v: Value = serde_json::from_slice(&m.data)
-            .with_context(|| format!("a {} message is not JSON", m.channel.topic))?;
+        let mut v: Value = crate::record::message_json(&m.channel, &m.data)?;
         // A slice topic's payload (a map) only when asked, as live.
         if !args.payload && v.get("user_header").is_some() {
             if let Some(o) = v.as_object_mut() {

@@ -1,6 +1,7 @@
 //! `cellctl top [CELL]`: a live view of a running cell in the terminal (ratatui):
-//! each agent's role, state, current task, recognized class, faults, message rate,
-//! CPU and memory; keys sort (c CPU, m memory, f faults, n name) and quit (q).
+//! each agent's roles, state, current task, motivation (to help, to persist),
+//! recognized class, faults, message rate, CPU and memory (roles, task and
+//! motivation from `agent/social`); keys sort (c CPU, m memory, f faults, n name) and quit (q).
 //! `--once` prints one JSON snapshot instead.
 
 use super::tap;
@@ -37,6 +38,9 @@ pub struct Row {
     /// registered, away, or (for other processes) running.
     pub state: String,
     pub task: String,
+    /// Motivation to help others and to persist with its action (0..1).
+    pub help: Option<f32>,
+    pub persist: Option<f32>,
     pub class: Option<i32>,
     pub faults: u32,
     /// Frames it published per second (commands, for a robot; state, for the sim).
@@ -60,6 +64,7 @@ struct Watcher {
     taps: Vec<(Topic, Box<dyn tap::Tap>)>,
     state: Option<SimState>,
     classes: BTreeMap<u32, i32>,
+    social: BTreeMap<u32, SocialState>,
     counts: BTreeMap<u32, u64>,
     cpu: BTreeMap<i32, f64>,
     last: Instant,
@@ -69,8 +74,19 @@ struct Watcher {
 impl Watcher {
     fn poll(&mut self) -> Result<()> {
         for (topic, t) in &self.taps {
-            let (state, classes, counts) = (&mut self.state, &mut self.classes, &mut self.counts);
+            let (state, classes, counts, social) = (
+                &mut self.state,
+                &mut self.classes,
+                &mut self.counts,
+                &mut self.social,
+            );
             t.drain(&mut |f| {
+                if *topic == Topic::AgentSocial {
+                    if let Ok(s) = serde_json::from_value::<SocialState>(f.json.clone()) {
+                        social.insert(f.header.sender, s);
+                    }
+                    return;
+                }
                 *counts.entry(f.header.sender).or_default() += 1;
                 match topic {
                     Topic::SimState => {
@@ -110,8 +126,10 @@ impl Watcher {
                 row.cpu_percent = 100.0 * (now - before) / secs;
                 row.rss_mb = crate::procfs::rss_bytes(pid).unwrap_or(0) as f64 / 1e6;
             }
-            let id = name
-                .strip_prefix("robot-")
+            // Agents are named KIND-ID.
+            let id = ["robot-", "feeder-", "fixture-"]
+                .iter()
+                .find_map(|k| name.strip_prefix(k))
                 .and_then(|i| i.parse::<u32>().ok());
             let sender = if name == "sim" { Some(SIM_SENDER) } else { id };
             if let Some(s) = sender {
@@ -135,8 +153,23 @@ impl Watcher {
                     .map(|t| format!("carrying part {}", t.part))
                     .unwrap_or_else(|| "idle".into());
                 row.class = self.classes.get(&id).copied();
+                if let Some(s) = self.social.get(&id) {
+                    row.help = Some(s.help);
+                    row.persist = Some(s.persist);
+                    if row.task == "idle" && s.task != NO_TASK {
+                        let (ep, part) = task_parts(s.task);
+                        row.task = format!("part {part} (episode {ep})");
+                    }
+                    if s.leading == 1 {
+                        row.state = format!("{} leading", row.state);
+                    }
+                }
             }
-            row.roles = self.roles.get(&name).cloned().unwrap_or_else(|| "-".into());
+            row.roles = id
+                .and_then(|id| self.social.get(&id))
+                .map(|s| role_names(s.roles))
+                .or_else(|| self.roles.get(&name).cloned())
+                .unwrap_or_else(|| "-".into());
             rows.push(row);
         }
         self.counts.clear();
@@ -148,6 +181,20 @@ impl Watcher {
             tasks_total: state.tasks_total,
             rows,
         }
+    }
+}
+
+/// The roles of a role-bit set, e.g. `leader,teacher`.
+fn role_names(bits: u8) -> String {
+    let names: Vec<&str> = cell_shared::config::Role::ALL
+        .iter()
+        .filter(|r| bits & r.bit() != 0)
+        .map(|r| r.name())
+        .collect();
+    if names.is_empty() {
+        "-".into()
+    } else {
+        names.join(",")
     }
 }
 
@@ -190,7 +237,12 @@ pub fn run(args: TopArgs) -> Result<u8> {
         None => BTreeMap::new(),
     };
     let mut taps = Vec::new();
-    for topic in [Topic::SimState, Topic::ActuatorCmd, Topic::VisionAgent] {
+    for topic in [
+        Topic::SimState,
+        Topic::ActuatorCmd,
+        Topic::VisionAgent,
+        Topic::AgentSocial,
+    ] {
         if let Ok(t) = tap::open(&node, &services, topic, false) {
             taps.push((topic, t));
         }
@@ -205,6 +257,7 @@ pub fn run(args: TopArgs) -> Result<u8> {
         taps,
         state: None,
         classes: BTreeMap::new(),
+        social: BTreeMap::new(),
         counts: BTreeMap::new(),
         cpu: BTreeMap::new(),
         last: Instant::now(),
@@ -266,8 +319,8 @@ fn tui(
             );
             terminal.draw(|f| {
                 let header = TRow::new([
-                    "process", "pid", "roles", "state", "task", "class", "faults", "msg/s",
-                    "cpu %", "rss MB",
+                    "process", "pid", "roles", "state", "task", "help", "persist", "class",
+                    "faults", "msg/s", "cpu %", "rss MB",
                 ]);
                 let body: Vec<TRow> = rows
                     .iter()
@@ -282,6 +335,8 @@ fn tui(
                                 "dead".into()
                             },
                             r.task.clone(),
+                            r.help.map_or("-".into(), |v| format!("{v:.2}")),
+                            r.persist.map_or("-".into(), |v| format!("{v:.2}")),
                             r.class.map_or("-".into(), |c| c.to_string()),
                             r.faults.to_string(),
                             format!("{:.0}", r.msgs_per_s),
@@ -291,11 +346,13 @@ fn tui(
                     })
                     .collect();
                 let widths = [
-                    Constraint::Length(20),
-                    Constraint::Length(8),
-                    Constraint::Length(10),
-                    Constraint::Length(11),
                     Constraint::Length(16),
+                    Constraint::Length(8),
+                    Constraint::Length(24),
+                    Constraint::Length(18),
+                    Constraint::Length(22),
+                    Constraint::Length(5),
+                    Constraint::Length(7),
                     Constraint::Length(6),
                     Constraint::Length(7),
                     Constraint::Length(7),
@@ -331,6 +388,16 @@ fn tui(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn role_bits_read_as_names() {
+        use cell_shared::config::Role;
+        assert_eq!(
+            role_names(Role::Leader.bit() | Role::Teacher.bit()),
+            "leader,teacher"
+        );
+        assert_eq!(role_names(0), "-");
+    }
 
     #[test]
     fn sorts_by_what_was_asked() {

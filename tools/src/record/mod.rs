@@ -1,6 +1,8 @@
 //! `cell-record`: every service of a cell into one MCAP file. Services are
 //! discovered as they appear (a topic whose service does not exist yet is tried
-//! again), each gets a channel with a JSON Schema and JSON messages, every
+//! again), each gets a channel with a JSON Schema and JSON messages (the map, up to
+//! a mebibyte, as protobuf `cell.MapFrame`, and as a `foxglove.Grid` whenever its
+//! cells change), every
 //! sequence number expected and not received is counted per service and publisher
 //! (`gaps`), and the counts go into the file's metadata and the exit summary.
 //! SIGINT or SIGTERM finishes the file cleanly.
@@ -15,6 +17,23 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_protobuf_map_reads_as_the_json_of_the_frame() {
+        use cell_shared::frames::{map_proto, Header, MapHeader};
+        let h = MapHeader {
+            header: Header::new(0, 5, 6, 7),
+            episode: 1,
+            width: 2,
+            height: 1,
+            map_seq: 3,
+        };
+        let v = map_json(&map_proto::encode(&h, &[1, 0])).expect("decodes");
+        assert_eq!(v["user_header"]["map_seq"], 3);
+        assert_eq!(v["user_header"]["header"]["seq"], 5);
+        assert_eq!(v["payload"], serde_json::json!([1, 0]));
+        assert!(map_json(&[0xFF]).is_err());
+    }
+
+    #[test]
     fn base64_as_the_standard_says() {
         assert_eq!(base64(b""), "");
         assert_eq!(base64(b"f"), "Zg==");
@@ -25,10 +44,13 @@ mod tests {
 
     #[test]
     fn a_map_becomes_a_grid() {
-        let frame = serde_json::json!({"user_header": {"width": 2, "height": 2}, "payload": [0, 1, 1, 0], "len": 4});
+        let h = cell_shared::frames::MapHeader {
+            width: 2,
+            height: 2,
+            ..Default::default()
+        };
         let g: serde_json::Value =
-            serde_json::from_str(&foxglove_grid(&frame, 1_500_000_000).expect("a grid"))
-                .expect("JSON");
+            serde_json::from_str(&foxglove_grid(&h, &[0, 1, 1, 0], 1_500_000_000)).expect("JSON");
         assert_eq!(g["column_count"], 2);
         assert_eq!(g["data"], base64(&[0, 100, 100, 0]));
         assert_eq!(g["timestamp"]["sec"], 1);
@@ -38,6 +60,8 @@ mod tests {
 
 use crate::inspect::tap::{self, Tap};
 use anyhow::{Context, Result};
+use cell_shared::frames::{map_proto, MapHeader};
+use cell_shared::ipc::SliceInlet;
 use cell_shared::services::{CellServices, Topic};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
@@ -60,21 +84,41 @@ fn schema(topic: Topic) -> String {
     .to_string()
 }
 
+/// A recorded message as JSON: protobuf map frames decoded into the JSON the
+/// recorder once wrote for them (`user_header`, `len`, `payload`), everything else
+/// parsed as the JSON it is.
+pub fn message_json(channel: &mcap::Channel, data: &[u8]) -> Result<serde_json::Value> {
+    let protobuf = channel.message_encoding == "protobuf"
+        && channel
+            .schema
+            .as_ref()
+            .is_some_and(|s| s.name == map_proto::MAP_PROTO_NAME);
+    if protobuf {
+        return map_json(data).with_context(|| format!("a {} message", channel.topic));
+    }
+    serde_json::from_slice(data).with_context(|| format!("a {} message is not JSON", channel.topic))
+}
+
+/// A `cell.MapFrame` as the JSON of the frame.
+fn map_json(data: &[u8]) -> Result<serde_json::Value> {
+    let (h, cells) = map_proto::decode(data).context("not a cell.MapFrame")?;
+    Ok(serde_json::json!({
+        "user_header": serde_json::to_value(h)?,
+        "len": cells.len(),
+        "payload": cells,
+    }))
+}
+
 /// The work-space map as a `foxglove.Grid` message (JSON encoding: the cells as
 /// base64, one byte a cell, 100 where an obstacle stands), so Foxglove shows it
 /// as a picture.
-fn foxglove_grid(frame: &serde_json::Value, stamp_ns: u64) -> Option<String> {
-    let h = &frame["user_header"];
-    let (w, rows) = (h["width"].as_u64()?, h["height"].as_u64()?);
-    let cells: Vec<u8> = frame["payload"]
-        .as_array()?
+fn foxglove_grid(h: &cell_shared::frames::MapHeader, cells: &[u8], stamp_ns: u64) -> String {
+    let w = h.width as u64;
+    let cells: Vec<u8> = cells
         .iter()
-        .map(|v| if v.as_u64().unwrap_or(0) != 0 { 100 } else { 0 })
+        .map(|&c| if c != 0 { 100 } else { 0 })
         .collect();
-    if cells.len() as u64 != w * rows {
-        return None;
-    }
-    Some(
+    {
         serde_json::json!({
             "timestamp": {"sec": stamp_ns / 1_000_000_000, "nsec": stamp_ns % 1_000_000_000},
             "frame_id": "cell",
@@ -86,8 +130,8 @@ fn foxglove_grid(frame: &serde_json::Value, stamp_ns: u64) -> Option<String> {
             "fields": [{"name": "occupied", "offset": 0, "type": 1}],
             "data": base64(&cells),
         })
-        .to_string(),
-    )
+        .to_string()
+    }
 }
 
 /// Standard base64 with padding.
@@ -150,10 +194,10 @@ struct Files {
     writer: mcap::Writer<BufWriter<std::fs::File>>,
     bytes: u64,
     opened: Instant,
-    /// (schema id, name, encoding, data) and (channel id, schema id, topic) to
-    /// write again at the start of every file.
+    /// (schema id, name, encoding, data) and (channel id, schema id, topic,
+    /// message encoding) to write again at the start of every file.
     schemas: Vec<(u16, String, String, Vec<u8>)>,
-    channels: Vec<(u16, u16, String)>,
+    channels: Vec<(u16, u16, String, String)>,
     written: Vec<std::path::PathBuf>,
 }
 
@@ -191,6 +235,7 @@ impl Files {
         })
     }
 
+    /// A channel of JSON messages with a JSON Schema.
     fn add(
         &mut self,
         schema_id: u16,
@@ -199,17 +244,39 @@ impl Files {
         channel_id: u16,
         topic: &str,
     ) -> Result<()> {
+        self.add_encoded(
+            (schema_id, schema_name, "jsonschema", schema.as_bytes()),
+            channel_id,
+            topic,
+            "json",
+        )
+    }
+
+    /// A channel with any schema (id, name, encoding, data) and message encoding.
+    fn add_encoded(
+        &mut self,
+        (schema_id, name, schema_encoding, data): (u16, &str, &str, &[u8]),
+        channel_id: u16,
+        topic: &str,
+        message_encoding: &str,
+    ) -> Result<()> {
         self.writer
-            .add_schema_with_id(schema_id, schema_name, "jsonschema", schema.as_bytes())?;
-        self.writer
-            .add_channel_with_id(channel_id, schema_id, topic, "json", &BTreeMap::new())?;
+            .add_schema_with_id(schema_id, name, schema_encoding, data)?;
+        self.writer.add_channel_with_id(
+            channel_id,
+            schema_id,
+            topic,
+            message_encoding,
+            &BTreeMap::new(),
+        )?;
         self.schemas.push((
             schema_id,
-            schema_name.into(),
-            "jsonschema".into(),
-            schema.as_bytes().to_vec(),
+            name.into(),
+            schema_encoding.into(),
+            data.to_vec(),
         ));
-        self.channels.push((channel_id, schema_id, topic.into()));
+        self.channels
+            .push((channel_id, schema_id, topic.into(), message_encoding.into()));
         Ok(())
     }
 
@@ -232,8 +299,8 @@ impl Files {
         for (id, name, enc, data) in &self.schemas {
             next.add_schema_with_id(*id, name, enc, data)?;
         }
-        for (id, schema, topic) in &self.channels {
-            next.add_channel_with_id(*id, *schema, topic, "json", &BTreeMap::new())?;
+        for (id, schema, topic, encoding) in &self.channels {
+            next.add_channel_with_id(*id, *schema, topic, encoding, &BTreeMap::new())?;
         }
         let mut done = std::mem::replace(&mut self.writer, next);
         done.finish().context("cannot finish an MCAP file")?;
@@ -244,12 +311,41 @@ impl Files {
     }
 }
 
+/// Where a channel's frames come from: any topic through its tap; the map
+/// through a typed subscriber, for its bytes as they are.
+enum Source {
+    Tap(Box<dyn Tap>),
+    Map(Box<SliceInlet<MapHeader>>),
+}
+
+impl Source {
+    fn listener(&self) -> &iceoryx2::port::listener::Listener<cell_shared::ipc::Ipc> {
+        match self {
+            Source::Tap(t) => t.listener(),
+            Source::Map(m) => &m.listener,
+        }
+    }
+}
+
 struct Channel {
     topic: Topic,
     id: u16,
-    /// The `foxglove.Grid` channel beside a map channel.
-    grid: Option<u16>,
-    tap: Box<dyn Tap>,
+    /// The `foxglove.Grid` channel beside a map channel, and the cells of the
+    /// last grid written (a grid is written when they change).
+    grid: Option<(u16, std::cell::RefCell<Vec<u8>>)>,
+    source: Source,
+}
+
+/// Opens the map's subscriber (never creating the service).
+fn map_source(node: &Node<cell_shared::ipc::Ipc>, services: &CellServices) -> Result<Source> {
+    let topic = Topic::VisionMap;
+    let service = services.open_slice::<MapHeader>(node, topic)?;
+    let event = services.open_event(node, topic)?;
+    Ok(Source::Map(Box::new(SliceInlet::new(
+        &service,
+        &event,
+        services.name(topic),
+    )?)))
 }
 
 /// What a recording ended with.
@@ -288,6 +384,35 @@ fn create_services(
         }
     }
     Ok(keep)
+}
+
+/// Writes one message: its header, its bytes, and a grid message (channel, JSON)
+/// to write beside it.
+type Put<'a> = dyn FnMut(cell_shared::frames::Header, &[u8], Option<(u16, String)>) + 'a;
+
+/// Every map waiting: as protobuf, and as a grid when its cells differ from the
+/// last grid's.
+fn drain_maps(
+    inlet: &SliceInlet<MapHeader>,
+    grid: Option<&(u16, std::cell::RefCell<Vec<u8>>)>,
+    put: &mut Put,
+) -> Result<()> {
+    inlet.clear_events()?;
+    while let Some(s) = inlet.receive()? {
+        let h = *s.user_header();
+        let cells = s.payload();
+        let g = grid.and_then(|(id, last)| {
+            let changed = last.borrow().as_slice() != cells;
+            changed.then(|| {
+                *last.borrow_mut() = cells.to_vec();
+                (*id, foxglove_grid(&h, cells, h.header.stamp_ns))
+            })
+        });
+        let bytes = map_proto::encode(&h, cells);
+        drop(s);
+        put(h.header, &bytes, g);
+    }
+    Ok(())
 }
 
 /// Where and how to record.
@@ -332,18 +457,27 @@ pub fn record(
             if channels.iter().any(|c| c.topic == topic) {
                 continue;
             }
-            if let Ok(t) = tap::open(&node, &services, topic, true) {
+            let source = if topic == Topic::VisionMap {
+                map_source(&node, &services)
+            } else {
+                tap::open(&node, &services, topic, true).map(Source::Tap)
+            };
+            if let Ok(source) = source {
                 // Fixed ids, so every file of a series numbers channels alike.
                 let k = Topic::ALL.iter().position(|&t| t == topic).unwrap_or(0) as u16;
                 let id = k;
-                files.add(
-                    k + 1,
-                    tap::type_name(topic),
-                    &schema(topic),
-                    id,
-                    &services.name(topic),
-                )?;
                 let grid = if topic == Topic::VisionMap {
+                    files.add_encoded(
+                        (
+                            k + 1,
+                            map_proto::MAP_PROTO_NAME,
+                            "protobuf",
+                            &map_proto::descriptor_set(),
+                        ),
+                        id,
+                        &services.name(topic),
+                        "protobuf",
+                    )?;
                     let gid = 100 + k;
                     files.add(
                         gid + 1,
@@ -352,8 +486,15 @@ pub fn record(
                         gid,
                         &format!("{}/grid", services.name(topic)),
                     )?;
-                    Some(gid)
+                    Some((gid, Default::default()))
                 } else {
+                    files.add(
+                        k + 1,
+                        tap::type_name(topic),
+                        &schema(topic),
+                        id,
+                        &services.name(topic),
+                    )?;
                     None
                 };
                 tracing::info!("recording {}", services.name(topic));
@@ -361,7 +502,7 @@ pub fn record(
                     topic,
                     id,
                     grid,
-                    tap: t,
+                    source,
                 });
             }
         }
@@ -376,7 +517,7 @@ pub fn record(
         for c in &channels {
             guards.push(
                 waitset
-                    .attach_notification(c.tap.listener())
+                    .attach_notification(c.source.listener())
                     .map_err(|e| anyhow::anyhow!("{e:?}"))?,
             );
         }
@@ -391,19 +532,22 @@ pub fn record(
                     continue;
                 }
                 let name = services.name(c.topic);
+                let channel_id = c.id;
                 // One message: its header into the gap count and the file.
-                let mut put = |h: cell_shared::frames::Header, text: &str, grid: Option<String>| {
+                let mut put = |h: cell_shared::frames::Header,
+                               data: &[u8],
+                               grid: Option<(u16, String)>| {
                     gaps.saw(&name, h.sender, h.seq);
                     let header = mcap::records::MessageHeader {
-                        channel_id: c.id,
+                        channel_id,
                         sequence: h.seq as u32,
                         log_time: std::time::SystemTime::now()
                             .duration_since(std::time::UNIX_EPOCH)
                             .map_or(0, |d| d.as_nanos() as u64),
                         publish_time: h.stamp_ns,
                     };
-                    let mut result = files.write(&header, text.as_bytes());
-                    if let (Some(id), Some(g)) = (c.grid, grid) {
+                    let mut result = files.write(&header, data);
+                    if let Some((id, g)) = grid {
                         let gh = mcap::records::MessageHeader {
                             channel_id: id,
                             ..header
@@ -419,17 +563,11 @@ pub fn record(
                         }
                     }
                 };
-                // Maps need their JSON tree for the grid; the rest go to text directly.
-                let r = if c.grid.is_some() {
-                    c.tap.drain(&mut |f| {
-                        put(
-                            f.header,
-                            &f.json.to_string(),
-                            foxglove_grid(&f.json, f.header.stamp_ns),
-                        )
-                    })
-                } else {
-                    c.tap.drain_text(&mut |h, text| put(h, &text, None))
+                // Maps go as protobuf (and as a grid when their cells change); the
+                // rest as JSON text, without a JSON tree between.
+                let r = match &c.source {
+                    Source::Tap(t) => t.drain_text(&mut |h, text| put(h, text.as_bytes(), None)),
+                    Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
                 };
                 if let Err(e) = r {
                     failure = Some(e);

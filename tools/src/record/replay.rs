@@ -154,7 +154,11 @@ pub fn run(args: ReplayArgs) -> Result<u8> {
         if !wanted.is_empty() && !wanted.contains(&topic) {
             continue;
         }
-        frames.push((m.publish_time, topic, serde_json::from_slice(&m.data)?));
+        frames.push((
+            m.publish_time,
+            topic,
+            super::message_json(&m.channel, &m.data)?,
+        ));
     }
     if frames.is_empty() {
         bail!(

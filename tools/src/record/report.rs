@@ -1,7 +1,8 @@
 //! `cellctl report FILE.mcap --out DIR`: pictures of a recorded run, and one HTML
 //! page that shows them: actions ÷ optimum of every task per robot (the learning
-//! curves), faults over time, the classes the robots' networks gave each map, and
-//! the work-space of every episode.
+//! curves), faults over time, every agent's motivation over time (from
+//! `agent/social`), the classes the robots' networks gave each map, and the
+//! work-space of every episode.
 
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
@@ -31,6 +32,8 @@ struct Run {
     classes: Vec<(u32, u64, i64, bool)>,
     /// (episode, width, height, cells)
     maps: Vec<(u32, usize, usize, Vec<u8>)>,
+    /// By agent: (tick, help, persist)
+    motivation: BTreeMap<u32, Vec<(u64, f64, f64)>>,
 }
 
 fn read(file: &Path) -> Result<Run> {
@@ -53,7 +56,10 @@ fn read(file: &Path) -> Result<Run> {
             .nth(2)
             .unwrap_or("")
             .to_string();
-        let v: Value = serde_json::from_slice(&m.data)?;
+        if m.channel.topic.ends_with("/grid") {
+            continue;
+        }
+        let v: Value = super::message_json(&m.channel, &m.data)?;
         let u = |v: &Value| v.as_u64().unwrap_or(0);
         match topic.as_str() {
             "agent/metrics" => run.tasks.push((
@@ -86,6 +92,13 @@ fn read(file: &Path) -> Result<Run> {
                     .map(|r| (u(&r["id"]) as u32, u(&r["faults"]) as u32))
                     .collect();
                 run.faults.push((u(&v["header"]["tick"]), per));
+            }
+            "agent/social" => {
+                let f = |v: &Value| v.as_f64().unwrap_or(0.0);
+                run.motivation
+                    .entry(u(&v["header"]["sender"]) as u32)
+                    .or_default()
+                    .push((u(&v["header"]["tick"]), f(&v["help"]), f(&v["persist"])));
             }
             "vision/agent" => {
                 let h = &v["user_header"];
@@ -222,6 +235,60 @@ fn faults(path: &Path, run: &Run) -> Draw {
     Ok(())
 }
 
+fn motivation(path: &Path, run: &Run) -> Draw {
+    let root = BitMapBackend::new(path, (1000, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let max_t = run
+        .motivation
+        .values()
+        .flatten()
+        .map(|p| p.0)
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "motivation: to persist (solid) and to help (thin), per agent",
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..max_t, 0.0..1.05)?;
+    chart
+        .configure_mesh()
+        .x_desc("tick")
+        .y_desc("drive")
+        .draw()?;
+    // Robots have motivations; the feeder and fixture publish zeros: left out.
+    let agents = run
+        .motivation
+        .iter()
+        .filter(|(_, pts)| pts.iter().any(|p| p.1 > 0.0 || p.2 > 0.0));
+    for (k, (id, pts)) in agents.enumerate() {
+        let c = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0 as f64, p.2)),
+                c.stroke_width(2),
+            ))?
+            .label(format!("agent {id}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart.draw_series(LineSeries::new(
+            pts.iter().map(|p| (p.0 as f64, p.1)),
+            c.mix(0.5).stroke_width(1),
+        ))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 fn workspace(path: &Path, w: usize, h: usize, cells: &[u8]) -> Draw {
     let scale = 8u32;
     let root = BitMapBackend::new(path, (w as u32 * scale, h as u32 * scale)).into_drawing_area();
@@ -251,6 +318,7 @@ pub fn run(args: ReportArgs) -> Result<u8> {
     }
     learning(&args.out.join("learning.png"), &run).map_err(err("the learning curves"))?;
     faults(&args.out.join("faults.png"), &run).map_err(err("the faults"))?;
+    motivation(&args.out.join("motivation.png"), &run).map_err(err("the motivations"))?;
     let mut maps = String::new();
     for (i, (episode, w, h, cells)) in run.maps.iter().enumerate() {
         let name = format!("map-{i}.png");
@@ -270,7 +338,7 @@ pub fn run(args: ReportArgs) -> Result<u8> {
     classes.push_str("</table>\n");
     let used = run.tasks.iter().filter(|t| t.5).count();
     let html = format!(
-        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>cell report</title>\n<style>body{{font-family:sans-serif;margin:2em}} figure{{display:inline-block;margin:.5em}} img{{border:1px solid #ccc}} td,th{{padding:.2em .8em}}</style></head><body>\n<h1>Run of {}</h1>\n<p>{} tasks, {} of them following a stored plan; {} maps.</p>\n<h2>Learning</h2><img src=\"learning.png\">\n<h2>Faults</h2><img src=\"faults.png\">\n<h2>Classes the networks formed</h2>\n{classes}<h2>Work-spaces</h2>\n{maps}</body></html>\n",
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>cell report</title>\n<style>body{{font-family:sans-serif;margin:2em}} figure{{display:inline-block;margin:.5em}} img{{border:1px solid #ccc}} td,th{{padding:.2em .8em}}</style></head><body>\n<h1>Run of {}</h1>\n<p>{} tasks, {} of them following a stored plan; {} maps.</p>\n<h2>Learning</h2><img src=\"learning.png\">\n<h2>Faults</h2><img src=\"faults.png\">\n<h2>Motivation</h2><img src=\"motivation.png\">\n<h2>Classes the networks formed</h2>\n{classes}<h2>Work-spaces</h2>\n{maps}</body></html>\n",
         args.file.display(),
         run.tasks.len(),
         used,
