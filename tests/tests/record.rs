@@ -170,3 +170,50 @@ fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost()
         "the series misses nothing between its files"
     );
 }
+
+#[test]
+fn a_full_disk_stops_the_recorder_with_a_clear_error_while_the_cell_goes_on() {
+    let cell = TestCell::with_cell("recfull", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("rate_hz = 50.0", "rate_hz = 100.0");
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut up_cmd = cell.command("cellctl");
+    up_cmd
+        .args([
+            "up",
+            "--fresh",
+            "--quiet",
+            "--no-record",
+            "--episodes",
+            "3",
+            "--summary",
+        ])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", up_cmd);
+    // Every write to /dev/full fails with ENOSPC, as on a full disk.
+    let mut rec_cmd = cell.command("cell-record");
+    rec_cmd
+        .args(["--name", &cell.name, "--out", "/dev/full"])
+        .stderr(Stdio::piped());
+    let mut recorder = Guarded::spawn("cell-record", rec_cmd);
+    let status = recorder.wait(Duration::from_secs(120));
+    let err = recorder.stderr_text();
+    assert!(!status.success(), "the recorder stops: {status}");
+    assert!(
+        err.contains("cannot write the recording") && err.contains("No space left"),
+        "it says why: {err}"
+    );
+    assert!(
+        up.wait(Duration::from_secs(240)).success(),
+        "{}",
+        up.stderr_text()
+    );
+    let s = read_json(&summary);
+    assert_eq!(s["tasks_done"], s["tasks_total"], "the cell went on: {s}");
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}

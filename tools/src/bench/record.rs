@@ -86,7 +86,10 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
     eprintln!("raw disk: {raw:.0} MB/s of {frame} B frames");
     let recorder_bin = crate::children::binary(&crate::children::bin_dir()?, "cell-record")?;
     let (mut rate, mut best, mut steps) = (25.0f64, None::<(f64, f64)>, Vec::new());
-    while rate <= 6400.0 {
+    // Doubling until a sample is lost, then once more halfway between the last
+    // lossless rate and the first lossy one.
+    let mut refined = false;
+    while rate <= 51_200.0 {
         let out = dir.join("bench.mcap");
         let summary = dir.join("record.json");
         let ready = dir.join("ready");
@@ -162,11 +165,18 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             lost,
         });
         let _ = std::fs::remove_file(&out);
-        if lost > 0 {
+        if lost == 0 {
+            best = Some((rate, mb));
+        }
+        if refined || (lost > 0 && rate <= 25.0) {
             break;
         }
-        best = Some((rate, mb));
-        rate *= 2.0;
+        if lost > 0 {
+            refined = true;
+            rate *= 0.75;
+        } else {
+            rate *= 2.0;
+        }
     }
     let (best_rate, best_mb) = best.unwrap_or((0.0, 0.0));
     let mut ratios = serde_json::Map::new();

@@ -11,6 +11,7 @@ pub mod gaps;
 pub mod recover;
 pub mod replay;
 pub mod report;
+mod writer;
 
 #[cfg(test)]
 mod tests {
@@ -70,6 +71,10 @@ use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::Path;
 use std::time::{Duration, Instant};
+use writer::{Job, Writer};
+
+/// Bytes of messages that may wait for the writing thread.
+const WRITE_QUEUE_BYTES: usize = 64 << 20;
 
 /// How often services not found yet are looked for.
 const DISCOVERY: Duration = Duration::from_millis(250);
@@ -215,7 +220,12 @@ impl Files {
     fn open(path: &Path) -> Result<mcap::Writer<BufWriter<std::fs::File>>> {
         let file = std::fs::File::create(path)
             .with_context(|| format!("cannot create {}", path.display()))?;
-        mcap::Writer::new(BufWriter::new(file)).context("cannot start the MCAP file")
+        // LZ4 chunks: compressed, and cheap enough on CPU to keep up with maps at
+        // hundreds of MB/s on a core the cell shares.
+        mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Lz4))
+            .create(BufWriter::new(file))
+            .context("cannot start the MCAP file")
     }
 
     fn new(out: &Path, split_bytes: Option<u64>, split_after: Option<Duration>) -> Result<Self> {
@@ -233,23 +243,6 @@ impl Files {
             channels: Vec::new(),
             written: vec![first],
         })
-    }
-
-    /// A channel of JSON messages with a JSON Schema.
-    fn add(
-        &mut self,
-        schema_id: u16,
-        schema_name: &str,
-        schema: &str,
-        channel_id: u16,
-        topic: &str,
-    ) -> Result<()> {
-        self.add_encoded(
-            (schema_id, schema_name, "jsonschema", schema.as_bytes()),
-            channel_id,
-            topic,
-            "json",
-        )
     }
 
     /// A channel with any schema (id, name, encoding, data) and message encoding.
@@ -445,7 +438,19 @@ pub fn record(
         }
         None => Vec::new(),
     };
-    let mut files = Files::new(out, opts.split_bytes, opts.split_after)?;
+    let writer = Writer::start(
+        Files::new(out, opts.split_bytes, opts.split_after)?,
+        WRITE_QUEUE_BYTES,
+    )?;
+    let channel =
+        |schema: (u16, &str, &str, Vec<u8>), channel_id: u16, topic: String, enc: &str| {
+            writer.push(Job::Channel {
+                schema: (schema.0, schema.1.into(), schema.2.into(), schema.3),
+                channel_id,
+                topic,
+                message_encoding: enc.into(),
+            })
+        };
     let mut channels: Vec<Channel> = Vec::new();
     let mut gaps = gaps::Gaps::default();
     let mut messages = 0u64;
@@ -467,33 +472,41 @@ pub fn record(
                 let k = Topic::ALL.iter().position(|&t| t == topic).unwrap_or(0) as u16;
                 let id = k;
                 let grid = if topic == Topic::VisionMap {
-                    files.add_encoded(
+                    channel(
                         (
                             k + 1,
                             map_proto::MAP_PROTO_NAME,
                             "protobuf",
-                            &map_proto::descriptor_set(),
+                            map_proto::descriptor_set(),
                         ),
                         id,
-                        &services.name(topic),
+                        services.name(topic),
                         "protobuf",
                     )?;
                     let gid = 100 + k;
-                    files.add(
-                        gid + 1,
-                        "foxglove.Grid",
-                        &grid_schema(),
+                    channel(
+                        (
+                            gid + 1,
+                            "foxglove.Grid",
+                            "jsonschema",
+                            grid_schema().into_bytes(),
+                        ),
                         gid,
-                        &format!("{}/grid", services.name(topic)),
+                        format!("{}/grid", services.name(topic)),
+                        "json",
                     )?;
                     Some((gid, Default::default()))
                 } else {
-                    files.add(
-                        k + 1,
-                        tap::type_name(topic),
-                        &schema(topic),
+                    channel(
+                        (
+                            k + 1,
+                            tap::type_name(topic),
+                            "jsonschema",
+                            schema(topic).into_bytes(),
+                        ),
                         id,
-                        &services.name(topic),
+                        services.name(topic),
+                        "json",
                     )?;
                     None
                 };
@@ -546,19 +559,19 @@ pub fn record(
                             .map_or(0, |d| d.as_nanos() as u64),
                         publish_time: h.stamp_ns,
                     };
-                    let mut result = files.write(&header, data);
+                    let mut result = writer.push(Job::Message(header, data.to_vec()));
                     if let Some((id, g)) = grid {
                         let gh = mcap::records::MessageHeader {
                             channel_id: id,
                             ..header
                         };
-                        result = result.and_then(|_| files.write(&gh, g.as_bytes()));
+                        result = result.and_then(|_| writer.push(Job::Message(gh, g.into_bytes())));
                     }
                     match result {
                         Ok(()) => messages += 1,
                         Err(e) => {
                             if failure.is_none() {
-                                failure = Some(anyhow::anyhow!("cannot write the recording: {e}"));
+                                failure = Some(e);
                             }
                         }
                     }
@@ -607,6 +620,12 @@ pub fn record(
         }
     }
     meta.insert("lost_total".into(), gaps.total_lost().to_string());
+    // A writer that failed (a full disk) leaves nothing to finish: its error is
+    // the recorder's. Otherwise the file is finished, whatever else went wrong.
+    let mut files = match writer.finish() {
+        Ok(files) => files,
+        Err(e) => return Err(failure.unwrap_or(e)),
+    };
     files.writer.write_metadata(&mcap::records::Metadata {
         name: "cell-record".into(),
         metadata: meta,
