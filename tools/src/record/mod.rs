@@ -225,7 +225,7 @@ impl Files {
         mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .create(BufWriter::new(file))
-            .context("cannot start the MCAP file")
+            .with_context(|| format!("cannot write the recording {}", path.display()))
     }
 
     fn new(out: &Path, split_bytes: Option<u64>, split_after: Option<Duration>) -> Result<Self> {
@@ -626,10 +626,13 @@ pub fn record(
         Ok(files) => files,
         Err(e) => return Err(failure.unwrap_or(e)),
     };
-    files.writer.write_metadata(&mcap::records::Metadata {
-        name: "cell-record".into(),
-        metadata: meta,
-    })?;
+    files
+        .writer
+        .write_metadata(&mcap::records::Metadata {
+            name: "cell-record".into(),
+            metadata: meta,
+        })
+        .with_context(|| format!("cannot write the recording {}", out.display()))?;
     files
         .writer
         .finish()
