@@ -56,7 +56,7 @@ impl Fixture {
             id,
             pos: [cell.fixture.x, cell.fixture.y],
             org,
-            bid_window: cell.social.bid_window as u64,
+            bid_window: cell.social.window_ticks(&cell.clock),
             hold_deadline: cell.social.stall_ticks as u64,
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             episode: u32::MAX,
@@ -263,11 +263,18 @@ impl Fixture {
     }
 
     fn open_call(&mut self, task: u32, part: u8, tick: u64, out: &mut Vec<Collab>) {
+        // Offers that came late for this task's last call still count.
+        let offers = self
+            .call
+            .take()
+            .filter(|c| c.task == task)
+            .map(|c| c.offers)
+            .unwrap_or_default();
         self.call = Some(HoldCall {
             task,
             part,
             opened: tick,
-            offers: BTreeMap::new(),
+            offers,
             holder: None,
         });
         let mut m = Self::msg(CollabKind::RequestHelp, BROADCAST, task);

@@ -1,12 +1,14 @@
-//! An agent killed with SIGKILL: `cellctl up` reports it, the cell goes on, and
-//! after `cellctl down` nothing of the cell is left in shared memory.
+//! An agent killed with SIGKILL: `cellctl up` reports it, starts it again (its
+//! restart policy), the robot rejoins, and after `cellctl down` nothing of the cell
+//! is left in shared memory. A hung agent is found by its silence, killed and
+//! started again.
 
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
 
 #[test]
-fn killed_agent_is_reported_and_leaves_no_stale_shared_memory() {
+fn killed_agent_is_reported_restarted_and_leaves_no_stale_shared_memory() {
     let cell = TestCell::new("kill");
     let summary = cell.dir.join("summary.json");
     let mut cmd = cell.command("cellctl");
@@ -37,11 +39,11 @@ fn killed_agent_is_reported_and_leaves_no_stale_shared_memory() {
             ))
         })
     });
-    // The others go on: the sim drops the dead robot from the tick.
-    let dropped = wait_for(Duration::from_secs(30), || {
+    // Its policy (on-failure) starts it again, and it registers again.
+    let rejoined = wait_for(Duration::from_secs(60), || {
         std::fs::read_to_string(&sim_log)
             .ok()
-            .filter(|t| t.contains("robot-2 is gone"))
+            .filter(|t| t.matches("agent 2 registered").count() >= 2)
     });
     let mut down = cell.command("cellctl");
     down.args(["down", &cell.name]).stderr(Stdio::null());
@@ -60,19 +62,67 @@ fn killed_agent_is_reported_and_leaves_no_stale_shared_memory() {
         err.contains("robot-2") && err.contains("SIGKILL"),
         "reported on stderr too:\n{err}"
     );
+    assert!(rejoined.is_some(), "the restarted robot rejoins the cell");
     assert!(
-        dropped.is_some(),
-        "the sim stops waiting for the dead robot"
-    );
-    assert!(
-        !status.success(),
-        "a run that lost an agent does not exit 0"
+        status.success(),
+        "a run whose agent was started again lost nothing: {err}"
     );
     let s = read_json(&summary);
     assert_eq!(s["deaths"].as_array().map(Vec::len), Some(1), "{s}");
+    assert_eq!(s["restarts"].as_array().map(Vec::len), Some(1), "{s}");
+    let restarted = pid_of(&cell, "robot-2");
+    assert_ne!(restarted, victim.1, "a new process");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(
         left.is_empty(),
         "stale shared memory after shutdown: {left:?}"
     );
+}
+
+fn pid_of(cell: &TestCell, name: &str) -> i32 {
+    run_pids(cell)
+        .into_iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("{name} in the pid list"))
+        .1
+}
+
+#[test]
+fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
+    let cell = TestCell::with_cell("hung", |t| {
+        *t = t.replace("health_timeout_ms = 10000", "health_timeout_ms = 2000");
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let sim_log = cell.run_dir().join("sim.log");
+    wait_for(Duration::from_secs(60), || {
+        std::fs::read_to_string(&sim_log)
+            .ok()
+            .filter(|t| t.contains("episode 0:"))
+    })
+    .expect("the cell starts its first episode");
+    let victim = pid_of(&cell, "robot-3");
+    // SIGSTOP: the process lives but does nothing, as a hung agent does.
+    // SAFETY: robot-3 is a child of the cellctl up this test started.
+    unsafe { libc::kill(victim, libc::SIGSTOP) };
+    let status = up.wait(Duration::from_secs(240));
+    let err = up.stderr_text();
+    assert!(
+        err.contains("hung, killed"),
+        "the supervisor found it hung: {err}"
+    );
+    assert!(
+        status.success(),
+        "it was started again and the run finished: {err}"
+    );
+    let s = read_json(&summary);
+    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
+    assert_eq!(s["restarts"].as_array().map(Vec::len), Some(1), "{s}");
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -7,6 +7,13 @@ use serde_json::Value;
 use std::process::Stdio;
 use std::time::Duration;
 
+/// Real-time cells need the machine's 2 cores: one of them at a time.
+static ONE_CELL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_CELL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 const CFP: u64 = 1;
 const PROPOSE: u64 = 2;
 const ACCEPT: u64 = 4;
@@ -59,6 +66,7 @@ fn frames<'a>(rec: &'a [Recorded], topic: &'a str) -> impl Iterator<Item = &'a V
 
 #[test]
 fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
+    let _one = one_at_a_time();
     let (s, rec, cell) = run("social", "3", |_| {});
     assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
     assert_eq!(recorder_lost(&cell), 0, "the recording is whole");
@@ -231,6 +239,7 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
 
 #[test]
 fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
+    let _one = one_at_a_time();
     // Robot 3 is only a helper, and helpers listen 3 cells far: it is far from
     // the fixture.
     let (s, rec, _cell) = run("range", "2", |t| {
@@ -306,14 +315,18 @@ fn pid_of(cell: &TestCell, name: &str) -> i32 {
         .1
 }
 
+/// Real time, and a killed agent stays down (the others must do its work).
 fn realtime(test: &str) -> TestCell {
     TestCell::with_cell(test, |t| {
-        *t = t.replace("mode = \"lockstep\"", "mode = \"realtime\"");
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("restart = \"on-failure\"", "restart = \"never\"");
     })
 }
 
 #[test]
 fn a_killed_task_winners_task_is_done_by_another() {
+    let _one = one_at_a_time();
     let cell = realtime("winner");
     let mut up = start(&cell);
     // Wait until a robot other than the leader carries a part, then kill it.
@@ -352,6 +365,7 @@ fn a_killed_task_winners_task_is_done_by_another() {
 
 #[test]
 fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
+    let _one = one_at_a_time();
     let cell = realtime("leader");
     let mut up = start(&cell);
     wait_for(Duration::from_secs(90), || {
@@ -385,6 +399,7 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
 
 #[test]
 fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
+    let _one = one_at_a_time();
     let cell = TestCell::with_cell("garbage", |t| {
         *t = t
             .replace("mode = \"lockstep\"", "mode = \"realtime\"")

@@ -122,6 +122,11 @@ impl ChildProc {
         self.exit.is_none()
     }
 
+    /// SIGKILL, for a child that is hung (it would not heed SIGTERM).
+    pub fn kill(&self) {
+        self.signal(libc::SIGKILL);
+    }
+
     fn signal(&self, sig: i32) {
         if self.running() {
             // SAFETY: kill on the pid of our own child, which we have not reaped.

@@ -49,6 +49,8 @@ pub struct Summary {
     pub agents: BTreeMap<String, AgentSummary>,
     /// Children that died while the cell ran, with how.
     pub deaths: Vec<String>,
+    /// Agents started again after they died (when, who, which restart).
+    pub restarts: Vec<String>,
     /// Why the run ended: episodes, duration, signal, sim-died, failed.
     pub ended: String,
     /// Digest of the world after the last tick.
@@ -79,6 +81,7 @@ impl Summary {
                 frames_ignored: 0,
                 agents: BTreeMap::new(),
                 deaths,
+                restarts: Vec::new(),
                 ended: ended.into(),
                 state_digest: String::new(),
                 task_records: Vec::new(),
@@ -117,6 +120,7 @@ impl Summary {
             frames_ignored: s.frames_ignored,
             agents,
             deaths,
+            restarts: Vec::new(),
             ended: ended.into(),
             state_digest: format!("{:016x}", s.digest),
             task_records: Vec::new(),

@@ -5,8 +5,8 @@
 use crate::children::{self, ChildProc};
 use crate::summary::Summary;
 use anyhow::{bail, Context, Result};
-use cell_shared::config::{AgentKind, CellConfig};
-use cell_shared::frames::{SimPhase, SimState, SimTruth, TaskMetrics};
+use cell_shared::config::{AgentKind, CellConfig, RestartPolicy, SupervisionConfig};
+use cell_shared::frames::{ActuatorCmd, SimPhase, SimState, SimTruth, TaskMetrics};
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
@@ -234,6 +234,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
     };
     let group = group.unwrap_or(sim.pid);
     let mut agents = Vec::new();
+    let mut specs = Vec::new();
     for agent in &cell.agents {
         let name = agent.name();
         let mut extra = vec![
@@ -251,14 +252,21 @@ pub fn run(args: UpArgs) -> Result<u8> {
             AgentKind::Fixture => "fixture",
         };
         extra.extend([kind.to_string(), "--id".to_string(), agent.id.to_string()]);
-        match ChildProc::spawn(
-            &name,
-            &agent_bin,
-            &common(&extra),
-            &paths.log_file(&name),
-            Some(group),
-        ) {
-            Ok(c) => agents.push(c),
+        let spec = AgentSpec {
+            id: agent.id,
+            args: common(&extra),
+            log: paths.log_file(&name),
+            policy: agent.restart_policy(&cell.supervision),
+            restarts: Vec::new(),
+            due: None,
+            seen: Instant::now(),
+            last_tick: None,
+        };
+        match ChildProc::spawn(&name, &agent_bin, &spec.args, &spec.log, Some(group)) {
+            Ok(c) => {
+                agents.push(c);
+                specs.push(spec);
+            }
             Err(e) => {
                 let mut all: Vec<&mut ChildProc> = agents.iter_mut().collect();
                 children::stop(&mut all, GRACE);
@@ -271,14 +279,13 @@ pub fn run(args: UpArgs) -> Result<u8> {
             }
         }
     }
-    let pids: String = std::iter::once(&sim)
-        .chain(agents.iter())
-        .chain(recorder.iter())
-        .map(|c| format!("{} {}\n", c.name, c.pid))
-        .collect();
-    if let Err(e) = std::fs::write(run_dir.join("pids"), pids) {
-        tracing::warn!("cannot write the pid list: {e}");
-    }
+    write_pids(&run_dir, &sim, &agents, recorder.as_ref());
+    let cmd_in: Inlet<ActuatorCmd> = Inlet::with_buffer(
+        &services.actuator_cmd(&node)?,
+        &services.event(&node, Topic::ActuatorCmd)?,
+        services.name(Topic::ActuatorCmd),
+        Some(services.sizing.buffer * cell_shared::services::RECORDER_BUFFER_FACTOR),
+    )?;
     say(
         &args,
         &format!(
@@ -297,6 +304,13 @@ pub fn run(args: UpArgs) -> Result<u8> {
         recorder,
         sim,
         agents,
+        specs,
+        agent_bin: agent_bin.clone(),
+        group,
+        run_dir: run_dir.clone(),
+        cmd_in,
+        restarts: Vec::new(),
+        lost: 0,
         latest: None,
         running_ns: None,
         task_metrics: Vec::new(),
@@ -364,6 +378,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
     };
     let mut summary =
         Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), &ended);
+    summary.restarts = sup.restarts.clone();
     summary.set_tasks(&sup.task_metrics, &sup.optimal);
     summary.running_seconds = sup
         .running_ns
@@ -393,11 +408,41 @@ pub fn run(args: UpArgs) -> Result<u8> {
         "signal" => args.episodes.is_none() && args.duration.is_none(),
         _ => false,
     };
-    Ok(if asked_end && summary.deaths.is_empty() {
-        0
-    } else {
-        1
-    })
+    // An agent that died and was started again is not lost; the sim or the
+    // recorder dying, or an agent left down, is.
+    Ok(if asked_end && sup.lost == 0 { 0 } else { 1 })
+}
+
+/// How to start an agent again, and what the supervisor knows of it.
+struct AgentSpec {
+    id: u32,
+    args: Vec<String>,
+    log: std::path::PathBuf,
+    policy: RestartPolicy,
+    /// When it was started again, within the window.
+    restarts: Vec<Instant>,
+    /// When to start it again, if it is down and will be.
+    due: Option<Instant>,
+    /// When its last command was seen (or it was started).
+    seen: Instant,
+    last_tick: Option<u64>,
+}
+
+/// `run/pids`: every process of the cell, `NAME PID` a line.
+fn write_pids(
+    run_dir: &std::path::Path,
+    sim: &ChildProc,
+    agents: &[ChildProc],
+    recorder: Option<&ChildProc>,
+) {
+    let pids: String = std::iter::once(sim)
+        .chain(agents.iter())
+        .chain(recorder)
+        .map(|c| format!("{} {}\n", c.name, c.pid))
+        .collect();
+    if let Err(e) = std::fs::write(run_dir.join("pids"), pids) {
+        tracing::warn!("cannot write the pid list: {e}");
+    }
 }
 
 fn say(args: &UpArgs, line: &str) {
@@ -421,6 +466,17 @@ struct Supervisor<'a> {
     /// Optimal action counts by episode (from sim/truth).
     optimal: std::collections::BTreeMap<u32, Vec<u32>>,
     deaths: Vec<String>,
+    /// Each agent's way to start it again, its restarts and its health.
+    specs: Vec<AgentSpec>,
+    agent_bin: std::path::PathBuf,
+    group: i32,
+    run_dir: std::path::PathBuf,
+    /// Commands, for the agents' health.
+    cmd_in: Inlet<ActuatorCmd>,
+    /// Restarts made, for people and the summary.
+    restarts: Vec<String>,
+    /// Processes that died and stay down.
+    lost: usize,
     ended: Option<String>,
     started: Instant,
     last_line: String,
@@ -496,12 +552,9 @@ impl Supervisor<'_> {
 
     fn on_timer(&mut self) -> Result<()> {
         self.progress();
-        for c in self
-            .agents
-            .iter_mut()
-            .chain(std::iter::once(&mut self.sim))
-            .chain(self.recorder.iter_mut())
-        {
+        self.check_health()?;
+        self.supervise_agents();
+        for c in std::iter::once(&mut self.sim).chain(self.recorder.iter_mut()) {
             if let Some(status) = c.poll() {
                 let text = format!(
                     "{} (pid {}) {}",
@@ -515,6 +568,7 @@ impl Supervisor<'_> {
                 eprintln!("cellctl up: {text}");
                 tracing::warn!("{text}");
                 self.deaths.push(text);
+                self.lost += 1;
                 // Its node is dead now: remove what it left so others are not stuck.
                 match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
                     Ok((_, n)) if n > 0 => {
@@ -533,10 +587,144 @@ impl Supervisor<'_> {
                 self.ended.get_or_insert_with(|| "duration".into());
             }
         }
-        if self.agents.iter().all(|a| !a.running()) && !self.agents.is_empty() {
+        if self.agents.iter().all(|a| !a.running())
+            && !self.agents.is_empty()
+            && self.specs.iter().all(|s| s.due.is_none())
+        {
             self.ended.get_or_insert_with(|| "agents-died".into());
         }
         Ok(())
+    }
+
+    fn report(&self, text: &str) {
+        if self.tty {
+            eprintln!();
+        }
+        eprintln!("cellctl up: {text}");
+        tracing::warn!("{text}");
+    }
+
+    /// An agent alive but silent while the sim waits for it is hung: killed (its
+    /// restart policy then applies). In lockstep every agent waits for the one
+    /// that is missing; only that one's last command is behind the sim's tick.
+    fn check_health(&mut self) -> Result<()> {
+        while let Some(c) = self.cmd_in.receive()? {
+            let c = *c.payload();
+            if let Some(s) = self.specs.iter_mut().find(|s| s.id == c.header.sender) {
+                s.seen = Instant::now();
+                s.last_tick = Some(c.header.tick);
+            }
+        }
+        self.cmd_in.clear_events()?;
+        let Some(state) = self.latest.filter(|s| s.phase() == Some(SimPhase::Running)) else {
+            // Between episodes and after the last one nobody owes a command.
+            for s in &mut self.specs {
+                s.seen = Instant::now();
+            }
+            return Ok(());
+        };
+        let timeout = Duration::from_millis(self.cell.supervision.health_timeout_ms);
+        for (s, c) in self.specs.iter_mut().zip(&self.agents) {
+            let behind = s.last_tick.is_none_or(|t| t < state.header.tick);
+            if c.running() && behind && s.seen.elapsed() >= timeout {
+                let text = format!(
+                    "{} (pid {}) sent no command for {:.1} s while the sim waited: hung, killed",
+                    c.name,
+                    c.pid,
+                    s.seen.elapsed().as_secs_f64()
+                );
+                c.kill();
+                s.seen = Instant::now();
+                if self.tty {
+                    eprintln!();
+                }
+                eprintln!("cellctl up: {text}");
+                tracing::warn!("{text}");
+            }
+        }
+        Ok(())
+    }
+
+    /// Agents that ended: reported, and started again when their policy says so
+    /// (after the back-off, at most `max_restarts` in the window).
+    fn supervise_agents(&mut self) {
+        let sup = self.cell.supervision;
+        let window = Duration::from_millis(sup.restart_window_ms);
+        let mut changed = false;
+        for i in 0..self.agents.len() {
+            if let Some(status) = self.agents[i].poll() {
+                let c = &self.agents[i];
+                let text = format!(
+                    "{} (pid {}) {}",
+                    c.name,
+                    c.pid,
+                    children::describe_exit(&status)
+                );
+                self.report(&text);
+                self.deaths.push(text);
+                // Its node is dead now: remove what it left so others are not stuck,
+                // and so that it can open its services again.
+                match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
+                    Ok((_, n)) if n > 0 => {
+                        tracing::info!("removed the stale resources of {n} dead node(s)")
+                    }
+                    Ok(_) => {}
+                    Err(e) => tracing::warn!("cannot list nodes: {e}"),
+                }
+                let s = &mut self.specs[i];
+                s.restarts.retain(|t| t.elapsed() < window);
+                let wanted = SupervisionConfig::restarts(s.policy, !status.success());
+                if wanted && (s.restarts.len() as u32) < sup.max_restarts {
+                    s.due = Some(Instant::now() + sup.backoff(s.restarts.len() as u32));
+                } else {
+                    let why = if wanted {
+                        format!("{} restarts within {window:?}", sup.max_restarts)
+                    } else {
+                        format!("its restart policy is {:?}", s.policy)
+                    };
+                    let name = self.agents[i].name.clone();
+                    self.report(&format!("{name} stays down: {why}"));
+                    self.lost += 1;
+                }
+            }
+            let due = self.specs[i].due.is_some_and(|d| Instant::now() >= d);
+            if due {
+                let name = self.agents[i].name.clone();
+                let s = &mut self.specs[i];
+                s.due = None;
+                match ChildProc::spawn(&name, &self.agent_bin, &s.args, &s.log, Some(self.group)) {
+                    Ok(c) => {
+                        s.restarts.push(Instant::now());
+                        s.seen = Instant::now();
+                        s.last_tick = None;
+                        let text = format!(
+                            "{name} started again (pid {}, restart {} within {window:?})",
+                            c.pid,
+                            s.restarts.len()
+                        );
+                        self.agents[i] = c;
+                        self.report(&text);
+                        self.restarts.push(format!(
+                            "{:.1} s: {text}",
+                            self.started.elapsed().as_secs_f64()
+                        ));
+                        changed = true;
+                    }
+                    Err(e) => {
+                        self.report(&format!("{name} cannot be started again: {e:#}"));
+                        self.lost += 1;
+                    }
+                }
+            }
+        }
+        if changed {
+            write_pids(
+                &self.run_dir,
+                &self.sim,
+                &self.agents,
+                self.recorder.as_ref(),
+            );
+        }
     }
 
     /// Agents first, then the sim.

@@ -75,7 +75,7 @@ impl Society {
             motivation: Motivation::new(cell.social.motivation),
             liveness: Liveness::new(me, deadline, start),
             allocator: Allocator::new(
-                cell.social.bid_window as u64,
+                cell.social.window_ticks(&cell.clock),
                 cell.social.stall_ticks as u64,
                 LOAD_COST,
             ),

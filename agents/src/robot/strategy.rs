@@ -514,6 +514,17 @@ impl Strategy {
             if !self.advised.is_empty() {
                 return self.advised.remove(0);
             }
+            // Holding a later part while the fixture's next one is ours and lies
+            // waiting (its carrier died, say): put this one down and fetch that,
+            // or both wait for each other.
+            let next_is_ours = tasks.iter().any(|t| {
+                t.order == state.next_order
+                    && self.social.awarded.contains(&t.part)
+                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+            });
+            if task.order != state.next_order && next_is_ours {
+                return Decision::of(CommandKind::Release);
+            }
             if self.social.stopped {
                 return Decision::of(CommandKind::Noop); // inhibited: stop here
             }

@@ -81,14 +81,14 @@ impl Allocator {
         self.announced += 1;
     }
 
+    /// Calls for proposals; a task called before with no award yet keeps the bids
+    /// that came late.
     fn announce(&mut self, task: u32, now: u64, out: &mut Vec<Out>) {
-        self.tasks.insert(
-            task,
-            Stage::Announced {
-                at: now,
-                bids: BTreeMap::new(),
-            },
-        );
+        let bids = match self.tasks.remove(&task) {
+            Some(Stage::Announced { bids, .. }) => bids,
+            _ => BTreeMap::new(),
+        };
+        self.tasks.insert(task, Stage::Announced { at: now, bids });
         out.push(Out::CallForProposals { task });
     }
 

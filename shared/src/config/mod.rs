@@ -3,6 +3,7 @@
 
 mod recognition;
 mod social;
+mod supervision;
 mod validate;
 
 use serde::{Deserialize, Serialize};
@@ -10,6 +11,7 @@ use std::path::Path;
 
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use social::{Addressing, MotivationConfig, RuleConfig, SocialConfig};
+pub use supervision::{RestartPolicy, SupervisionConfig};
 pub use validate::ConfigError;
 
 /// Text of the embedded default cell.
@@ -29,6 +31,7 @@ pub struct CellConfig {
     pub ipc: IpcConfig,
     pub recognition: RecognitionConfig,
     pub social: SocialConfig,
+    pub supervision: SupervisionConfig,
     pub agents: Vec<AgentConfig>,
 }
 
@@ -142,6 +145,9 @@ pub struct AgentConfig {
     /// Home of a robot's gripper (x, y); it starts there at the top level.
     #[serde(default)]
     pub home: Option<[u16; 2]>,
+    /// When `cellctl up` starts it again (default: `supervision.restart`).
+    #[serde(default)]
+    pub restart: Option<RestartPolicy>,
     /// Groups the agent belongs to (for messages addressed to a group).
     #[serde(default)]
     pub groups: Vec<u32>,
@@ -151,6 +157,11 @@ pub struct AgentConfig {
 }
 
 impl AgentConfig {
+    /// Its restart policy: its own, or the cell's.
+    pub fn restart_policy(&self, cell: &SupervisionConfig) -> RestartPolicy {
+        self.restart.unwrap_or(cell.restart)
+    }
+
     /// Name of the agent's process and node, e.g. `robot-1`.
     pub fn name(&self) -> String {
         match self.kind {
@@ -173,6 +184,7 @@ impl Default for CellConfig {
             ipc: IpcConfig::default(),
             recognition: RecognitionConfig::default(),
             social: SocialConfig::default(),
+            supervision: SupervisionConfig::default(),
             agents: Vec::new(),
         }
     }

@@ -59,8 +59,11 @@ pub struct MotivationConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SocialConfig {
-    /// Ticks a call for proposals stays open for bids.
+    /// Ticks a call for proposals (or for help) stays open for answers.
     pub bid_window: u32,
+    /// Real time: the window lasts at least this long (answers from processes that
+    /// share 2 cores come late).
+    pub bid_window_ms: u64,
     /// Ticks between an agent's heartbeats.
     pub heartbeat_every: u32,
     /// Lockstep: ticks without a heartbeat after which an agent counts as gone.
@@ -98,6 +101,7 @@ impl Default for SocialConfig {
     fn default() -> Self {
         Self {
             bid_window: 2,
+            bid_window_ms: 300,
             heartbeat_every: 10,
             heartbeat_deadline: 60,
             heartbeat_deadline_ms: 3000,
@@ -192,6 +196,18 @@ impl CollabKind {
 }
 
 impl SocialConfig {
+    /// The answer window in ticks of this clock: `bid_window`, and in real time at
+    /// least `bid_window_ms`.
+    pub fn window_ticks(&self, clock: &super::ClockConfig) -> u64 {
+        let ticks = self.bid_window as u64;
+        match clock.mode {
+            super::ClockMode::Lockstep => ticks,
+            super::ClockMode::Realtime => {
+                ticks.max((self.bid_window_ms as f64 * clock.rate_hz / 1000.0).ceil() as u64)
+            }
+        }
+    }
+
     /// The rule of `role`: the cell file's, or the default.
     pub fn rule(&self, role: Role) -> RuleConfig {
         self.rules

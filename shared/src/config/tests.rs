@@ -13,6 +13,7 @@ fn embedded_default_cell_is_valid_and_matches_impl_default_values() {
     assert_eq!(cell.fixture, d.fixture);
     assert_eq!(cell.recognition, d.recognition);
     assert_eq!(cell.social, d.social);
+    assert_eq!(cell.supervision, d.supervision);
 }
 
 #[test]
@@ -150,4 +151,17 @@ fn two_robot_insertions_need_two_robots() {
         "{e}"
     );
     CellConfig::from_toml_str(ONE_ROBOT_CELL, "t").expect("valid without them");
+}
+
+#[test]
+fn answer_windows_are_generous_in_real_time() {
+    let mut cell = CellConfig::default_cell();
+    assert_eq!(cell.social.window_ticks(&cell.clock), 2, "lockstep: ticks");
+    cell.clock.mode = ClockMode::Realtime;
+    cell.clock.rate_hz = 200.0;
+    assert_eq!(
+        cell.social.window_ticks(&cell.clock),
+        60,
+        "300 ms at 200 Hz"
+    );
 }

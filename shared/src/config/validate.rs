@@ -184,6 +184,22 @@ impl CellConfig {
                 ),
             ));
         }
+        let v = &self.supervision;
+        if v.health_timeout_ms < 1000 {
+            return Err(invalid(
+                "supervision.health_timeout_ms",
+                format!(
+                    "{} ms is too short to tell a hung agent from a busy one (at least 1000)",
+                    v.health_timeout_ms
+                ),
+            ));
+        }
+        if v.backoff_ms > v.max_backoff_ms || v.restart_window_ms == 0 {
+            return Err(invalid(
+                "supervision",
+                "backoff_ms must not exceed max_backoff_ms, and restart_window_ms must be at least 1",
+            ));
+        }
         if self.scenario.two_robot_insertions && self.robots().count() < 2 {
             return Err(invalid(
                 "scenario.two_robot_insertions",

@@ -70,6 +70,7 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
             roles,
             home: Some(*home),
             groups: Vec::new(),
+            restart: None,
             params: Default::default(),
         });
     }
@@ -84,6 +85,7 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
             roles,
             home: None,
             groups: Vec::new(),
+            restart: None,
             params: Default::default(),
         });
     }
