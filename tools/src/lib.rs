@@ -1,5 +1,5 @@
 //! `cell-tools`: what `cellctl` does, apart from its command line. Launching and
-//! supervising a cell, stopping it, and the benchmarks.
+//! supervising a cell, stopping it, soaking it, and the benchmarks.
 
 pub mod afs;
 pub mod afs_eval;
@@ -11,5 +11,6 @@ pub mod inspect;
 pub mod plot;
 pub mod procfs;
 pub mod record;
+pub mod soak;
 pub mod summary;
 pub mod up;

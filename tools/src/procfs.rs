@@ -40,6 +40,11 @@ pub fn rss_bytes(pid: i32) -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Open file descriptors of `pid`.
+pub fn open_fds(pid: i32) -> Option<usize> {
+    Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count())
+}
+
 fn schedstat_seconds(pid: i32) -> Option<f64> {
     let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
     let mut ns: u64 = 0;
@@ -78,6 +83,7 @@ mod tests {
         assert!(cmdline(me).is_some());
         assert!(cpu_seconds(me).is_some());
         assert!(rss_bytes(me).is_some_and(|b| b > 0));
+        assert!(open_fds(me).is_some_and(|n| n >= 3));
         assert!(!alive(i32::MAX - 1));
     }
 }

@@ -54,6 +54,9 @@ enum Cmd {
     /// The AFS recognition network offline: shadow, train, classify, eval.
     #[command(subcommand)]
     Afs(cell_tools::afs::AfsCmd),
+    /// Runs the default cell for a while, killing an agent now and then, and
+    /// checks it kept working and leaked nothing.
+    Soak(cell_tools::soak::SoakArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(Bench),
@@ -106,6 +109,7 @@ fn main() -> ExitCode {
         Cmd::Replay(args) => cell_tools::record::replay::run(args),
         Cmd::Report(args) => cell_tools::record::report::run(args),
         Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),
+        Cmd::Soak(args) => cell_tools::soak::run(args),
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),

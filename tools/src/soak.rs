@@ -1,0 +1,549 @@
+//! `cellctl soak --duration D [--kill-every T] [--cores 0,1] [--json FILE]`: the
+//! default cell (robots, feeder, fixture, recorder) in real time, pinned to the
+//! given cores, working episode after episode, with a random agent killed by
+//! SIGKILL every T. At the end it reports tasks done; samples the recorder lost
+//! outside the killed agents' own streams; every kill and the rejoin after it
+//! (time to rejoin, p50 and max); every process's resident memory from the end
+//! of warm-up (the first tenth) to the end; open file descriptors and entries in
+//! `/dev/shm` and `/tmp/iceoryx2` before and after; collaboration latency p99 in
+//! the second and the last tenth. It exits non-zero when a count-based check fails
+//! or memory grows more than `--max-rss-growth`.
+
+use crate::duration::parse_duration;
+use anyhow::{bail, Context, Result};
+use cell_shared::clock::monotonic_ns;
+use cell_shared::config::{AgentKind, CellConfig, ClockMode};
+use cell_shared::frames::Collab;
+use cell_shared::ipc::{self, Inlet};
+use cell_shared::rng::SplitMix64;
+use cell_shared::services::{CellServices, Topic, RECORDER_BUFFER_FACTOR};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct SoakArgs {
+    /// How long to run, e.g. 2m, 30m.
+    #[arg(long, value_parser = parse_duration)]
+    pub duration: Duration,
+    /// Kill a random agent with SIGKILL this often (never when left out).
+    #[arg(long, value_parser = parse_duration)]
+    pub kill_every: Option<Duration>,
+    /// Pin the cell to these cores (e.g. 0,1).
+    #[arg(long, value_delimiter = ',')]
+    pub cores: Vec<usize>,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Most growth of any process's resident memory from the end of warm-up to the
+    /// end, in percent (default: 25, or 5 from 30 minutes on).
+    #[arg(long)]
+    pub max_rss_growth: Option<f64>,
+    /// A cell file instead of the embedded default.
+    #[arg(long)]
+    pub cell_file: Option<PathBuf>,
+    /// Seed of the choice of victims.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Kill {
+    agent: String,
+    at_s: f64,
+    rejoin_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Memory {
+    process: String,
+    warm_mb: f64,
+    end_mb: f64,
+    growth_percent: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    duration_s: f64,
+    tasks_done: u64,
+    episodes: u64,
+    kills: Vec<Kill>,
+    rejoin_p50_s: Option<f64>,
+    rejoin_max_s: Option<f64>,
+    lost_outside_killed: u64,
+    lost_of_killed: u64,
+    memory: Vec<Memory>,
+    max_rss_growth_percent: f64,
+    fds_warm: usize,
+    fds_end: usize,
+    shm_before: usize,
+    shm_after: usize,
+    iceoryx2_before: usize,
+    iceoryx2_after: usize,
+    collab_p99_us_second_tenth: Option<f64>,
+    collab_p99_us_last_tenth: Option<f64>,
+    collab_drift_percent: Option<f64>,
+    failures: Vec<String>,
+}
+
+/// Entries of `dir` whose name contains `needle` (iceoryx2's per-prefix
+/// `…global_mgmt` segment aside).
+fn entries(dir: &Path, needle: &str) -> usize {
+    fn walk(dir: &Path, needle: &str, n: &mut usize) {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir() {
+                walk(&e.path(), needle, n);
+            } else if name.contains(needle) && !name.ends_with("global_mgmt") {
+                *n += 1;
+            }
+        }
+    }
+    let mut n = 0;
+    walk(dir, needle, &mut n);
+    n
+}
+
+fn pin(cores: &[usize]) -> Result<()> {
+    if cores.is_empty() {
+        return Ok(());
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET and
+    // sched_setaffinity only touch it and this process.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cores {
+            libc::CPU_SET(c, &mut set);
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            bail!(
+                "cannot pin to cores {cores:?}: {}",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn pids(run_dir: &Path) -> Vec<(String, i32)> {
+    std::fs::read_to_string(run_dir.join("pids"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            Some((it.next()?.to_string(), it.next()?.parse().ok()?))
+        })
+        .collect()
+}
+
+fn percentile(mut v: Vec<f64>, p: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    Some(v[((v.len() - 1) as f64 * p).round() as usize])
+}
+
+pub fn run(args: SoakArgs) -> Result<u8> {
+    let mut cell = CellConfig::load_or_default(args.cell_file.as_deref())?;
+    cell.name = format!("soak-{}", std::process::id());
+    cell.clock.mode = ClockMode::Realtime;
+    // Episode after episode for as long as the soak lasts.
+    cell.scenario.episodes = Some(1_000_000);
+    let dir = std::env::temp_dir().join(format!("cell-soak-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let result = soak(&args, &cell, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = result?;
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(if report.failures.is_empty() { 0 } else { 1 })
+}
+
+fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
+    pin(&args.cores)?;
+    let prefix = format!("soak{}_", std::process::id());
+    // This process talks to the cell too (collab latency): same prefix.
+    std::env::set_var(ipc::PREFIX_ENV, &prefix);
+    let shm = Path::new("/dev/shm");
+    let iox = Path::new("/tmp/iceoryx2");
+    let (shm_before, iox_before) = (entries(shm, &prefix), entries(iox, &prefix));
+    let file = dir.join("cell.toml");
+    std::fs::write(&file, cell.to_toml())?;
+    let state = dir.join("state");
+    let run_dir = state.join(&cell.name).join("run");
+    let summary = dir.join("summary.json");
+    let mut up: Child = Command::new(std::env::current_exe()?)
+        .args(["up", "--fresh", "--quiet", "--summary"])
+        .arg(&summary)
+        .arg(&file)
+        .env(cell_shared::paths::STATE_DIR_ENV, &state)
+        .env(ipc::PREFIX_ENV, &prefix)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("cannot start cellctl up")?;
+    let outcome = watch(args, cell, &run_dir, &mut up);
+    // SAFETY: SIGTERM to the cellctl up this soak started.
+    unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while up.try_wait()?.is_none() {
+        if Instant::now() > deadline {
+            let _ = up.kill();
+            let _ = up.wait();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut w = outcome?;
+    eprintln!();
+    let s: serde_json::Value = std::fs::read(&summary)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default();
+    let record: serde_json::Value = std::fs::read(run_dir.join("record.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default();
+    // Losses by publisher: a killed agent's own streams end with it.
+    let killed: Vec<u64> = w
+        .kills
+        .iter()
+        .filter_map(|k| k.agent.rsplit('-').next()?.parse().ok())
+        .collect();
+    let (mut lost_out, mut lost_killed) = (0u64, 0u64);
+    if let Some(services) = record["gaps"]["by_service"].as_object() {
+        for pubs in services.values() {
+            for (sender, c) in pubs.as_object().into_iter().flatten() {
+                let lost = c["lost"].as_u64().unwrap_or(0);
+                if sender.parse::<u64>().is_ok_and(|id| killed.contains(&id)) {
+                    lost_killed += lost;
+                } else {
+                    lost_out += lost;
+                }
+            }
+        }
+    }
+    let (shm_after, iox_after) = (entries(shm, &prefix), entries(iox, &prefix));
+    let max_growth = args
+        .max_rss_growth
+        .unwrap_or(if args.duration >= Duration::from_secs(1800) {
+            5.0
+        } else {
+            25.0
+        });
+    let rejoins: Vec<f64> = w.kills.iter().filter_map(|k| k.rejoin_s).collect();
+    let tenth = args.duration.as_secs_f64() / 10.0;
+    let in_tenth = |k: f64| -> Vec<f64> {
+        w.latency
+            .iter()
+            .filter(|(t, _)| *t >= k * tenth && *t < (k + 1.0) * tenth)
+            .map(|(_, l)| *l)
+            .collect()
+    };
+    let (p_second, p_last) = (
+        percentile(in_tenth(1.0), 0.99),
+        percentile(in_tenth(9.0), 0.99),
+    );
+    let drift = match (p_second, p_last) {
+        (Some(a), Some(b)) if a > 0.0 => Some((b - a) / a * 100.0),
+        _ => None,
+    };
+    let mut failures = Vec::new();
+    if record.is_null() {
+        failures.push("the recorder left no account".into());
+    }
+    if lost_out > 0 {
+        failures.push(format!(
+            "{lost_out} samples lost outside the killed agents' streams"
+        ));
+    }
+    let unjoined = w.kills.iter().filter(|k| k.rejoin_s.is_none()).count();
+    if unjoined > 0 {
+        failures.push(format!("{unjoined} kill(s) not followed by a rejoin"));
+    }
+    if w.fds_end > w.fds_warm + 8 * w.processes.max(1) {
+        failures.push(format!(
+            "open file descriptors grew from {} to {}",
+            w.fds_warm, w.fds_end
+        ));
+    }
+    if shm_after > shm_before || iox_after > iox_before {
+        failures.push(format!(
+            "left behind: /dev/shm {shm_before} → {shm_after}, /tmp/iceoryx2 {iox_before} → {iox_after}"
+        ));
+    }
+    for m in &w.memory {
+        if m.growth_percent > max_growth {
+            failures.push(format!(
+                "{} grew {:.1} % (from {:.1} to {:.1} MB; at most {max_growth} %)",
+                m.process, m.growth_percent, m.warm_mb, m.end_mb
+            ));
+        }
+    }
+    if args.duration >= Duration::from_secs(1800) && drift.is_some_and(|d| d > 20.0) {
+        failures.push(format!(
+            "collaboration latency p99 drifted {:.0} %",
+            drift.unwrap_or(0.0)
+        ));
+    }
+    let report = Report {
+        duration_s: args.duration.as_secs_f64(),
+        tasks_done: s["tasks_done"].as_u64().unwrap_or(0),
+        episodes: s["episodes"].as_u64().unwrap_or(0),
+        rejoin_p50_s: percentile(rejoins.clone(), 0.5),
+        rejoin_max_s: rejoins.iter().copied().reduce(f64::max),
+        kills: std::mem::take(&mut w.kills),
+        lost_outside_killed: lost_out,
+        lost_of_killed: lost_killed,
+        max_rss_growth_percent: w
+            .memory
+            .iter()
+            .map(|m| m.growth_percent)
+            .fold(0.0, f64::max),
+        memory: std::mem::take(&mut w.memory),
+        fds_warm: w.fds_warm,
+        fds_end: w.fds_end,
+        shm_before,
+        shm_after,
+        iceoryx2_before: iox_before,
+        iceoryx2_after: iox_after,
+        collab_p99_us_second_tenth: p_second,
+        collab_p99_us_last_tenth: p_last,
+        collab_drift_percent: drift,
+        failures,
+    };
+    print_table(&report);
+    Ok(report)
+}
+
+fn print_table(r: &Report) {
+    let opt = |v: Option<f64>, unit: &str| v.map_or("-".into(), |v| format!("{v:.2}{unit}"));
+    println!("| measure | value |\n|---|---:|");
+    println!("| duration | {:.0} s |", r.duration_s);
+    println!(
+        "| tasks done | {} ({} episodes) |",
+        r.tasks_done, r.episodes
+    );
+    println!(
+        "| kills, rejoined | {}, {} |",
+        r.kills.len(),
+        r.kills.iter().filter(|k| k.rejoin_s.is_some()).count()
+    );
+    println!(
+        "| rejoin p50 / max | {} / {} |",
+        opt(r.rejoin_p50_s, " s"),
+        opt(r.rejoin_max_s, " s")
+    );
+    println!(
+        "| samples lost outside the killed agents | {} |",
+        r.lost_outside_killed
+    );
+    println!(
+        "| samples of the killed agents lost | {} |",
+        r.lost_of_killed
+    );
+    println!(
+        "| largest RSS growth after warm-up | {:.1} % |",
+        r.max_rss_growth_percent
+    );
+    println!("| open fds warm / end | {} / {} |", r.fds_warm, r.fds_end);
+    println!(
+        "| /dev/shm before / after | {} / {} |",
+        r.shm_before, r.shm_after
+    );
+    println!(
+        "| /tmp/iceoryx2 before / after | {} / {} |",
+        r.iceoryx2_before, r.iceoryx2_after
+    );
+    println!(
+        "| collab latency p99, second / last tenth | {} / {} |",
+        opt(r.collab_p99_us_second_tenth, " µs"),
+        opt(r.collab_p99_us_last_tenth, " µs")
+    );
+    if r.failures.is_empty() {
+        println!("\nsoak passed");
+    } else {
+        println!("\nsoak FAILED:");
+        for f in &r.failures {
+            println!("* {f}");
+        }
+    }
+}
+
+/// How often the sim logged agent `id` registering (a rejoin adds one).
+fn registrations(run_dir: &Path, id: u32) -> usize {
+    std::fs::read_to_string(run_dir.join("sim.log"))
+        .unwrap_or_default()
+        .matches(&format!("agent {id} registered"))
+        .count()
+}
+
+/// What the soak saw while the cell ran.
+struct Watch {
+    kills: Vec<Kill>,
+    /// (seconds since start, collab latency µs)
+    latency: Vec<(f64, f64)>,
+    memory: Vec<Memory>,
+    fds_warm: usize,
+    fds_end: usize,
+    processes: usize,
+}
+
+fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> Result<Watch> {
+    let started = Instant::now();
+    // Wait for the cell: its pid list and its collab service.
+    let config = ipc::iox_config()?;
+    let node = ipc::create_node(&config, &cell.name, "soak")?;
+    let services = CellServices::new(cell);
+    let collab: Inlet<Collab> = loop {
+        if let Some(s) = up.try_wait()? {
+            bail!("cellctl up ended before the cell was up ({s})");
+        }
+        let opened = services
+            .open_fixed::<Collab>(&node, Topic::Collab)
+            .and_then(|svc| Ok((svc, services.open_event(&node, Topic::Collab)?)));
+        if let (Ok((svc, ev)), false) = (opened, pids(run_dir).is_empty()) {
+            break Inlet::with_buffer(
+                &svc,
+                &ev,
+                services.name(Topic::Collab),
+                Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR),
+            )?;
+        }
+        if started.elapsed() > Duration::from_secs(60) {
+            bail!("the cell did not come up within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let t0 = Instant::now();
+    let warm = args.duration / 10;
+    let agents: Vec<(String, u32)> = cell
+        .agents
+        .iter()
+        .filter(|a| {
+            matches!(
+                a.kind,
+                AgentKind::Robot | AgentKind::Feeder | AgentKind::Fixture
+            )
+        })
+        .map(|a| (a.name(), a.id))
+        .collect();
+    let mut rng = SplitMix64::new(args.seed);
+    let mut w = Watch {
+        kills: Vec::new(),
+        latency: Vec::new(),
+        memory: Vec::new(),
+        fds_warm: 0,
+        fds_end: 0,
+        processes: 0,
+    };
+    // RSS by pid: (name, first sample after its warm-up, last sample).
+    let mut rss: BTreeMap<i32, (String, Option<u64>, u64, Instant)> = BTreeMap::new();
+    let mut next_kill = args.kill_every.map(|k| t0 + k);
+    let mut pending: Option<(usize, i32, usize)> = None; // kill index, old pid, registrations before
+    let mut last_sample = Instant::now() - Duration::from_secs(1);
+    let mut last_rejoin_check = Instant::now();
+    while t0.elapsed() < args.duration {
+        if let Some(s) = up.try_wait()? {
+            bail!("cellctl up ended during the soak ({s}); see its logs");
+        }
+        // Woken by the collab event (or after 20 ms), so the latency measured is the
+        // frame's, not this loop's.
+        let _ = collab
+            .listener
+            .timed_wait(|_| {}, Duration::from_millis(20));
+        while let Some(c) = collab.receive()? {
+            let sent = c.payload().header.stamp_ns;
+            let now = monotonic_ns();
+            if now >= sent {
+                w.latency
+                    .push((t0.elapsed().as_secs_f64(), (now - sent) as f64 / 1e3));
+            }
+        }
+        let now = Instant::now();
+        // A pending rejoin is looked for ten times a second (its time to the tenth).
+        if let Some((k, old, before)) =
+            pending.filter(|_| now.duration_since(last_rejoin_check) >= Duration::from_millis(100))
+        {
+            last_rejoin_check = now;
+            let agent = &w.kills[k].agent;
+            let id = agents.iter().find(|a| &a.0 == agent).map_or(0, |a| a.1);
+            let new_pid = pids(run_dir)
+                .into_iter()
+                .find(|(n, _)| n == agent)
+                .map(|(_, p)| p);
+            if new_pid.is_some_and(|p| p != old) && registrations(run_dir, id) > before {
+                w.kills[k].rejoin_s = Some(t0.elapsed().as_secs_f64() - w.kills[k].at_s);
+                pending = None;
+            }
+        }
+        if now.duration_since(last_sample) >= Duration::from_secs(1) {
+            last_sample = now;
+            let list = pids(run_dir);
+            let fds: usize = list
+                .iter()
+                .filter_map(|(_, p)| crate::procfs::open_fds(*p))
+                .sum();
+            if t0.elapsed() >= warm && w.fds_warm == 0 {
+                w.fds_warm = fds;
+                w.processes = list.len();
+            }
+            w.fds_end = fds;
+            for (name, pid) in &list {
+                let Some(b) = crate::procfs::rss_bytes(*pid) else {
+                    continue;
+                };
+                let e = rss.entry(*pid).or_insert((name.clone(), None, b, now));
+                e.2 = b;
+                // Warm once the soak is warm and the process has lived a tenth.
+                if e.1.is_none() && t0.elapsed() >= warm && now.duration_since(e.3) >= warm {
+                    e.1 = Some(b);
+                }
+            }
+            if pending.is_none() && next_kill.is_some_and(|t| now >= t) {
+                let (name, id) = agents[rng.below(agents.len())].clone();
+                if let Some(&(_, pid)) = list.iter().find(|(n, _)| *n == name) {
+                    let before = registrations(run_dir, id);
+                    // SAFETY: a child of the cellctl up this soak started, by pid.
+                    unsafe { libc::kill(pid, libc::SIGKILL) };
+                    w.kills.push(Kill {
+                        agent: name,
+                        at_s: t0.elapsed().as_secs_f64(),
+                        rejoin_s: None,
+                    });
+                    pending = Some((w.kills.len() - 1, pid, before));
+                }
+                next_kill = args.kill_every.map(|k| now + k);
+            }
+            let done = w.kills.iter().filter(|k| k.rejoin_s.is_some()).count();
+            let frac = t0.elapsed().as_secs_f64() / args.duration.as_secs_f64();
+            let bar = "#".repeat((frac * 30.0) as usize);
+            eprint!(
+                "\rsoak [{bar:<30}] {:>4.0}/{:.0} s | kills {} rejoined {done}   ",
+                t0.elapsed().as_secs_f64(),
+                args.duration.as_secs_f64(),
+                w.kills.len()
+            );
+        }
+        if node.wait(Duration::ZERO).is_err() {
+            bail!("stopped by a signal");
+        }
+    }
+    for (_, (name, warm_b, end_b, _)) in rss {
+        if let Some(warm_b) = warm_b {
+            w.memory.push(Memory {
+                process: name,
+                warm_mb: warm_b as f64 / 1e6,
+                end_mb: end_b as f64 / 1e6,
+                growth_percent: (end_b as f64 - warm_b as f64) / warm_b as f64 * 100.0,
+            });
+        }
+    }
+    Ok(w)
+}
