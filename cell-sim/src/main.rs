@@ -22,6 +22,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    cell_shared::paths::private_umask();
     let cell = match CellConfig::load_or_default(args.cell.as_deref()) {
         Ok(c) => c,
         Err(e) => {

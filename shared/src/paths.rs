@@ -70,6 +70,16 @@ impl CellPaths {
 }
 
 /// Creates `dir` and its parents, owner-only.
+/// Makes everything this process creates from now on (files, folders, shared
+/// memory) readable and writable by the owner only: the cell's state, logs and
+/// recordings are nobody else's. Every binary of the cell calls it first.
+pub fn private_umask() {
+    // SAFETY: umask only sets this process's file mode creation mask.
+    unsafe {
+        libc::umask(0o077);
+    }
+}
+
 pub fn create_private_dir(dir: &Path) -> std::io::Result<()> {
     use std::os::unix::fs::DirBuilderExt;
     std::fs::DirBuilder::new()

@@ -47,6 +47,7 @@ enum Kind {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    cell_shared::paths::private_umask();
     let cell = match CellConfig::load_or_default(args.cell.as_deref()) {
         Ok(c) => c,
         Err(e) => {

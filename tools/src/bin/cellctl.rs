@@ -91,6 +91,7 @@ enum Bench {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cell_shared::paths::private_umask();
     let result = match cli.command {
         Cmd::Up(args) => up::run(args),
         Cmd::Down(args) => down::run(args),

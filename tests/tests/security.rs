@@ -1,0 +1,128 @@
+//! The cell keeps to itself: its shared memory, iceoryx2 files and state are the
+//! owner's only (iceoryx2's per-prefix `…global_mgmt` segment is iceoryx2's own),
+//! none of its processes has a network socket, and an agent of another cell name
+//! does not join it.
+
+use cell_tests::*;
+use std::os::unix::fs::PermissionsExt;
+use std::path::Path;
+use std::process::Stdio;
+use std::time::Duration;
+
+/// Files and folders under `dir` (with `dir`) whose mode lets group or others in.
+fn too_open(dir: &Path, name_has: Option<&str>, out: &mut Vec<String>) {
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        let Ok(meta) = std::fs::symlink_metadata(&p) else {
+            continue;
+        };
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ours = name_has.is_none_or(|n| name.contains(n)) && !name.ends_with("global_mgmt");
+        if ours && meta.permissions().mode() & 0o077 != 0 {
+            out.push(format!(
+                "{} {:o}",
+                p.display(),
+                meta.permissions().mode() & 0o777
+            ));
+        }
+        if meta.is_dir() {
+            too_open(&p, name_has, out);
+        }
+    }
+}
+
+/// Socket inodes of process `pid`.
+fn sockets(pid: i32) -> Vec<String> {
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| std::fs::read_link(e.path()).ok())
+        .map(|l| l.display().to_string())
+        .filter_map(|l| {
+            l.strip_prefix("socket:[")?
+                .strip_suffix(']')
+                .map(str::to_string)
+        })
+        .collect()
+}
+
+#[test]
+fn the_cell_is_private_offline_and_closed_to_other_cells() {
+    let cell = TestCell::with_cell("security", |t| {
+        *t = t.replace("mode = \"lockstep\"", "mode = \"realtime\"");
+    });
+    let summary = cell.dir.join("summary.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
+        .arg(&summary)
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let sim_log = cell.run_dir().join("sim.log");
+    wait_for(Duration::from_secs(60), || {
+        std::fs::read_to_string(&sim_log)
+            .ok()
+            .filter(|t| t.contains("episode 0:"))
+    })
+    .expect("the cell runs");
+
+    // An agent of another cell, on the same machine and iceoryx2 prefix.
+    let other = cell.dir.join("other.toml");
+    let text = std::fs::read_to_string(&cell.cell_file).expect("cell file");
+    std::fs::write(
+        &other,
+        text.replace(&format!("name = \"{}\"", cell.name), "name = \"stranger\""),
+    )
+    .expect("other cell file");
+    let mut stranger_cmd = cell.command("cell-agent");
+    stranger_cmd
+        .arg("--cell")
+        .arg(&other)
+        .arg("--run-dir")
+        .arg(&cell.dir)
+        .args(["robot", "--id", "1"])
+        .stderr(Stdio::null());
+    let stranger = Guarded::spawn("stranger", stranger_cmd);
+
+    let mut open = Vec::new();
+    too_open(Path::new("/dev/shm"), Some(&cell.prefix), &mut open);
+    too_open(Path::new("/tmp/iceoryx2"), Some(&cell.prefix), &mut open);
+    too_open(&cell.state_dir(), None, &mut open);
+    assert!(open.is_empty(), "readable by others: {open:?}");
+    let pids = run_pids(&cell);
+    assert!(pids.len() >= 7, "sim, recorder and five agents: {pids:?}");
+    let net: String = ["tcp", "tcp6", "udp", "udp6"]
+        .iter()
+        .map(|f| std::fs::read_to_string(format!("/proc/net/{f}")).unwrap_or_default())
+        .collect();
+    let inodes: Vec<&str> = net
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(9))
+        .collect();
+    for (name, pid) in &pids {
+        for s in sockets(*pid) {
+            assert!(
+                !inodes.contains(&s.as_str()),
+                "{name} has a network socket ({s})"
+            );
+        }
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    drop(stranger);
+    assert!(
+        up.wait(Duration::from_secs(240)).success(),
+        "{}",
+        up.stderr_text()
+    );
+    let log = std::fs::read_to_string(&sim_log).expect("sim log");
+    assert_eq!(
+        log.matches("agent 1 registered").count(),
+        1,
+        "the stranger did not join: {log}"
+    );
+    let s = read_json(&summary);
+    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
