@@ -1,11 +1,67 @@
 //! Two lockstep runs with one seed, both `--fresh`, give the same sequence of
-//! `sim/state` digests.
+//! `sim/state` digests and the same recording, sample for sample on every channel
+//! and publisher, once time stamps are set aside — and the registration handshake:
+//! which agent the OS starts (and stops) first, and how often one asks again
+//! before the sim is up, is the machine's, not the run's (so are the publishers' sequence
+//! numbers, which count those asks).
 
 use cell_tests::*;
+use serde_json::Value;
+use std::collections::BTreeMap;
 use std::process::Stdio;
 use std::time::Duration;
 
-fn run_once(test: &str, seed: &str) -> String {
+/// A frame without its time stamps.
+fn timeless(mut v: Value) -> Value {
+    match &mut v {
+        Value::Object(m) => {
+            m.remove("stamp_ns");
+            m.remove("seq");
+            m.remove("cmd_seq");
+            for x in m.values_mut() {
+                *x = timeless(x.take());
+            }
+        }
+        Value::Array(a) => {
+            for x in a.iter_mut() {
+                *x = timeless(x.take());
+            }
+        }
+        _ => {}
+    }
+    v
+}
+
+/// The recording by (topic, sender): frames in the order that publisher sent them.
+type Streams = BTreeMap<(String, u64), Vec<Value>>;
+
+fn streams(cell: &TestCell) -> Streams {
+    assert_eq!(recorder_lost(cell), 0, "the recording is whole");
+    let mut out = Streams::new();
+    const REGISTER: u64 = 7;
+    const DEREGISTER: u64 = 8;
+    const WAITING: u64 = 0;
+    for r in read_recording(&cell.run_dir().join("record.mcap")) {
+        let f = &r.frame;
+        let hello = |k: &Value| *k == REGISTER || *k == DEREGISTER;
+        let handshake = (r.topic == "actuator/cmd" && hello(&f["kind"]))
+            || (r.topic == "actuator/feedback" && hello(&f["cmd_kind"]))
+            || (r.topic == "sim/state" && f["phase"] == WAITING);
+        if handshake {
+            continue;
+        }
+        let sender = r.frame["header"]["sender"]
+            .as_u64()
+            .or(r.frame["user_header"]["header"]["sender"].as_u64())
+            .unwrap_or(u64::MAX);
+        out.entry((r.topic, sender))
+            .or_default()
+            .push(timeless(r.frame));
+    }
+    out
+}
+
+fn run_once(test: &str, seed: &str) -> (String, Streams) {
     let cell = TestCell::new(test);
     let mut cmd = cell.command("cellctl");
     cmd.args([
@@ -25,17 +81,34 @@ fn run_once(test: &str, seed: &str) -> String {
     let digests =
         std::fs::read_to_string(cell.run_dir().join("sim-digests.log")).expect("digest log");
     assert!(digests.lines().count() > 50, "a real run has many ticks");
-    digests
+    (digests, streams(&cell))
 }
 
 #[test]
 fn same_seed_same_digest_sequence_other_seed_another() {
-    let a = run_once("det-a", "11");
-    let b = run_once("det-b", "11");
+    let (a, ra) = run_once("det-a", "11");
+    let (b, rb) = run_once("det-b", "11");
     if a != b {
         let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
         panic!("runs diverge at line {first:?} of {}", a.lines().count());
     }
-    let c = run_once("det-c", "12");
+    assert_eq!(
+        ra.keys().collect::<Vec<_>>(),
+        rb.keys().collect::<Vec<_>>(),
+        "the same channels and publishers"
+    );
+    for (key, fa) in &ra {
+        let fb = &rb[key];
+        if let Some(i) = (0..fa.len().max(fb.len())).find(|&i| fa.get(i) != fb.get(i)) {
+            panic!(
+                "{key:?} differs at sample {i} of {}/{}:\n{:?}\n{:?}",
+                fa.len(),
+                fb.len(),
+                fa.get(i),
+                fb.get(i)
+            );
+        }
+    }
+    let (c, _) = run_once("det-c", "12");
     assert_ne!(a, c, "another seed gives another run");
 }
