@@ -40,6 +40,8 @@ pub struct Received {
     pub json: Value,
     /// Bytes of the frame: the fixed type, or the user header plus the payload.
     pub bytes: usize,
+    /// The iceoryx2 id of the publisher port it came from.
+    pub publisher: u128,
 }
 
 /// A subscriber of any topic of the cell.
@@ -50,8 +52,8 @@ pub trait Tap {
 
     /// Hands every frame waiting to `f` as its header and JSON text (for the
     /// recorder: fixed frames go to text directly, without a JSON tree between).
-    fn drain_text(&self, f: &mut dyn FnMut(Header, String)) -> Result<()> {
-        self.drain(&mut |r| f(r.header, r.json.to_string()))
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String)) -> Result<()> {
+        self.drain(&mut |r| f(r.header, r.publisher, r.json.to_string()))
     }
 }
 
@@ -71,22 +73,25 @@ where
         self.inlet.clear_events()?;
         while let Some(s) = self.inlet.receive()? {
             let v = *s.payload();
+            let publisher = s.header().publisher_id().value();
             drop(s);
             f(Received {
                 header: *v.frame_header(),
                 json: serde_json::to_value(v)?,
                 bytes: std::mem::size_of::<T>(),
+                publisher,
             });
         }
         Ok(())
     }
 
-    fn drain_text(&self, f: &mut dyn FnMut(Header, String)) -> Result<()> {
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String)) -> Result<()> {
         self.inlet.clear_events()?;
         while let Some(s) = self.inlet.receive()? {
             let v = *s.payload();
+            let port = s.header().publisher_id().value();
             drop(s);
-            f(*v.frame_header(), serde_json::to_string(&v)?);
+            f(*v.frame_header(), port, serde_json::to_string(&v)?);
         }
         Ok(())
     }
@@ -115,11 +120,13 @@ where
                 j["payload"] = json!(data);
             }
             let bytes = std::mem::size_of::<H>() + data.len();
+            let publisher = s.header().publisher_id().value();
             drop(s);
             f(Received {
                 header: *h.frame_header(),
                 json: j,
                 bytes,
+                publisher,
             });
         }
         Ok(())

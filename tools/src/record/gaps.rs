@@ -1,6 +1,8 @@
 //! Accounting for every sequence number the recorder expected and did not get,
-//! per service and publisher. A publisher that restarts counts from 0 again: that
-//! is noted as a restart, not as a gap.
+//! per service and sender. Each publisher port (iceoryx2's id of it) is followed
+//! on its own: a publisher that restarts is a new port counting from 0 again,
+//! noted as a restart, not as a gap; a process that sends in another's name is a
+//! port of its own too and cannot muddle the real one's count.
 
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -11,9 +13,13 @@ pub struct PublisherCounts {
     pub received: u64,
     /// Sequence numbers skipped (samples published but never recorded).
     pub lost: u64,
-    /// Times the sequence went back (the publisher restarted).
+    /// Times a new publisher port sent in this sender's name (it restarted), or
+    /// a port's sequence went back.
     pub restarts: u64,
     pub last_seq: u64,
+    /// The last sequence number of each of its publisher ports.
+    #[serde(skip)]
+    ports: BTreeMap<u128, u64>,
 }
 
 /// Per (service, sender) counts.
@@ -23,26 +29,27 @@ pub struct Gaps {
 }
 
 impl Gaps {
-    /// A sample of `sender` with `seq` arrived on `service`.
-    pub fn saw(&mut self, service: &str, sender: u32, seq: u64) {
+    /// A sample of `sender` with `seq` arrived on `service` from publisher `port`.
+    pub fn saw(&mut self, service: &str, sender: u32, port: u128, seq: u64) {
         let c = self
             .by_service
             .entry(service.to_string())
             .or_default()
             .entry(sender)
             .or_default();
-        if c.received > 0 {
-            if seq > c.last_seq + 1 {
-                c.lost += seq - c.last_seq - 1;
-            } else if seq <= c.last_seq {
+        match c.ports.get(&port).copied() {
+            Some(last) if seq > last + 1 => c.lost += seq - last - 1,
+            Some(last) if seq <= last => c.restarts += 1,
+            Some(_) => {}
+            None if c.received > 0 => {
                 c.restarts += 1;
                 // A restarted publisher may have sent before we saw it again.
                 c.lost += seq;
             }
-        } else if seq > 0 {
-            // Joined late: what came before we subscribed is not ours to miss,
-            // except where the service keeps history (the first sample says).
+            // Joined late: what came before we subscribed is not ours to miss.
+            None => {}
         }
+        c.ports.insert(port, seq);
         c.received += 1;
         c.last_seq = seq;
     }
@@ -64,16 +71,27 @@ mod tests {
     fn counts_gaps_and_restarts_per_publisher() {
         let mut g = Gaps::default();
         for s in [0, 1, 2, 5, 6] {
-            g.saw("a", 1, s);
+            g.saw("a", 1, 100, s);
         }
-        g.saw("a", 2, 10); // another publisher, joined late: no loss
-        g.saw("a", 2, 11);
-        g.saw("a", 1, 0); // publisher 1 restarted
-        g.saw("a", 1, 1);
+        g.saw("a", 2, 200, 10); // another publisher, joined late: no loss
+        g.saw("a", 2, 200, 11);
+        g.saw("a", 1, 101, 0); // publisher 1 restarted: a new port
+        g.saw("a", 1, 101, 1);
         let c1 = &g.by_service["a"][&1];
         assert_eq!((c1.received, c1.lost, c1.restarts), (7, 2, 1));
         let c2 = &g.by_service["a"][&2];
         assert_eq!((c2.received, c2.lost), (2, 0));
         assert_eq!(g.total_lost(), 2);
+    }
+
+    #[test]
+    fn a_process_sending_in_anothers_name_does_not_muddle_its_count() {
+        let mut g = Gaps::default();
+        for s in 0..5 {
+            g.saw("a", 1, 100, s);
+            g.saw("a", 1, 999, s % 2); // an impostor with its own numbers
+        }
+        let c = &g.by_service["a"][&1];
+        assert_eq!(c.lost, 0, "{c:?}");
     }
 }

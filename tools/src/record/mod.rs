@@ -379,9 +379,9 @@ fn create_services(
     Ok(keep)
 }
 
-/// Writes one message: its header, its bytes, and a grid message (channel, JSON)
-/// to write beside it.
-type Put<'a> = dyn FnMut(cell_shared::frames::Header, &[u8], Option<(u16, String)>) + 'a;
+/// Writes one message: its header, its publisher port, its bytes, and a grid
+/// message (channel, JSON) to write beside it.
+type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, &[u8], Option<(u16, String)>) + 'a;
 
 /// Every map waiting: as protobuf, and as a grid when its cells differ from the
 /// last grid's.
@@ -402,8 +402,9 @@ fn drain_maps(
             })
         });
         let bytes = map_proto::encode(&h, cells);
+        let port = s.header().publisher_id().value();
         drop(s);
-        put(h.header, &bytes, g);
+        put(h.header, port, &bytes, g);
     }
     Ok(())
 }
@@ -548,9 +549,10 @@ pub fn record(
                 let channel_id = c.id;
                 // One message: its header into the gap count and the file.
                 let mut put = |h: cell_shared::frames::Header,
+                               port: u128,
                                data: &[u8],
                                grid: Option<(u16, String)>| {
-                    gaps.saw(&name, h.sender, h.seq);
+                    gaps.saw(&name, h.sender, port, h.seq);
                     let header = mcap::records::MessageHeader {
                         channel_id,
                         sequence: h.seq as u32,
@@ -579,7 +581,9 @@ pub fn record(
                 // Maps go as protobuf (and as a grid when their cells change); the
                 // rest as JSON text, without a JSON tree between.
                 let r = match &c.source {
-                    Source::Tap(t) => t.drain_text(&mut |h, text| put(h, text.as_bytes(), None)),
+                    Source::Tap(t) => {
+                        t.drain_text(&mut |h, port, text| put(h, port, text.as_bytes(), None))
+                    }
                     Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
                 };
                 if let Err(e) = r {
