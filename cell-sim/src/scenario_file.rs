@@ -189,6 +189,16 @@ mod tests {
     const GOOD: &str = "; a wall and a pocket\n........\n..#.....\n..#..3..\n..#.....\n.....#..\n....#p#.\n........\n......s.\n";
 
     #[test]
+    fn no_corruption_of_a_scenario_file_makes_the_parser_panic() {
+        let mut rng = cell_shared::rng::SplitMix64::new(3);
+        let cell = small_cell();
+        for _ in 0..500 {
+            let bytes = rng.mutate(GOOD.as_bytes());
+            let _ = parse(&String::from_utf8_lossy(&bytes), "fuzz.txt", &cell);
+        }
+    }
+
+    #[test]
     fn parses_heights_slots_and_pockets() {
         let s = parse(GOOD, "g.txt", &small_cell()).expect("valid");
         assert_eq!(s.column(2, 1), s.full_column());

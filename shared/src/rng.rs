@@ -50,6 +50,28 @@ impl SplitMix64 {
     }
 
     /// Fisher–Yates shuffle.
+    /// `bytes` corrupted a few times over: bytes changed, dropped, doubled, or
+    /// the end cut off — outside input as it may come (for robustness tests).
+    pub fn mutate(&mut self, bytes: &[u8]) -> Vec<u8> {
+        let mut out = bytes.to_vec();
+        for _ in 0..1 + self.below(4) {
+            if out.is_empty() {
+                out.push(self.next_u64() as u8);
+                continue;
+            }
+            let at = self.below(out.len());
+            match self.below(4) {
+                0 => out[at] = self.next_u64() as u8,
+                1 => {
+                    out.remove(at);
+                }
+                2 => out.insert(at, out[at]),
+                _ => out.truncate(at),
+            }
+        }
+        out
+    }
+
     pub fn shuffle<T>(&mut self, items: &mut [T]) {
         for i in (1..items.len()).rev() {
             let j = self.below(i + 1);

@@ -210,6 +210,16 @@ mod tests {
     }
 
     #[test]
+    fn no_corruption_of_a_map_file_makes_the_parser_panic() {
+        let mut rng = cell_shared::rng::SplitMix64::new(4);
+        let good = "> first\n#.\n01\n> second\n..\n1#\n";
+        for _ in 0..500 {
+            let bytes = rng.mutate(good.as_bytes());
+            let _ = parse(&String::from_utf8_lossy(&bytes), "fuzz.txt");
+        }
+    }
+
+    #[test]
     fn names_blank_lines_crlf_and_mixed_cells() {
         let text = "> first\r\n#.\r\n01  \r\n\r\n\r\n..\n..\n> \n1#\n#1\n> last\n.#\n#.";
         let maps = parse(text, "f.txt").expect("valid");

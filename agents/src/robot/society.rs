@@ -594,3 +594,100 @@ impl Society {
         self.send(m, here, None);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_shared::rng::SplitMix64;
+
+    fn random_collab(rng: &mut SplitMix64) -> Collab {
+        let mut c = Collab::new(
+            Header::new(rng.below(12) as u32, rng.next_u64(), rng.below(5) as u64, 0),
+            CollabKind::Propose,
+            rng.below(4) as u32,
+            rng.next_u64() as u32 % 1024,
+        );
+        c.kind = rng.below(20) as u8;
+        c.value = f32::from_bits(rng.next_u64() as u32);
+        c.x = rng.below(40) as u16;
+        c.y = rng.below(40) as u16;
+        for b in c.payload.iter_mut() {
+            *b = rng.next_u64() as u8;
+        }
+        c
+    }
+
+    fn random_state(rng: &mut SplitMix64, tick: u64) -> SimState {
+        let mut s = SimState {
+            phase: 1,
+            robot_count: rng.below(20) as u8,
+            task_count: rng.below(20) as u8,
+            width: 32,
+            height: 32,
+            z_levels: 8,
+            fixture_x: 28,
+            fixture_y: 16,
+            next_order: rng.below(5) as u8,
+            fixture_part: rng.next_u64() as u8,
+            fixture_jam: rng.below(6) as u8,
+            fixture_turns: rng.next_u64() as u8,
+            episode: rng.below(3) as u32,
+            ..Default::default()
+        };
+        s.header.tick = tick;
+        for (i, r) in s.robots.iter_mut().enumerate() {
+            *r = RobotState {
+                id: i as u32 + 1,
+                registered: rng.below(2) as u8,
+                holding: rng.next_u64() as u8,
+                holds_fixture: rng.below(2) as u8,
+                x: rng.below(40) as u16,
+                y: rng.below(40) as u16,
+                z: rng.below(10) as u16,
+                ..Default::default()
+            };
+        }
+        for (i, t) in s.tasks.iter_mut().enumerate() {
+            *t = TaskState {
+                part: i as u8,
+                status: rng.below(5) as u8,
+                order: rng.next_u64() as u8,
+                needs_hold: rng.below(2) as u8,
+                part_x: rng.below(40) as u16,
+                part_y: rng.below(40) as u16,
+                by: rng.below(12) as u32,
+                ..Default::default()
+            };
+        }
+        s
+    }
+
+    #[test]
+    fn no_frame_makes_an_agent_panic() {
+        // Whatever `collab` and `sim/state` hold, robot, fixture and feeder go on.
+        let cell = CellConfig::default_cell();
+        let mut rng = SplitMix64::new(12);
+        let mut society = Society::new(&cell, 2, 0, true);
+        let mut strategy = Strategy::new(2, (2, 30), 1);
+        let map = MapHeader {
+            width: 32,
+            height: 32,
+            map_seq: 1,
+            ..Default::default()
+        };
+        strategy.on_map(&map, &vec![0; 32 * 32], 8, Some(0));
+        let mut fixture = crate::fixture::Fixture::new(&cell, 9);
+        let mut feeder = crate::feeder::Feeder::new(&cell, 8);
+        for tick in 1..1500 {
+            let state = random_state(&mut rng, tick);
+            let due: Vec<Collab> = (0..rng.below(6)).map(|_| random_collab(&mut rng)).collect();
+            let d = society.on_tick(&state, due.clone(), tick, &mut strategy);
+            strategy.direct(d);
+            let _ = strategy.decide(&state);
+            society.outbox.clear();
+            let _ = fixture.turn(&state, &due);
+            let _ = feeder.turn(&state, &due);
+            assert!(society.motivation.help.is_finite() && society.motivation.persist.is_finite());
+        }
+    }
+}

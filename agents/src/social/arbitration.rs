@@ -32,8 +32,9 @@ impl Arbiter {
     /// experience it used (none used: nothing to judge).
     pub fn done(&mut self, agent: u32, faults: u32, used_plan: bool) -> Verdict {
         let r = self.agents.entry(agent).or_default();
-        r.done += 1;
-        r.faults += faults;
+        // Counts come in frames: saturate rather than trust them.
+        r.done = r.done.saturating_add(1);
+        r.faults = r.faults.saturating_add(faults);
         self.task_faults.push(faults);
         let mut sorted = self.task_faults.clone();
         sorted.sort_unstable();
@@ -42,7 +43,7 @@ impl Arbiter {
             Verdict::Neutral
         } else if faults <= median {
             Verdict::Reinforce
-        } else if faults > 2 * median + 2 {
+        } else if faults > median.saturating_mul(2).saturating_add(2) {
             Verdict::Penalize
         } else {
             Verdict::Neutral
@@ -50,12 +51,15 @@ impl Arbiter {
     }
 
     pub fn failed(&mut self, agent: u32) {
-        self.agents.entry(agent).or_default().failures += 1;
+        let r = self.agents.entry(agent).or_default();
+        r.failures = r.failures.saturating_add(1);
     }
 
     pub fn helped(&mut self, helper: u32, helped: u32) {
-        self.agents.entry(helper).or_default().help_given += 1;
-        self.agents.entry(helped).or_default().help_received += 1;
+        let g = self.agents.entry(helper).or_default();
+        g.help_given = g.help_given.saturating_add(1);
+        let r = self.agents.entry(helped).or_default();
+        r.help_received = r.help_received.saturating_add(1);
     }
 
     /// The agent's score: tasks done, less faults and failures, plus help given.

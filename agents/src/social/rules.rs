@@ -175,6 +175,10 @@ impl Organization {
         let Some(kind) = frame.kind() else {
             return Err(DropReason::Malformed);
         };
+        // A value that is no number would poison a bid or a motivation for good.
+        if !frame.value.is_finite() {
+            return Err(DropReason::Malformed);
+        }
         let Some(sender) = self.permissions(frame.header.sender) else {
             return Err(DropReason::UnknownSender);
         };
@@ -277,6 +281,9 @@ mod tests {
         let mut old = frame(1, CollabKind::Propose, 2, [0, 0]);
         old.header.contract_version = 0;
         assert_eq!(org.admit(&old, 2, [0, 0]), Err(DropReason::ContractVersion));
+        let mut nan = frame(1, CollabKind::Propose, 2, [0, 0]);
+        nan.value = f32::NAN;
+        assert_eq!(org.admit(&nan, 2, [0, 0]), Err(DropReason::Malformed));
     }
 
     #[test]

@@ -142,6 +142,21 @@ mod tests {
     }
 
     #[test]
+    fn no_received_plan_makes_the_decoder_panic() {
+        let mut rng = cell_shared::rng::SplitMix64::new(8);
+        let (h, bytes) = encode(&plan(), Header::new(1, 0, 0, 0));
+        for _ in 0..2000 {
+            let mut hh = h;
+            hh.prototype_len = rng.next_u64() as u32 % 16;
+            hh.plan_len = rng.next_u64() as u32 % 64;
+            hh.width = rng.below(6) as u16;
+            hh.height = rng.below(6) as u16;
+            let _ = decode(&hh, &rng.mutate(&bytes));
+            let _ = decode(&h, &rng.mutate(&bytes));
+        }
+    }
+
+    #[test]
     fn broken_plans_are_refused_not_trusted() {
         let (h, bytes) = encode(&plan(), Header::new(1, 0, 0, 0));
         assert!(matches!(

@@ -341,3 +341,34 @@ fn digest_changes_with_the_world_and_only_with_it() {
     apply(&mut b, 0, &mv([-1, 0, 0]), false);
     assert_ne!(a.digest(3), b.digest(3));
 }
+
+#[test]
+fn no_command_makes_the_actuator_panic() {
+    // Any bit pattern a command frame may hold, through intake and the rules.
+    let mut rng = cell_shared::rng::SplitMix64::new(6);
+    let mut w = world();
+    for _ in 0..5000 {
+        let r = |rng: &mut cell_shared::rng::SplitMix64| rng.next_u64() as i8;
+        let mut c = ActuatorCmd::new(
+            Header::new(
+                1 + rng.below(3) as u32,
+                rng.next_u64(),
+                rng.below(3) as u64,
+                0,
+            ),
+            1 + rng.below(3) as u32,
+            CommandKind::Noop,
+        );
+        c.kind = rng.below(16) as u8;
+        (c.dx, c.dy, c.dz, c.arg) = (r(&mut rng), r(&mut rng), r(&mut rng), r(&mut rng));
+        let known = |id: u32| id == 1 || id == 2;
+        let intake = crate::intake::classify(&c, known, crate::intake::TickRule::Exact(1));
+        if intake == crate::intake::Intake::Turn {
+            if let Some(i) = w.robot_index(c.robot) {
+                apply(&mut w, i, &c, true);
+            } else {
+                apply_device(&mut w, &c, true);
+            }
+        }
+    }
+}

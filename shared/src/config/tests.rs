@@ -165,3 +165,16 @@ fn answer_windows_are_generous_in_real_time() {
         "300 ms at 200 Hz"
     );
 }
+
+#[test]
+fn no_corruption_of_a_cell_file_makes_the_parser_panic() {
+    let mut rng = crate::rng::SplitMix64::new(5);
+    let base = DEFAULT_CELL_TOML.as_bytes();
+    let mut refused = 0;
+    for _ in 0..400 {
+        let bytes = rng.mutate(base);
+        let text = String::from_utf8_lossy(&bytes);
+        refused += CellConfig::from_toml_str(&text, "fuzz").is_err() as u32;
+    }
+    assert!(refused > 100, "most corruptions are refused ({refused})");
+}

@@ -220,6 +220,18 @@ mod tests {
     }
 
     #[test]
+    fn no_bytes_make_the_decoder_panic() {
+        let mut rng = crate::rng::SplitMix64::new(9);
+        let (h, cells) = frame();
+        let good = encode(&h, &cells);
+        for _ in 0..2000 {
+            let _ = decode(&rng.mutate(&good));
+            let noise: Vec<u8> = (0..rng.below(64)).map(|_| rng.next_u64() as u8).collect();
+            let _ = decode(&noise);
+        }
+    }
+
+    #[test]
     fn the_descriptor_names_every_field() {
         let d = descriptor_set();
         for (_, name, _) in FIELDS {

@@ -38,13 +38,16 @@ impl Gaps {
             .entry(sender)
             .or_default();
         match c.ports.get(&port).copied() {
-            Some(last) if seq > last + 1 => c.lost += seq - last - 1,
+            // Sequence numbers come in frames: no arithmetic on them may overflow.
+            Some(last) if seq > last.saturating_add(1) => {
+                c.lost = c.lost.saturating_add(seq - last - 1)
+            }
             Some(last) if seq <= last => c.restarts += 1,
             Some(_) => {}
             None if c.received > 0 => {
                 c.restarts += 1;
                 // A restarted publisher may have sent before we saw it again.
-                c.lost += seq;
+                c.lost = c.lost.saturating_add(seq);
             }
             // Joined late: what came before we subscribed is not ours to miss.
             None => {}
@@ -93,5 +96,10 @@ mod tests {
         }
         let c = &g.by_service["a"][&1];
         assert_eq!(c.lost, 0, "{c:?}");
+        let mut g = Gaps::default();
+        for seq in [u64::MAX, 0, u64::MAX, 3] {
+            g.saw("b", 7, 1, seq);
+            g.saw("b", 7, 2, seq);
+        }
     }
 }

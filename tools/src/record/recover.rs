@@ -159,4 +159,25 @@ mod tests {
             .contains("not an MCAP"));
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    #[test]
+    fn no_corruption_of_a_recording_makes_a_reader_panic() {
+        let dir = std::env::temp_dir().join(format!("recover-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let whole = dir.join("whole.mcap");
+        recording(&whole, 200);
+        let bytes = std::fs::read(&whole).expect("read");
+        let mut rng = cell_shared::rng::SplitMix64::new(2);
+        for i in 0..60 {
+            let torn = dir.join(format!("t{i}.mcap"));
+            std::fs::write(&torn, rng.mutate(&bytes)).expect("write");
+            let _ = recover(&torn, &dir.join(format!("o{i}.mcap")));
+            if let Ok(stream) = mcap::MessageStream::new(&std::fs::read(&torn).expect("read")) {
+                for m in stream.flatten() {
+                    let _ = crate::record::message_json(&m.channel, &m.data);
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
