@@ -126,3 +126,51 @@ fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+/// Whether `pid` still runs (a zombie waiting for its reaper does not).
+fn running(pid: i32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            s.rsplit(')')
+                .next()
+                .and_then(|r| r.split_whitespace().next())
+                != Some("Z")
+        })
+        .unwrap_or(false)
+}
+
+#[test]
+fn killing_the_supervisor_takes_every_child_with_it() {
+    let cell = TestCell::new("orphans");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet"])
+        .arg(&cell.cell_file)
+        .stderr(Stdio::null());
+    let up = Guarded::spawn("cellctl up", cmd);
+    let sim_log = cell.run_dir().join("sim.log");
+    wait_for(Duration::from_secs(60), || {
+        std::fs::read_to_string(&sim_log)
+            .ok()
+            .filter(|t| t.contains("episode 0:"))
+    })
+    .expect("the cell runs");
+    let children = run_pids(&cell);
+    assert!(children.len() >= 7, "{children:?}");
+    up.signal(libc::SIGKILL);
+    let orphans = wait_for(Duration::from_secs(20), || {
+        let left: Vec<_> = children.iter().filter(|(_, p)| running(*p)).collect();
+        left.is_empty().then_some(())
+    });
+    assert!(
+        orphans.is_some(),
+        "children outlived the supervisor: {:?}",
+        children
+            .iter()
+            .filter(|(_, p)| running(*p))
+            .collect::<Vec<_>>()
+    );
+    // What the killed processes left in shared memory goes with the next look.
+    let _ = cell.cellctl(&["down", &cell.name]);
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
