@@ -103,6 +103,10 @@ impl Feeder {
 }
 
 impl Brain for Feeder {
+    fn social(&self) -> Option<SocialState> {
+        Some(self.stats)
+    }
+
     fn on_feedback(&mut self, f: &ActuatorFeedback) {
         if f.cmd_kind == CommandKind::Deliver as u8 && f.outcome() != Some(Outcome::Ok) {
             warn!(

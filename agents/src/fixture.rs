@@ -284,6 +284,10 @@ impl Fixture {
 }
 
 impl Brain for Fixture {
+    fn social(&self) -> Option<SocialState> {
+        Some(self.stats)
+    }
+
     fn on_feedback(&mut self, _f: &ActuatorFeedback) {}
 
     fn on_tick(

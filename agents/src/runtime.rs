@@ -60,6 +60,11 @@ pub trait Brain {
         taught: Vec<Taught>,
         now: u64,
     ) -> Turn;
+    /// The social state as it stands, published now and then while no episode
+    /// runs (so an inspector attaching to an idle cell sees every agent).
+    fn social(&self) -> Option<SocialState> {
+        None
+    }
 }
 
 /// What a robot made of a map, for `vision/agent`.
@@ -218,7 +223,7 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let mut failure = None;
     let result = waitset.wait_and_process(|att| {
         let r = if att.has_event_from(&g_timer) {
-            agent.on_timer()
+            agent.on_timer().and_then(|_| agent.idle(brain))
         } else if guards.iter().any(|g| att.has_event_from(g)) {
             agent.on_frames(&inlets, brain)
         } else {
@@ -292,6 +297,22 @@ impl Runtime {
             );
         }
         self.send_cmd(CommandKind::Register, [0; 3], 0, 0)
+    }
+
+    /// While no episode runs, the social state goes out with the timer.
+    fn idle(&mut self, brain: &mut dyn Brain) -> Result<()> {
+        let running = self
+            .latest
+            .is_some_and(|s| s.phase() == Some(SimPhase::Running));
+        if self.registered && !running {
+            if let Some(mut s) = brain.social() {
+                let tick = self.latest.map_or(0, |l| l.header.tick);
+                s.header = self.stamps.social.next(tick, &self.clock);
+                s.idle = 1;
+                self.ports.social.send(s)?;
+            }
+        }
+        Ok(())
     }
 
     fn on_timer(&mut self) -> Result<()> {

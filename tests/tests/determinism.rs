@@ -3,7 +3,8 @@
 //! and publisher, once time stamps are set aside — and the registration handshake:
 //! which agent the OS starts (and stops) first, and how often one asks again
 //! before the sim is up, is the machine's, not the run's (so are the publishers' sequence
-//! numbers, which count those asks).
+//! numbers, which count those asks; so are the social states agents repeat while
+//! no episode runs).
 
 use cell_tests::*;
 use serde_json::Value;
@@ -46,7 +47,9 @@ fn streams(cell: &TestCell) -> Streams {
         let hello = |k: &Value| *k == REGISTER || *k == DEREGISTER;
         let handshake = (r.topic == "actuator/cmd" && hello(&f["kind"]))
             || (r.topic == "actuator/feedback" && hello(&f["cmd_kind"]))
-            || (r.topic == "sim/state" && f["phase"] == WAITING);
+            || (r.topic == "sim/state" && f["phase"] == WAITING)
+            // Repeated on the agent's own clock while no episode runs.
+            || (r.topic == "agent/social" && f["idle"] == 1);
         if handshake {
             continue;
         }

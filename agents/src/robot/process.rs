@@ -235,6 +235,10 @@ impl Brain for Robot {
         }))
     }
 
+    fn social(&self) -> Option<SocialState> {
+        Some(self.society.stats)
+    }
+
     fn on_feedback(&mut self, f: &ActuatorFeedback) {
         self.strategy.on_feedback(f);
         self.here = [f.x, f.y];

@@ -59,7 +59,9 @@ pub struct SocialState {
     pub roles: u8,
     /// 1 when this agent leads now.
     pub leading: u8,
-    pub _pad: [u8; 2],
+    /// 1 when sent while no episode runs (a repeat on the agent's own clock).
+    pub idle: u8,
+    pub _pad: u8,
     /// The leader this agent follows (0: none known).
     pub leader: u32,
     /// The task it works on (`NO_TASK` if none).
