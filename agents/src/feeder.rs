@@ -8,7 +8,7 @@ use anyhow::Result;
 use cell_shared::config::{Addressing, CellConfig};
 use cell_shared::frames::*;
 use std::collections::BTreeSet;
-use tracing::{info, warn};
+use tracing::warn;
 
 #[derive(Debug)]
 pub struct Feeder {
@@ -131,13 +131,7 @@ impl Brain for Feeder {
 
 /// Runs the feeder `id` of `cell` until SIGINT or SIGTERM.
 pub fn run(cell: CellConfig, id: u32) -> Result<()> {
-    let agent = cell
-        .agent(id)
-        .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?
-        .clone();
-    info!(feeder = id, "feeder up");
-    let mut feeder = Feeder::new(&cell, id);
-    runtime::run(&cell, id, &agent.name(), &mut feeder)
+    runtime::run_agent(&cell, id, Feeder::new)
 }
 
 #[cfg(test)]

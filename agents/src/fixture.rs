@@ -13,7 +13,6 @@ use anyhow::Result;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
 use std::collections::BTreeMap;
-use tracing::info;
 
 /// City-block cells around the insertion point inside which a carrier whose part
 /// is not next is inhibited.
@@ -303,13 +302,7 @@ impl Brain for Fixture {
 
 /// Runs the fixture `id` of `cell` until SIGINT or SIGTERM.
 pub fn run(cell: CellConfig, id: u32) -> Result<()> {
-    let agent = cell
-        .agent(id)
-        .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?
-        .clone();
-    info!(fixture = id, "fixture up");
-    let mut fixture = Fixture::new(&cell, id);
-    runtime::run(&cell, id, &agent.name(), &mut fixture)
+    runtime::run_agent(&cell, id, Fixture::new)
 }
 
 #[cfg(test)]

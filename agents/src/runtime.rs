@@ -105,6 +105,21 @@ impl Stamps {
     }
 }
 
+/// Runs agent `id` of `cell` with the brain `make` builds for it, under the
+/// agent's own name, until SIGINT or SIGTERM.
+pub fn run_agent<B: Brain>(
+    cell: &CellConfig,
+    id: u32,
+    make: impl FnOnce(&CellConfig, u32) -> B,
+) -> Result<()> {
+    let agent = cell
+        .agent(id)
+        .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?;
+    info!("{} up", agent.name());
+    let mut brain = make(cell, id);
+    run(cell, id, &agent.name(), &mut brain)
+}
+
 /// Runs agent `id` of `cell` with `brain` until SIGINT or SIGTERM.
 pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -> Result<()> {
     let config = ipc::iox_config()?;

@@ -91,6 +91,17 @@ impl TestCell {
         })
     }
 
+    /// Waits (at most 60 s) until the sim of this cell starts its first episode.
+    pub fn wait_first_episode(&self) {
+        let log = self.run_dir().join("sim.log");
+        wait_for(Duration::from_secs(60), || {
+            std::fs::read_to_string(&log)
+                .ok()
+                .filter(|t| t.contains("episode 0:"))
+        })
+        .expect("the cell starts its first episode");
+    }
+
     pub fn state_dir(&self) -> PathBuf {
         self.dir.join("state")
     }

@@ -25,13 +25,7 @@ fn the_cell_and_the_recorder_survive_faulty_neighbours() {
         .arg(&cell.cell_file)
         .stderr(Stdio::piped());
     let mut up = Guarded::spawn("cellctl up", cmd);
-    let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell runs");
+    cell.wait_first_episode();
     let file = cell.cell_file.display().to_string();
     let mut faults: Vec<Guarded> = [
         ("cmd-garbage", vec![file.clone(), "20".into()]),

@@ -19,13 +19,7 @@ fn ls_echo_and_hz_on_a_running_cell() {
         .arg(&cell.cell_file)
         .stderr(Stdio::null());
     let mut up = Guarded::spawn("cellctl up", up_cmd);
-    let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell runs");
+    cell.wait_first_episode();
     let name = cell.name.clone();
 
     let (code, out, err) = cell.cellctl(&["ls", &name, "--json"]);

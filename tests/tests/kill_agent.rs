@@ -18,12 +18,7 @@ fn killed_agent_is_reported_restarted_and_leaves_no_stale_shared_memory() {
         .stderr(Stdio::piped());
     let mut up = Guarded::spawn("cellctl up", cmd);
     let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell starts its first episode");
+    cell.wait_first_episode();
     let victim = run_pids(&cell)
         .into_iter()
         .find(|(n, _)| n == "robot-2")
@@ -99,13 +94,7 @@ fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
         .arg(&cell.cell_file)
         .stderr(Stdio::piped());
     let mut up = Guarded::spawn("cellctl up", cmd);
-    let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell starts its first episode");
+    cell.wait_first_episode();
     let victim = pid_of(&cell, "robot-3");
     // SIGSTOP: the process lives but does nothing, as a hung agent does.
     // SAFETY: robot-3 is a child of the cellctl up this test started.
@@ -147,13 +136,7 @@ fn killing_the_supervisor_takes_every_child_with_it() {
         .arg(&cell.cell_file)
         .stderr(Stdio::null());
     let up = Guarded::spawn("cellctl up", cmd);
-    let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell runs");
+    cell.wait_first_episode();
     let children = run_pids(&cell);
     assert!(children.len() >= 7, "{children:?}");
     up.signal(libc::SIGKILL);

@@ -60,12 +60,7 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
         .stderr(Stdio::piped());
     let mut up = Guarded::spawn("cellctl up", cmd);
     let sim_log = cell.run_dir().join("sim.log");
-    wait_for(Duration::from_secs(60), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 0:"))
-    })
-    .expect("the cell runs");
+    cell.wait_first_episode();
 
     // An agent of another cell, on the same machine and iceoryx2 prefix.
     let other = cell.dir.join("other.toml");

@@ -149,19 +149,7 @@ impl ExperienceStore {
         if result.path.len() < 2 {
             return false;
         }
-        let entry = self
-            .classes
-            .entry(class)
-            .or_insert_with(|| ClassExperience {
-                width: map.1,
-                height: map.2,
-                prototype: map
-                    .0
-                    .iter()
-                    .map(|&c| if c != 0 { '1' } else { '0' })
-                    .collect(),
-                plans: Vec::new(),
-            });
+        let entry = self.class_entry(class, map);
         match entry.plans.iter_mut().find(|(k, _)| *k == (part, phase)) {
             None => {
                 entry.plans.push(((part, phase), Plan::new(result.path)));
@@ -190,6 +178,23 @@ impl ExperienceStore {
         }
     }
 
+    /// The experience of `class`, begun with `map` (cells, width, height) as its
+    /// prototype when there is none yet.
+    fn class_entry(&mut self, class: u32, map: (&[u8], u16, u16)) -> &mut ClassExperience {
+        self.classes
+            .entry(class)
+            .or_insert_with(|| ClassExperience {
+                width: map.1,
+                height: map.2,
+                prototype: map
+                    .0
+                    .iter()
+                    .map(|&c| if c != 0 { '1' } else { '0' })
+                    .collect(),
+                plans: Vec::new(),
+            })
+    }
+
     /// A plan taught by another agent, for `class` of this agent's network: filed
     /// when the class has no plan for that part and phase (what the robot learnt
     /// itself comes first). Returns whether it was filed.
@@ -204,19 +209,7 @@ impl ExperienceStore {
         if plan.path.len() < 2 {
             return false;
         }
-        let entry = self
-            .classes
-            .entry(class)
-            .or_insert_with(|| ClassExperience {
-                width: map.1,
-                height: map.2,
-                prototype: map
-                    .0
-                    .iter()
-                    .map(|&c| if c != 0 { '1' } else { '0' })
-                    .collect(),
-                plans: Vec::new(),
-            });
+        let entry = self.class_entry(class, map);
         if (entry.width, entry.height) != (map.1, map.2) || entry.plan(part, phase).is_some() {
             return false;
         }
