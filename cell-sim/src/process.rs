@@ -65,11 +65,13 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
         )?,
     };
     // Apart from `Sim`: the wait set borrows its listener for the whole run.
-    let cmd: Inlet<ActuatorCmd> = ipc::inlet(
-        &node,
-        &services,
-        Topic::ActuatorCmd,
+    // Every agent's command of a tick must fit, beside whatever tools and faulty
+    // processes send: the largest buffer the service allows.
+    let cmd: Inlet<ActuatorCmd> = Inlet::with_buffer(
         &services.actuator_cmd(&node)?,
+        &services.event(&node, Topic::ActuatorCmd)?,
+        services.name(Topic::ActuatorCmd),
+        Some(services.sizing.buffer * cell_shared::services::RECORDER_BUFFER_FACTOR),
     )?;
     let digest_path = run_dir.join("sim-digests.log");
     let digests = std::fs::File::create(&digest_path)
