@@ -158,6 +158,9 @@ struct Sim {
     gate: TickGate,
     /// The iceoryx2 node each robot registered from: its death drops the robot.
     nodes: std::collections::BTreeMap<u32, u128>,
+    /// Sweeps in a row that did not see a robot's node (a live node whose details
+    /// cannot be read for a moment is not listed: one sweep is not enough).
+    unseen: std::collections::BTreeMap<u32, u32>,
     world: World,
     episode: Option<Episode>,
     phase: SimPhase,
@@ -195,6 +198,7 @@ impl Sim {
             expected,
             gate: TickGate::default(),
             nodes: Default::default(),
+            unseen: Default::default(),
             world,
             episode: None,
             phase: SimPhase::Waiting,
@@ -406,7 +410,12 @@ impl Sim {
             let Some(&node) = self.nodes.get(&id) else {
                 continue;
             };
-            if !nodes.iter().any(|n| n.alive && n.id == node) {
+            let dead = nodes.iter().any(|n| !n.alive && n.id == node);
+            let alive = nodes.iter().any(|n| n.alive && n.id == node);
+            let unseen = self.unseen.entry(id).or_default();
+            *unseen = if alive { 0 } else { *unseen + 1 };
+            if dead || *unseen >= 2 {
+                self.unseen.remove(&id);
                 warn!("robot-{id} is gone (its node is dead): dropped from the tick");
                 if let Err(e) = self.drop_robot(id) {
                     warn!("cannot tell robot-{id}: {e:#}");
