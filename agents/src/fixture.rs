@@ -209,6 +209,17 @@ impl Fixture {
                 self.call = None;
                 return;
             }
+            // Nobody carries the part any more (its carrier died or left): call
+            // the hold off; a new call goes out when the part is carried again.
+            if t.is_some_and(|t| TaskStatus::from_code(t.status) != Some(TaskStatus::Carried)) {
+                if let Some((holder, _)) = call.holder {
+                    let mut m = Self::msg(CollabKind::Reject, holder, call.task);
+                    m.payload[0] = REJECT_CANCEL;
+                    self.say(m, out);
+                }
+                self.call = None;
+                return;
+            }
             match call.holder {
                 None if tick >= call.opened + self.bid_window => {
                     let best = call
@@ -406,6 +417,39 @@ mod tests {
         s.header.tick = 3;
         let t = f.turn(&s, &[]);
         assert!(kinds(&t).contains(&(CollabKind::InformDone, 2)));
+    }
+
+    #[test]
+    fn a_hold_is_called_off_when_nobody_carries_the_part_and_called_again_when_one_does() {
+        let cell = CellConfig::default_cell();
+        let mut f = Fixture::new(&cell, 9);
+        let mut s = state();
+        s.tasks[0].status = TaskStatus::Inserted as u8;
+        s.next_order = 1;
+        f.turn(&s, &[]);
+        let task = task_id(0, 1);
+        let offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
+        s.header.tick = 2;
+        assert!(kinds(&f.turn(&s, &[offer])).contains(&(CollabKind::Accept, 2)));
+        // The carrier dies: the sim lets go of its part.
+        s.robots[0].registered = 0;
+        s.tasks[1].status = TaskStatus::Waiting as u8;
+        s.tasks[1].by = 0;
+        s.header.tick = 3;
+        let t = f.turn(&s, &[]);
+        let cancel = t
+            .collab
+            .iter()
+            .find(|c| c.kind() == Some(CollabKind::Reject) && c.to == 2)
+            .expect("the holder is told");
+        assert_eq!((cancel.payload[0], cancel.task), (REJECT_CANCEL, task));
+        s.header.tick = 4;
+        assert!(!kinds(&f.turn(&s, &[])).contains(&(CollabKind::RequestHelp, BROADCAST)));
+        // Robot 2 picks the part up: it needs a holder again.
+        s.tasks[1].status = TaskStatus::Carried as u8;
+        s.tasks[1].by = 2;
+        s.header.tick = 5;
+        assert!(kinds(&f.turn(&s, &[])).contains(&(CollabKind::RequestHelp, BROADCAST)));
     }
 
     #[test]

@@ -196,6 +196,11 @@ impl TestCell {
 
 impl Drop for TestCell {
     fn drop(&mut self) {
+        // A failed test's folder (recording, logs) is kept when asked, to look into.
+        if std::thread::panicking() && std::env::var_os("CELL_TEST_KEEP").is_some() {
+            eprintln!("kept for inspection: {}", self.dir.display());
+            return;
+        }
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }

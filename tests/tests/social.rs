@@ -17,6 +17,8 @@ fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
 const CFP: u64 = 1;
 const PROPOSE: u64 = 2;
 const ACCEPT: u64 = 4;
+const REJECT: u64 = 5;
+const CANCEL: u64 = 2;
 const REQUEST_HELP: u64 = 8;
 const EXCITE: u64 = 9;
 const INHIBIT: u64 = 10;
@@ -359,6 +361,77 @@ fn a_killed_task_winners_task_is_done_by_another() {
     let t = &last["tasks"][part as usize];
     assert_eq!(u(&t["status"]), 2, "part {part} is in");
     assert_ne!(u(&t["by"]), victim, "another robot inserted part {part}");
+    let left = cell.leftovers_after(Duration::from_secs(5));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
+    let _one = one_at_a_time();
+    // The carrier is stopped first, so the hold surely begins before it dies;
+    // silence alone must not end it (no heartbeat deadline, no health check).
+    let cell = TestCell::with_cell("holder", |t| {
+        *t = t
+            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+            .replace("restart = \"on-failure\"", "restart = \"never\"")
+            .replace(
+                "heartbeat_deadline_ms = 3000",
+                "heartbeat_deadline_ms = 600000",
+            )
+            .replace("health_timeout_ms = 10000", "health_timeout_ms = 600000");
+        assert!(t.contains("deadline_ms = 600000") && t.contains("timeout_ms = 600000"));
+    });
+    let mut up = start(&cell);
+    let carried_needing_hold = |s: &Value| {
+        s["tasks"]
+            .as_array()?
+            .iter()
+            .take(u(&s["task_count"]) as usize)
+            .find_map(|t| {
+                (u(&t["status"]) == 1 && u(&t["needs_hold"]) == 1)
+                    .then(|| (u(&t["by"]), u(&t["part"])))
+            })
+    };
+    let (carrier, part) = wait_for(Duration::from_secs(90), || {
+        carried_needing_hold(&latest_state(&cell)?)
+    })
+    .expect("a robot carries a part that needs a holder");
+    let pid = pid_of(&cell, &format!("robot-{carrier}"));
+    // SAFETY: a child of the cellctl up this test started.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    let holder = wait_for(Duration::from_secs(120), || {
+        let s = latest_state(&cell)?;
+        s["robots"]
+            .as_array()?
+            .iter()
+            .take(u(&s["robot_count"]) as usize)
+            .find(|r| u(&r["holds_fixture"]) == 1 && u(&r["id"]) != carrier)
+            .map(|r| u(&r["id"]))
+    });
+    // SAFETY: as above; SIGKILL ends a stopped process too.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let holder = holder.expect("another robot holds for the stopped carrier's part");
+    let status = up.wait(Duration::from_secs(240));
+    assert!(
+        !status.success(),
+        "a run that lost an agent does not exit 0"
+    );
+    let s = read_json(&cell.dir.join("summary.json"));
+    assert_eq!(s["tasks_done"], s["tasks_total"], "every task done: {s}");
+    let rec = read_recording(&cell.run_dir().join("record.mcap"));
+    let task = part; // one episode: task id = part
+    assert!(
+        frames(&rec, "collab").any(|f| sender(f) == FIXTURE
+            && u(&f["kind"]) == REJECT
+            && u(&f["to"]) == holder
+            && u(&f["task"]) == task
+            && u(&f["payload"][0]) == CANCEL),
+        "the fixture called robot {holder}'s hold off"
+    );
+    let last = frames(&rec, "sim/state").last().expect("states");
+    let t = &last["tasks"][part as usize];
+    assert_eq!(u(&t["status"]), 2, "part {part} is in");
+    assert_ne!(u(&t["by"]), carrier, "another robot inserted part {part}");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }

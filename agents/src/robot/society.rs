@@ -15,11 +15,6 @@ use cell_shared::config::{AgentKind, CellConfig, Role, SocialConfig};
 use cell_shared::frames::*;
 use std::collections::{BTreeMap, BTreeSet};
 
-/// Payload flags of a `propose` and a `reject`.
-pub const PROPOSE_ALTERNATIVE: u8 = 1;
-pub const REJECT_CANCEL: u8 = 2;
-/// Heartbeat payload byte: 1 when the sender has no plan for its current map.
-pub const HEARTBEAT_LACKS: usize = 5;
 /// A bid's cost for every task already awarded to the bidder.
 const LOAD_COST: f64 = 40.0;
 /// Cost taken off a bid when the bidder has a plan for the task.
@@ -178,10 +173,12 @@ impl Society {
             Some((Some(TaskStatus::Carried), by)) => by == me_id,
             _ => true,
         });
-        if self
-            .hold
-            .is_some_and(|(t, _)| matches!(status(t), Some((Some(TaskStatus::Inserted), _)) | None))
-        {
+        // A hold ends when the part is in, and also when nobody carries it any
+        // more (its carrier died or left): holding then only keeps this robot
+        // from the work, perhaps from the very part, re-announced to it.
+        if self.hold.is_some_and(|(t, _)| {
+            status(t).is_none_or(|(s, by)| s != Some(TaskStatus::Carried) || by == me_id)
+        }) {
             self.hold = None;
         }
         if self
@@ -298,6 +295,9 @@ impl Society {
             CollabKind::Accept if this_episode && !self.awarded.contains(&f.task) => {
                 self.awarded.push(f.task);
             }
+            CollabKind::Reject if from_fixture && f.payload[0] == REJECT_CANCEL => {
+                self.hold_called_off(f.task)
+            }
             CollabKind::Reject if f.payload[0] == REJECT_CANCEL => {
                 self.awarded.retain(|&t| t != f.task);
             }
@@ -357,6 +357,13 @@ impl Society {
                 self.emit(out, here);
             }
             _ => {}
+        }
+    }
+
+    /// The fixture no longer needs this robot to hold (nobody carries the part).
+    fn hold_called_off(&mut self, task: u32) {
+        if self.hold.is_some_and(|(t, _)| t == task) {
+            self.hold = None;
         }
     }
 
@@ -660,6 +667,93 @@ mod tests {
             };
         }
         s
+    }
+
+    /// A frame of fixture 9 (at its insertion point) to robot 2.
+    fn from_fixture(kind: CollabKind, task: u32) -> Collab {
+        let mut c = Collab::new(Header::new(9, 0, 1, 0), kind, 2, task);
+        (c.x, c.y) = (28, 16);
+        c
+    }
+
+    /// Robot 1 (leader) carries part 0 to the fixture; robot 2 is its holder.
+    fn holding_state(tick: u64) -> SimState {
+        let mut s = SimState {
+            phase: 1,
+            robot_count: 2,
+            task_count: 1,
+            width: 32,
+            height: 32,
+            z_levels: 8,
+            fixture_x: 28,
+            fixture_y: 16,
+            fixture_part: NO_PART,
+            ..Default::default()
+        };
+        s.header.tick = tick;
+        s.robots[0] = RobotState {
+            id: 1,
+            registered: 1,
+            holding: 0,
+            x: 15,
+            y: 18,
+            ..Default::default()
+        };
+        s.robots[1] = RobotState {
+            id: 2,
+            registered: 1,
+            holding: NO_PART,
+            holds_fixture: 1,
+            x: 28,
+            y: 15,
+            ..Default::default()
+        };
+        s.tasks[0] = TaskState {
+            part: 0,
+            status: TaskStatus::Carried as u8,
+            needs_hold: 1,
+            by: 1,
+            part_x: 15,
+            part_y: 18,
+            ..Default::default()
+        };
+        s
+    }
+
+    #[test]
+    fn a_holder_lets_go_when_nobody_carries_the_part_any_more() {
+        let cell = CellConfig::default_cell();
+        let mut society = Society::new(&cell, 2, 0, true);
+        let mut strategy = Strategy::new(2, (2, 30), 1);
+        let accept = from_fixture(CollabKind::Accept, task_id(0, 0));
+        let d = society.on_tick(&holding_state(2), vec![accept], 2, &mut strategy);
+        assert_eq!(
+            d.hold_for,
+            Some(0),
+            "the fixture's accept makes it the holder"
+        );
+        let d = society.on_tick(&holding_state(3), vec![], 3, &mut strategy);
+        assert_eq!(d.hold_for, Some(0), "it holds while the part is carried");
+        // Robot 1 dies: the sim drops it and lets go of the part.
+        let mut s = holding_state(4);
+        s.robots[0].registered = 0;
+        s.tasks[0].status = TaskStatus::Waiting as u8;
+        let d = society.on_tick(&s, vec![], 4, &mut strategy);
+        assert_eq!(d.hold_for, None, "a hold for a part nobody carries ends");
+    }
+
+    #[test]
+    fn the_fixtures_cancel_ends_a_hold() {
+        let cell = CellConfig::default_cell();
+        let mut society = Society::new(&cell, 2, 0, true);
+        let mut strategy = Strategy::new(2, (2, 30), 1);
+        let task = task_id(0, 0);
+        let accept = from_fixture(CollabKind::Accept, task);
+        society.on_tick(&holding_state(2), vec![accept], 2, &mut strategy);
+        let mut cancel = from_fixture(CollabKind::Reject, task);
+        cancel.payload[0] = REJECT_CANCEL;
+        let d = society.on_tick(&holding_state(3), vec![cancel], 3, &mut strategy);
+        assert_eq!(d.hold_for, None);
     }
 
     #[test]

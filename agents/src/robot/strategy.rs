@@ -590,7 +590,7 @@ impl Strategy {
         if self.social.fixture_agent {
             return self.social.hold_for.is_some_and(|p| {
                 state.tasks().iter().any(|t| {
-                    t.part == p && TaskStatus::from_code(t.status) != Some(TaskStatus::Inserted)
+                    t.part == p && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
                 })
             });
         }

@@ -128,6 +128,15 @@ pub fn task_parts(task: u32) -> (u32, u8) {
     (task >> 8, (task & 0xFF) as u8)
 }
 
+/// Payload byte 0 of a `propose`: an opponent's cheaper alternative for a task
+/// it lost (not a bid).
+pub const PROPOSE_ALTERNATIVE: u8 = 1;
+/// Payload byte 0 of a `reject`: an earlier accept is withdrawn (an award taken
+/// back by the leader, a hold called off by the fixture).
+pub const REJECT_CANCEL: u8 = 2;
+/// Heartbeat payload byte: 1 when the sender has no plan for its current map.
+pub const HEARTBEAT_LACKS: usize = 5;
+
 /// What a `request_help` asks for (payload byte 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
