@@ -5,7 +5,7 @@
 use crate::runtime::{self, Brain, Taught, Turn};
 use crate::social::rules::Organization;
 use anyhow::Result;
-use cell_shared::config::{Addressing, CellConfig};
+use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
 use std::collections::BTreeSet;
 use tracing::warn;
@@ -40,30 +40,18 @@ impl Feeder {
     }
 
     fn say(&mut self, kind: CollabKind, task: u32, out: &mut Vec<Collab>) {
-        if self
-            .org
-            .may_send(self.id, kind, Addressing::Broadcast, None)
-            .is_err()
-        {
-            self.stats.suppressed += 1;
-            return;
-        }
-        let mut c = Collab::new(Header::default(), kind, BROADCAST, task);
-        c.x = self.pos[0];
-        c.y = self.pos[1];
-        out.push(c);
-        self.stats.sent += 1;
+        let c = Collab::new(Header::default(), kind, BROADCAST, task);
+        self.org
+            .send(self.id, self.pos, c, None, &mut self.stats, out);
     }
 
     /// The tick's turn: announce what lies at its slot since the last tick, deliver
     /// the next part still in the feeder.
     pub fn turn(&mut self, state: &SimState, due: &[Collab]) -> Turn {
         let mut collab = Vec::new();
-        for f in due.iter().filter(|f| self.org.addressed_to(f, self.id)) {
-            match self.org.admit(f, self.id, self.pos) {
-                Ok(()) => self.stats.received += 1,
-                Err(why) => self.stats.dropped[why as usize] += 1,
-            }
+        for f in due {
+            // It acts on nothing it hears; what it may not hear is counted.
+            self.org.receive(f, self.id, self.pos, &mut self.stats);
         }
         for t in state.tasks() {
             let task = task_id(state.episode, t.part);

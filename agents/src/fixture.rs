@@ -8,7 +8,7 @@
 //! the decisions are the fixture's.
 
 use crate::runtime::{self, Brain, Taught, Turn};
-use crate::social::rules::{addressing, distance, Organization};
+use crate::social::rules::{distance, Organization};
 use anyhow::Result;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
@@ -71,20 +71,9 @@ impl Fixture {
         }
     }
 
-    fn say(&mut self, mut c: Collab, out: &mut Vec<Collab>) {
-        let Some(kind) = c.kind() else { return };
-        if self
-            .org
-            .may_send(self.id, kind, addressing(&c), None)
-            .is_err()
-        {
-            self.stats.suppressed += 1;
-            return;
-        }
-        c.x = self.pos[0];
-        c.y = self.pos[1];
-        out.push(c);
-        self.stats.sent += 1;
+    fn say(&mut self, c: Collab, out: &mut Vec<Collab>) {
+        self.org
+            .send(self.id, self.pos, c, None, &mut self.stats, out);
     }
 
     fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
@@ -101,12 +90,10 @@ impl Fixture {
             self.next_seen = None;
             self.inhibited.clear();
         }
-        for f in due.iter().filter(|f| self.org.addressed_to(f, self.id)) {
-            if let Err(why) = self.org.admit(f, self.id, self.pos) {
-                self.stats.dropped[why as usize] += 1;
+        for f in due {
+            if !self.org.receive(f, self.id, self.pos, &mut self.stats) {
                 continue;
             }
-            self.stats.received += 1;
             if let Some(call) = self
                 .call
                 .as_mut()

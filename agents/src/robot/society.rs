@@ -99,24 +99,9 @@ impl Society {
     }
 
     /// Queues a message if this robot's rules allow it; counts it otherwise.
-    fn send(&mut self, mut c: Collab, here: [u16; 2], to_pos: Option<[u16; 2]>) -> bool {
-        let Some(kind) = c.kind() else { return false };
-        let how = crate::social::rules::addressing(&c);
-        let d = to_pos.map(|p| distance(here, p));
-        match self.org.may_send(self.me, kind, how, d) {
-            Ok(()) => {
-                c.x = here[0];
-                c.y = here[1];
-                self.outbox.push(c);
-                self.stats.sent += 1;
-                true
-            }
-            Err(why) => {
-                tracing::debug!(robot = self.me, "not sent ({why:?}): {kind:?}");
-                self.stats.suppressed += 1;
-                false
-            }
-        }
+    fn send(&mut self, c: Collab, here: [u16; 2], to_pos: Option<[u16; 2]>) -> bool {
+        self.org
+            .send(self.me, here, c, to_pos, &mut self.stats, &mut self.outbox)
     }
 
     fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
@@ -249,14 +234,9 @@ impl Society {
         now: u64,
         strategy: &mut Strategy,
     ) {
-        if !self.org.addressed_to(f, self.me) {
+        if !self.org.receive(f, self.me, here, &mut self.stats) {
             return;
         }
-        if let Err(why) = self.org.admit(f, self.me, here) {
-            self.drop_frame(why);
-            return;
-        }
-        self.stats.received += 1;
         let from = f.header.sender;
         self.liveness.heard(from, now);
         let Some(kind) = f.kind() else { return };

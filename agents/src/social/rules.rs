@@ -3,7 +3,7 @@
 //! counts what it drops by reason.
 
 use cell_shared::config::{Addressing, AgentKind, CellConfig, Role, RuleConfig};
-use cell_shared::frames::{Collab, CollabKind, DropReason, BROADCAST};
+use cell_shared::frames::{Collab, CollabKind, DropReason, SocialState, BROADCAST};
 use std::collections::BTreeMap;
 
 /// What one agent may do: the union of its roles' rules.
@@ -154,6 +154,61 @@ impl Organization {
             }
         }
         Ok(())
+    }
+
+    /// Sends `c` from agent `from` standing at `here` (into `out`, stamped with
+    /// `here` for the receivers' range rule) when its rules allow it; counts it as
+    /// sent or suppressed in `stats`. `to_pos`: where the addressee stands, if
+    /// known (for the range). Returns whether it was sent.
+    pub fn send(
+        &self,
+        from: u32,
+        here: [u16; 2],
+        mut c: Collab,
+        to_pos: Option<[u16; 2]>,
+        stats: &mut SocialState,
+        out: &mut Vec<Collab>,
+    ) -> bool {
+        let Some(kind) = c.kind() else { return false };
+        let d = to_pos.map(|p| distance(here, p));
+        match self.may_send(from, kind, addressing(&c), d) {
+            Ok(()) => {
+                c.x = here[0];
+                c.y = here[1];
+                out.push(c);
+                stats.sent += 1;
+                true
+            }
+            Err(why) => {
+                tracing::debug!(agent = from, "not sent ({why:?}): {kind:?}");
+                stats.suppressed += 1;
+                false
+            }
+        }
+    }
+
+    /// Whether agent `me` at `here` acts on `frame`: one meant for it and admitted;
+    /// a frame meant for it but refused is counted in `stats` by reason.
+    pub fn receive(
+        &self,
+        frame: &Collab,
+        me: u32,
+        here: [u16; 2],
+        stats: &mut SocialState,
+    ) -> bool {
+        if !self.addressed_to(frame, me) {
+            return false;
+        }
+        match self.admit(frame, me, here) {
+            Ok(()) => {
+                stats.received += 1;
+                true
+            }
+            Err(why) => {
+                stats.dropped[why as usize] += 1;
+                false
+            }
+        }
     }
 
     /// Whether the frame is meant for agent `me` at all (not counted when not).
