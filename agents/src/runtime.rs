@@ -47,6 +47,9 @@ pub trait Brain {
     }
     /// The sim's answer to one of this agent's commands.
     fn on_feedback(&mut self, feedback: &ActuatorFeedback);
+    /// The turn's command went out with this sequence number (feedback names it:
+    /// in real time an answer can come for an older command than the last).
+    fn on_command_sent(&mut self, _seq: u64) {}
     /// After each batch of frames: what to report (task metrics), saved state.
     fn after_frames(&mut self) -> Vec<TaskMetrics> {
         Vec::new()
@@ -294,13 +297,15 @@ struct Runtime {
 }
 
 impl Runtime {
-    fn send_cmd(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> Result<()> {
+    /// Sends a command; returns its sequence number.
+    fn send_cmd(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> Result<u64> {
         let mut c = ActuatorCmd::new(self.stamps.cmd.next(tick, &self.clock), self.id, kind);
         c.dx = d[0];
         c.dy = d[1];
         c.dz = d[2];
         c.arg = arg;
-        Ok(self.ports.cmd.send(c)?)
+        self.ports.cmd.send(c)?;
+        Ok(c.header.seq)
     }
 
     fn register(&mut self) -> Result<()> {
@@ -311,7 +316,8 @@ impl Runtime {
                 "still no answer from the sim after {} tries; waiting", self.register_tries
             );
         }
-        self.send_cmd(CommandKind::Register, [0; 3], 0, 0)
+        self.send_cmd(CommandKind::Register, [0; 3], 0, 0)?;
+        Ok(())
     }
 
     /// While no episode runs, the social state goes out with the timer.
@@ -503,11 +509,13 @@ impl Runtime {
             s.header = self.stamps.social.next(tick, &self.clock);
             self.ports.social.send(s)?;
         }
-        self.send_cmd(
+        let seq = self.send_cmd(
             turn.kind.unwrap_or(CommandKind::Noop),
             turn.d,
             turn.arg,
             tick,
-        )
+        )?;
+        brain.on_command_sent(seq);
+        Ok(())
     }
 }

@@ -239,6 +239,10 @@ impl Brain for Robot {
         Some(self.society.stats)
     }
 
+    fn on_command_sent(&mut self, seq: u64) {
+        self.strategy.command_sent(seq);
+    }
+
     fn on_feedback(&mut self, f: &ActuatorFeedback) {
         self.strategy.on_feedback(f);
         self.here = [f.x, f.y];

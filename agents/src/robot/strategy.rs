@@ -14,6 +14,7 @@ use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
 use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
+use std::collections::VecDeque;
 
 /// What the social layer asks of the strategy, tick by tick.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -73,6 +74,8 @@ impl Decision {
 
 /// Ticks without progress after which the robot tries a random move.
 const STALL_TICKS: u32 = 12;
+/// Moves remembered for their feedback (answers come within a few ticks).
+const SENT_MOVES_KEPT: usize = 32;
 /// Share of moves made at random while searching without a plan (exploration).
 const EXPLORE: f64 = 0.02;
 /// Faults while following a plan after which the plan is given up for the phase.
@@ -91,9 +94,12 @@ pub struct Strategy {
     rng: SplitMix64,
     belief: Option<Belief>,
     map_seq: u64,
-    last: Option<Decision>,
-    /// Position the last command was issued from.
-    last_from: Option<Voxel>,
+    /// The last decision, until its command goes out.
+    unsent: Option<Decision>,
+    /// Moves sent, newest last, by sequence number: a collision is learnt from
+    /// the move its feedback answers (in real time, under load, that can be an
+    /// older one than the last; taking the last for it walls in free voxels).
+    sent_moves: VecDeque<(u64, [i8; 3])>,
     /// Where the insertion procedure is: plain, wiggle, rotate, …
     insert_step: u32,
     /// A robot got in the way: step aside at random next.
@@ -136,8 +142,8 @@ impl Strategy {
             rng: SplitMix64::new(seed).fork(0x0B07_0000 + id as u64),
             belief: None,
             map_seq: 0,
-            last: None,
-            last_from: None,
+            unsent: None,
+            sent_moves: VecDeque::new(),
             insert_step: 0,
             dodge: false,
             stalled: 0,
@@ -326,11 +332,13 @@ impl Strategy {
         match outcome {
             Outcome::Collision => {
                 let with = CollisionWith::from_code(fb.detail);
-                if let (Some(last), Some(from)) = (self.last, self.last_from) {
+                let answered = self.sent_moves.iter().find(|(s, _)| *s == fb.cmd_seq);
+                if let Some(&(_, d)) = answered {
+                    // It did not move: the voxel hit is next to where it stands.
                     let target = (
-                        from.0 as i32 + last.d[0] as i32,
-                        from.1 as i32 + last.d[1] as i32,
-                        from.2 as i32 + last.d[2] as i32,
+                        fb.x as i32 + d[0] as i32,
+                        fb.y as i32 + d[1] as i32,
+                        fb.z as i32 + d[2] as i32,
                     );
                     if let Some(b) = &mut self.belief {
                         if matches!(with, Some(CollisionWith::Obstacle))
@@ -464,9 +472,18 @@ impl Strategy {
     /// The command for the tick of `state`.
     pub fn decide(&mut self, state: &SimState) -> Decision {
         let decision = self.choose(state);
-        self.last = Some(decision);
-        self.last_from = state.robot(self.id).map(|r| (r.x, r.y, r.z));
+        self.unsent = Some(decision);
         decision
+    }
+
+    /// The last decision went out as command `seq`.
+    pub fn command_sent(&mut self, seq: u64) {
+        if let Some(d) = self.unsent.take().filter(|d| d.kind == CommandKind::Move) {
+            if self.sent_moves.len() == SENT_MOVES_KEPT {
+                self.sent_moves.pop_front();
+            }
+            self.sent_moves.push_back((seq, d.d));
+        }
     }
 
     /// Why the robot cannot act on `state` (its map has other sides than the
@@ -740,5 +757,51 @@ impl Strategy {
             }
         }
         Decision::of(CommandKind::Noop)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn collision(seq: u64, at: Voxel) -> ActuatorFeedback {
+        ActuatorFeedback {
+            robot: 2,
+            cmd_sender: 2,
+            cmd_seq: seq,
+            cmd_kind: CommandKind::Move as u8,
+            outcome: Outcome::Collision as u8,
+            detail: CollisionWith::Obstacle as u8,
+            holding: NO_PART,
+            x: at.0,
+            y: at.1,
+            z: at.2,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_collision_is_learnt_from_the_move_it_answers_not_the_last_one() {
+        let mut s = Strategy::new(2, (2, 30), 1);
+        let map = MapHeader {
+            width: 32,
+            height: 32,
+            map_seq: 1,
+            ..Default::default()
+        };
+        s.on_map(&map, &[0; 32 * 32], 8, Some(0));
+        // Two moves went out (+x as 5, +y as 6); the answer to 5 comes after 6 left.
+        for (seq, d) in [(5, [1, 0, 0]), (6, [0, 1, 0])] {
+            s.unsent = Some(Decision::step(d));
+            s.command_sent(seq);
+        }
+        s.on_feedback(&collision(5, (3, 3, 0)));
+        let b = s.belief.as_ref().expect("a belief");
+        assert!(b.known_solid((4, 3, 0)), "the +x neighbour was hit");
+        assert!(!b.known_solid((3, 4, 0)), "the +y neighbour was not");
+        // An answer to a command it does not know teaches nothing.
+        s.on_feedback(&collision(99, (3, 3, 0)));
+        let b = s.belief.as_ref().expect("a belief");
+        assert!(!b.known_solid((2, 3, 0)) && !b.known_solid((3, 2, 0)));
     }
 }
