@@ -129,6 +129,7 @@ fn run_episode(
         let d = robot.strategy.decide(&state);
         let mut cmd = ActuatorCmd::new(Header::new(id, tick, tick, 0), id, d.kind);
         (cmd.dx, cmd.dy, cmd.dz, cmd.arg) = (d.d[0], d.d[1], d.d[2], d.arg);
+        robot.strategy.command_sent(cmd.header.seq);
         let effect = actuator::apply(&mut world, 0, &cmd, cell.scenario.two_robot_insertions);
         let fb = actuator::feedback_frame(&world, Header::new(0, tick, tick, 0), &cmd, &effect);
         robot.strategy.on_feedback(&fb);
