@@ -381,7 +381,8 @@ fn create_services(
 
 /// Writes one message: its header, its publisher port, its bytes, and a grid
 /// message (channel, JSON) to write beside it.
-type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, &[u8], Option<(u16, String)>) + 'a;
+/// (The bytes are handed over, not copied: a map is tens of kilobytes.)
+type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, Vec<u8>, Option<(u16, String)>) + 'a;
 
 /// Every map waiting: as protobuf, and as a grid when its cells differ from the
 /// last grid's.
@@ -404,7 +405,7 @@ fn drain_maps(
         let bytes = map_proto::encode(&h, cells);
         let port = s.header().publisher_id().value();
         drop(s);
-        put(h.header, port, &bytes, g);
+        put(h.header, port, bytes, g);
     }
     Ok(())
 }
@@ -550,7 +551,7 @@ pub fn record(
                 // One message: its header into the gap count and the file.
                 let mut put = |h: cell_shared::frames::Header,
                                port: u128,
-                               data: &[u8],
+                               data: Vec<u8>,
                                grid: Option<(u16, String)>| {
                     gaps.saw(&name, h.sender, port, h.seq);
                     let header = mcap::records::MessageHeader {
@@ -561,7 +562,7 @@ pub fn record(
                             .map_or(0, |d| d.as_nanos() as u64),
                         publish_time: h.stamp_ns,
                     };
-                    let mut result = writer.push(Job::Message(header, data.to_vec()));
+                    let mut result = writer.push(Job::Message(header, data));
                     if let Some((id, g)) = grid {
                         let gh = mcap::records::MessageHeader {
                             channel_id: id,
@@ -581,9 +582,9 @@ pub fn record(
                 // Maps go as protobuf (and as a grid when their cells change); the
                 // rest as JSON text, without a JSON tree between.
                 let r = match &c.source {
-                    Source::Tap(t) => {
-                        t.drain_text(&mut |h, port, text| put(h, port, text.as_bytes(), None))
-                    }
+                    Source::Tap(t) => t.drain_text(&mut |h, port, text| {
+                        put(h, port, text.as_bytes().to_vec(), None)
+                    }),
                     Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
                 };
                 if let Err(e) = r {
