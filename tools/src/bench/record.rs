@@ -1,6 +1,7 @@
 //! `cellctl bench record`: the recorder's highest sustained input rate on 256×256
 //! maps with no lost sample over a window of at least 10 s, found by doubling the
-//! publish rate until samples are lost, in MB/s of frames; beside writing the same
+//! publish rate until samples are lost and then bisecting between the last
+//! lossless and the first lossy rate, in MB/s of frames; beside writing the same
 //! frames raw to a file in the same folder (no fsync either), in the same run.
 
 use anyhow::{bail, Context, Result};
@@ -67,36 +68,37 @@ fn raw_disk(path: &std::path::Path, frame: usize) -> Result<f64> {
     Ok(bytes as f64 / secs / 1e6)
 }
 
-pub fn run(args: RecordBenchArgs) -> Result<u8> {
-    let dir = args.dir.clone().unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("cell-bench-record-{}", std::process::id()))
-    });
-    std::fs::create_dir_all(&dir)?;
-    let name = format!("bench-record-{}", std::process::id());
-    let mut cell = CellConfig::default_cell();
-    cell.name = name.clone();
-    cell.grid.width = args.side;
-    cell.grid.height = args.side;
-    cell.fixture.x = args.side - 4;
-    let cell_file = dir.join("cell.toml");
-    std::fs::write(&cell_file, cell.to_toml())?;
-    let cells = args.side as usize * args.side as usize;
-    let frame = std::mem::size_of::<MapHeader>() + cells;
-    let raw = raw_disk(&dir.join("raw.bin"), frame)?;
-    eprintln!("raw disk: {raw:.0} MB/s of {frame} B frames");
-    let recorder_bin = crate::children::binary(&crate::children::bin_dir()?, "cell-record")?;
-    let (mut rate, mut best, mut steps) = (25.0f64, None::<(f64, f64)>, Vec::new());
-    // Doubling until a sample is lost, then once more halfway between the last
-    // lossless rate and the first lossy one.
-    let mut refined = false;
-    while rate <= 51_200.0 {
-        let out = dir.join("bench.mcap");
-        let summary = dir.join("record.json");
-        let ready = dir.join("ready");
+/// What one rate needs: the recorder, the cell, the frames.
+struct Bench {
+    recorder_bin: PathBuf,
+    dir: PathBuf,
+    cell_file: PathBuf,
+    name: String,
+    cell: CellConfig,
+    cells: usize,
+    frame: usize,
+    seconds: u64,
+    side: u16,
+}
+
+/// Steps of the doubling phase: up to and including the first lossy one.
+fn doublings(steps: &[Step]) -> usize {
+    steps
+        .iter()
+        .position(|s| s.lost > 0)
+        .map_or(steps.len(), |i| i + 1)
+}
+
+impl Bench {
+    /// A fresh recorder, maps published at `rate` for the bench's seconds.
+    fn at(&self, rate: f64) -> Result<Step> {
+        let out = self.dir.join("bench.mcap");
+        let summary = self.dir.join("record.json");
+        let ready = self.dir.join("ready");
         let _ = std::fs::remove_file(&ready);
-        let mut rec = Command::new(&recorder_bin)
+        let mut rec = Command::new(&self.recorder_bin)
             .arg("--cell")
-            .arg(&cell_file)
+            .arg(&self.cell_file)
             .arg("--out")
             .arg(&out)
             .arg("--summary")
@@ -115,20 +117,20 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             std::thread::sleep(Duration::from_millis(20));
         }
         let config = ipc::iox_config()?;
-        let node = ipc::create_node(&config, &name, "bench-publisher")?;
-        let services = CellServices::new(&cell);
+        let node = ipc::create_node(&config, &self.name, "bench-publisher")?;
+        let services = CellServices::new(&self.cell);
         let outlet = ipc::slice_outlet(
             &node,
             &services,
             Topic::VisionMap,
             &services.vision_map(&node)?,
-            cells,
+            self.cells,
         )?;
-        let payload: Vec<u8> = (0..cells).map(|i| u8::from(i % 10 == 0)).collect();
+        let payload: Vec<u8> = (0..self.cells).map(|i| u8::from(i % 10 == 0)).collect();
         let period = Duration::from_secs_f64(1.0 / rate);
         let t0 = Instant::now();
         let mut seq = 0u64;
-        while t0.elapsed() < Duration::from_secs(args.seconds) {
+        while t0.elapsed() < Duration::from_secs(self.seconds) {
             let due = period * seq as u32;
             if let Some(wait) = due.checked_sub(t0.elapsed()) {
                 std::thread::sleep(wait);
@@ -136,8 +138,8 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             let header = MapHeader {
                 header: Header::new(SIM_SENDER, seq, seq, monotonic_ns()),
                 episode: 0,
-                width: args.side,
-                height: args.side,
+                width: self.side,
+                height: self.side,
                 map_seq: seq,
             };
             outlet.send(header, &payload)?;
@@ -156,29 +158,67 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             .as_u64()
             .unwrap_or(0);
         let lost = seq.saturating_sub(recorded);
-        let mb = seq as f64 * frame as f64 / secs / 1e6;
+        let mb = seq as f64 * self.frame as f64 / secs / 1e6;
         eprintln!("{rate:>7.0} Hz: {mb:>8.2} MB/s, {seq} published, {lost} lost");
-        steps.push(Step {
+        let _ = std::fs::remove_file(&out);
+        Ok(Step {
             rate_hz: rate,
             mb_per_s: mb,
             published: seq,
             lost,
-        });
-        let _ = std::fs::remove_file(&out);
-        if lost == 0 {
-            best = Some((rate, mb));
-        }
-        if refined || (lost > 0 && rate <= 25.0) {
-            break;
-        }
-        if lost > 0 {
-            refined = true;
-            rate *= 0.75;
-        } else {
-            rate *= 2.0;
-        }
+        })
     }
-    let (best_rate, best_mb) = best.unwrap_or((0.0, 0.0));
+}
+
+pub fn run(args: RecordBenchArgs) -> Result<u8> {
+    let dir = args.dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("cell-bench-record-{}", std::process::id()))
+    });
+    std::fs::create_dir_all(&dir)?;
+    let name = format!("bench-record-{}", std::process::id());
+    let mut cell = CellConfig::default_cell();
+    cell.name = name.clone();
+    cell.grid.width = args.side;
+    cell.grid.height = args.side;
+    cell.fixture.x = args.side - 4;
+    let cell_file = dir.join("cell.toml");
+    std::fs::write(&cell_file, cell.to_toml())?;
+    let cells = args.side as usize * args.side as usize;
+    let frame = std::mem::size_of::<MapHeader>() + cells;
+    let raw = raw_disk(&dir.join("raw.bin"), frame)?;
+    eprintln!("raw disk: {raw:.0} MB/s of {frame} B frames");
+    let recorder_bin = crate::children::binary(&crate::children::bin_dir()?, "cell-record")?;
+    let bench = Bench {
+        recorder_bin,
+        dir: dir.clone(),
+        cell_file,
+        name,
+        cell,
+        cells,
+        frame,
+        seconds: args.seconds,
+        side: args.side,
+    };
+    // Doubling until a sample is lost, then halving the gap between the last
+    // lossless rate and the first lossy one, three times.
+    let (mut rate, mut lossless, mut lossy) = (25.0f64, None::<(f64, f64)>, None::<f64>);
+    let mut steps = Vec::new();
+    for _ in 0..20 {
+        let step = bench.at(rate)?;
+        if step.lost == 0 {
+            lossless = Some((rate, step.mb_per_s));
+        } else {
+            lossy = Some(rate);
+        }
+        steps.push(step);
+        let next = match (lossless, lossy) {
+            (_, None) if rate < 51_200.0 => rate * 2.0,
+            (Some((lo, _)), Some(hi)) if steps.len() < 3 + doublings(&steps) => (lo + hi) / 2.0,
+            _ => break,
+        };
+        rate = next;
+    }
+    let (best_rate, best_mb) = lossless.unwrap_or((0.0, 0.0));
     let mut ratios = serde_json::Map::new();
     ratios.insert(
         "record_vs_raw_disk".into(),
