@@ -51,13 +51,15 @@ struct Report {
     lost_samples: u64,
 }
 
-/// MB/s of writing `frame`-sized records to `path` for about two seconds.
-fn raw_disk(path: &std::path::Path, frame: usize) -> Result<f64> {
+/// MB/s of writing `frame`-sized records to `path` for `seconds`: as long as the
+/// recorder is given at each rate (a short burst would measure the page cache
+/// alone, not what the disk keeps up with).
+fn raw_disk(path: &std::path::Path, frame: usize, seconds: u64) -> Result<f64> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     let buf = vec![1u8; frame];
     let t0 = Instant::now();
     let mut bytes = 0u64;
-    while t0.elapsed() < Duration::from_secs(2) {
+    while t0.elapsed() < Duration::from_secs(seconds) {
         f.write_all(&buf)?;
         bytes += frame as u64;
     }
@@ -185,7 +187,7 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
     std::fs::write(&cell_file, cell.to_toml())?;
     let cells = args.side as usize * args.side as usize;
     let frame = std::mem::size_of::<MapHeader>() + cells;
-    let raw = raw_disk(&dir.join("raw.bin"), frame)?;
+    let raw = raw_disk(&dir.join("raw.bin"), frame, args.seconds)?;
     eprintln!("raw disk: {raw:.0} MB/s of {frame} B frames");
     let recorder_bin = crate::children::binary(&crate::children::bin_dir()?, "cell-record")?;
     let bench = Bench {
