@@ -65,6 +65,9 @@ fn raw_disk(path: &std::path::Path, frame: usize, seconds: u64) -> Result<f64> {
     }
     f.flush()?;
     let secs = t0.elapsed().as_secs_f64();
+    // Untimed: what is still dirty goes to disk now, not under the recorder's
+    // steps (the kernel would throttle its writes while it flushes these).
+    f.get_ref().sync_all()?;
     drop(f);
     let _ = std::fs::remove_file(path);
     Ok(bytes as f64 / secs / 1e6)
