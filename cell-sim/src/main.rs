@@ -18,6 +18,11 @@ struct Args {
     /// Run folder for the log and the state digests (default: the cell's run folder).
     #[arg(long)]
     run_dir: Option<PathBuf>,
+    /// A supervisor (`cellctl up`) removes what dead processes leave in shared
+    /// memory; the sim then only watches for them (two cleaners of one dead node
+    /// can leave it half removed).
+    #[arg(long)]
+    supervised: bool,
 }
 
 fn main() -> ExitCode {
@@ -54,7 +59,7 @@ fn main() -> ExitCode {
         },
         None => None,
     };
-    match cell_sim::process::run(cell, structure, &run_dir).context("cell-sim") {
+    match cell_sim::process::run(cell, structure, &run_dir, !args.supervised).context("cell-sim") {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");

@@ -31,8 +31,14 @@ struct Ports {
     feedback: Outlet<ActuatorFeedback>,
 }
 
-/// Runs the sim until SIGINT or SIGTERM.
-pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) -> Result<()> {
+/// Runs the sim until SIGINT or SIGTERM. With `clean_dead` it also removes what
+/// dead nodes of the cell left (when no supervisor does).
+pub fn run(
+    cell: CellConfig,
+    file_structure: Option<Structure>,
+    run_dir: &Path,
+    clean_dead: bool,
+) -> Result<()> {
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, "sim")?;
     let services = CellServices::new(&cell);
@@ -106,7 +112,7 @@ pub fn run(cell: CellConfig, file_structure: Option<Structure>, run_dir: &Path) 
         } else if id.has_event_from(&timer) {
             if last_sweep.elapsed() >= DEAD_NODE_SWEEP {
                 last_sweep = Instant::now();
-                match ipc::list_nodes(&config_for_sweep, &prefix, true) {
+                match ipc::list_nodes(&config_for_sweep, &prefix, clean_dead) {
                     Ok((nodes, cleaned)) => {
                         if cleaned > 0 {
                             info!("removed the stale resources of {cleaned} dead node(s)");

@@ -84,7 +84,28 @@ fn pid_of(cell: &TestCell, name: &str) -> i32 {
 
 #[test]
 fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
-    let cell = TestCell::with_cell("hung", |t| {
+    hung_agent("hung", TestCell::wait_first_episode);
+}
+
+#[test]
+fn an_agent_hung_before_its_first_turn_is_found_too() {
+    // Stopped once registered, before the first tick: its registration (stamped
+    // tick 0) is no turn for tick 0.
+    hung_agent("hungfirst", |cell| {
+        let log = cell.run_dir().join("sim.log");
+        wait_for(Duration::from_secs(60), || {
+            std::fs::read_to_string(&log)
+                .ok()
+                .filter(|t| t.contains("agent 3 registered"))
+        })
+        .expect("robot 3 registers");
+    });
+}
+
+/// Robot 3 is stopped (SIGSTOP) once `when` returns; the supervisor must find it
+/// hung, kill it and start it again, and the run finish.
+fn hung_agent(test: &str, when: impl FnOnce(&TestCell)) {
+    let cell = TestCell::with_cell(test, |t| {
         *t = t.replace("health_timeout_ms = 10000", "health_timeout_ms = 2000");
     });
     let summary = cell.dir.join("summary.json");
@@ -94,7 +115,7 @@ fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
         .arg(&cell.cell_file)
         .stderr(Stdio::piped());
     let mut up = Guarded::spawn("cellctl up", cmd);
-    cell.wait_first_episode();
+    when(&cell);
     let victim = pid_of(&cell, "robot-3");
     // SIGSTOP: the process lives but does nothing, as a hung agent does.
     // SAFETY: robot-3 is a child of the cellctl up this test started.
@@ -104,6 +125,11 @@ fn a_hung_agent_is_killed_and_started_again_and_the_run_finishes() {
     assert!(
         err.contains("hung, killed"),
         "the supervisor found it hung: {err}"
+    );
+    let sim_log = std::fs::read_to_string(cell.run_dir().join("sim.log")).unwrap_or_default();
+    assert!(
+        !sim_log.contains("robot 3 sent no command for tick"),
+        "found by the supervisor's health check (2 s), not by the sim's stall timeout (60 s)"
     );
     assert!(
         status.success(),

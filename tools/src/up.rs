@@ -6,7 +6,7 @@ use crate::children::{self, ChildProc};
 use crate::summary::Summary;
 use anyhow::{bail, Context, Result};
 use cell_shared::config::{AgentKind, CellConfig, RestartPolicy, SupervisionConfig};
-use cell_shared::frames::{ActuatorCmd, SimPhase, SimState, SimTruth, TaskMetrics};
+use cell_shared::frames::{ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, TaskMetrics};
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
@@ -223,7 +223,14 @@ pub fn run(args: UpArgs) -> Result<u8> {
         Some(r)
     };
     let group = recorder.as_ref().map(|r| r.pid);
-    let sim = match ChildProc::spawn("sim", &sim_bin, &common(&[]), &paths.log_file("sim"), group) {
+    let supervised = ["--supervised".to_string()];
+    let sim = match ChildProc::spawn(
+        "sim",
+        &sim_bin,
+        &common(&supervised),
+        &paths.log_file("sim"),
+        group,
+    ) {
         Ok(s) => s,
         Err(e) => {
             if let Some(mut r) = recorder {
@@ -369,8 +376,16 @@ pub fn run(args: UpArgs) -> Result<u8> {
     drop(waitset);
     drop(state_in);
     drop(node);
-    // Whatever a killed child left behind goes now.
-    let _ = ipc::list_nodes(&config, &cell_prefix(&cell.name), true);
+    // Whatever a killed child left behind goes now (again, briefly, while one
+    // is still being cleaned by another process).
+    for _ in 0..5 {
+        match ipc::list_nodes(&config, &cell_prefix(&cell.name), true) {
+            Ok((nodes, cleaned)) if nodes.iter().filter(|n| !n.alive).count() > cleaned => {
+                std::thread::sleep(Duration::from_millis(100))
+            }
+            _ => break,
+        }
+    }
     let ended = match (&failure, sup.ended.take()) {
         (Some(_), _) => "failed".to_string(),
         (None, Some(e)) => e,
@@ -612,7 +627,15 @@ impl Supervisor<'_> {
             let c = *c.payload();
             if let Some(s) = self.specs.iter_mut().find(|s| s.id == c.header.sender) {
                 s.seen = Instant::now();
-                s.last_tick = Some(c.header.tick);
+                // A registration is stamped tick 0 but is no turn: counted as one,
+                // an agent that hangs in the first tick of the run looked up to date.
+                let turn = !matches!(
+                    CommandKind::from_code(c.kind),
+                    Some(CommandKind::Register) | Some(CommandKind::Deregister)
+                );
+                if turn {
+                    s.last_tick = Some(c.header.tick);
+                }
             }
         }
         self.cmd_in.clear_events()?;
