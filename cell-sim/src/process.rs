@@ -177,6 +177,9 @@ struct Sim {
     tasks_done_before: u32,
     tasks_total: u32,
     frames_ignored: u32,
+    /// Real time: commands superseded by a later one of the same robot before
+    /// the tick took them, this episode (no answer goes to them; the log says how many).
+    superseded: u64,
     started_waiting: Instant,
     last_progress: Instant,
     digests: std::io::BufWriter<std::fs::File>,
@@ -214,6 +217,7 @@ impl Sim {
             tasks_done_before: 0,
             tasks_total: 0,
             frames_ignored: 0,
+            superseded: 0,
             started_waiting: Instant::now(),
             last_progress: Instant::now(),
             digests,
@@ -290,7 +294,9 @@ impl Sim {
                 let result = if self.lockstep() {
                     self.gate.offer(cmd)
                 } else {
-                    self.gate.replace(cmd)
+                    self.gate.replace(cmd).map(|earlier| {
+                        self.superseded += earlier.is_some() as u64;
+                    })
                 };
                 if let Err(reason) = result {
                     if let Some(r) = self.world.robot_index(cmd.robot) {
@@ -499,6 +505,12 @@ impl Sim {
                 self.episode_tick,
                 self.world.parts.len()
             );
+            if self.superseded > 0 {
+                info!(
+                    "episode {index}: {} commands superseded by a later one of the same robot within a tick",
+                    std::mem::take(&mut self.superseded)
+                );
+            }
             self.flush_digests();
             if index + 1 < self.planner.episode_count() {
                 return self.start_episode(index + 1);

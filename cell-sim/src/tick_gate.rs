@@ -42,13 +42,13 @@ impl TickGate {
         Ok(())
     }
 
-    /// Real time: the latest command of a registered robot in the period counts.
-    pub fn replace(&mut self, cmd: ActuatorCmd) -> Result<(), RejectReason> {
+    /// Real time: the latest command of a registered robot in the period counts;
+    /// the one it supersedes, if any, is returned (it gets no answer).
+    pub fn replace(&mut self, cmd: ActuatorCmd) -> Result<Option<ActuatorCmd>, RejectReason> {
         if !self.registered.contains(&cmd.robot) {
             return Err(RejectReason::NotRegistered);
         }
-        self.pending.insert(cmd.robot, cmd);
-        Ok(())
+        Ok(self.pending.insert(cmd.robot, cmd))
     }
 
     /// Every registered robot has its command in (and there is at least one).
@@ -110,10 +110,14 @@ mod tests {
         let mut g = TickGate::default();
         assert_eq!(g.replace(cmd(1)), Err(RejectReason::NotRegistered));
         g.register(1);
-        g.replace(cmd(1)).expect("registered");
+        assert_eq!(g.replace(cmd(1)), Ok(None));
         let mut later = cmd(1);
         later.kind = CommandKind::Grasp as u8;
-        g.replace(later).expect("replaces");
+        assert_eq!(
+            g.replace(later),
+            Ok(Some(cmd(1))),
+            "the first is superseded"
+        );
         assert_eq!(g.take(), vec![later]);
     }
 
