@@ -382,14 +382,20 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_nearest_offer_holds_and_hears_when_the_part_is_in() {
-        let cell = CellConfig::default_cell();
-        let mut f = Fixture::new(&cell, 9);
+    /// Part 0 is in, part 1 (carried by robot 1) needs a holder: the fixture has
+    /// called for one.
+    fn calling_for_a_holder() -> (Fixture, SimState) {
+        let mut f = Fixture::new(&CellConfig::default_cell(), 9);
         let mut s = state();
         s.tasks[0].status = TaskStatus::Inserted as u8;
         s.next_order = 1;
         f.turn(&s, &[]);
+        (f, s)
+    }
+
+    #[test]
+    fn the_nearest_offer_holds_and_hears_when_the_part_is_in() {
+        let (mut f, mut s) = calling_for_a_holder();
         let task = task_id(0, 1);
         let mut offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
         offer.value = 20.0;
@@ -408,12 +414,7 @@ mod tests {
 
     #[test]
     fn a_hold_is_called_off_when_nobody_carries_the_part_and_called_again_when_one_does() {
-        let cell = CellConfig::default_cell();
-        let mut f = Fixture::new(&cell, 9);
-        let mut s = state();
-        s.tasks[0].status = TaskStatus::Inserted as u8;
-        s.next_order = 1;
-        f.turn(&s, &[]);
+        let (mut f, mut s) = calling_for_a_holder();
         let task = task_id(0, 1);
         let offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
         s.header.tick = 2;

@@ -93,13 +93,18 @@ impl TestCell {
 
     /// Waits (at most 60 s) until the sim of this cell starts its first episode.
     pub fn wait_first_episode(&self) {
+        self.wait_sim_log("episode 0:", "the cell starts its first episode");
+    }
+
+    /// Waits (at most a minute) until the sim's log says `text`; `what` says why.
+    pub fn wait_sim_log(&self, text: &str, what: &str) {
         let log = self.run_dir().join("sim.log");
         wait_for(Duration::from_secs(60), || {
             std::fs::read_to_string(&log)
                 .ok()
-                .filter(|t| t.contains("episode 0:"))
+                .filter(|t| t.contains(text))
         })
-        .expect("the cell starts its first episode");
+        .expect(what);
     }
 
     pub fn state_dir(&self) -> PathBuf {

@@ -92,13 +92,7 @@ fn an_agent_hung_before_its_first_turn_is_found_too() {
     // Stopped once registered, before the first tick: its registration (stamped
     // tick 0) is no turn for tick 0.
     hung_agent("hungfirst", |cell| {
-        let log = cell.run_dir().join("sim.log");
-        wait_for(Duration::from_secs(60), || {
-            std::fs::read_to_string(&log)
-                .ok()
-                .filter(|t| t.contains("agent 3 registered"))
-        })
-        .expect("robot 3 registers");
+        cell.wait_sim_log("agent 3 registered", "robot 3 registers")
     });
 }
 
