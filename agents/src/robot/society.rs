@@ -259,7 +259,7 @@ impl Society {
             CollabKind::InformDone if self.org.kind(from) == Some(AgentKind::Feeder) => {
                 self.delivered.insert(f.task);
             }
-            CollabKind::InformDone if from_fixture => self.hold_done(f.task),
+            CollabKind::InformDone if from_fixture => self.end_hold(f.task, true),
             CollabKind::CallForProposals | CollabKind::Accept | CollabKind::Reject
                 if !(from_leader || from_fixture && kind != CollabKind::CallForProposals) =>
             {
@@ -276,7 +276,7 @@ impl Society {
                 self.awarded.push(f.task);
             }
             CollabKind::Reject if from_fixture && f.payload[0] == REJECT_CANCEL => {
-                self.hold_called_off(f.task)
+                self.end_hold(f.task, false)
             }
             CollabKind::Reject if f.payload[0] == REJECT_CANCEL => {
                 self.awarded.retain(|&t| t != f.task);
@@ -340,18 +340,12 @@ impl Society {
         }
     }
 
-    /// The fixture no longer needs this robot to hold (nobody carries the part).
-    fn hold_called_off(&mut self, task: u32) {
+    /// The hold for `task` ends: the part is in (`helped`: the help counts), or the
+    /// fixture called the hold off (nobody carries the part).
+    fn end_hold(&mut self, task: u32, helped: bool) {
         if self.hold.is_some_and(|(t, _)| t == task) {
             self.hold = None;
-        }
-    }
-
-    /// The part this robot held is in: its help is done.
-    fn hold_done(&mut self, task: u32) {
-        if self.hold.is_some_and(|(t, _)| t == task) {
-            self.hold = None;
-            self.stats.helped += 1;
+            self.stats.helped += helped as u32;
         }
     }
 
