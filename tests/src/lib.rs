@@ -143,22 +143,32 @@ impl TestCell {
     /// Runs `cellctl up --fresh --quiet EXTRA --summary S CELL_FILE` to its end
     /// (watchdog: 300 s), checks it exits 0, and returns the summary.
     pub fn up_summary(&self, extra: &[&str]) -> serde_json::Value {
-        let summary = self.dir.join("summary.json");
-        let mut cmd = self.command("cellctl");
-        cmd.args(["up", "--fresh", "--quiet"])
-            .args(extra)
-            .arg("--summary")
-            .arg(&summary)
-            .arg(&self.cell_file)
-            .stderr(Stdio::piped());
-        let mut up = Guarded::spawn("cellctl up", cmd);
+        let mut up = self.spawn_up(extra);
         let status = up.wait(Duration::from_secs(300));
         assert!(
             status.success(),
             "cellctl up failed: {status}\n{}",
             up.stderr_text()
         );
-        read_json(&summary)
+        read_json(&self.summary_path())
+    }
+
+    /// Where `cellctl up` started by [`TestCell::spawn_up`] writes its summary.
+    pub fn summary_path(&self) -> PathBuf {
+        self.dir.join("summary.json")
+    }
+
+    /// Starts `cellctl up --fresh --quiet EXTRA --summary …` on this cell in the
+    /// background (stderr kept for the test to read).
+    pub fn spawn_up(&self, extra: &[&str]) -> Guarded {
+        let mut cmd = self.command("cellctl");
+        cmd.args(["up", "--fresh", "--quiet"])
+            .args(extra)
+            .arg("--summary")
+            .arg(self.summary_path())
+            .arg(&self.cell_file)
+            .stderr(Stdio::piped());
+        Guarded::spawn("cellctl up", cmd)
     }
 
     /// Shared-memory and iceoryx2 files of this cell's prefix still present
@@ -290,6 +300,13 @@ impl Drop for Guarded {
             let _ = self.child.wait();
         }
     }
+}
+
+/// A cell file edit: real time at 100 Hz (where the recorder loses nothing).
+pub fn realtime_100hz(t: &mut String) {
+    *t = t
+        .replace("mode = \"lockstep\"", "mode = \"realtime\"")
+        .replace("rate_hz = 50.0", "rate_hz = 100.0");
 }
 
 /// Polls `f` until it returns `Some`, at most `timeout`.

@@ -13,18 +13,9 @@ const FLOOD_SENDER: &str = "4343";
 
 #[test]
 fn the_cell_and_the_recorder_survive_faulty_neighbours() {
-    let cell = TestCell::with_cell("faults", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "3", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
+    let cell = TestCell::with_cell("faults", realtime_100hz);
+    let summary = cell.summary_path();
+    let mut up = cell.spawn_up(&["--episodes", "3"]);
     cell.wait_first_episode();
     let file = cell.cell_file.display().to_string();
     let mut faults: Vec<Guarded> = [

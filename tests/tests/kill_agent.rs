@@ -10,13 +10,8 @@ use std::time::Duration;
 #[test]
 fn killed_agent_is_reported_restarted_and_leaves_no_stale_shared_memory() {
     let cell = TestCell::new("kill");
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
+    let summary = cell.summary_path();
+    let mut up = cell.spawn_up(&[]);
     let sim_log = cell.run_dir().join("sim.log");
     cell.wait_first_episode();
     let victim = run_pids(&cell)
@@ -102,13 +97,8 @@ fn hung_agent(test: &str, when: impl FnOnce(&TestCell)) {
     let cell = TestCell::with_cell(test, |t| {
         *t = t.replace("health_timeout_ms = 10000", "health_timeout_ms = 2000");
     });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
+    let summary = cell.summary_path();
+    let mut up = cell.spawn_up(&["--episodes", "2"]);
     when(&cell);
     let victim = pid_of(&cell, "robot-3");
     // SIGSTOP: the process lives but does nothing, as a hung agent does.

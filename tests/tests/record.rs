@@ -9,11 +9,7 @@ use std::time::Duration;
 
 #[test]
 fn records_a_run_with_every_sequence_number_accounted_for() {
-    let cell = TestCell::with_cell("record", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
+    let cell = TestCell::with_cell("record", realtime_100hz);
     let out = cell.dir.join("run.mcap");
     let summary = cell.dir.join("record.json");
     let mut rec_cmd = cell.command("cell-record");
@@ -122,11 +118,7 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
 
 #[test]
 fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost() {
-    let cell = TestCell::with_cell("recsplit", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
+    let cell = TestCell::with_cell("recsplit", realtime_100hz);
     let out = cell.dir.join("run.mcap");
     let summary = cell.dir.join("record.json");
     let mut rec_cmd = cell.command("cell-record");
@@ -173,27 +165,9 @@ fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost()
 
 #[test]
 fn a_full_disk_stops_the_recorder_with_a_clear_error_while_the_cell_goes_on() {
-    let cell = TestCell::with_cell("recfull", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
-    let summary = cell.dir.join("summary.json");
-    let mut up_cmd = cell.command("cellctl");
-    up_cmd
-        .args([
-            "up",
-            "--fresh",
-            "--quiet",
-            "--no-record",
-            "--episodes",
-            "3",
-            "--summary",
-        ])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", up_cmd);
+    let cell = TestCell::with_cell("recfull", realtime_100hz);
+    let summary = cell.summary_path();
+    let mut up = cell.spawn_up(&["--no-record", "--episodes", "3"]);
     // Every write to /dev/full fails with ENOSPC, as on a full disk.
     let mut rec_cmd = cell.command("cell-record");
     rec_cmd

@@ -12,11 +12,7 @@ use std::time::{Duration, Instant};
 #[test]
 fn replay_into_a_fresh_cell_delivers_every_sample() {
     // A short real-time run, recorded by the recorder `cellctl up` starts.
-    let source = TestCell::with_cell("replay-src", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
+    let source = TestCell::with_cell("replay-src", realtime_100hz);
     let s = source.up_summary(&["--episodes", "1"]);
     assert_eq!(s["recording"]["lost"], 0, "{s}");
     let recording = source.run_dir().join("record.mcap");

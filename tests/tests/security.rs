@@ -52,13 +52,8 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
     let cell = TestCell::with_cell("security", |t| {
         *t = t.replace("mode = \"lockstep\"", "mode = \"realtime\"");
     });
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "2", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
+    let summary = cell.summary_path();
+    let mut up = cell.spawn_up(&["--episodes", "2"]);
     let sim_log = cell.run_dir().join("sim.log");
     cell.wait_first_episode();
 

@@ -50,9 +50,7 @@ fn run(
     edit: impl FnOnce(&mut String),
 ) -> (Value, Vec<Recorded>, TestCell) {
     let cell = TestCell::with_cell(test, |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
+        realtime_100hz(t);
         edit(t);
     });
     let s = cell.up_summary(&["--episodes", episodes]);
@@ -282,13 +280,7 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
 
 /// Starts `cellctl up` in the background for one episode (real time, 50 Hz).
 fn start(cell: &TestCell) -> Guarded {
-    let summary = cell.dir.join("summary.json");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet", "--episodes", "1", "--summary"])
-        .arg(&summary)
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    Guarded::spawn("cellctl up", cmd)
+    cell.spawn_up(&["--episodes", "1"])
 }
 
 /// The latest `sim/state` of the running cell, by `cellctl echo`.
@@ -351,7 +343,7 @@ fn a_killed_task_winners_task_is_done_by_another() {
         !status.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.dir.join("summary.json"));
+    let s = read_json(&cell.summary_path());
     assert_eq!(
         s["tasks_done"], s["tasks_total"],
         "every task done all the same: {s}"
@@ -416,7 +408,7 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
         !status.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.dir.join("summary.json"));
+    let s = read_json(&cell.summary_path());
     assert_eq!(s["tasks_done"], s["tasks_total"], "every task done: {s}");
     let rec = read_recording(&cell.run_dir().join("record.mcap"));
     let task = part; // one episode: task id = part
@@ -454,7 +446,7 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
         !status.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.dir.join("summary.json"));
+    let s = read_json(&cell.summary_path());
     assert_eq!(s["tasks_done"], s["tasks_total"], "the run finished: {s}");
     let rec = read_recording(&cell.run_dir().join("record.mcap"));
     assert!(
@@ -473,11 +465,7 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
 #[test]
 fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
     let _one = one_at_a_time();
-    let cell = TestCell::with_cell("garbage", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("rate_hz = 50.0", "rate_hz = 100.0");
-    });
+    let cell = TestCell::with_cell("garbage", realtime_100hz);
     let mut up = start(&cell);
     wait_for(Duration::from_secs(90), || {
         let s = latest_state(&cell)?;
@@ -497,7 +485,7 @@ fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
         "{}",
         up.stderr_text()
     );
-    let s = read_json(&cell.dir.join("summary.json"));
+    let s = read_json(&cell.summary_path());
     assert_eq!(s["tasks_done"], s["tasks_total"], "the cell went on: {s}");
     let rec = read_recording(&cell.run_dir().join("record.mcap"));
     for agent in [2, 3, 9] {
