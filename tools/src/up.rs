@@ -569,30 +569,22 @@ impl Supervisor<'_> {
         self.progress();
         self.check_health()?;
         self.supervise_agents();
+        let mut ended = Vec::new();
         for c in std::iter::once(&mut self.sim).chain(self.recorder.iter_mut()) {
             if let Some(status) = c.poll() {
-                let text = format!(
+                ended.push(format!(
                     "{} (pid {}) {}",
                     c.name,
                     c.pid,
                     children::describe_exit(&status)
-                );
-                if self.tty {
-                    eprintln!();
-                }
-                eprintln!("cellctl up: {text}");
-                tracing::warn!("{text}");
-                self.deaths.push(text);
-                self.lost += 1;
-                // Its node is dead now: remove what it left so others are not stuck.
-                match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
-                    Ok((_, n)) if n > 0 => {
-                        tracing::info!("removed the stale resources of {n} dead node(s)")
-                    }
-                    Ok(_) => {}
-                    Err(e) => tracing::warn!("cannot list nodes: {e}"),
-                }
+                ));
             }
+        }
+        for text in ended {
+            self.report(&text);
+            self.deaths.push(text);
+            self.lost += 1;
+            self.remove_dead_nodes();
         }
         if !self.sim.running() {
             self.ended.get_or_insert_with(|| "sim-died".into());
@@ -609,6 +601,18 @@ impl Supervisor<'_> {
             self.ended.get_or_insert_with(|| "agents-died".into());
         }
         Ok(())
+    }
+
+    /// A child died: its node is dead now; remove what it left so others are not
+    /// stuck (under `cellctl up` only the supervisor cleans).
+    fn remove_dead_nodes(&self) {
+        match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
+            Ok((_, n)) if n > 0 => {
+                tracing::info!("removed the stale resources of {n} dead node(s)")
+            }
+            Ok(_) => {}
+            Err(e) => tracing::warn!("cannot list nodes: {e}"),
+        }
     }
 
     fn report(&self, text: &str) {
@@ -685,15 +689,8 @@ impl Supervisor<'_> {
                 );
                 self.report(&text);
                 self.deaths.push(text);
-                // Its node is dead now: remove what it left so others are not stuck,
-                // and so that it can open its services again.
-                match ipc::list_nodes(self.config, &cell_prefix(&self.cell.name), true) {
-                    Ok((_, n)) if n > 0 => {
-                        tracing::info!("removed the stale resources of {n} dead node(s)")
-                    }
-                    Ok(_) => {}
-                    Err(e) => tracing::warn!("cannot list nodes: {e}"),
-                }
+                // And so that it can open its services again.
+                self.remove_dead_nodes();
                 let s = &mut self.specs[i];
                 s.restarts.retain(|t| t.elapsed() < window);
                 let wanted = SupervisionConfig::restarts(s.policy, !status.success());
