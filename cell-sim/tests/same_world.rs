@@ -1,0 +1,115 @@
+//! The generated world does not change by accident: for seeds 1, 2 and 3 every
+//! episode of the default cell (structure, slots, parts and what they need, the
+//! optimum) hashes to what `tests/reference/default-cell.txt` says, a file made
+//! before the sim was split into a pure core and its process.
+
+use cell_shared::config::CellConfig;
+use cell_sim::episode::{Episode, EpisodePlanner};
+use cell_sim::world::Fnv;
+
+/// The reference file: `seed episode ticks digests structure` per line.
+const REFERENCE: &str = include_str!("../../tests/reference/default-cell.txt");
+
+/// FNV-1a of everything generated for an episode.
+fn structure_hash(e: &Episode) -> u64 {
+    let mut h = Fnv::new();
+    let s = &e.world.structure;
+    h.u64(s.width as u64 | (s.height as u64) << 16 | (s.z_levels as u64) << 32);
+    for y in 0..s.height {
+        for x in 0..s.width {
+            h.u64(s.column(x, y) as u64);
+        }
+    }
+    for slot in &s.slots {
+        h.u64(slot.x as u64 | (slot.y as u64) << 16 | (slot.pocket as u64) << 32);
+    }
+    for p in &e.world.parts {
+        let (x, y, z) = p.pos.unwrap_or((u16::MAX, u16::MAX, u16::MAX));
+        h.u64(x as u64 | (y as u64) << 16 | (z as u64) << 32);
+        h.u64(
+            p.fits_rot as u64
+                | (p.tight as u64) << 8
+                | (p.needs_hold as u64) << 9
+                | (p.order as u64) << 16
+                | (p.queued as u64) << 24,
+        );
+    }
+    for r in &e.world.robots {
+        h.u64(r.id as u64 | (r.pos.0 as u64) << 32 | (r.pos.1 as u64) << 48);
+    }
+    for &o in &e.optimal {
+        h.u64(o as u64);
+    }
+    h.u64(e.info.family as u64 | (e.info.kind as u64) << 32);
+    h.finish()
+}
+
+fn cell(seed: u64) -> CellConfig {
+    let mut c = CellConfig::default_cell();
+    c.seed = seed;
+    c
+}
+
+#[test]
+fn every_structure_of_seeds_1_to_3_is_what_it_was() {
+    let mut checked = 0;
+    for line in REFERENCE.lines().filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let (seed, episode): (u64, u32) =
+            (f[0].parse().expect("seed"), f[1].parse().expect("episode"));
+        let e = EpisodePlanner::new(&cell(seed), None).episode(episode);
+        assert_eq!(
+            format!("{:016x}", structure_hash(&e)),
+            f[4],
+            "seed {seed} episode {episode}: the generated world changed"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 36, "three seeds of twelve episodes");
+}
+
+/// Writes the reference from digest logs of real runs (`CELL_REFERENCE_DIGESTS`
+/// names a folder with `seed-N.log`). Run by hand only, before a change.
+#[test]
+#[ignore]
+fn write_reference() {
+    let dir = std::env::var("CELL_REFERENCE_DIGESTS").expect("CELL_REFERENCE_DIGESTS");
+    let mut out = String::from(
+        "# The default cell (`cellctl up --fresh --seed S --episodes 12`), seeds 1-3, made\n\
+         # before the sim's lifecycle moved into a pure core. Per episode: its ticks, the\n\
+         # FNV-1a of its sim/state digests (run/sim-digests.log: tick, digest) and of the\n\
+         # generated structure with its tasks and optimum.\n\
+         # seed episode ticks digests structure\n",
+    );
+    for seed in 1..=3u64 {
+        let log = std::fs::read_to_string(format!("{dir}/seed-{seed}.log")).expect("log");
+        let planner = EpisodePlanner::new(&cell(seed), None);
+        for episode in 0..12u32 {
+            let mut h = Fnv::new();
+            let mut ticks = 0;
+            for l in log.lines() {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                if f[0].parse::<u32>().expect("episode") != episode {
+                    continue;
+                }
+                h.u64(f[1].parse().expect("tick"));
+                h.u64(u64::from_str_radix(f[2], 16).expect("digest"));
+                ticks += 1;
+            }
+            let e = planner.episode(episode);
+            out.push_str(&format!(
+                "{seed} {episode} {ticks} {:016x} {:016x}\n",
+                h.finish(),
+                structure_hash(&e)
+            ));
+        }
+    }
+    std::fs::write(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/reference/default-cell.txt"
+        ),
+        out,
+    )
+    .expect("write the reference");
+}
