@@ -2,7 +2,8 @@
 //! a tick, and announces each one delivered (`inform_done` for its task, to all),
 //! which is what the leader announces tasks from. Heartbeats like every agent.
 
-use crate::runtime::{self, Brain, Taught, Turn};
+use crate::brain::{Brain, Taught, Turn};
+use crate::runtime;
 use crate::social::rules::Organization;
 use anyhow::Result;
 use cell_shared::config::CellConfig;

@@ -7,7 +7,8 @@
 //! physics (its sensor in `sim/state` tells what lies at the insertion point);
 //! the decisions are the fixture's.
 
-use crate::runtime::{self, Brain, Taught, Turn};
+use crate::brain::{Brain, Taught, Turn};
+use crate::runtime;
 use crate::social::rules::{distance, Organization};
 use anyhow::Result;
 use cell_shared::config::CellConfig;
@@ -44,6 +45,9 @@ pub struct Fixture {
     excited: Option<u32>,
     inhibited: BTreeMap<u32, u64>,
     call: Option<HoldCall>,
+    /// Tick of the last jam advised on.
+    advised_jam: Option<u64>,
+    help_wait: u64,
     pub stats: SocialState,
 }
 
@@ -63,6 +67,8 @@ impl Fixture {
             excited: None,
             inhibited: BTreeMap::new(),
             call: None,
+            advised_jam: None,
+            help_wait: cell.social.help_wait as u64,
             stats: SocialState {
                 roles,
                 task: NO_TASK,
@@ -159,10 +165,18 @@ impl Fixture {
     }
 
     /// A jam at the insertion point: the fixture's sensor knows how the part sits.
+    /// Each jam is advised once, while advice still helps (the carrier waits
+    /// `help_wait` ticks for it), on whichever state first shows it.
     fn advise(&mut self, state: &SimState, out: &mut Vec<Collab>) {
         let Some(reason) = JamReason::from_code(state.fixture_jam) else {
             return;
         };
+        let jam = state.fixture_jam_tick;
+        let fresh = state.header.tick <= jam + 1 + self.help_wait;
+        if self.advised_jam == Some(jam) || !fresh {
+            return;
+        }
+        self.advised_jam = Some(jam);
         let robot = state.fixture_jam_robot;
         let part = state.fixture_part;
         if part == NO_PART {
@@ -461,7 +475,8 @@ mod tests {
         );
         s.fixture_turns = 0;
         s.fixture_tight = 1;
-        s.header.tick = 1;
+        s.fixture_jam_tick = 1;
+        s.header.tick = 2;
         let t = f.turn(&s, &[]);
         let help = t
             .collab
@@ -469,5 +484,32 @@ mod tests {
             .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
             .expect("advice");
         assert_eq!(help.payload[0], HelpKind::Wiggle as u8);
+    }
+
+    fn advised(t: &Turn) -> bool {
+        t.collab
+            .iter()
+            .any(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
+    }
+
+    #[test]
+    fn a_jam_is_advised_once_even_when_the_state_right_after_it_was_skipped() {
+        let cell = CellConfig::default_cell();
+        let mut f = Fixture::new(&cell, 9);
+        let mut s = state();
+        s.fixture_part = 0;
+        s.fixture_jam = JamReason::Misfit as u8;
+        s.fixture_jam_robot = 1;
+        s.fixture_turns = 1;
+        // The jam happened in tick 10; in real time the fixture first acts on 12.
+        s.fixture_jam_tick = 10;
+        s.header.tick = 12;
+        assert!(advised(&f.turn(&s, &[])), "a skipped state loses no jam");
+        s.header.tick = 13;
+        assert!(!advised(&f.turn(&s, &[])), "one jam, one advice");
+        // A jam the fixture learns of only after the carrier stopped waiting is old news.
+        let mut late = Fixture::new(&cell, 9);
+        s.header.tick = 10 + 2 + cell.social.help_wait as u64;
+        assert!(!advised(&late.turn(&s, &[])));
     }
 }

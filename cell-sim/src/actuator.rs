@@ -19,7 +19,7 @@ pub struct Effect {
 }
 
 impl Effect {
-    fn ok() -> Self {
+    pub fn ok() -> Self {
         Self {
             outcome: Outcome::Ok,
             detail: 0,

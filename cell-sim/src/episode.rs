@@ -96,6 +96,7 @@ impl EpisodePlanner {
         robots.sort_by_key(|r| r.id);
         let world = World {
             jam: None,
+            last_jam: None,
             structure,
             fixture: self.keep.fixture,
             robots,

@@ -58,6 +58,9 @@ pub struct World {
     pub next_order: u8,
     /// The last insertion that jammed this tick: robot, part, `JamReason` code.
     pub jam: Option<(u32, usize, u8)>,
+    /// The last jam of the episode, for the fixture's sensor: robot, `JamReason`
+    /// code, and the tick whose commands jammed it (set by the sim, which keeps time).
+    pub last_jam: Option<(u32, u8, u64)>,
 }
 
 impl World {
@@ -145,9 +148,10 @@ impl World {
             state.fixture_turns = (part.fits_rot + 4 - part.rot) % 4;
             state.fixture_tight = part.tight as u8;
         }
-        if let Some((robot, _, reason)) = self.jam {
+        if let Some((robot, reason, tick)) = self.last_jam {
             state.fixture_jam = reason;
             state.fixture_jam_robot = robot;
+            state.fixture_jam_tick = tick;
         }
     }
 

@@ -47,3 +47,10 @@ impl Clock for ManualClock {
         self.now.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
+
+/// A shared clock is a clock (a test keeps one end to move it).
+impl<C: Clock + ?Sized> Clock for std::sync::Arc<C> {
+    fn now_ns(&self) -> u64 {
+        (**self).now_ns()
+    }
+}

@@ -2,7 +2,8 @@
 //! explicitly, so no config file is looked for), nodes named after the cell, ports
 //! paired with their companion events, and dead-node cleanup.
 
-use crate::services::{CellServices, EventService, FixedService, SliceService, Topic};
+use crate::services::{CellServices, EventService, FixedService, SliceService};
+use crate::topics::{FixedFrame, SliceHeader};
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -294,55 +295,93 @@ inlet_type!(
     SliceInlet, [u8], H, H
 );
 
-/// Opens the publishing side of a fixed-size topic.
-pub fn fixed_outlet<T: ZeroCopySend + core::fmt::Debug + 'static>(
-    node: &Node<ipc::Service>,
-    services: &CellServices,
-    topic: Topic,
-    service: &FixedService<T>,
-) -> Result<Outlet<T>, IpcError> {
-    Outlet::new(service, &services.event(node, topic)?, services.name(topic))
+impl<T: FixedFrame> Outlet<T> {
+    /// The publishing side of `T`'s topic (the service made if it does not exist).
+    pub fn open(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
+        Self::new(
+            &services.fixed::<T>(node)?,
+            &services.event(node, T::TOPIC)?,
+            services.name(T::TOPIC),
+        )
+    }
 }
 
-/// Opens the subscribing side of a fixed-size topic.
-pub fn inlet<T: ZeroCopySend + core::fmt::Debug + 'static>(
-    node: &Node<ipc::Service>,
-    services: &CellServices,
-    topic: Topic,
-    service: &FixedService<T>,
-) -> Result<Inlet<T>, IpcError> {
-    Inlet::with_buffer(
-        service,
-        &services.event(node, topic)?,
-        services.name(topic),
-        Some(services.sizing.buffer),
-    )
+impl<H: SliceHeader> SliceOutlet<H> {
+    /// The publishing side of `H`'s topic, for slices up to `max_len` bytes.
+    pub fn open(
+        node: &Node<ipc::Service>,
+        services: &CellServices,
+        max_len: usize,
+    ) -> Result<Self, IpcError> {
+        Self::new(
+            &services.slice::<H>(node)?,
+            &services.event(node, H::TOPIC)?,
+            services.name(H::TOPIC),
+            max_len,
+        )
+    }
 }
 
-/// Opens the subscribing side of a `[u8]` topic.
-pub fn slice_inlet<H: ZeroCopySend + core::fmt::Debug + 'static>(
-    node: &Node<ipc::Service>,
-    services: &CellServices,
-    topic: Topic,
-    service: &SliceService<H>,
-) -> Result<SliceInlet<H>, IpcError> {
-    SliceInlet::new(service, &services.event(node, topic)?, services.name(topic))
+impl<T: FixedFrame> Inlet<T> {
+    /// The subscribing side of `T`'s topic with the cell's subscriber buffer.
+    pub fn open(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
+        Self::open_with_buffer(node, services, Some(services.sizing.buffer))
+    }
+
+    /// Like [`Inlet::open`] with a buffer of `buffer` samples (`None`: the most
+    /// the service allows).
+    pub fn open_with_buffer(
+        node: &Node<ipc::Service>,
+        services: &CellServices,
+        buffer: Option<usize>,
+    ) -> Result<Self, IpcError> {
+        Self::with_buffer(
+            &services.fixed::<T>(node)?,
+            &services.event(node, T::TOPIC)?,
+            services.name(T::TOPIC),
+            buffer,
+        )
+    }
+
+    /// Attaches to `T`'s topic of a running cell without creating anything (for
+    /// inspectors).
+    pub fn attach(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
+        Self::attach_with_buffer(node, services, None)
+    }
+
+    /// Like [`Inlet::attach`] with a buffer of `buffer` samples.
+    pub fn attach_with_buffer(
+        node: &Node<ipc::Service>,
+        services: &CellServices,
+        buffer: Option<usize>,
+    ) -> Result<Self, IpcError> {
+        Self::with_buffer(
+            &services.open_fixed::<T>(node)?,
+            &services.open_event(node, T::TOPIC)?,
+            services.name(T::TOPIC),
+            buffer,
+        )
+    }
 }
 
-/// Opens the publishing side of a `[u8]` topic, for slices up to `max_len`.
-pub fn slice_outlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static>(
-    node: &Node<ipc::Service>,
-    services: &CellServices,
-    topic: Topic,
-    service: &SliceService<H>,
-    max_len: usize,
-) -> Result<SliceOutlet<H>, IpcError> {
-    SliceOutlet::new(
-        service,
-        &services.event(node, topic)?,
-        services.name(topic),
-        max_len,
-    )
+impl<H: SliceHeader> SliceInlet<H> {
+    /// The subscribing side of `H`'s topic.
+    pub fn open(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
+        Self::new(
+            &services.slice::<H>(node)?,
+            &services.event(node, H::TOPIC)?,
+            services.name(H::TOPIC),
+        )
+    }
+
+    /// Attaches to `H`'s topic of a running cell without creating anything.
+    pub fn attach(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
+        Self::new(
+            &services.open_slice::<H>(node)?,
+            &services.open_event(node, H::TOPIC)?,
+            services.name(H::TOPIC),
+        )
+    }
 }
 
 /// A node seen in the system.

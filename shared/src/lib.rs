@@ -1,5 +1,5 @@
 //! `cell-shared`: the contract every process of the cell shares. Frame types,
-//! service names and one spec function per service (QoS in one place), the cell
+//! the topic registry, service names and QoS (in one place), the cell
 //! file, ipc helpers, errors and the clock.
 
 pub mod clock;
@@ -11,3 +11,4 @@ pub mod logging;
 pub mod paths;
 pub mod rng;
 pub mod services;
+pub mod topics;

@@ -1,66 +1,17 @@
-//! Service names and one spec function per service: the QoS of every service is
-//! fixed here and nowhere else (the first process to create a service fixes it, and
-//! a later one asking for more fails), sized from the cell file.
+//! Service names and the QoS of every service: fixed here and nowhere else (the
+//! first process to create a service fixes it, and a later one asking for more
+//! fails), sized from the cell file and the topic registry (`topics`).
 //!
 //! Every pub/sub service has a companion event service of the same name: a
 //! publisher notifies it after each send so that subscribers can block on a
 //! listener in a WaitSet.
 
 use crate::config::CellConfig;
-use crate::frames::*;
 use crate::ipc::IpcError;
+pub use crate::topics::{FixedFrame, Frame, Owners, Shape, SliceHeader, Topic};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
-
-/// The topics of a cell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Topic {
-    VisionMap,
-    SimState,
-    SimTruth,
-    ActuatorCmd,
-    ActuatorFeedback,
-    VisionAgent,
-    Collab,
-    CollabExperience,
-    AgentMetrics,
-    AgentSocial,
-}
-
-impl Topic {
-    pub const ALL: [Topic; 10] = [
-        Topic::VisionMap,
-        Topic::SimState,
-        Topic::SimTruth,
-        Topic::ActuatorCmd,
-        Topic::ActuatorFeedback,
-        Topic::VisionAgent,
-        Topic::Collab,
-        Topic::CollabExperience,
-        Topic::AgentMetrics,
-        Topic::AgentSocial,
-    ];
-
-    pub fn path(self) -> &'static str {
-        match self {
-            Topic::VisionMap => "vision/map",
-            Topic::SimState => "sim/state",
-            Topic::SimTruth => "sim/truth",
-            Topic::ActuatorCmd => "actuator/cmd",
-            Topic::ActuatorFeedback => "actuator/feedback",
-            Topic::VisionAgent => "vision/agent",
-            Topic::Collab => "collab",
-            Topic::CollabExperience => "collab/experience",
-            Topic::AgentMetrics => "agent/metrics",
-            Topic::AgentSocial => "agent/social",
-        }
-    }
-
-    pub fn from_path(path: &str) -> Option<Topic> {
-        Topic::ALL.into_iter().find(|t| t.path() == path)
-    }
-}
 
 /// `cell/<cell>/<topic>`.
 pub fn service_name(cell: &str, topic: Topic) -> String {
@@ -109,22 +60,18 @@ impl Sizing {
 
     /// Publishers of a topic: its owners plus room for tools (replay, fault fixtures).
     pub fn publishers(&self, topic: Topic) -> usize {
-        let owners = match topic {
-            Topic::VisionMap | Topic::SimState | Topic::SimTruth | Topic::ActuatorFeedback => 1,
-            Topic::ActuatorCmd
-            | Topic::VisionAgent
-            | Topic::Collab
-            | Topic::CollabExperience
-            | Topic::AgentMetrics
-            | Topic::AgentSocial => self.agents,
+        let owners = match topic.spec().owners {
+            Owners::Sim => 1,
+            Owners::Agents => self.agents,
         };
         owners + self.inspectors
     }
 
     fn history(&self, topic: Topic) -> usize {
-        match topic {
-            Topic::VisionMap | Topic::SimState | Topic::SimTruth => self.history,
-            _ => 0,
+        if topic.spec().history {
+            self.history
+        } else {
+            0
         }
     }
 }
@@ -169,11 +116,20 @@ impl CellServices {
         })
     }
 
-    fn fixed<T>(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<FixedService<T>, IpcError>
-    where
-        T: ZeroCopySend + core::fmt::Debug + 'static,
-    {
-        let s = &self.sizing;
+    fn failed(&self, topic: Topic, e: impl core::fmt::Debug) -> IpcError {
+        IpcError::Service {
+            service: self.name(topic),
+            message: format!("{e:?}"),
+        }
+    }
+
+    /// The service of fixed-size topic `T::TOPIC`, created with the cell's QoS if
+    /// it does not exist yet.
+    pub fn fixed<T: FixedFrame>(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<FixedService<T>, IpcError> {
+        let (s, topic) = (&self.sizing, T::TOPIC);
         node.service_builder(&self.service_name(topic)?)
             .publish_subscribe::<T>()
             .max_publishers(s.publishers(topic))
@@ -184,17 +140,16 @@ impl CellServices {
             .history_size(s.history(topic))
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| IpcError::Service {
-                service: self.name(topic),
-                message: format!("{e:?}"),
-            })
+            .map_err(|e| self.failed(topic, e))
     }
 
-    fn slice<H>(&self, node: &Node<ipc::Service>, topic: Topic) -> Result<SliceService<H>, IpcError>
-    where
-        H: ZeroCopySend + core::fmt::Debug + Default + 'static,
-    {
-        let s = &self.sizing;
+    /// The service of `[u8]` topic `H::TOPIC`, created with the cell's QoS if it
+    /// does not exist yet.
+    pub fn slice<H: SliceHeader>(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<SliceService<H>, IpcError> {
+        let (s, topic) = (&self.sizing, H::TOPIC);
         node.service_builder(&self.service_name(topic)?)
             .publish_subscribe::<[u8]>()
             .user_header::<H>()
@@ -206,48 +161,31 @@ impl CellServices {
             .history_size(s.history(topic))
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| IpcError::Service {
-                service: self.name(topic),
-                message: format!("{e:?}"),
-            })
+            .map_err(|e| self.failed(topic, e))
     }
 
     /// Opens (never creates) a fixed-size topic's service, for inspectors: a cell
     /// that is not up gets no services made for it. QoS is the creator's.
-    pub fn open_fixed<T>(
+    pub fn open_fixed<T: FixedFrame>(
         &self,
         node: &Node<ipc::Service>,
-        topic: Topic,
-    ) -> Result<FixedService<T>, IpcError>
-    where
-        T: ZeroCopySend + core::fmt::Debug + 'static,
-    {
-        node.service_builder(&self.service_name(topic)?)
+    ) -> Result<FixedService<T>, IpcError> {
+        node.service_builder(&self.service_name(T::TOPIC)?)
             .publish_subscribe::<T>()
             .open()
-            .map_err(|e| IpcError::Service {
-                service: self.name(topic),
-                message: format!("{e:?}"),
-            })
+            .map_err(|e| self.failed(T::TOPIC, e))
     }
 
     /// Opens (never creates) a `[u8]` topic's service, for inspectors.
-    pub fn open_slice<H>(
+    pub fn open_slice<H: SliceHeader>(
         &self,
         node: &Node<ipc::Service>,
-        topic: Topic,
-    ) -> Result<SliceService<H>, IpcError>
-    where
-        H: ZeroCopySend + core::fmt::Debug + Default + 'static,
-    {
-        node.service_builder(&self.service_name(topic)?)
+    ) -> Result<SliceService<H>, IpcError> {
+        node.service_builder(&self.service_name(H::TOPIC)?)
             .publish_subscribe::<[u8]>()
             .user_header::<H>()
             .open()
-            .map_err(|e| IpcError::Service {
-                service: self.name(topic),
-                message: format!("{e:?}"),
-            })
+            .map_err(|e| self.failed(H::TOPIC, e))
     }
 
     /// Opens (never creates) the companion event service of `topic`.
@@ -279,77 +217,6 @@ impl CellServices {
                 message: format!("{e:?}"),
             })
     }
-
-    /// `vision/map`: `[u8]` cells with a [`MapHeader`].
-    pub fn vision_map(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<SliceService<MapHeader>, IpcError> {
-        self.slice(node, Topic::VisionMap)
-    }
-
-    /// `sim/state`: [`SimState`] every tick.
-    pub fn sim_state(&self, node: &Node<ipc::Service>) -> Result<FixedService<SimState>, IpcError> {
-        self.fixed(node, Topic::SimState)
-    }
-
-    /// `sim/truth`: [`SimTruth`] once per episode.
-    pub fn sim_truth(&self, node: &Node<ipc::Service>) -> Result<FixedService<SimTruth>, IpcError> {
-        self.fixed(node, Topic::SimTruth)
-    }
-
-    /// `actuator/cmd`: [`ActuatorCmd`] from every robot to the sim.
-    pub fn actuator_cmd(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<FixedService<ActuatorCmd>, IpcError> {
-        self.fixed(node, Topic::ActuatorCmd)
-    }
-
-    /// `actuator/feedback`: [`ActuatorFeedback`] from the sim to every robot.
-    pub fn actuator_feedback(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<FixedService<ActuatorFeedback>, IpcError> {
-        self.fixed(node, Topic::ActuatorFeedback)
-    }
-
-    /// `vision/agent`: the shadowed map as `[u8]` with a [`VisionAgentHeader`].
-    pub fn vision_agent(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<SliceService<VisionAgentHeader>, IpcError> {
-        self.slice(node, Topic::VisionAgent)
-    }
-
-    /// `collab`: [`Collab`] between agents.
-    pub fn collab(&self, node: &Node<ipc::Service>) -> Result<FixedService<Collab>, IpcError> {
-        self.fixed(node, Topic::Collab)
-    }
-
-    /// `agent/metrics`: [`TaskMetrics`] of every finished task.
-    pub fn agent_metrics(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<FixedService<TaskMetrics>, IpcError> {
-        self.fixed(node, Topic::AgentMetrics)
-    }
-
-    /// `agent/social`: [`SocialState`] of every agent.
-    pub fn agent_social(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<FixedService<SocialState>, IpcError> {
-        self.fixed(node, Topic::AgentSocial)
-    }
-
-    /// `collab/experience`: a plan with its class prototype, `[u8]` with an [`ExperienceHeader`].
-    pub fn collab_experience(
-        &self,
-        node: &Node<ipc::Service>,
-    ) -> Result<SliceService<ExperienceHeader>, IpcError> {
-        self.slice(node, Topic::CollabExperience)
-    }
 }
 
 #[cfg(test)]
@@ -362,9 +229,6 @@ mod tests {
             service_name("default", Topic::VisionMap),
             "cell/default/vision/map"
         );
-        for t in Topic::ALL {
-            assert_eq!(Topic::from_path(t.path()), Some(t));
-        }
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
 use cell_shared::ipc::{self, Inlet, Outlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
@@ -66,27 +66,9 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
     let config = ipc::iox_config().expect("config");
     let node = ipc::create_node(&config, &cell.name, "test-robot").expect("node");
     let services = CellServices::new(&config_cell);
-    let cmd: Outlet<ActuatorCmd> = ipc::fixed_outlet(
-        &node,
-        &services,
-        Topic::ActuatorCmd,
-        &services.actuator_cmd(&node).expect("svc"),
-    )
-    .expect("outlet");
-    let fb: Inlet<ActuatorFeedback> = ipc::inlet(
-        &node,
-        &services,
-        Topic::ActuatorFeedback,
-        &services.actuator_feedback(&node).expect("svc"),
-    )
-    .expect("inlet");
-    let st: Inlet<SimState> = ipc::inlet(
-        &node,
-        &services,
-        Topic::SimState,
-        &services.sim_state(&node).expect("svc"),
-    )
-    .expect("inlet");
+    let cmd: Outlet<ActuatorCmd> = Outlet::open(&node, &services).expect("outlet");
+    let fb: Inlet<ActuatorFeedback> = Inlet::open(&node, &services).expect("inlet");
+    let st: Inlet<SimState> = Inlet::open(&node, &services).expect("inlet");
     let mut seq = 0u64;
     let mut send = |sender: u32, robot: u32, kind: u8, d: [i8; 3], tick: u64, version: u32| {
         let mut c = ActuatorCmd::new(Header::new(sender, seq, tick, 0), robot, CommandKind::Noop);

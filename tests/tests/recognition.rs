@@ -5,7 +5,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::frames::VisionAgentHeader;
 use cell_shared::ipc::{self, SliceInlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
@@ -62,13 +62,7 @@ fn robot_recognizes_a_reshown_structure_and_a_new_one_and_keeps_its_network() {
     let iox = ipc::iox_config().expect("config");
     let node = ipc::create_node(&iox, &cell.name, "test-observer").expect("node");
     let services = CellServices::new(&config);
-    let inlet: SliceInlet<VisionAgentHeader> = ipc::slice_inlet(
-        &node,
-        &services,
-        Topic::VisionAgent,
-        &services.vision_agent(&node).expect("svc"),
-    )
-    .expect("inlet");
+    let inlet: SliceInlet<VisionAgentHeader> = SliceInlet::open(&node, &services).expect("inlet");
 
     let seen = run_up(&cell, "3", true, &inlet);
     let summary: Vec<(u64, i32, u8)> = seen

@@ -4,7 +4,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::frames::SimState;
 use cell_shared::ipc::{self, Inlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -36,12 +36,7 @@ fn replay_into_a_fresh_cell_delivers_every_sample() {
     let iox = ipc::iox_config().expect("config");
     let node = ipc::create_node(&iox, &target.name, "test-subscriber").expect("node");
     let services = CellServices::new(&config);
-    let inlet: Inlet<SimState> = Inlet::new(
-        &services.sim_state(&node).expect("service"),
-        &services.event(&node, Topic::SimState).expect("event"),
-        services.name(Topic::SimState),
-    )
-    .expect("inlet");
+    let inlet: Inlet<SimState> = Inlet::open(&node, &services).expect("inlet");
     let mut cmd = target.command("cellctl");
     cmd.arg("replay")
         .arg(&recording)

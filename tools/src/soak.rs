@@ -16,7 +16,7 @@ use cell_shared::config::{AgentKind, CellConfig, ClockMode};
 use cell_shared::frames::Collab;
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::rng::SplitMix64;
-use cell_shared::services::{CellServices, Topic, RECORDER_BUFFER_FACTOR};
+use cell_shared::services::{CellServices, RECORDER_BUFFER_FACTOR};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -405,16 +405,13 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
         if let Some(s) = up.try_wait()? {
             bail!("cellctl up ended before the cell was up ({s})");
         }
-        let opened = services
-            .open_fixed::<Collab>(&node, Topic::Collab)
-            .and_then(|svc| Ok((svc, services.open_event(&node, Topic::Collab)?)));
-        if let (Ok((svc, ev)), false) = (opened, pids(run_dir).is_empty()) {
-            break Inlet::with_buffer(
-                &svc,
-                &ev,
-                services.name(Topic::Collab),
-                Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR),
-            )?;
+        let opened = Inlet::<Collab>::attach_with_buffer(
+            &node,
+            &services,
+            Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR),
+        );
+        if let (Ok(inlet), false) = (opened, pids(run_dir).is_empty()) {
+            break inlet;
         }
         if started.elapsed() > Duration::from_secs(60) {
             bail!("the cell did not come up within 60 s");

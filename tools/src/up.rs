@@ -10,7 +10,7 @@ use cell_shared::frames::{ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
-use cell_shared::services::{cell_prefix, CellServices, Topic};
+use cell_shared::services::{cell_prefix, CellServices};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::io::{IsTerminal, Write};
@@ -139,24 +139,9 @@ pub fn run(args: UpArgs) -> Result<u8> {
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, "supervisor")?;
     let services = CellServices::new(&cell);
-    let state_in: Inlet<SimState> = ipc::inlet(
-        &node,
-        &services,
-        Topic::SimState,
-        &services.sim_state(&node)?,
-    )?;
-    let metrics_in: Inlet<TaskMetrics> = ipc::inlet(
-        &node,
-        &services,
-        Topic::AgentMetrics,
-        &services.agent_metrics(&node)?,
-    )?;
-    let truth_in: Inlet<SimTruth> = ipc::inlet(
-        &node,
-        &services,
-        Topic::SimTruth,
-        &services.sim_truth(&node)?,
-    )?;
+    let state_in = Inlet::<SimState>::open(&node, &services)?;
+    let metrics_in = Inlet::<TaskMetrics>::open(&node, &services)?;
+    let truth_in = Inlet::<SimTruth>::open(&node, &services)?;
 
     // Everything that can fail is set up before a child starts.
     let waitset = ipc::waitset()?;
@@ -287,10 +272,9 @@ pub fn run(args: UpArgs) -> Result<u8> {
         }
     }
     write_pids(&run_dir, &sim, &agents, recorder.as_ref());
-    let cmd_in: Inlet<ActuatorCmd> = Inlet::with_buffer(
-        &services.actuator_cmd(&node)?,
-        &services.event(&node, Topic::ActuatorCmd)?,
-        services.name(Topic::ActuatorCmd),
+    let cmd_in = Inlet::<ActuatorCmd>::open_with_buffer(
+        &node,
+        &services,
         Some(services.sizing.buffer * cell_shared::services::RECORDER_BUFFER_FACTOR),
     )?;
     say(

@@ -6,8 +6,9 @@
 use super::recognizer::{self, Recognizer};
 use super::society::Society;
 use super::strategy::Strategy;
+use crate::brain::{Brain, Taught, Turn, VisionOut, MAX_TAUGHT_STEPS};
 use crate::learning::experience::{ExperienceStore, Phase, Plan};
-use crate::runtime::{self, Brain, Taught, Turn, VisionOut};
+use crate::runtime;
 use crate::social::teaching::{self, TaughtPlan};
 use anyhow::Result;
 use cell_shared::config::{CellConfig, ClockMode, Role};
@@ -164,7 +165,7 @@ impl Robot {
                 successes: p.successes,
                 failures: p.failures,
             };
-            if plan.path.len() >= 2 && plan.path.len() <= runtime::MAX_TAUGHT_STEPS {
+            if plan.path.len() >= 2 && plan.path.len() <= MAX_TAUGHT_STEPS {
                 let (mut h, bytes) = teaching::encode(&plan, Header::default());
                 h.to = to;
                 out.push((h, bytes));

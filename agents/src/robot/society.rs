@@ -128,6 +128,14 @@ impl Society {
             self.advice = None;
             self.allocator.clear();
             self.faults_on_task = 0;
+            // Parts already lying in their slots were delivered before this robot
+            // saw the episode (it was started again, say): their announcement went
+            // out before it listened.
+            for t in state.tasks() {
+                if TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting) {
+                    self.delivered.insert(task_id(state.episode, t.part));
+                }
+            }
         }
         // Robots the sim no longer counts are gone at once.
         for r in state.robots() {
@@ -728,6 +736,28 @@ mod tests {
         cancel.payload[0] = REJECT_CANCEL;
         let d = society.on_tick(&holding_state(3), vec![cancel], 3, &mut strategy);
         assert_eq!(d.hold_for, None);
+    }
+
+    #[test]
+    fn a_leader_started_again_mid_episode_announces_the_parts_already_delivered() {
+        let cell = CellConfig::default_cell();
+        let mut society = Society::new(&cell, 1, 0, true);
+        let mut strategy = Strategy::new(1, (2, 1), 1);
+        let mut s = holding_state(40);
+        // Part 0 lies in its slot: the feeder said so before this process existed.
+        s.tasks[0].status = TaskStatus::Waiting as u8;
+        s.tasks[0].by = 0;
+        s.robots[0].holding = NO_PART;
+        society.on_tick(&s, vec![], 40, &mut strategy);
+        assert!(society.leading());
+        assert!(
+            society
+                .outbox
+                .iter()
+                .any(|c| c.kind() == Some(CollabKind::CallForProposals) && c.task == task_id(0, 0)),
+            "{:?}",
+            society.outbox
+        );
     }
 
     #[test]

@@ -41,6 +41,7 @@ fn world() -> World {
     s.fill(7, 5, 0, 4);
     World {
         jam: None,
+        last_jam: None,
         structure: s,
         fixture: (8, 8),
         robots: vec![robot(1, (4, 5, 0)), robot(2, (0, 0, 3))],

@@ -149,11 +149,14 @@ pub struct SimState {
     /// turns `fixture_part` still needs to fit, 1 if it only goes in wiggled.
     pub fixture_turns: u8,
     pub fixture_tight: u8,
-    /// The last insertion that jammed at the fixture this tick: a `JamReason` code
-    /// (0 = none) and the robot.
+    /// The last insertion that jammed at the fixture this episode: a `JamReason`
+    /// code (0 = none), the robot, and the tick whose commands jammed it. It stays
+    /// until the next jam: a fixture agent that acts on a later state than the one
+    /// right after the jam (in real time it may skip a state) still feels it, once.
     pub fixture_jam: u8,
     pub _pad3: u8,
     pub fixture_jam_robot: u32,
+    pub fixture_jam_tick: u64,
     /// Digest of the world's state after this tick (see `cell-sim`): equal digests,
     /// equal worlds. Time stamps are not in it.
     pub digest: u64,

@@ -6,8 +6,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{ActuatorCmd, CommandKind, Header};
-use cell_shared::ipc;
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::ipc::{self, Outlet};
+use cell_shared::services::CellServices;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -22,12 +22,7 @@ fn main() -> ExitCode {
         let config = ipc::iox_config()?;
         let node = ipc::create_node(&config, &cell.name, "cmd-garbage")?;
         let services = CellServices::new(&cell);
-        let out = ipc::fixed_outlet(
-            &node,
-            &services,
-            Topic::ActuatorCmd,
-            &services.actuator_cmd(&node)?,
-        )?;
+        let out = Outlet::open(&node, &services)?;
         let robot = cell.robots().map(|r| r.id).next().unwrap_or(1);
         let other = cell.robots().map(|r| r.id).nth(1).unwrap_or(robot);
         for seq in 0..count {

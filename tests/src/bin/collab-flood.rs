@@ -5,8 +5,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{Collab, CollabKind, Header, BROADCAST};
-use cell_shared::ipc;
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::ipc::{self, Outlet};
+use cell_shared::services::CellServices;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -26,7 +26,7 @@ fn main() -> ExitCode {
         let config = ipc::iox_config()?;
         let node = ipc::create_node(&config, &cell.name, "collab-flood")?;
         let services = CellServices::new(&cell);
-        let out = ipc::fixed_outlet(&node, &services, Topic::Collab, &services.collab(&node)?)?;
+        let out = Outlet::open(&node, &services)?;
         let t0 = Instant::now();
         let mut seq = 0u64;
         while t0.elapsed().as_secs_f64() < secs {

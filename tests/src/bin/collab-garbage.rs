@@ -5,8 +5,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{Collab, CollabKind, Header, BROADCAST};
-use cell_shared::ipc;
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::ipc::{self, Outlet};
+use cell_shared::services::CellServices;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -21,7 +21,7 @@ fn main() -> ExitCode {
         let config = ipc::iox_config()?;
         let node = ipc::create_node(&config, &cell.name, "collab-garbage")?;
         let services = CellServices::new(&cell);
-        let out = ipc::fixed_outlet(&node, &services, Topic::Collab, &services.collab(&node)?)?;
+        let out = Outlet::open(&node, &services)?;
         let leader = cell.leader_capable()[0];
         for seq in 0..count {
             // An unknown kind, in the leader's name.

@@ -6,7 +6,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{ActuatorCmd, SimState};
 use cell_shared::ipc::{self, Inlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -24,18 +24,8 @@ fn main() -> ExitCode {
         let config = ipc::iox_config()?;
         let node = ipc::create_node(&config, &cell.name, "slow-subscriber")?;
         let services = CellServices::new(&cell);
-        let state: Inlet<SimState> = ipc::inlet(
-            &node,
-            &services,
-            Topic::SimState,
-            &services.sim_state(&node)?,
-        )?;
-        let cmd: Inlet<ActuatorCmd> = ipc::inlet(
-            &node,
-            &services,
-            Topic::ActuatorCmd,
-            &services.actuator_cmd(&node)?,
-        )?;
+        let state: Inlet<SimState> = Inlet::open(&node, &services)?;
+        let cmd: Inlet<ActuatorCmd> = Inlet::open(&node, &services)?;
         let t0 = Instant::now();
         let mut taken = 0u64;
         while t0.elapsed().as_secs_f64() < secs {

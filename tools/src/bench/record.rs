@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use cell_shared::clock::monotonic_ns;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{Header, MapHeader, SIM_SENDER};
-use cell_shared::ipc;
+use cell_shared::ipc::{self, SliceOutlet};
 use cell_shared::services::{CellServices, Topic};
 use serde::Serialize;
 use std::io::Write;
@@ -124,13 +124,7 @@ impl Bench {
         let config = ipc::iox_config()?;
         let node = ipc::create_node(&config, &self.name, "bench-publisher")?;
         let services = CellServices::new(&self.cell);
-        let outlet = ipc::slice_outlet(
-            &node,
-            &services,
-            Topic::VisionMap,
-            &services.vision_map(&node)?,
-            self.cells,
-        )?;
+        let outlet = SliceOutlet::<MapHeader>::open(&node, &services, self.cells)?;
         let payload: Vec<u8> = (0..self.cells).map(|i| u8::from(i % 10 == 0)).collect();
         let period = Duration::from_secs_f64(1.0 / rate);
         let t0 = Instant::now();

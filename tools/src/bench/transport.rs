@@ -16,8 +16,8 @@ use anyhow::{bail, Context, Result};
 use cell_shared::clock::monotonic_ns;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::{Header, MapHeader, SimPhase, SimState};
-use cell_shared::ipc::{self, Inlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::ipc::{self, Inlet, SliceInlet, SliceOutlet};
+use cell_shared::services::CellServices;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
@@ -215,8 +215,7 @@ fn run_iox(
 ) -> Result<Vec<u64>> {
     let cell = format!("bench-{}-{rep}", std::process::id());
     let side = IoxSide::new(&cell, "sender")?;
-    let map = side.services.vision_map(&side.node)?;
-    let out = ipc::slice_outlet(&side.node, &side.services, Topic::VisionMap, &map, bytes)?;
+    let out = SliceOutlet::<MapHeader>::open(&side.node, &side.services, bytes)?;
     let ack = side.ack_event()?;
     let ack_listener = ack
         .listener_builder()
@@ -362,8 +361,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
         }
         Mode::IoxEvent | Mode::IoxPoll => {
             let side = IoxSide::new(&args.cell, "receiver")?;
-            let map = side.services.vision_map(&side.node)?;
-            let inlet = ipc::slice_inlet(&side.node, &side.services, Topic::VisionMap, &map)?;
+            let inlet = SliceInlet::<MapHeader>::open(&side.node, &side.services)?;
             let ack = side.ack_event()?;
             let ack_notifier: Notifier<ipc::Ipc> = ack
                 .notifier_builder()
@@ -546,12 +544,7 @@ fn idle_cpu(window: Duration) -> Result<f64> {
             ..CellConfig::default_cell()
         });
         let _ = cell;
-        let inlet: Inlet<SimState> = ipc::inlet(
-            &node,
-            &services,
-            Topic::SimState,
-            &services.sim_state(&node)?,
-        )?;
+        let inlet = Inlet::<SimState>::open(&node, &services)?;
         let deadline = Instant::now() + Duration::from_secs(600);
         eprintln!("idle: running the default cell until its episodes end …");
         loop {

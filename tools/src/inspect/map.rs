@@ -4,7 +4,6 @@
 use anyhow::{bail, Result};
 use cell_shared::frames::*;
 use cell_shared::ipc::{self, Inlet, SliceInlet};
-use cell_shared::services::Topic;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, clap::Args)]
@@ -90,24 +89,8 @@ pub fn render(map: &MapHeader, cells: &[u8], state: &SimState) -> String {
 pub fn run(args: MapArgs) -> Result<u8> {
     let (node, services) = super::attach(&args.cell, "map")?;
     let attach_err = |e: ipc::IpcError| anyhow::anyhow!("{e}: is cell {:?} up?", args.cell);
-    let map_in: SliceInlet<MapHeader> = SliceInlet::new(
-        &services
-            .open_slice::<MapHeader>(&node, Topic::VisionMap)
-            .map_err(attach_err)?,
-        &services
-            .open_event(&node, Topic::VisionMap)
-            .map_err(attach_err)?,
-        services.name(Topic::VisionMap),
-    )?;
-    let state_in: Inlet<SimState> = Inlet::new(
-        &services
-            .open_fixed::<SimState>(&node, Topic::SimState)
-            .map_err(attach_err)?,
-        &services
-            .open_event(&node, Topic::SimState)
-            .map_err(attach_err)?,
-        services.name(Topic::SimState),
-    )?;
+    let map_in = SliceInlet::<MapHeader>::attach(&node, &services).map_err(attach_err)?;
+    let state_in = Inlet::<SimState>::attach(&node, &services).map_err(attach_err)?;
     let mut map: Option<(MapHeader, Vec<u8>)> = None;
     let mut state: Option<SimState> = None;
     let waited = Instant::now();

@@ -3,35 +3,13 @@
 //! header, its JSON and its size in bytes, whatever the topic's type.
 
 use anyhow::{Context, Result};
-use cell_shared::frames::*;
+use cell_shared::frames::Header;
 use cell_shared::ipc::{Inlet, Ipc, SliceInlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
+use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
-use iceoryx2::prelude::ZeroCopySend;
-use serde::Serialize;
 use serde_json::{json, Value};
-
-/// Frames that carry the common header.
-pub trait Framed {
-    fn frame_header(&self) -> &Header;
-}
-
-macro_rules! framed {
-    ($($t:ty),*) => { $(impl Framed for $t { fn frame_header(&self) -> &Header { &self.header } })* };
-}
-framed!(
-    SimState,
-    SimTruth,
-    ActuatorCmd,
-    ActuatorFeedback,
-    Collab,
-    TaskMetrics,
-    SocialState,
-    MapHeader,
-    VisionAgentHeader,
-    ExperienceHeader
-);
 
 /// One received frame.
 #[derive(Debug, Clone)]
@@ -57,14 +35,11 @@ pub trait Tap {
     }
 }
 
-struct FixedTap<T: ZeroCopySend + core::fmt::Debug + 'static> {
+struct FixedTap<T: FixedFrame> {
     inlet: Inlet<T>,
 }
 
-impl<T> Tap for FixedTap<T>
-where
-    T: ZeroCopySend + core::fmt::Debug + Serialize + Framed + Copy + 'static,
-{
+impl<T: FixedFrame> Tap for FixedTap<T> {
     fn listener(&self) -> &Listener<Ipc> {
         &self.inlet.listener
     }
@@ -76,7 +51,7 @@ where
             let publisher = s.header().publisher_id().value();
             drop(s);
             f(Received {
-                header: *v.frame_header(),
+                header: *v.header(),
                 json: serde_json::to_value(v)?,
                 bytes: std::mem::size_of::<T>(),
                 publisher,
@@ -91,21 +66,18 @@ where
             let v = *s.payload();
             let port = s.header().publisher_id().value();
             drop(s);
-            f(*v.frame_header(), port, serde_json::to_string(&v)?);
+            f(*v.header(), port, serde_json::to_string(&v)?);
         }
         Ok(())
     }
 }
 
-struct SliceTap<H: ZeroCopySend + core::fmt::Debug + 'static> {
+struct SliceTap<H: SliceHeader> {
     inlet: SliceInlet<H>,
     payload: bool,
 }
 
-impl<H> Tap for SliceTap<H>
-where
-    H: ZeroCopySend + core::fmt::Debug + Serialize + Framed + Copy + 'static,
-{
+impl<H: SliceHeader> Tap for SliceTap<H> {
     fn listener(&self) -> &Listener<Ipc> {
         &self.inlet.listener
     }
@@ -123,57 +95,13 @@ where
             let publisher = s.header().publisher_id().value();
             drop(s);
             f(Received {
-                header: *h.frame_header(),
+                header: *h.header(),
                 json: j,
                 bytes,
                 publisher,
             });
         }
         Ok(())
-    }
-}
-
-fn fixed<T>(node: &Node<Ipc>, services: &CellServices, topic: Topic) -> Result<Box<dyn Tap>>
-where
-    T: ZeroCopySend + core::fmt::Debug + Serialize + Framed + Copy + 'static,
-{
-    let service = services.open_fixed::<T>(node, topic)?;
-    let event = services.open_event(node, topic)?;
-    Ok(Box::new(FixedTap {
-        inlet: Inlet::new(&service, &event, services.name(topic))?,
-    }))
-}
-
-fn slice<H>(
-    node: &Node<Ipc>,
-    services: &CellServices,
-    topic: Topic,
-    payload: bool,
-) -> Result<Box<dyn Tap>>
-where
-    H: ZeroCopySend + core::fmt::Debug + Serialize + Framed + Copy + Default + 'static,
-{
-    let service = services.open_slice::<H>(node, topic)?;
-    let event = services.open_event(node, topic)?;
-    Ok(Box::new(SliceTap {
-        inlet: SliceInlet::new(&service, &event, services.name(topic))?,
-        payload,
-    }))
-}
-
-/// The frame type name of a topic (as `#[type_name]` gives it).
-pub fn type_name(topic: Topic) -> &'static str {
-    match topic {
-        Topic::VisionMap => "[u8] with cell::MapHeader",
-        Topic::SimState => "cell::SimState",
-        Topic::SimTruth => "cell::SimTruth",
-        Topic::ActuatorCmd => "cell::ActuatorCmd",
-        Topic::ActuatorFeedback => "cell::ActuatorFeedback",
-        Topic::VisionAgent => "[u8] with cell::VisionAgentHeader",
-        Topic::Collab => "cell::Collab",
-        Topic::CollabExperience => "[u8] with cell::ExperienceHeader",
-        Topic::AgentMetrics => "cell::TaskMetrics",
-        Topic::AgentSocial => "cell::SocialState",
     }
 }
 
@@ -198,50 +126,36 @@ pub fn open(
     topic: Topic,
     payload: bool,
 ) -> Result<Box<dyn Tap>> {
-    let tap = match topic {
-        Topic::VisionMap => slice::<MapHeader>(node, services, topic, payload),
-        Topic::VisionAgent => slice::<VisionAgentHeader>(node, services, topic, payload),
-        Topic::CollabExperience => slice::<ExperienceHeader>(node, services, topic, payload),
-        Topic::SimState => fixed::<SimState>(node, services, topic),
-        Topic::SimTruth => fixed::<SimTruth>(node, services, topic),
-        Topic::ActuatorCmd => fixed::<ActuatorCmd>(node, services, topic),
-        Topic::ActuatorFeedback => fixed::<ActuatorFeedback>(node, services, topic),
-        Topic::Collab => fixed::<Collab>(node, services, topic),
-        Topic::AgentMetrics => fixed::<TaskMetrics>(node, services, topic),
-        Topic::AgentSocial => fixed::<SocialState>(node, services, topic),
-    };
-    tap.with_context(|| {
-        format!(
-            "cannot attach to {}: is cell {:?} up (and has anything used this service yet)?",
-            services.name(topic),
-            services.cell
-        )
-    })
-}
-
-/// Live publisher and subscriber counts of `topic`, `None` if the service does not exist.
-pub fn counts(node: &Node<Ipc>, services: &CellServices, topic: Topic) -> Option<(usize, usize)> {
-    use iceoryx2::prelude::PortFactory;
-    macro_rules! c {
-        ($f:expr) => {
-            $f.ok().map(|s| {
-                (
-                    s.dynamic_config().number_of_publishers(),
-                    s.dynamic_config().number_of_subscribers(),
-                )
-            })
-        };
+    struct Open<'a> {
+        node: &'a Node<Ipc>,
+        services: &'a CellServices,
+        payload: bool,
     }
-    match topic {
-        Topic::VisionMap => c!(services.open_slice::<MapHeader>(node, topic)),
-        Topic::VisionAgent => c!(services.open_slice::<VisionAgentHeader>(node, topic)),
-        Topic::CollabExperience => c!(services.open_slice::<ExperienceHeader>(node, topic)),
-        Topic::SimState => c!(services.open_fixed::<SimState>(node, topic)),
-        Topic::SimTruth => c!(services.open_fixed::<SimTruth>(node, topic)),
-        Topic::ActuatorCmd => c!(services.open_fixed::<ActuatorCmd>(node, topic)),
-        Topic::ActuatorFeedback => c!(services.open_fixed::<ActuatorFeedback>(node, topic)),
-        Topic::Collab => c!(services.open_fixed::<Collab>(node, topic)),
-        Topic::AgentMetrics => c!(services.open_fixed::<TaskMetrics>(node, topic)),
-        Topic::AgentSocial => c!(services.open_fixed::<SocialState>(node, topic)),
+    impl TopicVisitor for Open<'_> {
+        type Output = Result<Box<dyn Tap>>;
+        fn fixed<T: FixedFrame>(self) -> Self::Output {
+            let inlet = Inlet::<T>::attach(self.node, self.services)?;
+            Ok(Box::new(FixedTap { inlet }))
+        }
+        fn slice<H: SliceHeader>(self) -> Self::Output {
+            let inlet = SliceInlet::<H>::attach(self.node, self.services)?;
+            Ok(Box::new(SliceTap {
+                inlet,
+                payload: self.payload,
+            }))
+        }
     }
+    topic
+        .visit(Open {
+            node,
+            services,
+            payload,
+        })
+        .with_context(|| {
+            format!(
+                "cannot attach to {}: is cell {:?} up (and has anything used this service yet)?",
+                services.name(topic),
+                services.cell
+            )
+        })
 }

@@ -63,7 +63,8 @@ use crate::inspect::tap::{self, Tap};
 use anyhow::{Context, Result};
 use cell_shared::frames::{map_proto, MapHeader};
 use cell_shared::ipc::SliceInlet;
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
+use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -83,7 +84,7 @@ const DISCOVERY: Duration = Duration::from_millis(250);
 fn schema(topic: Topic) -> String {
     serde_json::json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": tap::type_name(topic),
+        "title": topic.type_name(),
         "type": "object",
     })
     .to_string()
@@ -331,13 +332,8 @@ struct Channel {
 
 /// Opens the map's subscriber (never creating the service).
 fn map_source(node: &Node<cell_shared::ipc::Ipc>, services: &CellServices) -> Result<Source> {
-    let topic = Topic::VisionMap;
-    let service = services.open_slice::<MapHeader>(node, topic)?;
-    let event = services.open_event(node, topic)?;
-    Ok(Source::Map(Box::new(SliceInlet::new(
-        &service,
-        &event,
-        services.name(topic),
+    Ok(Source::Map(Box::new(SliceInlet::<MapHeader>::attach(
+        node, services,
     )?)))
 }
 
@@ -360,21 +356,20 @@ fn create_services(
     node: &Node<cell_shared::ipc::Ipc>,
     services: &CellServices,
 ) -> Result<Vec<Box<dyn std::any::Any>>> {
-    let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
-    for topic in Topic::ALL {
-        keep.push(Box::new(services.event(node, topic)?));
-        match topic {
-            Topic::VisionMap => keep.push(Box::new(services.vision_map(node)?)),
-            Topic::SimState => keep.push(Box::new(services.sim_state(node)?)),
-            Topic::SimTruth => keep.push(Box::new(services.sim_truth(node)?)),
-            Topic::ActuatorCmd => keep.push(Box::new(services.actuator_cmd(node)?)),
-            Topic::ActuatorFeedback => keep.push(Box::new(services.actuator_feedback(node)?)),
-            Topic::VisionAgent => keep.push(Box::new(services.vision_agent(node)?)),
-            Topic::Collab => keep.push(Box::new(services.collab(node)?)),
-            Topic::CollabExperience => keep.push(Box::new(services.collab_experience(node)?)),
-            Topic::AgentMetrics => keep.push(Box::new(services.agent_metrics(node)?)),
-            Topic::AgentSocial => keep.push(Box::new(services.agent_social(node)?)),
+    struct Create<'a>(&'a Node<cell_shared::ipc::Ipc>, &'a CellServices);
+    impl TopicVisitor for Create<'_> {
+        type Output = Result<Box<dyn std::any::Any>>;
+        fn fixed<T: FixedFrame>(self) -> Self::Output {
+            Ok(Box::new(self.1.fixed::<T>(self.0)?))
         }
+        fn slice<H: SliceHeader>(self) -> Self::Output {
+            Ok(Box::new(self.1.slice::<H>(self.0)?))
+        }
+    }
+    let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
+    for &topic in Topic::ALL {
+        keep.push(Box::new(services.event(node, topic)?));
+        keep.push(topic.visit(Create(node, services))?);
     }
     Ok(keep)
 }
@@ -460,7 +455,7 @@ pub fn record(
     let mut stop = false;
     while !stop {
         // Discover what exists now.
-        for topic in Topic::ALL {
+        for &topic in Topic::ALL {
             if channels.iter().any(|c| c.topic == topic) {
                 continue;
             }
@@ -471,7 +466,7 @@ pub fn record(
             };
             if let Ok(source) = source {
                 // Fixed ids, so every file of a series numbers channels alike.
-                let k = Topic::ALL.iter().position(|&t| t == topic).unwrap_or(0) as u16;
+                let k = topic.index() as u16;
                 let id = k;
                 let grid = if topic == Topic::VisionMap {
                     channel(
@@ -502,7 +497,7 @@ pub fn record(
                     channel(
                         (
                             k + 1,
-                            tap::type_name(topic),
+                            &topic.type_name(),
                             "jsonschema",
                             schema(topic).into_bytes(),
                         ),

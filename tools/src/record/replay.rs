@@ -4,12 +4,11 @@
 
 use anyhow::{bail, Context, Result};
 use cell_shared::config::CellConfig;
-use cell_shared::frames::*;
+use cell_shared::frames::MAX_MAP_CELLS;
 use cell_shared::ipc::{Ipc, Outlet, SliceOutlet};
-use cell_shared::services::{CellServices, Topic};
+use cell_shared::services::CellServices;
+use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
 use iceoryx2::node::Node;
-use iceoryx2::prelude::ZeroCopySend;
-use serde::de::DeserializeOwned;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -41,9 +40,9 @@ trait Injector {
     fn inject(&self, json: &Value) -> Result<()>;
 }
 
-struct Fixed<T: ZeroCopySend + core::fmt::Debug + 'static>(Outlet<T>);
+struct Fixed<T: FixedFrame>(Outlet<T>);
 
-impl<T: ZeroCopySend + core::fmt::Debug + DeserializeOwned + 'static> Injector for Fixed<T> {
+impl<T: FixedFrame> Injector for Fixed<T> {
     fn inject(&self, json: &Value) -> Result<()> {
         let v: T = serde_json::from_value(json.clone())
             .context("a recorded frame that does not decode")?;
@@ -51,11 +50,9 @@ impl<T: ZeroCopySend + core::fmt::Debug + DeserializeOwned + 'static> Injector f
     }
 }
 
-struct Slice<H: ZeroCopySend + core::fmt::Debug + Default + 'static>(SliceOutlet<H>);
+struct Slice<H: SliceHeader>(SliceOutlet<H>);
 
-impl<H: ZeroCopySend + core::fmt::Debug + Default + DeserializeOwned + 'static> Injector
-    for Slice<H>
-{
+impl<H: SliceHeader> Injector for Slice<H> {
     fn inject(&self, json: &Value) -> Result<()> {
         let h: H = serde_json::from_value(json["user_header"].clone())
             .context("a recorded header that does not decode")?;
@@ -65,49 +62,53 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + DeserializeOwned + 'static> 
     }
 }
 
+/// A publisher on `topic`: on its existing service, or (`create`) on one made
+/// with the cell file's QoS.
 fn injector(
     node: &Node<Ipc>,
     services: &CellServices,
     topic: Topic,
     create: bool,
 ) -> Result<Box<dyn Injector>> {
-    let name = services.name(topic);
-    let event = if create {
-        services.event(node, topic)?
-    } else {
-        services.open_event(node, topic)?
-    };
-    macro_rules! fixed {
-        ($t:ty, $spec:ident) => {{
-            let s = if create {
-                services.$spec(node)?
-            } else {
-                services.open_fixed::<$t>(node, topic)?
-            };
-            Box::new(Fixed(Outlet::new(&s, &event, name)?)) as Box<dyn Injector>
-        }};
+    struct Make<'a> {
+        node: &'a Node<Ipc>,
+        services: &'a CellServices,
+        create: bool,
     }
-    macro_rules! slice {
-        ($h:ty, $spec:ident) => {{
-            let s = if create {
-                services.$spec(node)?
+    impl TopicVisitor for Make<'_> {
+        type Output = Result<Box<dyn Injector>>;
+        fn fixed<T: FixedFrame>(self) -> Self::Output {
+            let (n, s) = (self.node, self.services);
+            let outlet = if self.create {
+                Outlet::<T>::open(n, s)?
             } else {
-                services.open_slice::<$h>(node, topic)?
+                Outlet::new(
+                    &s.open_fixed::<T>(n)?,
+                    &s.open_event(n, T::TOPIC)?,
+                    s.name(T::TOPIC),
+                )?
             };
-            Box::new(Slice(SliceOutlet::new(&s, &event, name, MAX_MAP_CELLS)?)) as Box<dyn Injector>
-        }};
+            Ok(Box::new(Fixed(outlet)))
+        }
+        fn slice<H: SliceHeader>(self) -> Self::Output {
+            let (n, s) = (self.node, self.services);
+            let outlet = if self.create {
+                SliceOutlet::<H>::open(n, s, MAX_MAP_CELLS)?
+            } else {
+                SliceOutlet::new(
+                    &s.open_slice::<H>(n)?,
+                    &s.open_event(n, H::TOPIC)?,
+                    s.name(H::TOPIC),
+                    MAX_MAP_CELLS,
+                )?
+            };
+            Ok(Box::new(Slice(outlet)))
+        }
     }
-    Ok(match topic {
-        Topic::VisionMap => slice!(MapHeader, vision_map),
-        Topic::VisionAgent => slice!(VisionAgentHeader, vision_agent),
-        Topic::CollabExperience => slice!(ExperienceHeader, collab_experience),
-        Topic::SimState => fixed!(SimState, sim_state),
-        Topic::SimTruth => fixed!(SimTruth, sim_truth),
-        Topic::ActuatorCmd => fixed!(ActuatorCmd, actuator_cmd),
-        Topic::ActuatorFeedback => fixed!(ActuatorFeedback, actuator_feedback),
-        Topic::Collab => fixed!(Collab, collab),
-        Topic::AgentMetrics => fixed!(TaskMetrics, agent_metrics),
-        Topic::AgentSocial => fixed!(SocialState, agent_social),
+    topic.visit(Make {
+        node,
+        services,
+        create,
     })
 }
 
@@ -168,7 +169,7 @@ pub fn run(args: ReplayArgs) -> Result<u8> {
     }
     let mut injectors: BTreeMap<usize, Box<dyn Injector>> = BTreeMap::new();
     for &(_, topic, _) in &frames {
-        let key = Topic::ALL.iter().position(|&t| t == topic).unwrap_or(0);
+        let key = topic.index();
         if let std::collections::btree_map::Entry::Vacant(e) = injectors.entry(key) {
             e.insert(
                 injector(&node, &services, topic, cell.is_some()).with_context(|| {
@@ -194,7 +195,7 @@ pub fn run(args: ReplayArgs) -> Result<u8> {
                     }
                 }
             }
-            let key = Topic::ALL.iter().position(|t| t == topic).unwrap_or(0);
+            let key = topic.index();
             if let Some(inj) = injectors.get(&key) {
                 inj.inject(json)?;
                 sent += 1;

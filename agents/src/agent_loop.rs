@@ -1,0 +1,331 @@
+//! What every agent's runtime does between its ports and its [`Brain`], pure:
+//! it registers with the sim (again when dropped or when the sim restarts), keeps
+//! collaboration frames and taught plans in ordered inboxes until they are due,
+//! takes state, maps and feedback, and once per tick asks the brain for its turn.
+//! What it wants sent it leaves in order, headers stamped, for [`AgentLoop::take`].
+//! The process (`runtime`) feeds it from iceoryx2; the tools' harness feeds it
+//! from the sim core directly.
+
+use crate::brain::{Brain, Taught};
+use crate::social::inbox::Inbox;
+use anyhow::Result;
+use cell_shared::clock::Clock;
+use cell_shared::frames::*;
+use tracing::{info, warn};
+
+/// A frame to send, header stamped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outgoing {
+    Cmd(ActuatorCmd),
+    Collab(Collab),
+    Teach(ExperienceHeader, Vec<u8>),
+    Social(SocialState),
+    Metrics(TaskMetrics),
+    Vision(VisionAgentHeader, Vec<u8>),
+}
+
+/// One header stamper per topic the agent publishes.
+struct Stamps {
+    cmd: HeaderStamper,
+    collab: HeaderStamper,
+    experience: HeaderStamper,
+    social: HeaderStamper,
+    metrics: HeaderStamper,
+    vision: HeaderStamper,
+}
+
+impl Stamps {
+    fn new(id: u32) -> Self {
+        Self {
+            cmd: HeaderStamper::new(id),
+            collab: HeaderStamper::new(id),
+            experience: HeaderStamper::new(id),
+            social: HeaderStamper::new(id),
+            metrics: HeaderStamper::new(id),
+            vision: HeaderStamper::new(id),
+        }
+    }
+}
+
+/// The runtime of agent `id`, without ports.
+pub struct AgentLoop {
+    id: u32,
+    stamps: Stamps,
+    clock: Box<dyn Clock>,
+    registered: bool,
+    register_tries: u32,
+    /// Tick of the last state answered.
+    last_acted: Option<u64>,
+    latest: Option<SimState>,
+    /// Frames ignored (another contract version, another sender than the sim).
+    ignored: u64,
+    map_seq: Option<u64>,
+    /// The map of this batch, applied after its feedback.
+    pending_map: Option<(MapHeader, Vec<u8>)>,
+    inbox: Inbox<Collab>,
+    taught: Inbox<Taught>,
+    lockstep: bool,
+    started_ns: u64,
+    out: Vec<Outgoing>,
+}
+
+impl std::fmt::Debug for AgentLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AgentLoop")
+            .field("id", &self.id)
+            .field("registered", &self.registered)
+            .finish_non_exhaustive()
+    }
+}
+
+impl AgentLoop {
+    /// The runtime of agent `id`; it asks the sim to register it at once.
+    pub fn new(id: u32, lockstep: bool, clock: Box<dyn Clock>) -> Self {
+        let started_ns = clock.now_ns();
+        let mut l = Self {
+            id,
+            stamps: Stamps::new(id),
+            clock,
+            registered: false,
+            register_tries: 0,
+            last_acted: None,
+            latest: None,
+            ignored: 0,
+            map_seq: None,
+            pending_map: None,
+            inbox: Inbox::new(lockstep),
+            taught: Inbox::new(lockstep),
+            lockstep,
+            started_ns,
+            out: Vec::new(),
+        };
+        l.register();
+        l
+    }
+
+    /// What to send, in order, since the last call.
+    pub fn take(&mut self) -> Vec<Outgoing> {
+        std::mem::take(&mut self.out)
+    }
+
+    pub fn registered(&self) -> bool {
+        self.registered
+    }
+
+    /// Queues a command; returns its sequence number.
+    fn send_cmd(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> u64 {
+        let mut c = ActuatorCmd::new(
+            self.stamps.cmd.next(tick, self.clock.as_ref()),
+            self.id,
+            kind,
+        );
+        (c.dx, c.dy, c.dz, c.arg) = (d[0], d[1], d[2], arg);
+        self.out.push(Outgoing::Cmd(c));
+        c.header.seq
+    }
+
+    fn register(&mut self) {
+        self.register_tries += 1;
+        if self.register_tries.is_multiple_of(20) {
+            info!(
+                agent = self.id,
+                "still no answer from the sim after {} tries; waiting", self.register_tries
+            );
+        }
+        self.send_cmd(CommandKind::Register, [0; 3], 0, 0);
+    }
+
+    /// Leaving on purpose: the sim does not wait for it any more.
+    pub fn leave(&mut self) {
+        self.send_cmd(CommandKind::Deregister, [0; 3], 0, 0);
+    }
+
+    /// Now and then: ask again while unregistered, and while no episode runs send
+    /// the social state (so an inspector attaching to an idle cell sees it).
+    pub fn timer(&mut self, brain: &mut dyn Brain) {
+        if !self.registered {
+            self.register();
+        }
+        let running = self
+            .latest
+            .is_some_and(|s| s.phase() == Some(SimPhase::Running));
+        if self.registered && !running {
+            if let Some(mut s) = brain.social() {
+                let tick = self.latest.map_or(0, |l| l.header.tick);
+                s.header = self.stamps.social.next(tick, self.clock.as_ref());
+                s.idle = 1;
+                self.out.push(Outgoing::Social(s));
+            }
+        }
+    }
+
+    /// Passes frames of the sim that speak our contract version; ignores and
+    /// counts the rest, with a log line now and then.
+    fn is_from_sim(&mut self, header: &Header, what: &str) -> bool {
+        if header.is_current() && header.sender == SIM_SENDER {
+            return true;
+        }
+        self.ignored += 1;
+        if self.ignored.is_power_of_two() {
+            let why = if header.is_current() {
+                format!("from sender {} (not the sim)", header.sender)
+            } else {
+                format!(
+                    "of contract version {} (this agent speaks {CONTRACT_VERSION})",
+                    header.contract_version
+                )
+            };
+            warn!(
+                agent = self.id,
+                "ignored {} frame(s); latest a {what} {why}", self.ignored
+            );
+        }
+        false
+    }
+
+    /// A collaboration frame: it waits in the inbox until it is due.
+    pub fn collab(&mut self, c: Collab) {
+        self.inbox
+            .push(c.header.tick, c.header.sender, c.header.seq, c);
+    }
+
+    /// A taught plan: it waits until it is due, like a collaboration frame.
+    pub fn taught(&mut self, h: ExperienceHeader, payload: Vec<u8>) {
+        self.taught
+            .push(h.header.tick, h.header.sender, h.header.seq, (h, payload));
+    }
+
+    /// A state of the sim; the latest counts.
+    pub fn state(&mut self, s: SimState) {
+        if !self.is_from_sim(&s.header, "sim/state") {
+            return;
+        }
+        if self.latest.is_some_and(|l| s.header.seq < l.header.seq) && self.registered {
+            // A new sim counts from 0: it does not know us yet.
+            warn!(agent = self.id, "the sim restarted; registering again");
+            self.registered = false;
+            self.last_acted = None;
+            self.register();
+        }
+        self.latest = Some(s);
+    }
+
+    /// A map: taken now but applied after the feedback of the batch (the sim
+    /// answers a tick before it sends the next episode's map).
+    pub fn map(&mut self, h: MapHeader, cells: &[u8]) {
+        if !self.is_from_sim(&h.header, "vision/map") {
+            return;
+        }
+        match h.validate(cells) {
+            Ok(()) => self.pending_map = Some((h, cells.to_vec())),
+            Err(e) => warn!(agent = self.id, "ignored a malformed map: {e}"),
+        }
+    }
+
+    /// The sim's answer to a command (anyone's: only ours count).
+    pub fn feedback(&mut self, f: ActuatorFeedback, brain: &mut dyn Brain) {
+        if f.cmd_sender != self.id || !self.is_from_sim(&f.header, "actuator/feedback") {
+            return;
+        }
+        match f.outcome() {
+            Some(Outcome::Registered) => {
+                // Only a new registration lets the agent answer the current tick
+                // again (a late answer to a retry must not).
+                if !self.registered {
+                    info!(agent = self.id, "registered with the sim");
+                    self.registered = true;
+                    self.last_acted = None;
+                }
+            }
+            Some(Outcome::Rejected)
+                if RejectReason::from_code(f.detail) == Some(RejectReason::NotRegistered) =>
+            {
+                warn!(
+                    agent = self.id,
+                    "the sim no longer counts this agent; registering again"
+                );
+                self.registered = false;
+                self.register();
+            }
+            Some(Outcome::Rejected) => warn!(
+                agent = self.id,
+                "command {} rejected: {:?}",
+                f.cmd_seq,
+                RejectReason::from_code(f.detail)
+            ),
+            _ => brain.on_feedback(&f),
+        }
+    }
+
+    /// The end of a batch of frames: the map (when new), the reports, the turn.
+    pub fn end_batch(&mut self, brain: &mut dyn Brain) -> Result<()> {
+        if let Some((h, cells)) = self
+            .pending_map
+            .take()
+            .filter(|(h, _)| Some(h.map_seq) != self.map_seq)
+        {
+            self.map_seq = Some(h.map_seq);
+            self.report(brain);
+            if let Some(mut v) = brain.on_map(&h, &cells)? {
+                v.header.header = self.stamps.vision.next(h.header.tick, self.clock.as_ref());
+                self.out.push(Outgoing::Vision(v.header, v.shadow));
+            }
+        }
+        self.report(brain);
+        self.act(brain);
+        Ok(())
+    }
+
+    fn report(&mut self, brain: &mut dyn Brain) {
+        for mut m in brain.after_frames() {
+            m.header = self.stamps.metrics.next(0, self.clock.as_ref());
+            self.out.push(Outgoing::Metrics(m));
+        }
+    }
+
+    fn act(&mut self, brain: &mut dyn Brain) {
+        let Some(state) = self.latest else {
+            return;
+        };
+        if !self.registered || state.phase() != Some(SimPhase::Running) {
+            return;
+        }
+        let tick = state.header.tick;
+        if self.last_acted == Some(tick) {
+            return;
+        }
+        if state.robot(self.id).is_some_and(|r| r.registered == 0) {
+            // The state predates our registration; the sim sends a fresh one.
+            return;
+        }
+        let now = if self.lockstep {
+            tick
+        } else {
+            self.clock.now_ns().saturating_sub(self.started_ns) / 1_000_000
+        };
+        let due = self.inbox.due(tick);
+        let taught = self.taught.due(tick);
+        let turn = brain.on_tick(&state, due, taught, now);
+        self.last_acted = Some(tick);
+        // Collaboration first: a peer acting on tick t+1 must have it in hand.
+        for mut c in turn.collab {
+            c.header = self.stamps.collab.next(tick, self.clock.as_ref());
+            self.out.push(Outgoing::Collab(c));
+        }
+        for (mut h, payload) in turn.teach {
+            h.header = self.stamps.experience.next(tick, self.clock.as_ref());
+            self.out.push(Outgoing::Teach(h, payload));
+        }
+        if let Some(mut s) = turn.social {
+            s.header = self.stamps.social.next(tick, self.clock.as_ref());
+            self.out.push(Outgoing::Social(s));
+        }
+        let seq = self.send_cmd(
+            turn.kind.unwrap_or(CommandKind::Noop),
+            turn.d,
+            turn.arg,
+            tick,
+        );
+        brain.on_command_sent(seq);
+    }
+}
