@@ -205,6 +205,7 @@ impl AgentLoop {
             warn!(agent = self.id, "the sim restarted; registering again");
             self.registered = false;
             self.last_acted = None;
+            self.map_seq = None;
             self.register();
         }
         self.latest = Some(s);

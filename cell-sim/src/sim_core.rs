@@ -42,6 +42,8 @@ pub enum Emit {
 pub struct SimCore {
     cell: CellConfig,
     planner: EpisodePlanner,
+    /// The planner's episodes this run plays, in order.
+    episodes: std::ops::Range<u32>,
     clock: Box<dyn Clock>,
     state_stamp: HeaderStamper,
     feedback_stamp: HeaderStamper,
@@ -91,6 +93,7 @@ impl SimCore {
         let world = planner.episode(0).world;
         let now = clock.now_ns();
         let mut core = Self {
+            episodes: 0..planner.episode_count(),
             planner,
             clock,
             state_stamp: HeaderStamper::new(SIM_SENDER),
@@ -121,6 +124,12 @@ impl SimCore {
         core
     }
 
+    /// Plays only the planner's episodes `episodes` (a harness runs one variant).
+    pub fn playing(mut self, episodes: std::ops::Range<u32>) -> Self {
+        self.episodes = episodes;
+        self
+    }
+
     /// What the core emitted since the last call, in order.
     pub fn take(&mut self) -> Vec<Emit> {
         std::mem::take(&mut self.out)
@@ -138,8 +147,9 @@ impl SimCore {
         &self.world
     }
 
-    pub fn episode_count(&self) -> u32 {
-        self.planner.episode_count()
+    /// The planner of the run's episodes.
+    pub fn planner(&self) -> &EpisodePlanner {
+        &self.planner
     }
 
     /// Agents registered for the tick.
@@ -256,7 +266,7 @@ impl SimCore {
         if self.phase == SimPhase::Waiting
             && self.expected.iter().all(|&id| self.gate.is_registered(id))
         {
-            self.start_episode(0);
+            self.start_episode(self.episodes.start);
         } else {
             // Late joiners need the current map and the state of the tick to act on.
             if self.phase != SimPhase::Waiting {
@@ -281,7 +291,7 @@ impl SimCore {
                         .filter(|&&id| !self.gate.is_registered(id))
                         .collect();
                     warn!("starting without agents {missing:?}: not registered after {waited} ms");
-                    self.start_episode(0);
+                    self.start_episode(self.episodes.start);
                 }
             }
             SimPhase::Running if self.lockstep() => {
@@ -412,7 +422,7 @@ impl SimCore {
             || self.episode_tick >= self.cell.scenario.max_ticks_per_episode
         {
             self.end_episode(index);
-            if index + 1 < self.planner.episode_count() {
+            if index + 1 < self.episodes.end {
                 return self.start_episode(index + 1);
             }
             self.tasks_done_before += self.world.tasks_done();
@@ -457,7 +467,7 @@ impl SimCore {
             phase: self.phase as u8,
             lockstep: self.lockstep() as u8,
             episode: self.episode.as_ref().map_or(0, |e| e.index),
-            episodes_total: self.planner.episode_count(),
+            episodes_total: self.episodes.end,
             episode_tick: self.episode_tick,
             map_seq: self.map_seq,
             tasks_total: self.tasks_total,

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod children;
 pub mod down;
 pub mod duration;
+pub mod harness;
 pub mod inspect;
 pub mod plot;
 pub mod procfs;

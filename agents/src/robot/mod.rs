@@ -3,6 +3,7 @@
 //! and the process that wraps them.
 
 pub mod belief;
+pub mod brain;
 pub mod process;
 pub mod recognizer;
 pub mod society;

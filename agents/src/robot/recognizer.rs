@@ -31,10 +31,11 @@ pub enum RecognizerError {
     Network(#[from] crate::recognition::AfsError),
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Recognizer {
     pub network: AfsNetwork,
-    file: PathBuf,
+    /// Where the network is saved after each presentation (none: kept in memory).
+    file: Option<PathBuf>,
 }
 
 /// Where the cell file's model is (relative to the cell file).
@@ -56,24 +57,12 @@ impl Recognizer {
         cell_file: Option<&Path>,
         agent_dir: &Path,
     ) -> Result<Self, RecognizerError> {
-        let (n, m) = (cell.grid.height as usize, cell.grid.width as usize);
         let file = agent_dir.join(NETWORK_FILE);
-        let check = |net: AfsNetwork, path: &Path| -> Result<AfsNetwork, RecognizerError> {
-            if (net.n, net.m) != (n, m) {
-                return Err(RecognizerError::Size {
-                    path: path.to_path_buf(),
-                    n: net.n,
-                    m: net.m,
-                    cn: n,
-                    cm: m,
-                });
-            }
-            Ok(net)
-        };
         if file.exists() {
+            let (n, m) = (cell.grid.height as usize, cell.grid.width as usize);
             match model_file::load(&file)
                 .map_err(RecognizerError::from)
-                .and_then(|net| check(net, &file))
+                .and_then(|net| check_size(net, &file, n, m))
             {
                 Ok(net) => {
                     info!(
@@ -81,7 +70,10 @@ impl Recognizer {
                         net.classes(),
                         file.display()
                     );
-                    return Ok(Self { network: net, file });
+                    return Ok(Self {
+                        network: net,
+                        file: Some(file),
+                    });
                 }
                 Err(e) => {
                     let aside =
@@ -94,8 +86,17 @@ impl Recognizer {
                 }
             }
         }
+        Ok(Self {
+            file: Some(file),
+            ..Self::in_memory(cell, cell_file)?
+        })
+    }
+
+    /// A network kept in memory only: the cell's model, else empty.
+    pub fn in_memory(cell: &CellConfig, cell_file: Option<&Path>) -> Result<Self, RecognizerError> {
+        let (n, m) = (cell.grid.height as usize, cell.grid.width as usize);
         if let Some(path) = cell_model_path(cell, cell_file) {
-            let net = check(model_file::load(&path)?, &path)?;
+            let net = check_size(model_file::load(&path)?, &path, n, m)?;
             if net.params != cell.recognition.params() {
                 info!(
                     "recognition: the model {} brings its own parameters {:?}",
@@ -108,11 +109,14 @@ impl Recognizer {
                 path.display(),
                 net.classes()
             );
-            return Ok(Self { network: net, file });
+            return Ok(Self {
+                network: net,
+                file: None,
+            });
         }
         Ok(Self {
             network: AfsNetwork::new(cell.recognition.params(), n, m)?,
-            file,
+            file: None,
         })
     }
 
@@ -130,11 +134,32 @@ impl Recognizer {
         self.network.check("work-space map", &x)?;
         let xs = self.network.shadow(&x);
         let p = self.network.present_shadowed(&xs);
-        if let Err(e) = model_file::save(&self.network, &self.file) {
-            warn!("recognition: cannot save the network: {e}");
+        if let Some(file) = &self.file {
+            if let Err(e) = model_file::save(&self.network, file) {
+                warn!("recognition: cannot save the network: {e}");
+            }
         }
         Ok((p, xs))
     }
+}
+
+/// A network read from `path` must be for the cell's n×m maps.
+fn check_size(
+    net: AfsNetwork,
+    path: &Path,
+    n: usize,
+    m: usize,
+) -> Result<AfsNetwork, RecognizerError> {
+    if (net.n, net.m) != (n, m) {
+        return Err(RecognizerError::Size {
+            path: path.to_path_buf(),
+            n: net.n,
+            m: net.m,
+            cn: n,
+            cm: m,
+        });
+    }
+    Ok(net)
 }
 
 /// X* quantized for `vision/agent`: 0..=255 for 0.0..=1.0.

@@ -22,7 +22,7 @@ const PLAN_BONUS: f64 = 10.0;
 /// Faults on one task after which the robot gives it up and reports failure.
 const GIVE_UP_FAULTS: u32 = 60;
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Society {
     pub me: u32,
     org: Organization,

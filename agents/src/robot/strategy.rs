@@ -237,30 +237,29 @@ impl Strategy {
 
     /// A new work-space map and its recognized class: the belief starts again from
     /// its top view; experience of the class is anchored by aligning the map with
-    /// the class prototype.
+    /// the class prototype. (The runtime hands each map over once; a new sim
+    /// counts maps from 1 again.)
     pub fn on_map(&mut self, header: &MapHeader, cells: &[u8], z_levels: u16, class: Option<u32>) {
-        if header.map_seq != self.map_seq || self.belief.is_none() {
-            self.map_seq = header.map_seq;
-            self.episode = header.episode;
-            self.belief = Some(Belief::new(header.width, header.height, z_levels, cells));
-            self.insert_step = 0;
-            self.map_cells = cells.to_vec();
-            self.class = class;
-            self.tracker = None;
-            self.task = None;
-            self.shift = match class.and_then(|c| self.experience.class(c)) {
-                Some(known) if (known.width, known.height) == (header.width, header.height) => {
-                    best_shift(
-                        &known.prototype_cells(),
-                        cells,
-                        header.width as usize,
-                        header.height as usize,
-                        ALIGN_REACH,
-                    )
-                }
-                _ => (0, 0),
-            };
-        }
+        self.map_seq = header.map_seq;
+        self.episode = header.episode;
+        self.belief = Some(Belief::new(header.width, header.height, z_levels, cells));
+        self.insert_step = 0;
+        self.map_cells = cells.to_vec();
+        self.class = class;
+        self.tracker = None;
+        self.task = None;
+        self.shift = match class.and_then(|c| self.experience.class(c)) {
+            Some(known) if (known.width, known.height) == (header.width, header.height) => {
+                best_shift(
+                    &known.prototype_cells(),
+                    cells,
+                    header.width as usize,
+                    header.height as usize,
+                    ALIGN_REACH,
+                )
+            }
+            _ => (0, 0),
+        };
     }
 
     /// Plans were taught for the current class: the map is aligned with the

@@ -1,11 +1,14 @@
-//! The generated world does not change by accident: for seeds 1, 2 and 3 every
-//! episode of the default cell (structure, slots, parts and what they need, the
-//! optimum) hashes to what `tests/reference/default-cell.txt` says, a file made
-//! before the sim was split into a pure core and its process.
+//! The cell does not change by accident: for seeds 1, 2 and 3 every episode of
+//! the default cell (structure, slots, parts and what they need, the optimum)
+//! and the run itself (its sim/state digest sequence, made here by the in-process
+//! harness) hash to what `tests/reference/default-cell.txt` says, a file made from
+//! multi-process runs before the sim was split into a pure core and its process.
 
 use cell_shared::config::CellConfig;
 use cell_sim::episode::{Episode, EpisodePlanner};
 use cell_sim::world::Fnv;
+use cell_tools::harness::Harness;
+use std::collections::BTreeMap;
 
 /// The reference file: `seed episode ticks digests structure` per line.
 const REFERENCE: &str = include_str!("../../tests/reference/default-cell.txt");
@@ -66,6 +69,56 @@ fn every_structure_of_seeds_1_to_3_is_what_it_was() {
         checked += 1;
     }
     assert_eq!(checked, 36, "three seeds of twelve episodes");
+}
+
+/// Per episode: ticks and the FNV-1a of its `(tick, digest)` sequence.
+fn digest_hashes(digests: &[(u32, u64, u64)]) -> BTreeMap<u32, (u32, u64)> {
+    let mut per: BTreeMap<u32, (u32, Fnv)> = BTreeMap::new();
+    for &(episode, tick, digest) in digests {
+        let e = per.entry(episode).or_insert((0, Fnv::new()));
+        e.0 += 1;
+        e.1.u64(tick);
+        e.1.u64(digest);
+    }
+    per.into_iter()
+        .map(|(k, (n, h))| (k, (n, h.finish())))
+        .collect()
+}
+
+#[test]
+fn the_in_process_cell_runs_as_the_processes_did_for_seeds_1_to_3() {
+    for seed in 1..=3u64 {
+        let mut h = Harness::new(&cell(seed)).expect("harness");
+        h.run(1_000_000).expect("runs to its end");
+        let got = digest_hashes(&h.record.digests);
+        for line in REFERENCE.lines().filter(|l| !l.starts_with('#')) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f[0] != seed.to_string() {
+                continue;
+            }
+            let episode: u32 = f[1].parse().expect("episode");
+            let (ticks, hash) = got.get(&episode).copied().unwrap_or_default();
+            assert_eq!(
+                (ticks.to_string(), format!("{hash:016x}")),
+                (f[2].to_string(), f[3].to_string()),
+                "seed {seed} episode {episode}: ticks and digest sequence"
+            );
+        }
+    }
+}
+
+#[test]
+fn one_seed_twice_is_one_run_another_seed_another() {
+    let run = |seed| {
+        let mut c = cell(seed);
+        c.scenario.episodes = Some(3);
+        let mut h = Harness::new(&c).expect("harness");
+        h.run(1_000_000).expect("runs");
+        h.record.digests
+    };
+    let a = run(11);
+    assert_eq!(a, run(11));
+    assert_ne!(a, run(12));
 }
 
 /// Writes the reference from digest logs of real runs (`CELL_REFERENCE_DIGESTS`

@@ -1,0 +1,340 @@
+//! The robot's [`Brain`]: it recognizes each new map, learns from feedback,
+//! takes its social side's directives, teaches what it learns when it is a
+//! teacher and files what it is taught, and answers every tick with one command
+//! from its strategy.
+
+use super::recognizer::{self, Recognizer};
+use super::society::Society;
+use super::strategy::Strategy;
+use crate::brain::{Brain, Taught, Turn, VisionOut, MAX_TAUGHT_STEPS};
+use crate::learning::experience::{ExperienceStore, Phase, Plan};
+use crate::social::teaching::{self, TaughtPlan};
+use anyhow::Result;
+use cell_shared::config::{CellConfig, ClockMode, Role};
+use cell_shared::frames::*;
+use std::path::{Path, PathBuf};
+use tracing::{info, warn};
+
+/// The robot's mind: recognition, strategy with learning and experience, its
+/// social side; its experience folder, when it has one, keeps what it learns.
+/// A clone is a copy of its mind (a harness runs the same robot twice).
+#[derive(Debug, Clone)]
+pub struct RobotBrain {
+    id: u32,
+    z_levels: u16,
+    strategy: Strategy,
+    society: Society,
+    teacher: bool,
+    heartbeat_every: u64,
+    recognizer: Recognizer,
+    /// Where experience is saved (none: kept in memory, as the tools' harness does).
+    agent_dir: Option<PathBuf>,
+    /// Where the gripper is (from the latest feedback or state).
+    here: [u16; 2],
+    warned_mismatch: bool,
+    /// The social state last published, time stamps and motivation aside.
+    published: Option<SocialState>,
+}
+
+impl RobotBrain {
+    /// Robot `id` of `cell`: with its experience folder, from what it keeps
+    /// there (network and plans); without one, from nothing (or the cell's
+    /// model), keeping what it learns in memory.
+    pub fn open(
+        cell: &CellConfig,
+        cell_file: Option<&Path>,
+        id: u32,
+        agent_dir: Option<&Path>,
+    ) -> Result<Self> {
+        let agent = cell
+            .agent(id)
+            .ok_or_else(|| anyhow::anyhow!("the cell file has no agent with id {id}"))?;
+        let (recognizer, experience) = match agent_dir {
+            Some(dir) => {
+                let (experience, note) = ExperienceStore::open(dir);
+                if let Some(note) = note {
+                    warn!("{note}");
+                }
+                (Recognizer::open(cell, cell_file, dir)?, experience)
+            }
+            None => (
+                Recognizer::in_memory(cell, cell_file)?,
+                ExperienceStore::empty(),
+            ),
+        };
+        info!("experience of {} classes", experience.classes.len());
+        let [hx, hy] = cell.home_of(agent);
+        let lockstep = cell.clock.mode == ClockMode::Lockstep;
+        Ok(Self {
+            id,
+            z_levels: cell.grid.z_levels,
+            strategy: Strategy::new(id, (hx, hy), cell.seed).with_experience(experience),
+            society: Society::new(cell, id, 0, lockstep),
+            teacher: cell.social.teaching && agent.roles.contains(&Role::Teacher),
+            heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
+            agent_dir: agent_dir.map(Path::to_path_buf),
+            recognizer,
+            here: [hx, hy],
+            warned_mismatch: false,
+            published: None,
+        })
+    }
+
+    /// What the robot has learnt so far.
+    pub fn experience(&self) -> &ExperienceStore {
+        self.strategy.experience()
+    }
+
+    fn save(&mut self) {
+        let Some(dir) = &self.agent_dir else { return };
+        if self.strategy.take_dirty() {
+            if let Err(e) = self.strategy.experience().save(dir) {
+                warn!(robot = self.id, "cannot save experience: {e}");
+            }
+        }
+    }
+
+    /// Plans taught by others: the prototype through this robot's own network
+    /// gives the class to file the plan under.
+    fn learn_taught(&mut self, taught: Vec<Taught>) {
+        let mut any = false;
+        for (h, payload) in taught {
+            if h.header.sender == self.id || (h.to != BROADCAST && h.to != self.id) {
+                continue;
+            }
+            let plan = match teaching::decode(&h, &payload) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.society.stats.dropped[DropReason::Malformed as usize] += 1;
+                    warn!(
+                        robot = self.id,
+                        "dropped a taught plan from {}: {e}", h.header.sender
+                    );
+                    continue;
+                }
+            };
+            let class = match self.recognizer.present(&plan.prototype) {
+                Ok((p, _)) => p.class as u32,
+                Err(e) => {
+                    warn!(robot = self.id, "cannot recognize a taught prototype: {e}");
+                    continue;
+                }
+            };
+            let filed = self.strategy.experience_mut().adopt(
+                class,
+                (&plan.prototype, plan.width, plan.height),
+                plan.part,
+                plan.phase,
+                Plan {
+                    cost: plan.path.len().saturating_sub(1) as u32,
+                    path: plan.path,
+                    successes: plan.successes.max(1),
+                    failures: plan.failures,
+                },
+            );
+            if filed {
+                any = true;
+                self.society.stats.learnt += 1;
+                info!(
+                    robot = self.id,
+                    "learnt a plan from robot {}: part {} {:?}, filed under class {class}",
+                    h.header.sender,
+                    plan.part,
+                    plan.phase
+                );
+            }
+        }
+        if any {
+            self.strategy.taught();
+        }
+    }
+
+    /// What this robot learnt since the last tick, for everyone; and every plan of
+    /// the current class for a peer that said it has none.
+    fn teach(&mut self) -> Vec<Taught> {
+        let learned = self.strategy.take_learned();
+        let lacking = self.society.take_lacking();
+        if !self.teacher {
+            return Vec::new();
+        }
+        let mut wanted: Vec<(u32, u8, Phase, u32)> = learned
+            .into_iter()
+            .map(|(c, p, ph)| (c, p, ph, BROADCAST))
+            .collect();
+        if let Some(class) = self.strategy.class() {
+            if let Some(c) = self.strategy.experience().class(class) {
+                for &peer in &lacking {
+                    wanted.extend(c.plans.iter().map(|((p, ph), _)| (class, *p, *ph, peer)));
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (class, part, phase, to) in wanted {
+            let Some(c) = self.strategy.experience().class(class) else {
+                continue;
+            };
+            let Some(p) = c.plan(part, phase) else {
+                continue;
+            };
+            let plan = TaughtPlan {
+                width: c.width,
+                height: c.height,
+                prototype: c.prototype_cells(),
+                part,
+                phase,
+                path: p.path.clone(),
+                successes: p.successes,
+                failures: p.failures,
+            };
+            if plan.path.len() >= 2 && plan.path.len() <= MAX_TAUGHT_STEPS {
+                let (mut h, bytes) = teaching::encode(&plan, Header::default());
+                h.to = to;
+                out.push((h, bytes));
+                self.society.stats.taught += 1;
+            }
+        }
+        out
+    }
+
+    /// The social state, when it changed (or on a heartbeat tick).
+    fn social_update(&mut self, tick: u64) -> Option<SocialState> {
+        let s = self.society.stats;
+        let key = SocialState {
+            header: Header::default(),
+            help: 0.0,
+            persist: 0.0,
+            ..s
+        };
+        if self.published == Some(key) && !tick.is_multiple_of(self.heartbeat_every) {
+            return None;
+        }
+        self.published = Some(key);
+        Some(s)
+    }
+}
+
+impl Brain for RobotBrain {
+    fn on_map(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<VisionOut>> {
+        self.save();
+        let (p, xs) = match self.recognizer.present(cells) {
+            Ok(r) => r,
+            Err(e) => {
+                warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
+                self.strategy.on_map(h, cells, self.z_levels, None);
+                return Ok(None);
+            }
+        };
+        info!(
+            robot = self.id,
+            "map {} (episode {}): class {} T {:.3}{}",
+            h.map_seq,
+            h.episode,
+            p.class,
+            p.t,
+            if p.new { " (new)" } else { "" }
+        );
+        self.strategy
+            .on_map(h, cells, self.z_levels, Some(p.class as u32));
+        let (class, shift) = self.strategy.anchoring();
+        if let Some(c) = class.filter(|c| self.strategy.experience().class(*c).is_some()) {
+            info!(
+                robot = self.id,
+                "experience of class {c} applies; map aligned by {shift:?}"
+            );
+        }
+        Ok(Some(VisionOut {
+            header: VisionAgentHeader {
+                header: Header::default(),
+                map_seq: h.map_seq,
+                class: p.class as i32,
+                similarity: p.t as f32,
+                new_class: p.new as u8,
+                _pad: [0; 3],
+                width: h.width,
+                height: h.height,
+            },
+            shadow: recognizer::quantize(&xs),
+        }))
+    }
+
+    fn social(&self) -> Option<SocialState> {
+        Some(self.society.stats)
+    }
+
+    fn on_command_sent(&mut self, seq: u64) {
+        self.strategy.command_sent(seq);
+    }
+
+    fn on_feedback(&mut self, f: &ActuatorFeedback) {
+        self.strategy.on_feedback(f);
+        self.here = [f.x, f.y];
+        if f.outcome().is_some_and(|o| o.is_fault(f.detail)) {
+            self.society.on_fault(&self.strategy, self.here);
+        }
+    }
+
+    fn after_frames(&mut self) -> Vec<TaskMetrics> {
+        let mut out = Vec::new();
+        for r in self.strategy.take_reports() {
+            let s = &r.stats;
+            info!(
+                robot = self.id,
+                "task done: episode {} part {}: {} actions, {} faults{}",
+                r.episode,
+                r.part,
+                s.actions,
+                s.faults,
+                if s.experience_used {
+                    format!(", plan kept {}/{}", s.plan_kept, s.plan_steps)
+                } else {
+                    String::new()
+                }
+            );
+            self.society.on_done(&r, self.here, &mut self.strategy);
+            out.push(TaskMetrics {
+                header: Header::default(),
+                episode: r.episode,
+                part: r.part,
+                experience_used: s.experience_used as u8,
+                _pad: [0; 2],
+                class: r.class.map_or(NO_CLASS, |c| c as i32),
+                actions: s.actions,
+                faults: s.faults,
+                trials: s.trials,
+                plan_steps: s.plan_steps,
+                plan_kept: s.plan_kept,
+            });
+        }
+        self.save();
+        out
+    }
+
+    fn on_tick(
+        &mut self,
+        state: &SimState,
+        due: Vec<Collab>,
+        taught: Vec<Taught>,
+        now: u64,
+    ) -> Turn {
+        self.learn_taught(taught);
+        let directives = self.society.on_tick(state, due, now, &mut self.strategy);
+        self.strategy.direct(directives);
+        if let Some(why) = self.strategy.mismatch(state) {
+            if !self.warned_mismatch {
+                warn!(robot = self.id, "cannot act: {why}");
+                self.warned_mismatch = true;
+            }
+        }
+        let d = self.strategy.decide(state);
+        let teach = self.teach();
+        self.save();
+        Turn {
+            kind: Some(d.kind),
+            d: d.d,
+            arg: d.arg,
+            collab: std::mem::take(&mut self.society.outbox),
+            teach,
+            social: self.social_update(state.header.tick),
+        }
+    }
+}
