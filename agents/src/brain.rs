@@ -61,3 +61,31 @@ pub trait Brain {
         None
     }
 }
+
+/// A borrowed brain is a brain (a harness drives one that its caller keeps).
+impl<B: Brain + ?Sized> Brain for &mut B {
+    fn on_map(&mut self, header: &MapHeader, cells: &[u8]) -> Result<Option<VisionOut>> {
+        (**self).on_map(header, cells)
+    }
+    fn on_feedback(&mut self, feedback: &ActuatorFeedback) {
+        (**self).on_feedback(feedback)
+    }
+    fn on_command_sent(&mut self, seq: u64) {
+        (**self).on_command_sent(seq)
+    }
+    fn after_frames(&mut self) -> Vec<TaskMetrics> {
+        (**self).after_frames()
+    }
+    fn on_tick(
+        &mut self,
+        state: &SimState,
+        due: Vec<Collab>,
+        taught: Vec<Taught>,
+        now: u64,
+    ) -> Turn {
+        (**self).on_tick(state, due, taught, now)
+    }
+    fn social(&self) -> Option<SocialState> {
+        (**self).social()
+    }
+}

@@ -20,14 +20,15 @@ use cell_sim::sim_core::{Emit, SimCore};
 use std::sync::Arc;
 use std::time::Duration;
 
-/// One agent of the harness: its runtime loop and its brain.
-pub struct Member {
+/// One agent of the harness: its runtime loop and its brain (owned, or borrowed
+/// from the caller: `Box::new(&mut brain)`).
+pub struct Member<'a> {
     pub id: u32,
     agent: AgentLoop,
-    pub brain: Box<dyn Brain>,
+    pub brain: Box<dyn Brain + 'a>,
 }
 
-impl std::fmt::Debug for Member {
+impl std::fmt::Debug for Member<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Member").field("id", &self.id).finish()
     }
@@ -50,9 +51,9 @@ pub struct Record {
 
 /// A cell of real brains around the sim's core, in lockstep.
 #[derive(Debug)]
-pub struct Harness {
+pub struct Harness<'a> {
     core: SimCore,
-    members: Vec<Member>,
+    members: Vec<Member<'a>>,
     clock: Arc<ManualClock>,
     /// Collaboration frames and taught plans of the last round, for everyone.
     said: Vec<Outgoing>,
@@ -74,7 +75,7 @@ pub fn brain_for(cell: &CellConfig, id: u32) -> Result<Box<dyn Brain>> {
     })
 }
 
-impl Harness {
+impl<'a> Harness<'a> {
     /// The cell with every agent of its file, each from nothing.
     pub fn new(cell: &CellConfig) -> Result<Self> {
         let brains = cell
@@ -89,7 +90,7 @@ impl Harness {
     /// planner's `episodes` (all of the run's when `None`).
     pub fn with_brains(
         cell: &CellConfig,
-        brains: Vec<(u32, Box<dyn Brain>)>,
+        brains: Vec<(u32, Box<dyn Brain + 'a>)>,
         episodes: Option<std::ops::Range<u32>>,
     ) -> Result<Self> {
         if cell.clock.mode != ClockMode::Lockstep {
@@ -129,11 +130,6 @@ impl Harness {
 
     pub fn core(&self) -> &SimCore {
         &self.core
-    }
-
-    /// The members, to take their brains back after a run.
-    pub fn into_members(self) -> Vec<Member> {
-        self.members
     }
 
     /// Hands the sim every command the members left, in id order, and takes what it

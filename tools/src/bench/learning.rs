@@ -1,6 +1,6 @@
 //! `cellctl bench learning`: the learning engine and experience, measured in one
-//! run on seeded scenario suites. Episodes run in this process on the sim's own
-//! world and actuator rules with the robot's own strategy and network (no IPC: the
+//! run on seeded scenario suites. Episodes run in this process in the harness: the
+//! sim's own core with the robot's own brain and runtime loop (no IPC: the
 //! decisions are what is measured, not the transport).
 //!
 //! * tabula rasa against tabular Q-learning (epsilon 0.1, learning rate 0.1,
@@ -12,11 +12,11 @@
 //! * the learning curve: actions ÷ optimum per task over the default sequence.
 
 use super::median;
+use crate::harness::Harness;
 use anyhow::{Context, Result};
+use cell_agents::brain::Brain;
 use cell_agents::learning::engine::MOVES;
-use cell_agents::recognition::{AfsNetwork, BinaryMap};
-use cell_agents::robot::strategy::{Directives, Strategy};
-use cell_agents::robot::tracker::TaskReport;
+use cell_agents::robot::brain::RobotBrain;
 use cell_shared::config::{CellConfig, SequenceStep};
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
@@ -55,90 +55,28 @@ fn one_robot_cell(seed: u64, families: u32) -> CellConfig {
     cell
 }
 
-/// A robot outside any process: its strategy and its network.
-#[derive(Clone)]
-struct Robot {
-    strategy: Strategy,
-    network: AfsNetwork,
+/// A robot from nothing, its experience kept in memory.
+fn fresh(cell: &CellConfig) -> Result<RobotBrain> {
+    RobotBrain::open(cell, None, cell.agents[0].id, None)
 }
 
-impl Robot {
-    fn fresh(cell: &CellConfig) -> Result<Self> {
-        let r = &cell.agents[0];
-        let [hx, hy] = cell.home_of(r);
-        Ok(Self {
-            strategy: Strategy::new(r.id, (hx, hy), cell.seed),
-            network: AfsNetwork::new(
-                cell.recognition.params(),
-                cell.grid.height as usize,
-                cell.grid.width as usize,
-            )?,
-        })
-    }
-}
-
-/// Runs episode `world` with `robot` until `tasks` tasks are done or `max_ticks`;
-/// returns the finished tasks' reports.
+/// Runs planner episode `episode` of `cell` with `robot` (alone in the cell: it
+/// leads and is awarded every task) until `tasks` tasks are done or the episode
+/// ends; returns the finished tasks' reports.
 fn run_episode(
     cell: &CellConfig,
-    robot: &mut Robot,
-    mut world: World,
+    robot: &mut RobotBrain,
     episode: u32,
-    map_seq: u64,
     tasks: usize,
-) -> Vec<TaskReport> {
-    let z = world.structure.z_levels;
-    let cells = world.structure.top_view();
-    let (w, h) = (world.structure.width, world.structure.height);
-    let class = robot
-        .network
-        .present(
-            "map",
-            &BinaryMap::new(h as usize, w as usize, cells.clone()),
-        )
-        .ok()
-        .map(|p| p.class as u32);
-    let header = MapHeader {
-        header: Header::new(0, map_seq, 0, 0),
-        episode,
-        width: w,
-        height: h,
-        map_seq,
-    };
-    robot.strategy.on_map(&header, &cells, z, class);
-    // Alone in the cell, the robot is awarded every task.
-    robot.strategy.direct(Directives {
-        awarded: (0..world.parts.len() as u8).collect(),
-        ..Default::default()
-    });
-    for r in &mut world.robots {
-        r.registered = true;
-    }
-    let id = world.robots[0].id;
-    let mut reports = Vec::new();
-    for tick in 0..cell.scenario.max_ticks_per_episode as u64 {
-        let mut state = SimState {
-            header: Header::new(0, tick, tick, 0),
-            phase: SimPhase::Running as u8,
-            lockstep: 1,
-            episode,
-            map_seq,
-            ..Default::default()
-        };
-        world.fill_state(&mut state);
-        let d = robot.strategy.decide(&state);
-        let mut cmd = ActuatorCmd::new(Header::new(id, tick, tick, 0), id, d.kind);
-        (cmd.dx, cmd.dy, cmd.dz, cmd.arg) = (d.d[0], d.d[1], d.d[2], d.arg);
-        robot.strategy.command_sent(cmd.header.seq);
-        let effect = actuator::apply(&mut world, 0, &cmd, cell.scenario.two_robot_insertions);
-        let fb = actuator::feedback_frame(&world, Header::new(0, tick, tick, 0), &cmd, &effect);
-        robot.strategy.on_feedback(&fb);
-        reports.extend(robot.strategy.take_reports());
-        if reports.len() >= tasks || world.all_inserted() {
-            break;
-        }
-    }
-    reports
+) -> Result<Vec<TaskMetrics>> {
+    let id = cell.agents[0].id;
+    let mut h = Harness::with_brains(
+        cell,
+        vec![(id, Box::new(robot) as Box<dyn Brain>)],
+        Some(episode..episode + 1),
+    )?;
+    h.run_until(u64::MAX, |r| r.metrics.len() >= tasks)?;
+    Ok(h.record.metrics)
 }
 
 /// The cap on the episode's first task (the part of order 0): 100× its optimum.
@@ -229,26 +167,24 @@ struct Pair {
 /// The first task of `ep` done by a copy of `experienced` and by a fresh robot.
 fn first_task_pair(
     cell: &CellConfig,
-    experienced: &Robot,
+    experienced: &RobotBrain,
     ep: &Episode,
-    seqs: (u64, u64),
     name: String,
 ) -> Result<Option<Pair>> {
     let mut with = experienced.clone();
-    let w = run_episode(cell, &mut with, ep.world.clone(), ep.index, seqs.0, 1);
-    let mut fresh = Robot::fresh(cell)?;
-    let wo = run_episode(cell, &mut fresh, ep.world.clone(), ep.index, seqs.1, 1);
+    let w = run_episode(cell, &mut with, ep.index, 1)?;
+    let wo = run_episode(cell, &mut fresh(cell)?, ep.index, 1)?;
     let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
         return Ok(None);
     };
     Ok(Some(Pair {
         structure: name,
-        with_actions: w.stats.actions,
-        with_faults: w.stats.faults,
-        without_actions: wo.stats.actions,
-        without_faults: wo.stats.faults,
-        plan_kept: w.stats.plan_kept,
-        plan_steps: w.stats.plan_steps,
+        with_actions: w.actions,
+        with_faults: w.faults,
+        without_actions: wo.actions,
+        without_faults: wo.faults,
+        plan_kept: w.plan_kept,
+        plan_steps: w.plan_steps,
     }))
 }
 
@@ -287,52 +223,32 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     };
     let base_ep = |f: u32| f * per_family + step_of(SequenceStep::Base).unwrap_or(0);
     let unrelated_ep = |k: u32| args.families * per_family + k;
-    let mut seq: u64 = 0;
-    let mut next_seq = || {
-        seq += 1;
-        seq
-    };
 
     // Tabula rasa against Q-learning, on the first task of every base structure.
     let mut first_success = Vec::new();
     for f in 0..args.families {
         let ep = planner.episode(base_ep(f));
         let cap = first_task_cap(&ep);
-        let mut robot = Robot::fresh(&cell)?;
-        let ours = run_episode(&cell, &mut robot, ep.world.clone(), ep.index, next_seq(), 1)
+        let ours = run_episode(&cell, &mut fresh(&cell)?, ep.index, 1)?
             .first()
-            .map_or(cap, |r| r.stats.actions as u64);
+            .map_or(cap, |r| r.actions as u64);
         let q = q_learning_first_success(ep.world.clone(), cap, args.seed + f as u64);
         eprintln!("first success, family {f}: ours {ours} actions, Q-learning {q} (cap {cap})");
         first_success.push((ours, q));
     }
 
     // Reuse: learn the base, then the first task of each variant with and without.
-    let mut learned = Robot::fresh(&cell)?;
+    let mut learned = fresh(&cell)?;
     // Pairs where either robot did not finish its first task in time are left out
     // of the medians; how many is printed.
     let mut tried = 0usize;
     let mut reuse = Vec::new();
     for f in 0..args.families {
         let base = planner.episode(base_ep(f));
-        let mut robot = Robot::fresh(&cell)?;
+        let mut robot = fresh(&cell)?;
+        run_episode(&cell, &mut robot, base.index, usize::MAX)?;
         // The experienced robot learns this family's base too (and keeps the others).
-        run_episode(
-            &cell,
-            &mut robot,
-            base.world.clone(),
-            base.index,
-            next_seq(),
-            usize::MAX,
-        );
-        run_episode(
-            &cell,
-            &mut learned,
-            base.world.clone(),
-            base.index,
-            next_seq(),
-            usize::MAX,
-        );
+        run_episode(&cell, &mut learned, base.index, usize::MAX)?;
         for kind in [
             SequenceStep::Shift,
             SequenceStep::Rotate,
@@ -340,13 +256,11 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         ] {
             let Some(k) = step_of(kind) else { continue };
             let ep = planner.episode(f * per_family + k);
-            let seqs = (next_seq(), next_seq());
             tried += 1;
             reuse.extend(first_task_pair(
                 &cell,
                 &robot,
                 &ep,
-                seqs,
                 format!("family {f} {kind:?}"),
             )?);
         }
@@ -356,13 +270,11 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut unrelated = Vec::new();
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
-        let seqs = (next_seq(), next_seq());
         tried += 1;
         unrelated.extend(first_task_pair(
             &cell,
             &learned,
             &ep,
-            seqs,
             format!("unrelated {k}"),
         )?);
     }
@@ -372,31 +284,25 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         let mut c = CellConfig::default_cell();
         c.seed = args.seed;
         c.agents.truncate(1);
+        c.scenario.two_robot_insertions = false;
         c
     };
     let default_planner = EpisodePlanner::new(&default_cell, None);
-    let mut robot = Robot::fresh(&default_cell)?;
+    let mut robot = fresh(&default_cell)?;
     let mut curve = Vec::new();
     let n = default_planner.episode_count();
     for e in 0..2 * n {
         let ep = default_planner.episode(e);
-        for r in run_episode(
-            &default_cell,
-            &mut robot,
-            ep.world.clone(),
-            e,
-            next_seq(),
-            usize::MAX,
-        ) {
+        for r in run_episode(&default_cell, &mut robot, e, usize::MAX)? {
             let opt = ep.optimal.get(r.part as usize).copied().unwrap_or(0).max(1);
             curve.push(CurvePoint {
                 task: curve.len(),
                 episode: e,
                 part: r.part,
-                actions: r.stats.actions,
+                actions: r.actions,
                 optimal: opt,
-                ratio: r.stats.actions as f64 / opt as f64,
-                experience_used: r.stats.experience_used,
+                ratio: r.actions as f64 / opt as f64,
+                experience_used: r.experience_used != 0,
             });
         }
     }
@@ -488,20 +394,17 @@ mod tests {
     #[test]
     fn a_plan_for_a_shifted_structure_is_repaired_not_thrown_away() {
         let cell = one_robot_cell(7, 2);
-        let planner = EpisodePlanner::new(&cell, None);
-        let mut robot = Robot::fresh(&cell).expect("robot");
-        let base = planner.episode(0);
-        let learned = run_episode(&cell, &mut robot, base.world.clone(), 0, 1, usize::MAX);
+        let mut robot = fresh(&cell).expect("robot");
+        let learned = run_episode(&cell, &mut robot, 0, usize::MAX).expect("runs");
         assert_eq!(learned.len(), 3, "the base is solved");
-        let shifted = planner.episode(1);
-        let reports = run_episode(&cell, &mut robot, shifted.world.clone(), 1, 2, usize::MAX);
+        let reports = run_episode(&cell, &mut robot, 1, usize::MAX).expect("runs");
         assert_eq!(reports.len(), 3, "the shifted variant is solved");
         let (steps, kept): (u32, u32) = reports
             .iter()
-            .map(|r| (r.stats.plan_steps, r.stats.plan_kept))
+            .map(|r| (r.plan_steps, r.plan_kept))
             .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
         assert!(
-            reports.iter().all(|r| r.stats.experience_used),
+            reports.iter().all(|r| r.experience_used != 0),
             "the plans of the base apply"
         );
         assert!(
@@ -515,9 +418,7 @@ mod tests {
         let cell = one_robot_cell(3, 1);
         let ep = EpisodePlanner::new(&cell, None).episode(0);
         let cap = first_task_cap(&ep);
-        let mut robot = Robot::fresh(&cell).expect("robot");
-        let ours = run_episode(&cell, &mut robot, ep.world.clone(), 0, 1, 1)[0]
-            .stats
+        let ours = run_episode(&cell, &mut fresh(&cell).expect("robot"), 0, 1).expect("runs")[0]
             .actions as u64;
         let q = q_learning_first_success(ep.world.clone(), cap, 3);
         assert!(ours * 3 <= q, "ours {ours}, Q-learning {q}");
