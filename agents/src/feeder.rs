@@ -40,8 +40,8 @@ impl Feeder {
         }
     }
 
-    fn say(&mut self, kind: CollabKind, task: u32, out: &mut Vec<Collab>) {
-        let c = Collab::new(Header::default(), kind, BROADCAST, task);
+    fn say(&mut self, message: Message, task: u32, out: &mut Vec<Collab>) {
+        let c = Collab::carrying(BROADCAST, task, message);
         self.org
             .send(self.id, self.pos, c, None, &mut self.stats, out);
     }
@@ -58,12 +58,23 @@ impl Feeder {
             let task = task_id(state.episode, t.part);
             let out = TaskStatus::from_code(t.status) != Some(TaskStatus::Queued);
             if out && self.announced.insert(task) {
-                self.say(CollabKind::InformDone, task, &mut collab);
+                let delivered = Message::InformDone {
+                    actions: 0.0,
+                    faults: 0,
+                    experience_used: false,
+                };
+                self.say(delivered, task, &mut collab);
             }
         }
         let tick = state.header.tick;
         if tick.is_multiple_of(self.heartbeat_every) {
-            self.say(CollabKind::Heartbeat, NO_TASK, &mut collab);
+            let hb = Message::Heartbeat {
+                load: 0.0,
+                leader: 0,
+                roles: 0,
+                lacks_plans: false,
+            };
+            self.say(hb, NO_TASK, &mut collab);
         }
         let next = state
             .tasks()

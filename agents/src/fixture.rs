@@ -82,8 +82,8 @@ impl Fixture {
             .send(self.id, self.pos, c, None, &mut self.stats, out);
     }
 
-    fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
-        Collab::new(Header::default(), kind, to, task)
+    fn msg(to: u32, task: u32, message: Message) -> Collab {
+        Collab::carrying(to, task, message)
     }
 
     pub fn turn(&mut self, state: &SimState, due: &[Collab]) -> Turn {
@@ -97,16 +97,16 @@ impl Fixture {
             self.inhibited.clear();
         }
         for f in due {
-            if !self.org.receive(f, self.id, self.pos, &mut self.stats) {
+            let Some(message) = self.org.receive(f, self.id, self.pos, &mut self.stats) else {
                 continue;
-            }
+            };
             if let Some(call) = self
                 .call
                 .as_mut()
                 .filter(|c| c.task == f.task && c.holder.is_none())
             {
-                if f.kind() == Some(CollabKind::Propose) && f.value.is_finite() {
-                    call.offers.insert(f.header.sender, f.value);
+                if let Message::Propose { cost, .. } = message {
+                    call.offers.insert(f.header.sender, cost);
                 }
             }
         }
@@ -114,7 +114,13 @@ impl Fixture {
         self.advise(state, &mut out);
         self.call_holder(state, tick, &mut out);
         if tick.is_multiple_of(self.heartbeat_every) {
-            let hb = Self::msg(CollabKind::Heartbeat, BROADCAST, self.stats.task);
+            let hb = Message::Heartbeat {
+                load: 0.0,
+                leader: 0,
+                roles: 0,
+                lacks_plans: false,
+            };
+            let hb = Self::msg(BROADCAST, self.stats.task, hb);
             self.say(hb, &mut out);
         }
         Turn {
@@ -138,9 +144,11 @@ impl Fixture {
             let task = task_id(state.episode, t.part);
             if self.excited != Some(task) {
                 self.excited = Some(task);
-                let mut m = Self::msg(CollabKind::Excite, t.by, task);
-                m.payload[0] = Drive::Persist as u8;
-                self.say(m, out);
+                let m = Message::Excite {
+                    drive: Drive::Persist,
+                    strength: 1.0,
+                };
+                self.say(Self::msg(t.by, task, m), out);
             }
         }
         for t in state.tasks() {
@@ -157,9 +165,11 @@ impl Fixture {
                 .is_none_or(|&at| tick >= at + INHIBIT_EVERY);
             if near && due {
                 self.inhibited.insert(r.id, tick);
-                let mut m = Self::msg(CollabKind::Inhibit, r.id, task_id(state.episode, t.part));
-                m.payload[0] = Drive::Persist as u8;
-                self.say(m, out);
+                let m = Message::Inhibit {
+                    drive: Drive::Persist,
+                    strength: 1.0,
+                };
+                self.say(Self::msg(r.id, task_id(state.episode, t.part), m), out);
             }
         }
     }
@@ -183,17 +193,15 @@ impl Fixture {
             return;
         }
         let task = task_id(state.episode, part);
-        let mut m = Self::msg(CollabKind::RequestHelp, robot, task);
-        match reason {
-            JamReason::Misfit if state.fixture_turns > 0 => {
-                m.payload[0] = HelpKind::Reorient as u8;
-                m.value = state.fixture_turns as f32;
-            }
-            JamReason::Misfit if state.fixture_tight == 1 => m.payload[0] = HelpKind::Wiggle as u8,
-            JamReason::OutOfOrder => m.payload[0] = HelpKind::Remove as u8,
+        let help = match reason {
+            JamReason::Misfit if (1..=3).contains(&state.fixture_turns) => Help::Reorient {
+                turns: state.fixture_turns,
+            },
+            JamReason::Misfit if state.fixture_tight == 1 => Help::Wiggle,
+            JamReason::OutOfOrder => Help::Remove,
             _ => return,
-        }
-        self.say(m, out);
+        };
+        self.say(Self::msg(robot, task, Message::RequestHelp(help)), out);
     }
 
     /// A part that needs a holder is on its way or at the insertion point: call
@@ -204,8 +212,12 @@ impl Fixture {
             let t = state.tasks().iter().find(|t| t.part == call.part);
             if t.is_none_or(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Inserted)) {
                 if let Some((holder, _)) = call.holder {
-                    let m = Self::msg(CollabKind::InformDone, holder, call.task);
-                    self.say(m, out);
+                    let done = Message::InformDone {
+                        actions: 0.0,
+                        faults: 0,
+                        experience_used: false,
+                    };
+                    self.say(Self::msg(holder, call.task, done), out);
                 }
                 self.call = None;
                 return;
@@ -214,9 +226,11 @@ impl Fixture {
             // the hold off; a new call goes out when the part is carried again.
             if t.is_some_and(|t| TaskStatus::from_code(t.status) != Some(TaskStatus::Carried)) {
                 if let Some((holder, _)) = call.holder {
-                    let mut m = Self::msg(CollabKind::Reject, holder, call.task);
-                    m.payload[0] = REJECT_CANCEL;
-                    self.say(m, out);
+                    let cancel = Message::Reject {
+                        price: 0.0,
+                        cancel: true,
+                    };
+                    self.say(Self::msg(holder, call.task, cancel), out);
                 }
                 self.call = None;
                 return;
@@ -235,11 +249,14 @@ impl Fixture {
                         .map(|(id, _)| *id);
                     match best {
                         Some(holder) => {
-                            let m = Self::msg(CollabKind::Accept, holder, call.task);
+                            let m = Self::msg(holder, call.task, Message::Accept { price: 0.0 });
                             self.say(m, out);
                             for &other in call.offers.keys().filter(|&&o| o != holder) {
-                                let m = Self::msg(CollabKind::Reject, other, call.task);
-                                self.say(m, out);
+                                let reject = Message::Reject {
+                                    price: 0.0,
+                                    cancel: false,
+                                };
+                                self.say(Self::msg(other, call.task, reject), out);
                             }
                             self.stats.helped += 1;
                             self.call = Some(HoldCall {
@@ -288,9 +305,10 @@ impl Fixture {
             offers,
             holder: None,
         });
-        let mut m = Self::msg(CollabKind::RequestHelp, BROADCAST, task);
-        m.payload[0] = HelpKind::Hold as u8;
-        self.say(m, out);
+        self.say(
+            Self::msg(BROADCAST, task, Message::RequestHelp(Help::Hold)),
+            out,
+        );
     }
 }
 
@@ -407,12 +425,22 @@ mod tests {
         (f, s)
     }
 
+    /// Robot 2 offers to hold for `task` at `cost`.
+    fn offer(task: u32, cost: f32) -> Collab {
+        let bid = Message::Propose {
+            cost,
+            alternative: false,
+        };
+        let mut c = Collab::carrying(9, task, bid);
+        c.header = Header::new(2, 0, 0, 0);
+        c
+    }
+
     #[test]
     fn the_nearest_offer_holds_and_hears_when_the_part_is_in() {
         let (mut f, mut s) = calling_for_a_holder();
         let task = task_id(0, 1);
-        let mut offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
-        offer.value = 20.0;
+        let offer = offer(task, 20.0);
         s.header.tick = 2;
         let t = f.turn(&s, &[offer]);
         assert!(
@@ -430,7 +458,7 @@ mod tests {
     fn a_hold_is_called_off_when_nobody_carries_the_part_and_called_again_when_one_does() {
         let (mut f, mut s) = calling_for_a_holder();
         let task = task_id(0, 1);
-        let offer = Collab::new(Header::new(2, 0, 0, 0), CollabKind::Propose, 9, task);
+        let offer = offer(task, 0.0);
         s.header.tick = 2;
         assert!(kinds(&f.turn(&s, &[offer])).contains(&(CollabKind::Accept, 2)));
         // The carrier dies: the sim lets go of its part.
@@ -444,7 +472,16 @@ mod tests {
             .iter()
             .find(|c| c.kind() == Some(CollabKind::Reject) && c.to == 2)
             .expect("the holder is told");
-        assert_eq!((cancel.payload[0], cancel.task), (REJECT_CANCEL, task));
+        assert_eq!(
+            (cancel.message(), cancel.task),
+            (
+                Ok(Message::Reject {
+                    price: 0.0,
+                    cancel: true
+                }),
+                task
+            )
+        );
         s.header.tick = 4;
         assert!(!kinds(&f.turn(&s, &[])).contains(&(CollabKind::RequestHelp, BROADCAST)));
         // Robot 2 picks the part up: it needs a holder again.
@@ -470,8 +507,8 @@ mod tests {
             .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
             .expect("advice");
         assert_eq!(
-            (help.payload[0], help.value),
-            (HelpKind::Reorient as u8, 3.0)
+            help.message(),
+            Ok(Message::RequestHelp(Help::Reorient { turns: 3 }))
         );
         s.fixture_turns = 0;
         s.fixture_tight = 1;
@@ -483,7 +520,7 @@ mod tests {
             .iter()
             .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
             .expect("advice");
-        assert_eq!(help.payload[0], HelpKind::Wiggle as u8);
+        assert_eq!(help.message(), Ok(Message::RequestHelp(Help::Wiggle)));
     }
 
     fn advised(t: &Turn) -> bool {

@@ -104,10 +104,6 @@ impl Society {
             .send(self.me, here, c, to_pos, &mut self.stats, &mut self.outbox)
     }
 
-    fn msg(kind: CollabKind, to: u32, task: u32) -> Collab {
-        Collab::new(Header::default(), kind, to, task)
-    }
-
     /// The tick's time for heartbeats: ticks in lockstep, ms in real time.
     pub fn on_tick(
         &mut self,
@@ -179,16 +175,14 @@ impl Society {
             .is_none_or(|t| tick >= t + self.config.heartbeat_every as u64)
         {
             self.last_heartbeat = Some(tick);
-            let mut hb = Self::msg(
-                CollabKind::Heartbeat,
-                BROADCAST,
-                self.current_task(strategy),
-            );
-            hb.value = self.awarded.len() as f32;
-            hb.set_word(0, self.leader.unwrap_or(0));
-            hb.payload[4] = self.stats.roles;
-            hb.payload[HEARTBEAT_LACKS] = strategy.lacks_plans() as u8;
-            self.send(hb, here, None);
+            let hb = Message::Heartbeat {
+                load: self.awarded.len() as f32,
+                leader: self.leader.unwrap_or(0),
+                roles: self.stats.roles,
+                lacks_plans: strategy.lacks_plans(),
+            };
+            let task = self.current_task(strategy);
+            self.send(Collab::carrying(BROADCAST, task, hb), here, None);
         }
         self.fill_stats(strategy);
         self.directives()
@@ -242,102 +236,90 @@ impl Society {
         now: u64,
         strategy: &mut Strategy,
     ) {
-        if !self.org.receive(f, self.me, here, &mut self.stats) {
+        let Some(message) = self.org.receive(f, self.me, here, &mut self.stats) else {
             return;
-        }
+        };
         let from = f.header.sender;
         self.liveness.heard(from, now);
-        let Some(kind) = f.kind() else { return };
         let from_leader = Some(from) == self.leader;
         let from_fixture = Some(from) == self.fixture_agent;
+        let robot = self.org.kind(from) == Some(AgentKind::Robot);
         let (ep, part) = task_parts(f.task);
         let this_episode = ep == state.episode;
-        match kind {
-            CollabKind::Heartbeat => {
-                if f.payload[HEARTBEAT_LACKS] == 1 && self.org.kind(from) == Some(AgentKind::Robot)
-                {
+        match message {
+            Message::Heartbeat { lacks_plans, .. } => {
+                if lacks_plans && robot {
                     self.lacking.insert(from);
                 }
-                if f.task != NO_TASK && self.org.kind(from) == Some(AgentKind::Robot) {
+                if f.task != NO_TASK && robot {
                     self.peer_tasks.insert(from, f.task);
                 } else {
                     self.peer_tasks.remove(&from);
                 }
             }
-            CollabKind::InformDone if self.org.kind(from) == Some(AgentKind::Feeder) => {
+            Message::InformDone { .. } if self.org.kind(from) == Some(AgentKind::Feeder) => {
                 self.delivered.insert(f.task);
             }
-            CollabKind::InformDone if from_fixture => self.end_hold(f.task, true),
-            CollabKind::CallForProposals | CollabKind::Accept | CollabKind::Reject
-                if !(from_leader || from_fixture && kind != CollabKind::CallForProposals) =>
+            Message::InformDone { .. } if from_fixture => self.end_hold(f.task, true),
+            Message::CallForProposals | Message::Accept { .. } | Message::Reject { .. }
+                if !(from_leader || from_fixture && message != Message::CallForProposals) =>
             {
                 self.drop_frame(DropReason::NotLeader);
             }
-            CollabKind::CallForProposals if this_episode => {
+            Message::CallForProposals if this_episode => {
                 self.bid(f.task, part, state, here, strategy)
             }
-            CollabKind::Accept if from_fixture => {
+            Message::Accept { .. } if from_fixture => {
                 self.hold = Some((f.task, from));
                 self.motivation.excite(Drive::Help, 1.0);
             }
-            CollabKind::Accept if this_episode && !self.awarded.contains(&f.task) => {
+            Message::Accept { .. } if this_episode && !self.awarded.contains(&f.task) => {
                 self.awarded.push(f.task);
             }
-            CollabKind::Reject if from_fixture && f.payload[0] == REJECT_CANCEL => {
-                self.end_hold(f.task, false)
-            }
-            CollabKind::Reject if f.payload[0] == REJECT_CANCEL => {
+            Message::Reject { cancel: true, .. } if from_fixture => self.end_hold(f.task, false),
+            Message::Reject { cancel: true, .. } => {
                 self.awarded.retain(|&t| t != f.task);
             }
-            CollabKind::Reject if this_episode && !from_fixture => {
-                self.criticize(f, part, state, here, strategy)
+            Message::Reject { price, .. } if this_episode && !from_fixture => {
+                self.criticize(from, f.task, price, part, state, here, strategy)
             }
-            CollabKind::RequestHelp => self.on_help_request(f, state, here),
-            CollabKind::Excite | CollabKind::Inhibit => {
-                let drive = Drive::from_code(f.payload[0]).unwrap_or(Drive::Persist);
-                let strength = if f.value > 0.0 { f.value as f64 } else { 1.0 };
-                if kind == CollabKind::Excite {
-                    self.motivation.excite(drive, strength);
-                } else {
-                    self.motivation.inhibit(drive, strength);
-                }
-            }
-            CollabKind::Evaluation => {
-                self.stats.score = f.value;
-                if let Some(v) = Verdict::from_code(f.payload[0]) {
-                    if v != Verdict::Neutral {
-                        if let Some(class) = strategy.class() {
-                            strategy
-                                .experience_mut()
-                                .judge(class, part, v == Verdict::Reinforce);
-                        }
+            Message::RequestHelp(help) => self.on_help_request(f, help, state, here),
+            Message::Excite { drive, strength } => self.motivation.excite(drive, strength as f64),
+            Message::Inhibit { drive, strength } => self.motivation.inhibit(drive, strength as f64),
+            Message::Evaluation { verdict, score } => {
+                self.stats.score = score;
+                if verdict != Verdict::Neutral {
+                    if let Some(class) = strategy.class() {
+                        strategy
+                            .experience_mut()
+                            .judge(class, part, verdict == Verdict::Reinforce);
                     }
                 }
             }
-            CollabKind::Propose if self.leading() => {
-                if f.payload[0] == PROPOSE_ALTERNATIVE {
-                    let mut out = Vec::new();
-                    self.allocator.alternative(
-                        f.task,
-                        from,
-                        f.value as f64,
-                        state.header.tick,
-                        &mut out,
-                    );
-                    self.emit(out, here);
-                } else {
-                    self.allocator.bid(f.task, from, f.value as f64);
-                }
+            Message::Propose {
+                cost,
+                alternative: true,
+            } if self.leading() => {
+                let mut out = Vec::new();
+                self.allocator
+                    .alternative(f.task, from, cost as f64, state.header.tick, &mut out);
+                self.emit(out, here);
             }
-            CollabKind::InformDone if self.leading() => {
+            Message::Propose { cost, .. } if self.leading() => {
+                self.allocator.bid(f.task, from, cost as f64);
+            }
+            Message::InformDone {
+                faults,
+                experience_used,
+                ..
+            } if self.leading() => {
                 self.allocator.done(f.task);
-                let verdict = self.arbiter.done(from, f.word(0), f.payload[4] == 1);
-                let mut e = Self::msg(CollabKind::Evaluation, from, f.task);
-                e.payload[0] = verdict as u8;
-                e.value = self.arbiter.score(from) as f32;
+                let verdict = self.arbiter.done(from, faults, experience_used);
+                let score = self.arbiter.score(from) as f32;
+                let e = Collab::carrying(from, f.task, Message::Evaluation { verdict, score });
                 self.send(e, here, None);
             }
-            CollabKind::Failure if self.leading() => {
+            Message::Failure if self.leading() => {
                 self.arbiter.failed(from);
                 let mut out = Vec::new();
                 self.allocator
@@ -381,23 +363,24 @@ impl Society {
             return;
         }
         let leader = self.leader.unwrap_or(0);
-        let mut m = Self::msg(
-            if cost.is_some() {
-                CollabKind::Propose
-            } else {
-                CollabKind::Refuse
+        let m = match cost {
+            Some(c) => Message::Propose {
+                cost: c as f32,
+                alternative: false,
             },
-            leader,
-            task,
-        );
-        m.value = cost.unwrap_or(0.0) as f32;
-        self.send(m, here, None);
+            None => Message::Refuse,
+        };
+        self.send(Collab::carrying(leader, task, m), here, None);
     }
 
-    /// An opponent that lost a task but holds a cheaper plan for it says so.
+    /// An opponent that lost a task (to a bid at `price`) but holds a cheaper plan
+    /// for it says so to the leader.
+    #[allow(clippy::too_many_arguments)]
     fn criticize(
         &mut self,
-        f: &Collab,
+        leader: u32,
+        task: u32,
+        price: f32,
         part: u8,
         state: &SimState,
         here: [u16; 2],
@@ -418,41 +401,40 @@ impl Society {
         };
         // The alternative's cost: the plan's moves, on the same scale as bids.
         let alternative = (plan as f64).min(mine);
-        if opponent && waiting && alternative < f.value as f64 {
-            let mut m = Self::msg(CollabKind::Propose, f.header.sender, f.task);
-            m.value = alternative as f32;
-            m.payload[0] = PROPOSE_ALTERNATIVE;
-            self.send(m, here, None);
+        if opponent && waiting && alternative < price as f64 {
+            let m = Message::Propose {
+                cost: alternative as f32,
+                alternative: true,
+            };
+            self.send(Collab::carrying(leader, task, m), here, None);
         }
     }
 
-    fn on_help_request(&mut self, f: &Collab, state: &SimState, here: [u16; 2]) {
+    fn on_help_request(&mut self, f: &Collab, help: Help, state: &SimState, here: [u16; 2]) {
         let me = state.robot(self.me).copied();
         let carrying = me.is_some_and(|r| r.holding != NO_PART);
         let fixture = f.header.sender;
-        match HelpKind::from_code(f.payload[0]) {
-            Some(HelpKind::Hold) => {
+        match help {
+            Help::Hold => {
                 let can = !carrying && self.motivation.willing() && self.hold.is_none();
-                let mut m = Self::msg(
-                    if can {
-                        CollabKind::Propose
-                    } else {
-                        CollabKind::Refuse
-                    },
-                    fixture,
-                    f.task,
-                );
-                m.value = distance(here, [state.fixture_x, state.fixture_y]) as f32;
-                self.send(m, here, None);
+                let m = if can {
+                    Message::Propose {
+                        cost: distance(here, [state.fixture_x, state.fixture_y]) as f32,
+                        alternative: false,
+                    }
+                } else {
+                    Message::Refuse
+                };
+                self.send(Collab::carrying(fixture, f.task, m), here, None);
             }
-            Some(kind) if f.to == self.me && carrying => {
-                self.advice = Some(match kind {
-                    HelpKind::Reorient => Advice::Reorient(f.value.clamp(1.0, 3.0) as u8),
-                    HelpKind::Wiggle => Advice::Wiggle,
+            advice if f.to == self.me && carrying => {
+                self.advice = Some(match advice {
+                    Help::Reorient { turns } => Advice::Reorient(turns),
+                    Help::Wiggle => Advice::Wiggle,
                     _ => Advice::StandClear,
                 });
                 self.stats.was_helped += 1;
-                let m = Self::msg(CollabKind::Accept, fixture, f.task);
+                let m = Collab::carrying(fixture, f.task, Message::Accept { price: 0.0 });
                 self.send(m, here, None);
             }
             _ => {}
@@ -515,28 +497,30 @@ impl Society {
         for o in out {
             let m = match o {
                 Out::CallForProposals { task } => {
-                    Self::msg(CollabKind::CallForProposals, BROADCAST, task)
+                    Collab::carrying(BROADCAST, task, Message::CallForProposals)
                 }
                 Out::Accept { task, to, cost } => {
                     if to == self.me && !self.awarded.contains(&task) {
                         self.awarded.push(task);
                     }
-                    let mut m = Self::msg(CollabKind::Accept, to, task);
-                    m.value = cost as f32;
-                    m
+                    Collab::carrying(to, task, Message::Accept { price: cost as f32 })
                 }
                 Out::Reject { task, to, winning } => {
-                    let mut m = Self::msg(CollabKind::Reject, to, task);
-                    m.value = winning as f32;
-                    m
+                    let m = Message::Reject {
+                        price: winning as f32,
+                        cancel: false,
+                    };
+                    Collab::carrying(to, task, m)
                 }
                 Out::Cancel { task, to } => {
                     if to == self.me {
                         self.awarded.retain(|&t| t != task);
                     }
-                    let mut m = Self::msg(CollabKind::Reject, to, task);
-                    m.payload[0] = REJECT_CANCEL;
-                    m
+                    let m = Message::Reject {
+                        price: 0.0,
+                        cancel: true,
+                    };
+                    Collab::carrying(to, task, m)
                 }
             };
             self.send(m, here, None);
@@ -553,7 +537,7 @@ impl Society {
         if let Some(part) = strategy.current_part() {
             let task = task_id(self.episode, part);
             self.awarded.retain(|&t| t != task);
-            let m = Self::msg(CollabKind::Failure, self.leader.unwrap_or(0), task);
+            let m = Collab::carrying(self.leader.unwrap_or(0), task, Message::Failure);
             self.send(m, here, None);
         }
     }
@@ -563,10 +547,12 @@ impl Society {
         self.faults_on_task = 0;
         let task = task_id(report.episode, report.part);
         self.awarded.retain(|&t| t != task);
-        let mut m = Self::msg(CollabKind::InformDone, self.leader.unwrap_or(0), task);
-        m.value = report.stats.actions as f32;
-        m.set_word(0, report.stats.faults);
-        m.payload[4] = report.stats.experience_used as u8;
+        let done = Message::InformDone {
+            actions: report.stats.actions as f32,
+            faults: report.stats.faults,
+            experience_used: report.stats.experience_used,
+        };
+        let m = Collab::carrying(self.leader.unwrap_or(0), task, done);
         if self.leading() {
             // Its own report goes straight to its arbitration.
             self.allocator.done(task);
@@ -652,8 +638,9 @@ mod tests {
     }
 
     /// A frame of fixture 9 (at its insertion point) to robot 2.
-    fn from_fixture(kind: CollabKind, task: u32) -> Collab {
-        let mut c = Collab::new(Header::new(9, 0, 1, 0), kind, 2, task);
+    fn from_fixture(message: Message, task: u32) -> Collab {
+        let mut c = Collab::carrying(2, task, message);
+        c.header = Header::new(9, 0, 1, 0);
         (c.x, c.y) = (28, 16);
         c
     }
@@ -707,7 +694,7 @@ mod tests {
         let cell = CellConfig::default_cell();
         let mut society = Society::new(&cell, 2, 0, true);
         let mut strategy = Strategy::new(2, (2, 30), 1);
-        let accept = from_fixture(CollabKind::Accept, task_id(0, 0));
+        let accept = from_fixture(Message::Accept { price: 0.0 }, task_id(0, 0));
         let d = society.on_tick(&holding_state(2), vec![accept], 2, &mut strategy);
         assert_eq!(
             d.hold_for,
@@ -730,10 +717,15 @@ mod tests {
         let mut society = Society::new(&cell, 2, 0, true);
         let mut strategy = Strategy::new(2, (2, 30), 1);
         let task = task_id(0, 0);
-        let accept = from_fixture(CollabKind::Accept, task);
+        let accept = from_fixture(Message::Accept { price: 0.0 }, task);
         society.on_tick(&holding_state(2), vec![accept], 2, &mut strategy);
-        let mut cancel = from_fixture(CollabKind::Reject, task);
-        cancel.payload[0] = REJECT_CANCEL;
+        let cancel = from_fixture(
+            Message::Reject {
+                price: 0.0,
+                cancel: true,
+            },
+            task,
+        );
         let d = society.on_tick(&holding_state(3), vec![cancel], 3, &mut strategy);
         assert_eq!(d.hold_for, None);
     }

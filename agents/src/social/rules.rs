@@ -3,7 +3,7 @@
 //! counts what it drops by reason.
 
 use cell_shared::config::{Addressing, AgentKind, CellConfig, Role, RuleConfig};
-use cell_shared::frames::{Collab, CollabKind, DropReason, SocialState, BROADCAST};
+use cell_shared::frames::{Collab, CollabKind, DropReason, Message, SocialState, BROADCAST};
 use std::collections::BTreeMap;
 
 /// What one agent may do: the union of its roles' rules.
@@ -187,26 +187,27 @@ impl Organization {
         }
     }
 
-    /// Whether agent `me` at `here` acts on `frame`: one meant for it and admitted;
-    /// a frame meant for it but refused is counted in `stats` by reason.
+    /// What agent `me` at `here` acts on in `frame`: the message of one meant for
+    /// it and admitted; a frame meant for it but refused is counted in `stats` by
+    /// reason.
     pub fn receive(
         &self,
         frame: &Collab,
         me: u32,
         here: [u16; 2],
         stats: &mut SocialState,
-    ) -> bool {
+    ) -> Option<Message> {
         if !self.addressed_to(frame, me) {
-            return false;
+            return None;
         }
         match self.admit(frame, me, here) {
-            Ok(()) => {
+            Ok(m) => {
                 stats.received += 1;
-                true
+                Some(m)
             }
             Err(why) => {
                 stats.dropped[why as usize] += 1;
-                false
+                None
             }
         }
     }
@@ -221,19 +222,22 @@ impl Organization {
             }
     }
 
-    /// Whether agent `me`, standing at `here`, acts on `frame`. Checks the kind,
-    /// the sender, its rules, and the range (the sender's and the receiver's).
-    pub fn admit(&self, frame: &Collab, me: u32, here: [u16; 2]) -> Result<(), DropReason> {
+    /// What agent `me`, standing at `here`, acts on in `frame`. Checks the
+    /// version, that the frame decodes, the sender, its rules, and the range (the
+    /// sender's and the receiver's).
+    pub fn admit(&self, frame: &Collab, me: u32, here: [u16; 2]) -> Result<Message, DropReason> {
         if !frame.header.is_current() {
             return Err(DropReason::ContractVersion);
         }
-        let Some(kind) = frame.kind() else {
-            return Err(DropReason::Malformed);
-        };
-        // A value that is no number would poison a bid or a motivation for good.
-        if !frame.value.is_finite() {
-            return Err(DropReason::Malformed);
-        }
+        let message = frame.message().map_err(|why| {
+            tracing::debug!(
+                agent = me,
+                from = frame.header.sender,
+                "malformed collab: {why}"
+            );
+            DropReason::Malformed
+        })?;
+        let kind = message.kind();
         let Some(sender) = self.permissions(frame.header.sender) else {
             return Err(DropReason::UnknownSender);
         };
@@ -252,14 +256,14 @@ impl Organization {
         if reach.is_some_and(|r| d > r) {
             return Err(DropReason::OutOfRange);
         }
-        Ok(())
+        Ok(message)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cell_shared::frames::Header;
+    use cell_shared::frames::{Header, Help};
 
     fn cell(extra: &str) -> CellConfig {
         let text = format!(
@@ -270,12 +274,18 @@ mod tests {
         CellConfig::from_toml_str(&text, "t").expect("valid")
     }
 
-    fn frame(from: u32, kind: CollabKind, to: u32, at: [u16; 2]) -> Collab {
-        let mut c = Collab::new(Header::new(from, 0, 0, 0), kind, to, 0);
+    fn frame(from: u32, message: Message, to: u32, at: [u16; 2]) -> Collab {
+        let mut c = Collab::carrying(to, 0, message);
+        c.header = Header::new(from, 0, 0, 0);
         c.x = at[0];
         c.y = at[1];
         c
     }
+
+    const BID: Message = Message::Propose {
+        cost: 1.0,
+        alternative: false,
+    };
 
     #[test]
     fn a_follower_may_answer_but_not_call_for_proposals() {
@@ -291,7 +301,7 @@ mod tests {
             Ok(())
         );
         // A receiver drops a call the sender's roles do not allow.
-        let cfp = frame(2, CollabKind::CallForProposals, BROADCAST, [20, 0]);
+        let cfp = frame(2, Message::CallForProposals, BROADCAST, [20, 0]);
         assert_eq!(org.admit(&cfp, 1, [0, 0]), Err(DropReason::NotAllowed));
     }
 
@@ -311,11 +321,11 @@ mod tests {
         let org = Organization::new(&cell(
             "[social.rules.follower]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\", \"broadcast\"]\nrange = 5\n",
         ));
-        let help = frame(9, CollabKind::RequestHelp, BROADCAST, [28, 16]);
-        assert_eq!(org.admit(&help, 2, [26, 14]), Ok(()));
+        let help = frame(9, Message::RequestHelp(Help::Hold), BROADCAST, [28, 16]);
+        assert!(org.admit(&help, 2, [26, 14]).is_ok());
         assert_eq!(org.admit(&help, 2, [20, 0]), Err(DropReason::OutOfRange));
         // The leader listens over the whole grid.
-        assert_eq!(org.admit(&help, 1, [0, 0]), Ok(()));
+        assert!(org.admit(&help, 1, [0, 0]).is_ok());
         assert_eq!(
             org.may_send(2, CollabKind::Propose, Addressing::One, Some(6)),
             Err(Suppressed::Range)
@@ -325,18 +335,18 @@ mod tests {
     #[test]
     fn unknown_kinds_senders_and_versions_are_dropped_by_reason() {
         let org = Organization::new(&cell(""));
-        let mut bad = frame(1, CollabKind::Propose, 2, [0, 0]);
+        let mut bad = frame(1, BID, 2, [0, 0]);
         bad.kind = 200;
         assert_eq!(org.admit(&bad, 2, [0, 0]), Err(DropReason::Malformed));
-        let stranger = frame(77, CollabKind::Propose, 2, [0, 0]);
+        let stranger = frame(77, BID, 2, [0, 0]);
         assert_eq!(
             org.admit(&stranger, 2, [0, 0]),
             Err(DropReason::UnknownSender)
         );
-        let mut old = frame(1, CollabKind::Propose, 2, [0, 0]);
+        let mut old = frame(1, BID, 2, [0, 0]);
         old.header.contract_version = 0;
         assert_eq!(org.admit(&old, 2, [0, 0]), Err(DropReason::ContractVersion));
-        let mut nan = frame(1, CollabKind::Propose, 2, [0, 0]);
+        let mut nan = frame(1, BID, 2, [0, 0]);
         nan.value = f32::NAN;
         assert_eq!(org.admit(&nan, 2, [0, 0]), Err(DropReason::Malformed));
     }
@@ -344,10 +354,10 @@ mod tests {
     #[test]
     fn only_frames_for_me_are_addressed_to_me() {
         let org = Organization::new(&cell(""));
-        let one = frame(1, CollabKind::Accept, 2, [0, 0]);
+        let one = frame(1, Message::Accept { price: 0.0 }, 2, [0, 0]);
         assert!(org.addressed_to(&one, 2));
         assert!(!org.addressed_to(&one, 9));
-        let all = frame(1, CollabKind::CallForProposals, BROADCAST, [0, 0]);
+        let all = frame(1, Message::CallForProposals, BROADCAST, [0, 0]);
         assert!(org.addressed_to(&all, 2) && !org.addressed_to(&all, 1));
     }
 }

@@ -130,12 +130,12 @@ pub fn task_parts(task: u32) -> (u32, u8) {
 
 /// Payload byte 0 of a `propose`: an opponent's cheaper alternative for a task
 /// it lost (not a bid).
-pub const PROPOSE_ALTERNATIVE: u8 = 1;
+pub(super) const PROPOSE_ALTERNATIVE: u8 = 1;
 /// Payload byte 0 of a `reject`: an earlier accept is withdrawn (an award taken
 /// back by the leader, a hold called off by the fixture).
-pub const REJECT_CANCEL: u8 = 2;
+pub(super) const REJECT_CANCEL: u8 = 2;
 /// Heartbeat payload byte: 1 when the sender has no plan for its current map.
-pub const HEARTBEAT_LACKS: usize = 5;
+pub(super) const HEARTBEAT_LACKS: usize = 5;
 
 /// What a `request_help` asks for (payload byte 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -219,15 +219,5 @@ impl Collab {
 
     pub fn kind(&self) -> Option<CollabKind> {
         CollabKind::from_code(self.kind)
-    }
-
-    /// Payload bytes 0..4 as a little-endian u32.
-    pub fn word(&self, at: usize) -> u32 {
-        let b = &self.payload[at * 4..at * 4 + 4];
-        u32::from_le_bytes([b[0], b[1], b[2], b[3]])
-    }
-
-    pub fn set_word(&mut self, at: usize, v: u32) {
-        self.payload[at * 4..at * 4 + 4].copy_from_slice(&v.to_le_bytes());
     }
 }

@@ -4,7 +4,7 @@
 //! go on; the recorder records what it can and counts what it missed.
 
 use cell_shared::config::CellConfig;
-use cell_shared::frames::{Collab, CollabKind, Header, BROADCAST};
+use cell_shared::frames::{Collab, Header, Message, BROADCAST};
 use cell_shared::ipc::{self, Outlet};
 use cell_shared::services::CellServices;
 use std::process::ExitCode;
@@ -34,8 +34,18 @@ fn main() -> ExitCode {
             if let Some(wait) = due.checked_sub(t0.elapsed()) {
                 std::thread::sleep(wait);
             }
-            let h = Header::new(FLOOD_SENDER, seq, 0, 0);
-            out.send(Collab::new(h, CollabKind::Heartbeat, BROADCAST, 0))?;
+            let mut hb = Collab::carrying(
+                BROADCAST,
+                0,
+                Message::Heartbeat {
+                    load: 0.0,
+                    leader: 0,
+                    roles: 0,
+                    lacks_plans: false,
+                },
+            );
+            hb.header = Header::new(FLOOD_SENDER, seq, 0, 0);
+            out.send(hb)?;
             seq += 1;
         }
         eprintln!("collab-flood: {seq} frames");

@@ -4,7 +4,7 @@
 //! must drop every one and count it by reason.
 
 use cell_shared::config::CellConfig;
-use cell_shared::frames::{Collab, CollabKind, Header, BROADCAST};
+use cell_shared::frames::{Collab, CollabKind, Drive, Header, Message, BROADCAST};
 use cell_shared::ipc::{self, Outlet};
 use cell_shared::services::CellServices;
 use std::process::ExitCode;
@@ -33,13 +33,17 @@ fn main() -> ExitCode {
             );
             bad.kind = 200;
             out.send(bad)?;
-            // A sender that is no agent of the cell.
-            out.send(Collab::new(
-                Header::new(4242, seq, 0, 0),
-                CollabKind::Inhibit,
+            // A well-formed message from a sender that is no agent of the cell.
+            let mut stranger = Collab::carrying(
                 BROADCAST,
                 0,
-            ))?;
+                Message::Inhibit {
+                    drive: Drive::Persist,
+                    strength: 1.0,
+                },
+            );
+            stranger.header = Header::new(4242, seq, 0, 0);
+            out.send(stranger)?;
             // Another contract version.
             let mut old = Collab::new(
                 Header::new(leader, seq, 0, 0),
