@@ -10,6 +10,8 @@
 //! or memory grows more than `--max-rss-growth`.
 
 use crate::duration::parse_duration;
+use crate::record::RecordSummary;
+use crate::summary::Summary;
 use anyhow::{bail, Context, Result};
 use cell_shared::clock::monotonic_ns;
 use cell_shared::config::{AgentKind, CellConfig, ClockMode};
@@ -202,14 +204,12 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
     }
     let mut w = outcome?;
     eprintln!();
-    let s: serde_json::Value = std::fs::read(&summary)
+    let s: Option<Summary> = std::fs::read(&summary)
         .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .unwrap_or_default();
-    let record: serde_json::Value = std::fs::read(run_dir.join("record.json"))
+        .and_then(|b| serde_json::from_slice(&b).ok());
+    let record: Option<RecordSummary> = std::fs::read(run_dir.join("record.json"))
         .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .unwrap_or_default();
+        .and_then(|b| serde_json::from_slice(&b).ok());
     // Losses by publisher: a killed agent's own streams end with it.
     let killed: Vec<u64> = w
         .kills
@@ -217,15 +217,12 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         .filter_map(|k| k.agent.rsplit('-').next()?.parse().ok())
         .collect();
     let (mut lost_out, mut lost_killed) = (0u64, 0u64);
-    if let Some(services) = record["gaps"]["by_service"].as_object() {
-        for pubs in services.values() {
-            for (sender, c) in pubs.as_object().into_iter().flatten() {
-                let lost = c["lost"].as_u64().unwrap_or(0);
-                if sender.parse::<u64>().is_ok_and(|id| killed.contains(&id)) {
-                    lost_killed += lost;
-                } else {
-                    lost_out += lost;
-                }
+    for pubs in record.iter().flat_map(|r| r.gaps.by_service.values()) {
+        for (sender, c) in pubs {
+            if killed.contains(&(*sender as u64)) {
+                lost_killed += c.lost;
+            } else {
+                lost_out += c.lost;
             }
         }
     }
@@ -255,7 +252,7 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         _ => None,
     };
     let mut failures = Vec::new();
-    if record.is_null() {
+    if record.is_none() {
         failures.push("the recorder left no account".into());
     }
     if lost_out > 0 {
@@ -294,8 +291,8 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
     }
     let report = Report {
         duration_s: args.duration.as_secs_f64(),
-        tasks_done: s["tasks_done"].as_u64().unwrap_or(0),
-        episodes: s["episodes"].as_u64().unwrap_or(0),
+        tasks_done: s.as_ref().map_or(0, |s| s.tasks_done as u64),
+        episodes: s.as_ref().map_or(0, |s| s.episodes as u64),
         rejoin_p50_s: percentile(rejoins.clone(), 0.5),
         rejoin_max_s: rejoins.iter().copied().reduce(f64::max),
         kills: std::mem::take(&mut w.kills),

@@ -1,10 +1,14 @@
-//! The run summary of `cellctl up --summary FILE`, made from the last `sim/state`.
+//! The run summary of `cellctl up --summary FILE`, made from the last `sim/state`;
+//! `soak`, `report` and the tests read it back as this type.
 
+use crate::record::RecordSummary;
+use crate::up::policy::EndReason;
 use cell_shared::frames::{SimPhase, SimState, TaskMetrics, NO_CLASS};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct AgentSummary {
     pub actions: u32,
     pub faults: u32,
@@ -13,7 +17,7 @@ pub struct AgentSummary {
 }
 
 /// One finished task: the robot's metrics joined with the sim's ground truth.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TaskRecord {
     pub robot: String,
     pub episode: u32,
@@ -31,7 +35,30 @@ pub struct TaskRecord {
     pub actions_vs_optimal: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+/// The recorder's account of a run (from its `record.json`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Recording {
+    pub file: String,
+    pub messages: u64,
+    /// Samples published and never recorded.
+    pub lost: u64,
+    pub channels: Vec<String>,
+}
+
+impl Recording {
+    /// The account in `record.json`, if the recorder wrote one.
+    pub fn read(path: &Path) -> Option<Self> {
+        let r: RecordSummary = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+        Some(Self {
+            file: r.file,
+            messages: r.messages,
+            lost: r.lost,
+            channels: r.channels,
+        })
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
     pub cell: String,
     /// Episodes that ended.
@@ -51,14 +78,14 @@ pub struct Summary {
     pub deaths: Vec<String>,
     /// Agents started again after they died (when, who, which restart).
     pub restarts: Vec<String>,
-    /// Why the run ended: episodes, duration, signal, sim-died, failed.
-    pub ended: String,
+    /// Why the run ended.
+    pub ended: EndReason,
     /// Digest of the world after the last tick.
     pub state_digest: String,
     /// Every finished task, in the order reported.
     pub task_records: Vec<TaskRecord>,
-    /// The recorder's account (file, messages, lost), when it ran.
-    pub recording: Option<serde_json::Value>,
+    /// The recorder's account, when it ran.
+    pub recording: Option<Recording>,
 }
 
 impl Summary {
@@ -66,7 +93,7 @@ impl Summary {
         cell: &str,
         state: Option<&SimState>,
         deaths: Vec<String>,
-        ended: &str,
+        ended: EndReason,
     ) -> Self {
         let Some(s) = state else {
             return Self {
@@ -82,7 +109,7 @@ impl Summary {
                 agents: BTreeMap::new(),
                 deaths,
                 restarts: Vec::new(),
-                ended: ended.into(),
+                ended,
                 state_digest: String::new(),
                 task_records: Vec::new(),
                 recording: None,
@@ -121,7 +148,7 @@ impl Summary {
             agents,
             deaths,
             restarts: Vec::new(),
-            ended: ended.into(),
+            ended,
             state_digest: format!("{:016x}", s.digest),
             task_records: Vec::new(),
             recording: None,

@@ -4,11 +4,11 @@
 //! noted as a restart, not as a gap; a process that sends in another's name is a
 //! port of its own too and cannot muddle the real one's count.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Counts of one publisher on one service.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PublisherCounts {
     pub received: u64,
     /// Sequence numbers skipped (samples published but never recorded).
@@ -23,7 +23,7 @@ pub struct PublisherCounts {
 }
 
 /// Per (service, sender) counts.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Gaps {
     pub by_service: BTreeMap<String, BTreeMap<u32, PublisherCounts>>,
 }

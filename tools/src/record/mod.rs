@@ -337,8 +337,8 @@ fn map_source(node: &Node<cell_shared::ipc::Ipc>, services: &CellServices) -> Re
     )?)))
 }
 
-/// What a recording ended with.
-#[derive(Debug, serde::Serialize)]
+/// What a recording ended with (`cell-record --summary`, `run/record.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RecordSummary {
     pub file: String,
     /// Every file written (one, or a series when split).

@@ -1,0 +1,255 @@
+//! The cell's children as one group: the recorder first (when it runs, so that
+//! it misses nothing), the sim, the agents, in one process group; an agent can be
+//! started again by its spec. Dropping the group stops them in order (agents, the
+//! sim, the recorder last so that it records everything) and removes what dead
+//! ones left in shared memory, on every path out of `cellctl up`.
+
+use crate::children::{self, ChildProc};
+use anyhow::{bail, Result};
+use cell_shared::ipc;
+use iceoryx2::config::Config;
+use std::path::{Path, PathBuf};
+use std::process::ExitStatus;
+use std::time::{Duration, Instant};
+
+/// How long a child gets to stop after SIGTERM before SIGKILL.
+const GRACE: Duration = Duration::from_secs(5);
+
+/// How to start a child (again).
+#[derive(Debug, Clone)]
+pub struct Spec {
+    pub name: String,
+    pub program: PathBuf,
+    pub args: Vec<String>,
+    pub log: PathBuf,
+}
+
+impl Spec {
+    fn spawn(&self, group: Option<i32>) -> Result<ChildProc> {
+        ChildProc::spawn(&self.name, &self.program, &self.args, &self.log, group)
+    }
+}
+
+/// A child that ended: who, and how.
+#[derive(Debug, Clone)]
+pub struct Ended {
+    pub name: String,
+    pub pid: i32,
+    pub status: ExitStatus,
+}
+
+impl Ended {
+    /// `robot-2 (pid 41) was killed by signal 9 (SIGKILL)`.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} (pid {}) {}",
+            self.name,
+            self.pid,
+            children::describe_exit(&self.status)
+        )
+    }
+}
+
+/// The children of one cell.
+#[derive(Debug)]
+pub struct ChildGroup {
+    config: Config,
+    /// Prefix of the cell's node names.
+    prefix: String,
+    run_dir: PathBuf,
+    recorder: Option<ChildProc>,
+    sim: Option<ChildProc>,
+    agents: Vec<ChildProc>,
+    specs: Vec<Spec>,
+    /// The process group every child joins (led by the first one started).
+    group: Option<i32>,
+}
+
+impl ChildGroup {
+    pub fn new(config: &Config, prefix: String, run_dir: &Path) -> Self {
+        Self {
+            config: config.clone(),
+            prefix,
+            run_dir: run_dir.to_path_buf(),
+            recorder: None,
+            sim: None,
+            agents: Vec::new(),
+            specs: Vec::new(),
+            group: None,
+        }
+    }
+
+    fn spawn(&mut self, spec: &Spec) -> Result<ChildProc> {
+        let c = spec.spawn(self.group)?;
+        self.group.get_or_insert(c.pid);
+        Ok(c)
+    }
+
+    /// Starts the recorder and waits until it says it is ready (`ready` exists).
+    pub fn start_recorder(&mut self, spec: &Spec, ready: &Path, within: Duration) -> Result<()> {
+        let r = self.spawn(spec)?;
+        let log = spec.log.display().to_string();
+        self.recorder = Some(r);
+        let deadline = Instant::now() + within;
+        while !ready.exists() {
+            if let Some(status) = self.recorder.as_mut().and_then(ChildProc::poll) {
+                bail!(
+                    "the recorder {}; see {log}",
+                    children::describe_exit(&status)
+                );
+            }
+            if Instant::now() > deadline {
+                bail!("the recorder was not ready within {within:?}; see {log}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Ok(())
+    }
+
+    pub fn start_sim(&mut self, spec: &Spec) -> Result<i32> {
+        let s = self.spawn(spec)?;
+        let pid = s.pid;
+        self.sim = Some(s);
+        Ok(pid)
+    }
+
+    /// Starts an agent; its index is the order of starting.
+    pub fn start_agent(&mut self, spec: Spec) -> Result<()> {
+        let a = self.spawn(&spec)?;
+        self.agents.push(a);
+        self.specs.push(spec);
+        Ok(())
+    }
+
+    /// Starts agent `i` again; returns its new pid.
+    pub fn restart_agent(&mut self, i: usize) -> Result<i32> {
+        let spec = self.specs[i].clone();
+        let a = self.spawn(&spec)?;
+        let pid = a.pid;
+        self.agents[i] = a;
+        self.write_pids();
+        Ok(pid)
+    }
+
+    pub fn agents(&self) -> &[ChildProc] {
+        &self.agents
+    }
+
+    pub fn agent_count(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// SIGKILL to agent `i` (it is hung: it would not heed SIGTERM).
+    pub fn kill_agent(&self, i: usize) {
+        self.agents[i].kill();
+    }
+
+    /// Agents that ended since the last look, by index.
+    pub fn ended_agents(&mut self) -> Vec<(usize, Ended)> {
+        let mut out = Vec::new();
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            if let Some(status) = a.poll() {
+                out.push((
+                    i,
+                    Ended {
+                        name: a.name.clone(),
+                        pid: a.pid,
+                        status,
+                    },
+                ));
+            }
+        }
+        out
+    }
+
+    /// The sim or the recorder, if it ended since the last look.
+    pub fn ended_others(&mut self) -> Vec<Ended> {
+        let mut out = Vec::new();
+        for c in self.sim.iter_mut().chain(self.recorder.iter_mut()) {
+            if let Some(status) = c.poll() {
+                out.push(Ended {
+                    name: c.name.clone(),
+                    pid: c.pid,
+                    status,
+                });
+            }
+        }
+        out
+    }
+
+    pub fn sim_running(&self) -> bool {
+        self.sim.as_ref().is_some_and(ChildProc::running)
+    }
+
+    /// `run/pids`: every process of the cell, `NAME PID` a line.
+    pub fn write_pids(&self) {
+        let pids: String = self
+            .sim
+            .iter()
+            .chain(self.agents.iter())
+            .chain(self.recorder.iter())
+            .map(|c| format!("{} {}\n", c.name, c.pid))
+            .collect();
+        if let Err(e) = std::fs::write(self.run_dir.join("pids"), pids) {
+            tracing::warn!("cannot write the pid list: {e}");
+        }
+    }
+
+    /// Removes what dead nodes of the cell left (under `cellctl up` only the
+    /// supervisor cleans: two cleaners of one dead node can leave it half removed).
+    /// Returns how many dead nodes are still not clean.
+    pub fn remove_dead_nodes(&self) -> usize {
+        match ipc::list_nodes(&self.config, &self.prefix, true) {
+            Ok((nodes, cleaned)) => {
+                if cleaned > 0 {
+                    tracing::info!("removed the stale resources of {cleaned} dead node(s)");
+                }
+                nodes
+                    .iter()
+                    .filter(|n| !n.alive)
+                    .count()
+                    .saturating_sub(cleaned)
+            }
+            Err(e) => {
+                tracing::warn!("cannot list nodes: {e}");
+                0
+            }
+        }
+    }
+
+    /// Stops every child in order and cleans up after them.
+    pub fn shutdown(&mut self) {
+        let mut agents: Vec<&mut ChildProc> = self.agents.iter_mut().collect();
+        let mut killed = children::stop(&mut agents, GRACE);
+        killed.extend(children::stop(
+            &mut self.sim.iter_mut().collect::<Vec<_>>(),
+            GRACE,
+        ));
+        killed.extend(children::stop(
+            &mut self.recorder.iter_mut().collect::<Vec<_>>(),
+            GRACE,
+        ));
+        for name in killed {
+            tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+        }
+        // Whatever a killed child left behind goes now (again, briefly, while one
+        // is still being cleaned by another process).
+        for _ in 0..5 {
+            if self.remove_dead_nodes() == 0 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        self.agents.clear();
+        self.sim = None;
+        self.recorder = None;
+    }
+}
+
+impl Drop for ChildGroup {
+    fn drop(&mut self) {
+        if self.sim.is_some() || self.recorder.is_some() || !self.agents.is_empty() {
+            self.shutdown();
+        }
+    }
+}

@@ -1,0 +1,571 @@
+//! `cellctl up`: starts the sim and the agents as children in one process group
+//! (`group`), shows progress (`progress`), supervises them (`policy`: restarts,
+//! back-off, hung agents, why the run ended), and stops them in order on Ctrl-C,
+//! SIGTERM, `cellctl down`, the end of the asked episodes or duration. Leaves
+//! nothing behind in shared memory.
+
+mod group;
+pub mod policy;
+mod progress;
+
+use crate::children;
+use crate::summary::{Recording, Summary};
+use anyhow::{bail, Context, Result};
+use cell_shared::config::{AgentKind, CellConfig};
+use cell_shared::frames::{ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, TaskMetrics};
+use cell_shared::ipc::{self, Inlet};
+use cell_shared::lock::FolderLock;
+use cell_shared::paths::CellPaths;
+use cell_shared::services::{cell_prefix, CellServices};
+use group::{ChildGroup, Spec};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use policy::{AfterDeath, EndReason, Policy, Seen};
+use progress::Progress;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct UpArgs {
+    /// Cell file (TOML); the embedded default cell when left out.
+    pub cell_file: Option<PathBuf>,
+    /// Run this many episodes, then stop (exit 0 when they all ran).
+    #[arg(long)]
+    pub episodes: Option<u32>,
+    /// Seed of the run (overrides the cell file's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop after this long (e.g. 30s, 5m).
+    #[arg(long, value_parser = crate::duration::parse_duration)]
+    pub duration: Option<Duration>,
+    /// Start the agents from nothing: their recognition networks and experience
+    /// (the cell's `agents/` folder) are removed first.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Write a JSON summary of the run here at the end.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Root of the cells' state (default: $CELL_STATE_DIR, else $XDG_STATE_HOME/assembly-cell).
+    #[arg(long)]
+    pub state_dir: Option<PathBuf>,
+    /// Cell name (overrides the cell file's).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Do not start the recorder (by default `cell-record` writes run/record.mcap).
+    #[arg(long)]
+    pub no_record: bool,
+}
+
+/// How often the supervisor looks at its children and their health.
+const POLL: Duration = Duration::from_millis(100);
+
+/// Loads the cell file with the command line's overrides applied, and checks it
+/// (and its scenario file) before anything starts.
+pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
+    let mut cell = CellConfig::load_or_default(args.cell_file.as_deref())?;
+    if let Some(seed) = args.seed {
+        cell.seed = seed;
+    }
+    if let Some(n) = args.episodes {
+        cell.scenario.episodes = Some(n);
+    }
+    if let Some(name) = &args.name {
+        cell.name = name.clone();
+    }
+    let origin = args
+        .cell_file
+        .as_ref()
+        .map_or("<embedded default cell>".to_string(), |p| {
+            p.display().to_string()
+        });
+    cell.validate()
+        .map_err(|e| anyhow::anyhow!("{origin} (with the command line's overrides): {e}"))?;
+    if let Some(path) =
+        cell_agents::robot::recognizer::cell_model_path(&cell, args.cell_file.as_deref())
+    {
+        let net = cell_agents::recognition::model_file::load(&path)?;
+        let (n, m) = (cell.grid.height as usize, cell.grid.width as usize);
+        if (net.n, net.m) != (n, m) {
+            bail!(
+                "{}: the model is for {}x{} maps, the cell's maps are {n}x{m}",
+                path.display(),
+                net.n,
+                net.m
+            );
+        }
+        cell.recognition.model = Some(path.canonicalize().unwrap_or(path).display().to_string());
+    }
+    if let Some(file) = &cell.scenario.file {
+        let path = cell_sim::scenario_file::resolve(file, args.cell_file.as_deref());
+        cell_sim::scenario_file::load(&path, &cell)?;
+        cell.scenario.file = Some(path.canonicalize().unwrap_or(path).display().to_string());
+    }
+    Ok(cell)
+}
+
+/// Runs `cellctl up`; returns the process exit code.
+pub fn run(args: UpArgs) -> Result<u8> {
+    let cell = effective_cell(&args)?;
+    let bins = children::bin_dir()?;
+    let sim_bin = children::binary(&bins, "cell-sim")?;
+    let agent_bin = children::binary(&bins, "cell-agent")?;
+    let recorder_bin = match args.no_record {
+        true => None,
+        false => Some(children::binary(&bins, "cell-record")?),
+    };
+    let paths = match &args.state_dir {
+        Some(root) => CellPaths::new(root, &cell.name),
+        None => CellPaths::from_env(&cell.name),
+    };
+    cell_shared::paths::create_private_dir(&paths.cell_dir)
+        .with_context(|| format!("cannot create the cell folder {}", paths.cell_dir.display()))?;
+    let _lock = FolderLock::acquire(&paths.cell_dir).with_context(|| {
+        format!(
+            "is cell {:?} already up? (cellctl down {} stops it)",
+            cell.name, cell.name
+        )
+    })?;
+    if args.fresh && paths.agents_dir().exists() {
+        std::fs::remove_dir_all(paths.agents_dir())
+            .with_context(|| format!("--fresh: cannot remove {}", paths.agents_dir().display()))?;
+    }
+    let run_dir = paths.run_dir();
+    if run_dir.exists() {
+        std::fs::remove_dir_all(&run_dir)
+            .with_context(|| format!("cannot clear the run folder {}", run_dir.display()))?;
+    }
+    cell_shared::paths::create_private_dir(&run_dir)?;
+    let cell_file = run_dir.join("cell.toml");
+    std::fs::write(&cell_file, cell.to_toml())
+        .with_context(|| format!("cannot write {}", cell_file.display()))?;
+    std::fs::write(
+        paths.supervisor_pid_file(),
+        format!("{}\n", std::process::id()),
+    )?;
+    cell_shared::logging::init_file_only(&paths.log_file("cellctl-up"));
+
+    let config = ipc::iox_config()?;
+    let node = ipc::create_node(&config, &cell.name, "supervisor")?;
+    let services = CellServices::new(&cell);
+    let inlets = Inlets {
+        state: Inlet::open(&node, &services)?,
+        metrics: Inlet::open(&node, &services)?,
+        truth: Inlet::open(&node, &services)?,
+        // Every agent's command of a tick, for their health.
+        cmd: Inlet::open_with_buffer(
+            &node,
+            &services,
+            Some(services.sizing.buffer * cell_shared::services::RECORDER_BUFFER_FACTOR),
+        )?,
+    };
+    // Everything that can fail is set up before a child starts.
+    let waitset = ipc::waitset()?;
+    let g_state = waitset
+        .attach_notification(&inlets.state.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach to sim/state: {e:?}"))?;
+    let g_metrics = waitset
+        .attach_notification(&inlets.metrics.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach to agent/metrics: {e:?}"))?;
+    let g_timer = waitset
+        .attach_interval(POLL)
+        .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
+
+    let mut group = ChildGroup::new(&config, cell_prefix(&cell.name), &run_dir);
+    let common = |extra: &[String]| {
+        let mut a = vec![
+            "--cell".to_string(),
+            cell_file.display().to_string(),
+            "--run-dir".to_string(),
+            run_dir.display().to_string(),
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    // The recorder first, so that it creates the services and misses nothing.
+    if let Some(program) = recorder_bin {
+        let ready = run_dir.join("record.ready");
+        let spec = Spec {
+            name: "recorder".into(),
+            program,
+            args: vec![
+                "--cell".into(),
+                cell_file.display().to_string(),
+                "--out".into(),
+                run_dir.join("record.mcap").display().to_string(),
+                "--summary".into(),
+                run_dir.join("record.json").display().to_string(),
+                "--ready".into(),
+                ready.display().to_string(),
+            ],
+            log: paths.log_file("recorder"),
+        };
+        group.start_recorder(&spec, &ready, Duration::from_secs(15))?;
+    }
+    let sim_pid = group.start_sim(&Spec {
+        name: "sim".into(),
+        program: sim_bin,
+        args: common(&["--supervised".to_string()]),
+        log: paths.log_file("sim"),
+    })?;
+    let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
+    for agent in &cell.agents {
+        let kind = match agent.kind {
+            AgentKind::Robot => "robot",
+            AgentKind::Feeder => "feeder",
+            AgentKind::Fixture => "fixture",
+        };
+        let extra = [
+            "--state-dir".to_string(),
+            state_root.display().to_string(),
+            kind.to_string(),
+            "--id".to_string(),
+            agent.id.to_string(),
+        ];
+        group.start_agent(Spec {
+            name: agent.name(),
+            program: agent_bin.clone(),
+            args: common(&extra),
+            log: paths.log_file(&agent.name()),
+        })?;
+    }
+    group.write_pids();
+    say(
+        &args,
+        &format!(
+            "cell {:?} up: sim (pid {sim_pid}) and {} agents; logs in {}",
+            cell.name,
+            group.agent_count(),
+            run_dir.display()
+        ),
+    );
+
+    let mut sup = Supervisor {
+        args: &args,
+        policy: Policy::new(
+            cell.supervision,
+            cell.agents
+                .iter()
+                .map(|a| a.restart_policy(&cell.supervision)),
+        ),
+        agent_ids: cell.agents.iter().map(|a| a.id).collect(),
+        group,
+        progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
+        restarts: Vec::new(),
+        lost: 0,
+        latest: None,
+        running_ns: None,
+        task_metrics: Vec::new(),
+        optimal: BTreeMap::new(),
+        deaths: Vec::new(),
+        ended: None,
+        started: Instant::now(),
+    };
+    let mut failure = None;
+    let result = waitset.wait_and_process(|id| {
+        let r = if id.has_event_from(&g_state) {
+            sup.on_state(&inlets)
+        } else if id.has_event_from(&g_metrics) {
+            sup.on_metrics(&inlets)
+        } else if id.has_event_from(&g_timer) {
+            sup.on_timer(&inlets).and_then(|_| sup.on_metrics(&inlets))
+        } else {
+            Ok(())
+        };
+        match r {
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+            Ok(()) if sup.ended.is_some() => CallbackProgression::Stop,
+            Ok(()) => CallbackProgression::Continue,
+        }
+    });
+    if matches!(
+        result,
+        Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt)
+    ) {
+        sup.ended.get_or_insert(EndReason::Signal);
+    }
+    let _ = sup.on_state(&inlets);
+    // Before the agents go (their samples leave with them): the report of the last
+    // task may still be on its way.
+    let done = sup.latest.map_or(0, |s| s.tasks_done_total as usize);
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while sup.on_metrics(&inlets).is_ok()
+        && sup.task_metrics.len() < done
+        && Instant::now() < deadline
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    sup.progress.interrupt();
+    sup.group.shutdown();
+    drop(g_timer);
+    drop(g_state);
+    drop(g_metrics);
+    drop(waitset);
+    drop(inlets);
+    drop(node);
+    let ended = match (&failure, sup.ended.take()) {
+        (None, Some(e)) => e,
+        _ => EndReason::Failed,
+    };
+    let mut summary =
+        Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), ended);
+    summary.restarts = sup.restarts.clone();
+    summary.set_tasks(&sup.task_metrics, &sup.optimal);
+    summary.running_seconds = sup
+        .running_ns
+        .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
+    summary.recording = Recording::read(&run_dir.join("record.json"));
+    if let Some(path) = &args.summary {
+        let json = serde_json::to_string_pretty(&summary)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write the summary {}", path.display()))?;
+    }
+    let _ = std::fs::remove_file(paths.supervisor_pid_file());
+    say(
+        &args,
+        &format!(
+            "cell {:?} down ({}): {} episodes, tasks {}/{}, faults {}",
+            cell.name,
+            serde_json::to_string(&ended)?.trim_matches('"'),
+            summary.episodes,
+            summary.tasks_done,
+            summary.tasks_total,
+            summary.faults
+        ),
+    );
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    // An agent that died and was started again is not lost; the sim or the
+    // recorder dying, or an agent left down, is.
+    let asked = args.episodes.is_some() || args.duration.is_some();
+    Ok(if ended.as_asked(asked) && sup.lost == 0 {
+        0
+    } else {
+        1
+    })
+}
+
+/// The supervisor's subscriptions.
+struct Inlets {
+    state: Inlet<SimState>,
+    metrics: Inlet<TaskMetrics>,
+    truth: Inlet<SimTruth>,
+    cmd: Inlet<ActuatorCmd>,
+}
+
+fn say(args: &UpArgs, line: &str) {
+    if !args.quiet {
+        eprintln!("{line}");
+    }
+    tracing::info!("{line}");
+}
+
+struct Supervisor<'a> {
+    args: &'a UpArgs,
+    group: ChildGroup,
+    policy: Policy,
+    /// The agents' ids, in the group's order.
+    agent_ids: Vec<u32>,
+    progress: Progress,
+    latest: Option<SimState>,
+    /// Sim time stamps (ns) of the first running state and of the latest state.
+    running_ns: Option<(u64, u64)>,
+    task_metrics: Vec<TaskMetrics>,
+    /// Optimal action counts by episode (from sim/truth).
+    optimal: BTreeMap<u32, Vec<u32>>,
+    deaths: Vec<String>,
+    /// Restarts made, for people and the summary.
+    restarts: Vec<String>,
+    /// Processes that died and stay down.
+    lost: usize,
+    ended: Option<EndReason>,
+    started: Instant,
+}
+
+impl Supervisor<'_> {
+    fn on_metrics(&mut self, inlets: &Inlets) -> Result<()> {
+        inlets.metrics.clear_events()?;
+        while let Some(t) = inlets.truth.receive()? {
+            if t.header.is_current() {
+                let n = (t.task_count as usize).min(t.optimal_actions.len());
+                self.optimal
+                    .insert(t.episode, t.optimal_actions[..n].to_vec());
+            }
+        }
+        while let Some(m) = inlets.metrics.receive()? {
+            if m.header.is_current() {
+                self.task_metrics.push(*m.payload());
+            }
+        }
+        Ok(())
+    }
+
+    fn on_state(&mut self, inlets: &Inlets) -> Result<()> {
+        // The commands sent before these states: who answered already.
+        self.take_commands(&inlets.cmd)?;
+        let inlet = &inlets.state;
+        inlet.clear_events()?;
+        while let Some(s) = inlet.receive()? {
+            if s.header.is_current() {
+                let stamp = s.header.stamp_ns;
+                self.running_ns = match self.running_ns {
+                    Some((first, _)) => Some((first, stamp)),
+                    None if s.phase() == Some(SimPhase::Running) => Some((stamp, stamp)),
+                    None => None,
+                };
+                self.latest = Some(*s.payload());
+            }
+        }
+        if let Some(s) = self.latest {
+            self.progress.show(&s);
+            self.owed(&s);
+            if s.phase() == Some(SimPhase::Finished) && self.args.episodes.is_some() {
+                self.ended.get_or_insert(EndReason::Episodes);
+            }
+        }
+        Ok(())
+    }
+
+    /// Who owes the sim a turn for the tick of `s`.
+    fn owed(&mut self, s: &SimState) {
+        let running = s.phase() == Some(SimPhase::Running);
+        self.policy.state(s.header.tick, running, Instant::now());
+    }
+
+    /// Every command seen tells the policy who registered and who answered.
+    fn take_commands(&mut self, cmd: &Inlet<ActuatorCmd>) -> Result<()> {
+        cmd.clear_events()?;
+        while let Some(c) = cmd.receive()? {
+            let c = *c.payload();
+            let Some(i) = self.agent_ids.iter().position(|&id| id == c.header.sender) else {
+                continue;
+            };
+            match CommandKind::from_code(c.kind) {
+                // A registration is stamped tick 0 but is no turn.
+                Some(CommandKind::Register) => self.policy.command(i, Seen::Register),
+                Some(CommandKind::Deregister) => {}
+                _ => self.policy.command(i, Seen::Turn(c.header.tick)),
+            }
+        }
+        Ok(())
+    }
+
+    fn on_timer(&mut self, inlets: &Inlets) -> Result<()> {
+        if let Some(s) = self.latest {
+            self.progress.show(&s);
+        }
+        self.check_health(&inlets.cmd)?;
+        self.supervise_agents();
+        for e in self.group.ended_others() {
+            let text = e.describe();
+            self.report(&text);
+            self.deaths.push(text);
+            self.lost += 1;
+            self.group.remove_dead_nodes();
+        }
+        if !self.group.sim_running() {
+            self.ended.get_or_insert(EndReason::SimDied);
+        }
+        if let Some(d) = self.args.duration {
+            if self.started.elapsed() >= d {
+                self.ended.get_or_insert(EndReason::Duration);
+            }
+        }
+        let agents = self.group.agents();
+        if !agents.is_empty()
+            && agents.iter().all(|a| !a.running())
+            && !self.policy.restarts_pending()
+        {
+            self.ended.get_or_insert(EndReason::AgentsDied);
+        }
+        Ok(())
+    }
+
+    fn report(&self, text: &str) {
+        self.progress.interrupt();
+        eprintln!("cellctl up: {text}");
+        tracing::warn!("{text}");
+    }
+
+    /// An agent that owes the sim its turn past `health_timeout_ms` is hung:
+    /// killed (its restart policy then applies).
+    fn check_health(&mut self, cmd: &Inlet<ActuatorCmd>) -> Result<()> {
+        self.take_commands(cmd)?;
+        // The sim still waits at the latest state (in lockstep it sends no other
+        // until everyone answered): who registered since then owes from now.
+        if let Some(s) = self.latest {
+            self.owed(&s);
+        }
+        let agents = self.group.agents();
+        let hung = self.policy.hung(Instant::now(), |i| agents[i].running());
+        for (i, waited) in hung {
+            let a = &self.group.agents()[i];
+            let text = format!(
+                "{} (pid {}) sent no command for {:.1} s while the sim waited: hung, killed",
+                a.name,
+                a.pid,
+                waited.as_secs_f64()
+            );
+            self.group.kill_agent(i);
+            self.report(&text);
+        }
+        Ok(())
+    }
+
+    /// Agents that ended: reported, and started again when their policy says so.
+    fn supervise_agents(&mut self) {
+        for (i, e) in self.group.ended_agents() {
+            let text = e.describe();
+            self.report(&text);
+            self.deaths.push(text);
+            // And so that it can open its services again.
+            self.group.remove_dead_nodes();
+            if let AfterDeath::StaysDown(why) =
+                self.policy.died(i, !e.status.success(), Instant::now())
+            {
+                self.report(&format!("{} stays down: {why}", e.name));
+                self.lost += 1;
+            }
+        }
+        for i in self.policy.due(Instant::now()) {
+            let name = self.group.agents()[i].name.clone();
+            match self.group.restart_agent(i) {
+                Ok(pid) => {
+                    let n = self.policy.restarted(i, Instant::now());
+                    let text = format!(
+                        "{name} started again (pid {pid}, restart {n} within {:?})",
+                        self.policy.window()
+                    );
+                    self.report(&text);
+                    self.restarts.push(format!(
+                        "{:.1} s: {text}",
+                        self.started.elapsed().as_secs_f64()
+                    ));
+                }
+                Err(e) => {
+                    self.report(&format!("{name} cannot be started again: {e:#}"));
+                    self.policy.lost(i);
+                    self.lost += 1;
+                }
+            }
+        }
+    }
+}
+
+/// Refuses a cell name that is not one (for `down`).
+pub fn check_name(name: &str) -> Result<()> {
+    let mut c = CellConfig::default_cell();
+    c.name = name.into();
+    if c.validate().is_err() {
+        bail!("{name:?} is not a cell name");
+    }
+    Ok(())
+}
