@@ -41,15 +41,19 @@ pub enum IpcError {
 /// The iceoryx2 config of every process: defaults, and the prefix from
 /// [`PREFIX_ENV`] when set.
 pub fn iox_config() -> Result<Config, IpcError> {
+    iox_config_with_prefix(std::env::var(PREFIX_ENV).ok().as_deref())
+}
+
+/// The iceoryx2 config with resource prefix `prefix` (`None` or empty:
+/// iceoryx2's own).
+pub fn iox_config_with_prefix(prefix: Option<&str>) -> Result<Config, IpcError> {
     let mut config = Config::default();
-    if let Ok(prefix) = std::env::var(PREFIX_ENV) {
-        if !prefix.is_empty() {
-            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
-                IpcError::Config(format!(
-                    "{PREFIX_ENV}={prefix:?} is not a valid prefix: {e:?}"
-                ))
-            })?;
-        }
+    if let Some(prefix) = prefix.filter(|p| !p.is_empty()) {
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+            IpcError::Config(format!(
+                "{PREFIX_ENV}={prefix:?} is not a valid prefix: {e:?}"
+            ))
+        })?;
     }
     Ok(config)
 }

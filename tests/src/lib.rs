@@ -1,9 +1,20 @@
 //! Helpers for multi-process tests. Each test cell gets its own cell name, its own
-//! iceoryx2 prefix and its own state folder; every process a test starts is waited
-//! for with a watchdog and, if it overstays, killed by its pid. After a test,
-//! nothing of its prefix may be left in `/dev/shm` or `/tmp/iceoryx2` but
-//! iceoryx2's own `…global_mgmt` segment.
+//! iceoryx2 prefix and its own state folder; its cell file is written from the
+//! config types (an edit names fields, it cannot silently miss); every process a
+//! test starts is waited for with a watchdog and, if it overstays, killed by its
+//! pid. A test waits on events — a frame ([`Watch`]), a ready or pid file, the
+//! summary — never on a sleep or a log line. After a test, nothing of its prefix
+//! may be left in `/dev/shm` or `/tmp/iceoryx2` but iceoryx2's own
+//! `…global_mgmt` segment.
 
+use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::frames::*;
+use cell_shared::ipc::{self, Inlet, Ipc, Outlet};
+use cell_shared::services::{CellServices, FixedFrame, RECORDER_BUFFER_FACTOR};
+pub use cell_tools::record::RecordSummary;
+pub use cell_tools::summary::Summary;
+use iceoryx2::node::Node;
+use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -47,24 +58,21 @@ impl TestCell {
         Self::with_cell(test, |_| {})
     }
 
-    /// Like [`TestCell::new`], with `edit` applied to the cell file's text.
-    pub fn with_cell(test: &str, edit: impl FnOnce(&mut String)) -> Self {
+    /// Like [`TestCell::new`], with `edit` applied to the cell.
+    pub fn with_cell(test: &str, edit: impl FnOnce(&mut CellConfig)) -> Self {
         let pid = std::process::id();
         let name = format!("t-{test}-{pid}");
         let prefix = format!("ct{pid}{}_", test.replace('-', ""));
         let dir = std::env::temp_dir().join(format!("cell-test-{test}-{pid}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("test folder");
-        let mut text = cell_shared::config::DEFAULT_CELL_TOML
-            .replace("name = \"default\"", &format!("name = \"{name}\""))
-            .replace(
-                "register_timeout_ms = 10000",
-                "register_timeout_ms = 120000",
-            )
-            .replace("stall_timeout_ms = 3000", "stall_timeout_ms = 60000");
-        edit(&mut text);
+        let mut cell = CellConfig::default_cell();
+        cell.name = name.clone();
+        cell.clock.register_timeout_ms = 120_000;
+        cell.clock.stall_timeout_ms = 60_000;
+        edit(&mut cell);
         let cell_file = dir.join("cell.toml");
-        std::fs::write(&cell_file, text).expect("cell file");
+        std::fs::write(&cell_file, cell.to_toml()).expect("cell file");
         Self {
             name,
             prefix,
@@ -73,38 +81,36 @@ impl TestCell {
         }
     }
 
-    /// Like [`TestCell::with_cell`] with a single robot (id 1, home (2, 1)), no feeder
-    /// or fixture agent, and no two-robot insertions.
-    pub fn one_robot(test: &str, edit: impl FnOnce(&mut String)) -> Self {
-        Self::with_cell(test, |t| {
-            let cut = t.find("[[agents]]").expect("the default cell lists agents");
-            t.truncate(cut);
+    /// Like [`TestCell::with_cell`] with a single robot (id 1, home (2, 1), the
+    /// leader), no feeder or fixture agent, and no two-robot insertions.
+    pub fn one_robot(test: &str, edit: impl FnOnce(&mut CellConfig)) -> Self {
+        Self::with_cell(test, |c| {
+            c.agents.retain(|a| a.id == 1);
+            c.agents[0].roles = vec![cell_shared::config::Role::Leader];
             // One robot cannot hold and insert at once.
-            *t = t.replace(
-                "two_robot_insertions = true",
-                "two_robot_insertions = false",
-            );
-            t.push_str(
-                "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [2, 1]\n",
-            );
-            edit(t);
+            c.scenario.two_robot_insertions = false;
+            edit(c);
         })
     }
 
-    /// Waits (at most 60 s) until the sim of this cell starts its first episode.
-    pub fn wait_first_episode(&self) {
-        self.wait_sim_log("episode 0:", "the cell starts its first episode");
+    /// The cell as its file says.
+    pub fn config(&self) -> CellConfig {
+        CellConfig::load(&self.cell_file).expect("the test's cell file is valid")
     }
 
-    /// Waits (at most a minute) until the sim's log says `text`; `what` says why.
-    pub fn wait_sim_log(&self, text: &str, what: &str) {
-        let log = self.run_dir().join("sim.log");
-        wait_for(Duration::from_secs(60), || {
-            std::fs::read_to_string(&log)
-                .ok()
-                .filter(|t| t.contains(text))
-        })
-        .expect(what);
+    /// Writes another cell file `file` in the test's folder: this cell with `edit`
+    /// applied.
+    pub fn variant(&self, file: &str, edit: impl FnOnce(&mut CellConfig)) -> PathBuf {
+        let mut c = self.config();
+        edit(&mut c);
+        let path = self.dir.join(file);
+        std::fs::write(&path, c.to_toml()).expect("cell file");
+        path
+    }
+
+    /// Watches this cell's frames (made before the cell, it misses none).
+    pub fn watch(&self) -> Watch {
+        Watch::new(self, &self.config())
     }
 
     pub fn state_dir(&self) -> PathBuf {
@@ -142,7 +148,7 @@ impl TestCell {
 
     /// Runs `cellctl up --fresh --quiet EXTRA --summary S CELL_FILE` to its end
     /// (watchdog: 300 s), checks it exits 0, and returns the summary.
-    pub fn up_summary(&self, extra: &[&str]) -> serde_json::Value {
+    pub fn up_summary(&self, extra: &[&str]) -> Summary {
         let mut up = self.spawn_up(extra);
         let status = up.wait(Duration::from_secs(300));
         assert!(
@@ -150,12 +156,27 @@ impl TestCell {
             "cellctl up failed: {status}\n{}",
             up.stderr_text()
         );
-        read_json(&self.summary_path())
+        self.summary()
     }
 
     /// Where `cellctl up` started by [`TestCell::spawn_up`] writes its summary.
     pub fn summary_path(&self) -> PathBuf {
         self.dir.join("summary.json")
+    }
+
+    /// The summary of the last `cellctl up`.
+    pub fn summary(&self) -> Summary {
+        read_summary(&self.summary_path())
+    }
+
+    /// The recorder's account of the last run.
+    pub fn record_summary(&self) -> RecordSummary {
+        read_typed(&self.run_dir().join("record.json"))
+    }
+
+    /// The recording of the last run.
+    pub fn recording(&self) -> Vec<Recorded> {
+        read_recording(&self.run_dir().join("record.mcap"))
     }
 
     /// Starts `cellctl up --fresh --quiet EXTRA --summary …` on this cell in the
@@ -169,6 +190,15 @@ impl TestCell {
             .arg(&self.cell_file)
             .stderr(Stdio::piped());
         Guarded::spawn("cellctl up", cmd)
+    }
+
+    /// The pid of process `name` of the running cell (from `run/pids`).
+    pub fn pid_of(&self, name: &str) -> i32 {
+        run_pids(self)
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("{name} in the pid list"))
+            .1
     }
 
     /// Shared-memory and iceoryx2 files of this cell's prefix still present
@@ -231,6 +261,126 @@ fn walk(dir: &Path, f: &mut dyn FnMut(&Path)) {
         } else {
             f(&p);
         }
+    }
+}
+
+/// A test's own node on a cell: subscribed to its state, feedback and commands
+/// with the cell's QoS (it makes the services when the cell is not up yet, so it
+/// misses nothing), and blocking on their events until a frame says what the
+/// test waits for. Drop it before checking for leftovers.
+pub struct Watch {
+    state: Inlet<SimState>,
+    feedback: Inlet<ActuatorFeedback>,
+    cmd: Inlet<ActuatorCmd>,
+    node: Node<Ipc>,
+    services: CellServices,
+    /// Everything seen so far.
+    pub seen: Seen,
+}
+
+/// The frames a [`Watch`] has seen, oldest first.
+#[derive(Debug, Default)]
+pub struct Seen {
+    pub states: Vec<SimState>,
+    pub feedbacks: Vec<ActuatorFeedback>,
+    pub cmds: Vec<ActuatorCmd>,
+}
+
+impl std::fmt::Debug for Watch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watch").field("seen", &self.seen).finish()
+    }
+}
+
+impl Watch {
+    fn new(cell: &TestCell, config: &CellConfig) -> Self {
+        let iox = ipc::iox_config_with_prefix(Some(&cell.prefix)).expect("config");
+        let node = ipc::create_node(&iox, &cell.name, "test-watch").expect("node");
+        let services = CellServices::new(config);
+        let all = Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR);
+        Self {
+            state: Inlet::open_with_buffer(&node, &services, all).expect("sim/state"),
+            feedback: Inlet::open_with_buffer(&node, &services, all).expect("feedback"),
+            cmd: Inlet::open_with_buffer(&node, &services, all).expect("actuator/cmd"),
+            node,
+            services,
+            seen: Seen::default(),
+        }
+    }
+
+    /// A publisher of the test's own on the cell (to play an agent, or a tool).
+    pub fn outlet<T: FixedFrame>(&self) -> Outlet<T> {
+        Outlet::open(&self.node, &self.services).expect("an outlet")
+    }
+
+    /// Blocks until `done` finds what it looks for in what was seen, or
+    /// `timeout` passes.
+    pub fn until<T>(
+        &mut self,
+        timeout: Duration,
+        mut done: impl FnMut(&Seen) -> Option<T>,
+    ) -> Option<T> {
+        let deadline = Instant::now() + timeout;
+        let waitset = ipc::waitset().expect("wait set");
+        let _guards = [
+            waitset.attach_notification(&self.state.listener),
+            waitset.attach_notification(&self.feedback.listener),
+            waitset.attach_notification(&self.cmd.listener),
+        ];
+        loop {
+            let _ = self.state.clear_events();
+            let _ = self.feedback.clear_events();
+            let _ = self.cmd.clear_events();
+            while let Ok(Some(s)) = self.state.receive() {
+                self.seen.states.push(*s.payload());
+            }
+            while let Ok(Some(f)) = self.feedback.receive() {
+                self.seen.feedbacks.push(*f.payload());
+            }
+            while let Ok(Some(c)) = self.cmd.receive() {
+                self.seen.cmds.push(*c.payload());
+            }
+            if let Some(v) = done(&self.seen) {
+                return Some(v);
+            }
+            let left = deadline.checked_duration_since(Instant::now())?;
+            let _ = waitset.wait_and_process_once_with_timeout(
+                |_| iceoryx2::prelude::CallbackProgression::Stop,
+                left,
+            );
+        }
+    }
+
+    /// The latest state (from now on or already seen) that `pred` accepts.
+    pub fn state(
+        &mut self,
+        timeout: Duration,
+        pred: impl Fn(&SimState) -> bool,
+    ) -> Option<SimState> {
+        self.until(timeout, |w| {
+            w.states.iter().rev().find(|s| pred(s)).copied()
+        })
+    }
+
+    /// Waits until the cell runs its first episode.
+    pub fn first_episode(&mut self) -> SimState {
+        self.state(Duration::from_secs(120), |s| {
+            s.phase() == Some(SimPhase::Running)
+        })
+        .expect("the cell starts its first episode")
+    }
+
+    /// Waits until the sim has answered `count` registrations of agent `id`.
+    pub fn registrations(&mut self, id: u32, count: usize, timeout: Duration) -> bool {
+        self.until(timeout, |w| {
+            let n = w
+                .feedbacks
+                .iter()
+                .filter(|f| f.cmd_sender == id && f.outcome() == Some(Outcome::Registered))
+                .count();
+            (n >= count).then_some(())
+        })
+        .is_some()
     }
 }
 
@@ -302,14 +452,14 @@ impl Drop for Guarded {
     }
 }
 
-/// A cell file edit: real time at 100 Hz (where the recorder loses nothing).
-pub fn realtime_100hz(t: &mut String) {
-    *t = t
-        .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-        .replace("rate_hz = 50.0", "rate_hz = 100.0");
+/// A cell edit: real time at 100 Hz (where the recorder loses nothing).
+pub fn realtime_100hz(c: &mut CellConfig) {
+    c.clock.mode = ClockMode::Realtime;
+    c.clock.rate_hz = 100.0;
 }
 
-/// Polls `f` until it returns `Some`, at most `timeout`.
+/// Polls `f` until it returns `Some`, at most `timeout` (for files that say a
+/// process is ready; frames are waited for with a [`Watch`]).
 pub fn wait_for<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let deadline = Instant::now() + timeout;
     loop {
@@ -335,11 +485,16 @@ pub fn run_pids(cell: &TestCell) -> Vec<(String, i32)> {
         .collect()
 }
 
-/// Reads a JSON file.
-pub fn read_json(path: &Path) -> serde_json::Value {
+/// Reads a JSON file as `T`.
+pub fn read_typed<T: DeserializeOwned>(path: &Path) -> T {
     let text = std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Reads a summary of `cellctl up`.
+pub fn read_summary(path: &Path) -> Summary {
+    read_typed(path)
 }
 
 /// One message of a recording: its topic (after `cell/<name>/`), log time and frame.
@@ -348,6 +503,31 @@ pub struct Recorded {
     pub topic: String,
     pub log_time: u64,
     pub frame: serde_json::Value,
+}
+
+impl Recorded {
+    /// The frame as its type.
+    pub fn typed<T: DeserializeOwned>(&self) -> T {
+        serde_json::from_value(self.frame.clone())
+            .unwrap_or_else(|e| panic!("a {} frame: {e}: {}", self.topic, self.frame))
+    }
+}
+
+/// The frames of `topic` in a recording, as their type, in log-time order.
+pub fn frames<T: DeserializeOwned>(rec: &[Recorded], topic: &str) -> Vec<T> {
+    rec.iter()
+        .filter(|r| r.topic == topic)
+        .map(Recorded::typed)
+        .collect()
+}
+
+/// The collaboration frames of a recording with what each says (a frame that
+/// does not decode is left out: no agent acts on it either).
+pub fn messages(rec: &[Recorded]) -> Vec<(Collab, Message)> {
+    frames::<Collab>(rec, "collab")
+        .into_iter()
+        .filter_map(|c| Some((c, c.message().ok()?)))
+        .collect()
 }
 
 /// Every message of an MCAP recording in log-time order (the work-space grids
@@ -386,11 +566,4 @@ pub fn message_json(m: &mcap::Message) -> serde_json::Value {
         });
     }
     serde_json::from_slice(&m.data).expect("a JSON message")
-}
-
-/// The recorder's own account (the `record.json` beside the recording).
-pub fn recorder_lost(cell: &TestCell) -> u64 {
-    read_json(&cell.run_dir().join("record.json"))["lost"]
-        .as_u64()
-        .unwrap_or(u64::MAX)
 }

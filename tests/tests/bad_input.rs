@@ -2,10 +2,8 @@
 //! scenario files before anything starts; bad commands and strange frames at the
 //! running sim.
 
-use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
-use cell_shared::ipc::{self, Inlet, Outlet};
-use cell_shared::services::CellServices;
+use cell_shared::ipc::Outlet;
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
@@ -24,25 +22,28 @@ fn refused(cell: &TestCell, args: &[&str]) -> String {
 
 #[test]
 fn invalid_cell_file_is_refused_before_anything_starts_naming_the_key() {
-    let cell = TestCell::with_cell("badcell", |t| {
-        *t = t.replace("z_levels = 8", "z_levels = 99")
-    });
+    let cell = TestCell::with_cell("badcell", |c| c.grid.z_levels = 99);
     let file = cell.cell_file.display().to_string();
     let err = refused(&cell, &["up", &file]);
     assert!(
         err.contains("grid.z_levels") && err.contains(&file),
         "{err}"
     );
-    let unknown = TestCell::with_cell("badkey", |t| *t = t.replace("seed = 7", "sede = 7"));
+    // A key the cell file does not know (a typo of `seed`), put in the parsed file.
+    let unknown = TestCell::new("badkey");
+    let mut table: toml::Table =
+        toml::from_str(&std::fs::read_to_string(&unknown.cell_file).expect("cell file"))
+            .expect("TOML");
+    let seed = table.remove("seed").expect("the cell file has a seed");
+    table.insert("sede".into(), seed);
+    std::fs::write(&unknown.cell_file, toml::to_string(&table).expect("TOML")).expect("write");
     let err = refused(&unknown, &["up", &unknown.cell_file.display().to_string()]);
     assert!(err.contains("sede") && err.contains("line"), "{err}");
 }
 
 #[test]
 fn bad_scenario_file_is_refused_naming_its_line_and_column() {
-    let cell = TestCell::with_cell("badscen", |t| {
-        *t = t.replace("[scenario]", "[scenario]\nfile = \"grid.txt\"");
-    });
+    let cell = TestCell::with_cell("badscen", |c| c.scenario.file = Some("grid.txt".into()));
     let mut rows = vec![".".repeat(32); 32];
     rows[3] = format!("{}x{}", ".".repeat(5), ".".repeat(26));
     std::fs::write(cell.dir.join("grid.txt"), rows.join("\n") + "\n").expect("scenario file");
@@ -50,25 +51,25 @@ fn bad_scenario_file_is_refused_naming_its_line_and_column() {
     assert!(err.contains("grid.txt:4:6: unknown cell 'x'"), "{err}");
 }
 
+/// The sim's answer to command `seq` of the test, if it comes within `within`.
+fn answer(watch: &mut Watch, seq: u64, within: Duration) -> Option<ActuatorFeedback> {
+    watch.until(within, |w| {
+        w.feedbacks.iter().find(|f| f.cmd_seq == seq).copied()
+    })
+}
+
 #[test]
 fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
     // One robot: this test plays it.
     let cell = TestCell::one_robot("badcmd", |_| {});
-    let config_cell = CellConfig::load(&cell.cell_file).expect("valid cell");
+    let mut watch = cell.watch();
+    let cmd: Outlet<ActuatorCmd> = watch.outlet();
     let mut sim_cmd = cell.command("cell-sim");
     sim_cmd
         .arg("--cell")
         .arg(&cell.cell_file)
         .stderr(Stdio::null());
     let mut sim = Guarded::spawn("cell-sim", sim_cmd);
-
-    std::env::set_var(ipc::PREFIX_ENV, &cell.prefix);
-    let config = ipc::iox_config().expect("config");
-    let node = ipc::create_node(&config, &cell.name, "test-robot").expect("node");
-    let services = CellServices::new(&config_cell);
-    let cmd: Outlet<ActuatorCmd> = Outlet::open(&node, &services).expect("outlet");
-    let fb: Inlet<ActuatorFeedback> = Inlet::open(&node, &services).expect("inlet");
-    let st: Inlet<SimState> = Inlet::open(&node, &services).expect("inlet");
     let mut seq = 0u64;
     let mut send = |sender: u32, robot: u32, kind: u8, d: [i8; 3], tick: u64, version: u32| {
         let mut c = ActuatorCmd::new(Header::new(sender, seq, tick, 0), robot, CommandKind::Noop);
@@ -81,30 +82,9 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
         cmd.send(c).expect("send");
         seq - 1
     };
-    let answer_within = |seq: u64, within: Duration| {
-        wait_for(within, || {
-            while let Ok(Some(f)) = fb.receive() {
-                if f.cmd_seq == seq {
-                    return Some(*f.payload());
-                }
-            }
-            None
-        })
-    };
-    let answer = |seq: u64| answer_within(seq, Duration::from_secs(20));
-    let latest_state = |pred: &dyn Fn(&SimState) -> bool| {
-        wait_for(Duration::from_secs(20), || {
-            let mut found = None;
-            while let Ok(Some(s)) = st.receive() {
-                if pred(s.payload()) {
-                    found = Some(*s.payload());
-                }
-            }
-            found
-        })
-    };
-    // Register (retry until the sim is up and answers).
-    let registered = wait_for(Duration::from_secs(30), || {
+    // Register (ask again until the sim is up and answers).
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    let registered = loop {
         let s = send(
             1,
             1,
@@ -113,12 +93,20 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
             0,
             CONTRACT_VERSION,
         );
-        answer_within(s, Duration::from_millis(500))
-            .filter(|f| f.outcome() == Some(Outcome::Registered))
-    });
-    assert!(registered.is_some(), "the sim answers a registration");
-    let running =
-        latest_state(&|s| s.phase() == Some(SimPhase::Running)).expect("the episode starts");
+        let f = answer(&mut watch, s, Duration::from_millis(500));
+        if f.is_some_and(|f| f.outcome() == Some(Outcome::Registered)) {
+            break true;
+        }
+        if std::time::Instant::now() > deadline {
+            break false;
+        }
+    };
+    assert!(registered, "the sim answers a registration");
+    let running = watch
+        .state(Duration::from_secs(20), |s| {
+            s.phase() == Some(SimPhase::Running)
+        })
+        .expect("the episode starts");
     let tick = running.header.tick;
 
     let s = send(
@@ -129,7 +117,8 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
         tick,
         CONTRACT_VERSION,
     );
-    let f = answer(s).expect("an answer to an out-of-range move");
+    let f =
+        answer(&mut watch, s, Duration::from_secs(20)).expect("an answer to an out-of-range move");
     assert_eq!(
         (f.outcome(), RejectReason::from_code(f.detail)),
         (Some(Outcome::Rejected), Some(RejectReason::OutOfRange))
@@ -144,14 +133,15 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
         tick + 1,
         CONTRACT_VERSION,
     );
-    let f = answer(s).expect("an answer for an unknown robot");
+    let f = answer(&mut watch, s, Duration::from_secs(20)).expect("an answer for an unknown robot");
     assert_eq!(
         (f.outcome(), RejectReason::from_code(f.detail)),
         (Some(Outcome::Rejected), Some(RejectReason::UnknownRobot))
     );
 
     let s = send(1, 1, 250, [0; 3], tick + 1, CONTRACT_VERSION);
-    let f = answer(s).expect("an answer to an unknown command code");
+    let f = answer(&mut watch, s, Duration::from_secs(20))
+        .expect("an answer to an unknown command code");
     assert_eq!(
         RejectReason::from_code(f.detail),
         Some(RejectReason::UnknownCommand)
@@ -175,9 +165,13 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
         tick + 2,
         CONTRACT_VERSION,
     );
-    assert!(answer(s).is_some(), "the sim goes on");
-    let counted =
-        latest_state(&|s| s.frames_ignored >= 2).expect("ignored frames are counted in sim/state");
+    assert!(
+        answer(&mut watch, s, Duration::from_secs(20)).is_some(),
+        "the sim goes on"
+    );
+    let counted = watch
+        .state(Duration::from_secs(20), |s| s.frames_ignored >= 2)
+        .expect("ignored frames are counted in sim/state");
     assert_eq!(counted.frames_ignored, 2);
     let log = std::fs::read_to_string(cell.run_dir().join("sim.log")).unwrap_or_default();
     assert!(
@@ -185,7 +179,7 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
         "clear log lines:\n{log}"
     );
 
-    drop((cmd, fb, st, node));
+    drop((cmd, watch));
     sim.signal(libc::SIGTERM);
     assert!(sim.wait(Duration::from_secs(20)).success());
     let left = cell.leftovers_after(Duration::from_secs(5));

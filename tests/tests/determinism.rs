@@ -6,7 +6,9 @@
 //! numbers, which count those asks; so are the social states agents repeat while
 //! no episode runs).
 
+use cell_shared::frames::{CommandKind, SimPhase};
 use cell_tests::*;
+use cell_tools::harness::Harness;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::process::Stdio;
@@ -37,17 +39,16 @@ fn timeless(mut v: Value) -> Value {
 type Streams = BTreeMap<(String, u64), Vec<Value>>;
 
 fn streams(cell: &TestCell) -> Streams {
-    assert_eq!(recorder_lost(cell), 0, "the recording is whole");
+    assert_eq!(cell.record_summary().lost, 0, "the recording is whole");
     let mut out = Streams::new();
-    const REGISTER: u64 = 7;
-    const DEREGISTER: u64 = 8;
-    const WAITING: u64 = 0;
-    for r in read_recording(&cell.run_dir().join("record.mcap")) {
+    let (register, deregister) = (CommandKind::Register as u64, CommandKind::Deregister as u64);
+    let waiting = SimPhase::Waiting as u64;
+    for r in cell.recording() {
         let f = &r.frame;
-        let hello = |k: &Value| *k == REGISTER || *k == DEREGISTER;
+        let hello = |k: &Value| *k == register || *k == deregister;
         let handshake = (r.topic == "actuator/cmd" && hello(&f["kind"]))
             || (r.topic == "actuator/feedback" && hello(&f["cmd_kind"]))
-            || (r.topic == "sim/state" && f["phase"] == WAITING)
+            || (r.topic == "sim/state" && f["phase"] == waiting)
             // Repeated on the agent's own clock while no episode runs.
             || (r.topic == "agent/social" && f["idle"] == 1);
         if handshake {
@@ -62,6 +63,20 @@ fn streams(cell: &TestCell) -> Streams {
             .push(timeless(r.frame));
     }
     out
+}
+
+/// The digest log of the in-process harness for the same cell, seed and episodes.
+fn in_process(cell: &TestCell, seed: u64, episodes: u32) -> String {
+    let mut c = cell.config();
+    c.seed = seed;
+    c.scenario.episodes = Some(episodes);
+    let mut h = Harness::new(&c).expect("harness");
+    h.run(1_000_000).expect("runs");
+    h.record
+        .digests
+        .iter()
+        .map(|(e, t, d)| format!("{e} {t} {d:016x}\n"))
+        .collect()
 }
 
 fn run_once(test: &str, seed: &str) -> (String, Streams) {
@@ -114,4 +129,11 @@ fn same_seed_same_digest_sequence_other_seed_another() {
     }
     let (c, _) = run_once("det-c", "12");
     assert_ne!(a, c, "another seed gives another run");
+    // The cell in one process (the sim's core, the agents' loops and brains) is
+    // the same run.
+    let harness = in_process(&TestCell::new("det-h"), 11, 2);
+    if harness != a {
+        let first = a.lines().zip(harness.lines()).position(|(x, y)| x != y);
+        panic!("the in-process run diverges from the processes at line {first:?}");
+    }
 }

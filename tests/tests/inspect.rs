@@ -8,18 +8,19 @@ use std::time::Duration;
 #[test]
 fn ls_echo_and_hz_on_a_running_cell() {
     // Real time at 50 Hz: frames keep coming while the test looks.
-    let cell = TestCell::with_cell("inspect", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("unrelated = 2", "unrelated = 2\nepisodes = 40");
+    let cell = TestCell::with_cell("inspect", |c| {
+        c.clock.mode = cell_shared::config::ClockMode::Realtime;
+        c.scenario.episodes = Some(40);
     });
+    let mut watch = cell.watch();
     let mut up_cmd = cell.command("cellctl");
     up_cmd
         .args(["up", "--fresh", "--quiet"])
         .arg(&cell.cell_file)
         .stderr(Stdio::null());
     let mut up = Guarded::spawn("cellctl up", up_cmd);
-    cell.wait_first_episode();
+    watch.first_episode();
+    drop(watch);
     let name = cell.name.clone();
 
     let (code, out, err) = cell.cellctl(&["ls", &name, "--json"]);
@@ -51,6 +52,46 @@ fn ls_echo_and_hz_on_a_running_cell() {
         .expect("sim/state listed");
     assert_eq!(state["publishers"], 1);
     assert_eq!(state["type"], "cell::SimState");
+    // Every port names its node: the sim publishes the state, every agent reads it.
+    let node = |n: &str| format!("cell/{name}/{n}");
+    assert_eq!(
+        state["ports"]["publishers"],
+        serde_json::json!([node("sim")])
+    );
+    assert_eq!(
+        state["ports"]["notifiers"],
+        serde_json::json!([node("sim")])
+    );
+    for reader in [
+        "robot-1",
+        "robot-2",
+        "feeder-8",
+        "fixture-9",
+        "recorder",
+        "supervisor",
+    ] {
+        for port in ["subscribers", "listeners"] {
+            // Inspectors (the recorder) name their node after their pid too.
+            assert!(
+                state["ports"][port].as_array().is_some_and(|v| v
+                    .iter()
+                    .any(|n| n.as_str().is_some_and(|n| n.starts_with(&node(reader))))),
+                "{reader} among sim/state's {port}: {state}"
+            );
+        }
+    }
+    let cmd = v["services"]
+        .as_array()
+        .expect("services")
+        .iter()
+        .find(|s| s["name"] == format!("cell/{name}/actuator/cmd"))
+        .expect("actuator/cmd listed");
+    assert!(
+        cmd["ports"]["publishers"]
+            .as_array()
+            .is_some_and(|p| p.contains(&serde_json::json!(node("robot-3")))),
+        "{cmd}"
+    );
 
     let (code, out, err) = cell.cellctl(&[
         "echo",

@@ -17,13 +17,10 @@ fn script_launches_the_cell_and_cellctl_down_stops_it() {
         .env(cell_shared::paths::STATE_DIR_ENV, cell.state_dir())
         .stdin(Stdio::null())
         .stderr(Stdio::piped());
+    let mut watch = cell.watch();
     let mut script = Guarded::spawn("launch-cell.sh", cmd);
-    let sim_log = cell.run_dir().join("sim.log");
-    let tasks = wait_for(Duration::from_secs(120), || {
-        std::fs::read_to_string(&sim_log)
-            .ok()
-            .filter(|t| t.contains("episode 1:"))
-    });
+    let tasks = watch.state(Duration::from_secs(120), |s| s.episode >= 1);
+    drop(watch);
     let mut down = cell.command("cellctl");
     down.args(["down", &cell.name]).stderr(Stdio::null());
     let mut down = Guarded::spawn("cellctl down", down);

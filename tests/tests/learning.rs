@@ -4,34 +4,31 @@
 //! robot is near the optimum already — see BENCHMARKS.md — so the margin is small;
 //! two seeds together keep the comparison from resting on one layout.)
 
+use cell_shared::config::SequenceStep;
 use cell_tests::*;
 
 /// One robot, family 0 only: `first` then `shift`, six tasks an episode; returns
 /// the actions and faults of the tasks of episode 1 (the shifted variant) and
 /// whether experience was used.
-fn on_the_shift(test: &str, seed: u64, first: &str) -> (u64, u64, bool) {
-    let cell = TestCell::one_robot(test, |t| {
-        *t = t
-            .replace("seed = 7", &format!("seed = {seed}"))
-            .replace("families = 2", "families = 1")
-            .replace("tasks_per_episode = 3", "tasks_per_episode = 6")
-            .replace(
-                "sequence = [\"base\", \"shift\", \"rotate\", \"reshape\", \"rot90\"]",
-                &format!("sequence = [\"{first}\", \"shift\"]"),
-            )
-            .replace("unrelated = 2", "unrelated = 0");
+fn on_the_shift(test: &str, seed: u64, first: SequenceStep) -> (u32, u32, bool) {
+    let cell = TestCell::one_robot(test, |c| {
+        c.seed = seed;
+        c.scenario.families = 1;
+        c.scenario.tasks_per_episode = 6;
+        c.scenario.sequence = vec![first, SequenceStep::Shift];
+        c.scenario.unrelated = 0;
     });
     let s = cell.up_summary(&["--episodes", "2"]);
-    let records = s["task_records"].as_array().expect("task records").clone();
-    let shifted: Vec<_> = records.iter().filter(|r| r["episode"] == 1).collect();
+    let shifted: Vec<_> = s.task_records.iter().filter(|r| r.episode == 1).collect();
     assert_eq!(
         shifted.len(),
         6,
-        "every task of the shifted variant is done: {s}"
+        "every task of the shifted variant is done: {s:?}"
     );
-    let sum = |k: &str| -> u64 { shifted.iter().map(|r| r[k].as_u64().unwrap_or(0)).sum() };
-    let used = shifted.iter().any(|r| r["experience_used"] == true);
-    (sum("actions"), sum("faults"), used)
+    let actions = shifted.iter().map(|r| r.actions).sum();
+    let faults = shifted.iter().map(|r| r.faults).sum();
+    let used = shifted.iter().any(|r| r.experience_used);
+    (actions, faults, used)
 }
 
 #[test]
@@ -40,8 +37,9 @@ fn experience_of_a_structure_means_fewer_actions_on_its_shifted_variant() {
     // another class (the base turned by 90°, which the network does not match).
     let (mut with, mut without) = ((0, 0), (0, 0));
     for seed in [7, 11] {
-        let (a, f, used) = on_the_shift(&format!("learn-with-{seed}"), seed, "base");
-        let (ca, cf, used_control) = on_the_shift(&format!("learn-without-{seed}"), seed, "rot90");
+        let (a, f, used) = on_the_shift(&format!("learn-with-{seed}"), seed, SequenceStep::Base);
+        let (ca, cf, used_control) =
+            on_the_shift(&format!("learn-without-{seed}"), seed, SequenceStep::Rot90);
         assert!(
             used,
             "seed {seed}: the robot followed its plans on the variant"

@@ -2,7 +2,7 @@
 //! the class it created, a clearly different one is new, and the network survives
 //! a restart of the cell.
 
-use cell_shared::config::CellConfig;
+use cell_shared::config::SequenceStep;
 use cell_shared::frames::VisionAgentHeader;
 use cell_shared::ipc::{self, SliceInlet};
 use cell_shared::services::CellServices;
@@ -39,7 +39,8 @@ fn run_up(
             std::time::Instant::now() < deadline,
             "cellctl up did not end in time"
         );
-        std::thread::sleep(Duration::from_millis(10));
+        // The next frame wakes us (or the check for the end, now and then).
+        let _ = inlet.listener.timed_wait(|_| {}, Duration::from_millis(50));
     };
     assert!(status.success(), "cellctl up failed: {}", up.stderr_text());
     seen
@@ -48,18 +49,13 @@ fn run_up(
 #[test]
 fn robot_recognizes_a_reshown_structure_and_a_new_one_and_keeps_its_network() {
     // One robot; episodes: family 0's base, an unrelated structure, the base again.
-    let cell = TestCell::one_robot("recog", |t| {
-        *t = t
-            .replace("families = 2", "families = 1")
-            .replace(
-                "sequence = [\"base\", \"shift\", \"rotate\", \"reshape\", \"rot90\"]",
-                "sequence = [\"base\"]",
-            )
-            .replace("unrelated = 2", "unrelated = 1");
+    let cell = TestCell::one_robot("recog", |c| {
+        c.scenario.families = 1;
+        c.scenario.sequence = vec![SequenceStep::Base];
+        c.scenario.unrelated = 1;
     });
-    std::env::set_var(ipc::PREFIX_ENV, &cell.prefix);
-    let config = CellConfig::load(&cell.cell_file).expect("valid cell");
-    let iox = ipc::iox_config().expect("config");
+    let config = cell.config();
+    let iox = ipc::iox_config_with_prefix(Some(&cell.prefix)).expect("config");
     let node = ipc::create_node(&iox, &cell.name, "test-observer").expect("node");
     let services = CellServices::new(&config);
     let inlet: SliceInlet<VisionAgentHeader> = SliceInlet::open(&node, &services).expect("inlet");

@@ -4,34 +4,47 @@
 
 use cell_tests::*;
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
+
+/// `cell-record --name CELL --out OUT --summary SUMMARY EXTRA`, started before the
+/// cell and waited for until it says it is ready.
+fn start_recorder(cell: &TestCell, out: &Path, summary: &Path, extra: &[&str]) -> Guarded {
+    let ready = cell.dir.join("recorder.ready");
+    let mut rec_cmd = cell.command("cell-record");
+    rec_cmd
+        .args(["--name", &cell.name])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .arg("--summary")
+        .arg(summary)
+        .arg("--ready")
+        .arg(&ready)
+        .stderr(Stdio::null());
+    let recorder = Guarded::spawn("cell-record", rec_cmd);
+    wait_for(Duration::from_secs(30), || ready.exists().then_some(()))
+        .expect("the recorder is ready");
+    recorder
+}
 
 #[test]
 fn records_a_run_with_every_sequence_number_accounted_for() {
     let cell = TestCell::with_cell("record", realtime_100hz);
     let out = cell.dir.join("run.mcap");
     let summary = cell.dir.join("record.json");
-    let mut rec_cmd = cell.command("cell-record");
-    rec_cmd
-        .args(["--name", &cell.name, "--out"])
-        .arg(&out)
-        .arg("--summary")
-        .arg(&summary)
-        .stderr(Stdio::null());
-    let mut recorder = Guarded::spawn("cell-record", rec_cmd);
-    std::thread::sleep(Duration::from_millis(300));
+    let mut recorder = start_recorder(&cell, &out, &summary, &[]);
     let s = cell.up_summary(&["--episodes", "2"]);
-    assert_eq!(s["tasks_done"], s["tasks_total"]);
-    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(s.tasks_done, s.tasks_total);
     recorder.signal(libc::SIGINT);
     assert!(
         recorder.wait(Duration::from_secs(30)).success(),
         "the recorder finishes its file"
     );
 
-    let report = read_json(&summary);
-    assert_eq!(report["lost"], 0, "nothing lost at 100 Hz: {report}");
+    let report: RecordSummary = read_typed(&summary);
+    assert_eq!(report.lost, 0, "nothing lost at 100 Hz: {report:?}");
     let bytes = std::fs::read(&out).expect("the recording");
     let mut seqs: BTreeMap<(String, u32), Vec<u32>> = BTreeMap::new();
     let mut count = 0u64;
@@ -67,10 +80,7 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     }
     // Every map is also written as a foxglove.Grid beside its own message.
     assert!(grids >= 1, "the map as a Grid");
-    assert_eq!(
-        count,
-        report["messages"].as_u64().expect("messages") + grids
-    );
+    assert_eq!(count, report.messages + grids);
     let state = seqs
         .get(&(format!("cell/{}/sim/state", cell.name), 0))
         .expect("sim/state recorded");
@@ -121,26 +131,13 @@ fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost()
     let cell = TestCell::with_cell("recsplit", realtime_100hz);
     let out = cell.dir.join("run.mcap");
     let summary = cell.dir.join("record.json");
-    let mut rec_cmd = cell.command("cell-record");
-    rec_cmd
-        .args(["--name", &cell.name, "--split-after", "1s", "--out"])
-        .arg(&out)
-        .arg("--summary")
-        .arg(&summary)
-        .stderr(Stdio::null());
-    let mut recorder = Guarded::spawn("cell-record", rec_cmd);
-    std::thread::sleep(Duration::from_millis(300));
+    let mut recorder = start_recorder(&cell, &out, &summary, &["--split-after", "1s"]);
     cell.up_summary(&["--episodes", "2", "--no-record"]);
     recorder.signal(libc::SIGINT);
     assert!(recorder.wait(Duration::from_secs(30)).success());
-    let report = read_json(&summary);
-    assert_eq!(report["lost"], 0, "{report}");
-    let files: Vec<String> = report["files"]
-        .as_array()
-        .expect("files")
-        .iter()
-        .map(|f| f.as_str().unwrap_or("").to_string())
-        .collect();
+    let report: RecordSummary = read_typed(&summary);
+    assert_eq!(report.lost, 0, "{report:?}");
+    let files = report.files;
     assert!(
         files.len() >= 2,
         "a run of seconds split by the second: {files:?}"
@@ -186,8 +183,8 @@ fn a_full_disk_stops_the_recorder_with_a_clear_error_while_the_cell_goes_on() {
         "{}",
         up.stderr_text()
     );
-    let s = read_json(&summary);
-    assert_eq!(s["tasks_done"], s["tasks_total"], "the cell went on: {s}");
+    let s = read_summary(&summary);
+    assert_eq!(s.tasks_done, s.tasks_total, "the cell went on: {s:?}");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }

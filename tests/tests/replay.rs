@@ -1,7 +1,6 @@
 //! `cellctl replay`: a recording published into a fresh cell reaches an
 //! event-driven subscriber there, every sample of it, in order.
 
-use cell_shared::config::CellConfig;
 use cell_shared::frames::SimState;
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::services::CellServices;
@@ -14,7 +13,7 @@ fn replay_into_a_fresh_cell_delivers_every_sample() {
     // A short real-time run, recorded by the recorder `cellctl up` starts.
     let source = TestCell::with_cell("replay-src", realtime_100hz);
     let s = source.up_summary(&["--episodes", "1"]);
-    assert_eq!(s["recording"]["lost"], 0, "{s}");
+    assert_eq!(s.recording.as_ref().map(|r| r.lost), Some(0), "{s:?}");
     let recording = source.run_dir().join("record.mcap");
     let bytes = std::fs::read(&recording).expect("the recording");
     let recorded: Vec<u64> = mcap::MessageStream::new(&bytes)
@@ -31,9 +30,8 @@ fn replay_into_a_fresh_cell_delivers_every_sample() {
 
     // The fresh cell: this test is its only subscriber, woken by the events.
     let target = TestCell::new("replay-dst");
-    std::env::set_var(ipc::PREFIX_ENV, &target.prefix);
-    let config = CellConfig::load(&target.cell_file).expect("cell");
-    let iox = ipc::iox_config().expect("config");
+    let config = target.config();
+    let iox = ipc::iox_config_with_prefix(Some(&target.prefix)).expect("config");
     let node = ipc::create_node(&iox, &target.name, "test-subscriber").expect("node");
     let services = CellServices::new(&config);
     let inlet: Inlet<SimState> = Inlet::open(&node, &services).expect("inlet");

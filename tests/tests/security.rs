@@ -3,6 +3,7 @@
 //! none of its processes has a network socket, and an agent of another cell name
 //! does not join it.
 
+use cell_shared::frames::{ActuatorFeedback, Outcome};
 use cell_tests::*;
 use std::os::unix::fs::PermissionsExt;
 use std::path::Path;
@@ -49,22 +50,17 @@ fn sockets(pid: i32) -> Vec<String> {
 
 #[test]
 fn the_cell_is_private_offline_and_closed_to_other_cells() {
-    let cell = TestCell::with_cell("security", |t| {
-        *t = t.replace("mode = \"lockstep\"", "mode = \"realtime\"");
+    let cell = TestCell::with_cell("security", |c| {
+        c.clock.mode = cell_shared::config::ClockMode::Realtime;
     });
-    let summary = cell.summary_path();
+    let mut watch = cell.watch();
     let mut up = cell.spawn_up(&["--episodes", "2"]);
-    let sim_log = cell.run_dir().join("sim.log");
-    cell.wait_first_episode();
+    watch.first_episode();
+    drop(watch);
 
-    // An agent of another cell, on the same machine and iceoryx2 prefix.
-    let other = cell.dir.join("other.toml");
-    let text = std::fs::read_to_string(&cell.cell_file).expect("cell file");
-    std::fs::write(
-        &other,
-        text.replace(&format!("name = \"{}\"", cell.name), "name = \"stranger\""),
-    )
-    .expect("other cell file");
+    // An agent of another cell, on the same machine and iceoryx2 prefix, trying
+    // to join for the whole run.
+    let other = cell.variant("other.toml", |c| c.name = "stranger".into());
     let mut stranger_cmd = cell.command("cell-agent");
     stranger_cmd
         .arg("--cell")
@@ -73,7 +69,7 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
         .arg(&cell.dir)
         .args(["robot", "--id", "1"])
         .stderr(Stdio::null());
-    let stranger = Guarded::spawn("stranger", stranger_cmd);
+    let mut stranger = Guarded::spawn("stranger", stranger_cmd);
 
     let mut open = Vec::new();
     too_open(Path::new("/dev/shm"), Some(&cell.prefix), &mut open);
@@ -98,21 +94,23 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
             );
         }
     }
-    std::thread::sleep(Duration::from_secs(2));
-    drop(stranger);
     assert!(
         up.wait(Duration::from_secs(240)).success(),
         "{}",
         up.stderr_text()
     );
-    let log = std::fs::read_to_string(&sim_log).expect("sim log");
-    assert_eq!(
-        log.matches("agent 1 registered").count(),
-        1,
-        "the stranger did not join: {log}"
+    stranger.signal(libc::SIGTERM);
+    assert!(
+        stranger.wait(Duration::from_secs(20)).success(),
+        "the stranger stops cleanly"
     );
-    let s = read_json(&summary);
-    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
+    let registered = frames::<ActuatorFeedback>(&cell.recording(), "actuator/feedback")
+        .into_iter()
+        .filter(|f| f.cmd_sender == 1 && f.outcome() == Some(Outcome::Registered))
+        .count();
+    assert_eq!(registered, 1, "the stranger did not join as robot 1");
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -2,8 +2,9 @@
 //! a recording of a running cell (robots, feeder, fixture, recorder), and the
 //! redundancy of the contract net and the election under SIGKILL.
 
+use cell_shared::config::{CellConfig, ClockMode, RestartPolicy, Role, RuleConfig};
+use cell_shared::frames::*;
 use cell_tests::*;
-use serde_json::Value;
 use std::process::Stdio;
 use std::time::Duration;
 
@@ -14,70 +15,49 @@ fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     ONE_CELL.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-const CFP: u64 = 1;
-const PROPOSE: u64 = 2;
-const ACCEPT: u64 = 4;
-const REJECT: u64 = 5;
-const CANCEL: u64 = 2;
-const REQUEST_HELP: u64 = 8;
-const EXCITE: u64 = 9;
-const INHIBIT: u64 = 10;
-const HOLD: u64 = 1;
-const JAMMED: u64 = 6;
-const INSERTED: u64 = 5;
-const MISFIT: u64 = 1;
-const OUT_OF_ORDER: u64 = 2;
-const NOOP: u64 = 0;
-const FIXTURE: u64 = 9;
-
-fn u(v: &Value) -> u64 {
-    v.as_u64().unwrap_or(u64::MAX)
-}
-
-fn sender(f: &Value) -> u64 {
-    u(&f["header"]["sender"])
-}
-
-fn tick(f: &Value) -> u64 {
-    u(&f["header"]["tick"])
-}
+/// The fixture agent of the default cell.
+const FIXTURE: u32 = 9;
 
 /// The default cell in real time (100 Hz, where the recorder loses nothing) with
 /// `edit` applied, run for `episodes`; returns the summary and the recording.
 fn run(
     test: &str,
     episodes: &str,
-    edit: impl FnOnce(&mut String),
-) -> (Value, Vec<Recorded>, TestCell) {
-    let cell = TestCell::with_cell(test, |t| {
-        realtime_100hz(t);
-        edit(t);
+    edit: impl FnOnce(&mut CellConfig),
+) -> (Summary, Vec<Recorded>, TestCell) {
+    let cell = TestCell::with_cell(test, |c| {
+        realtime_100hz(c);
+        edit(c);
     });
     let s = cell.up_summary(&["--episodes", episodes]);
-    let rec = read_recording(&cell.run_dir().join("record.mcap"));
+    let rec = cell.recording();
     (s, rec, cell)
 }
 
-fn frames<'a>(rec: &'a [Recorded], topic: &'a str) -> impl Iterator<Item = &'a Value> + 'a {
-    rec.iter()
-        .filter(move |r| r.topic == topic)
-        .map(|r| &r.frame)
+/// A state of a tick's robots: the robot `id`.
+fn robot(s: &SimState, id: u32) -> Option<&RobotState> {
+    s.robot(id)
+}
+
+fn status(t: &TaskState) -> Option<TaskStatus> {
+    TaskStatus::from_code(t.status)
 }
 
 #[test]
 fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
     let _one = one_at_a_time();
     let (s, rec, cell) = run("social", "3", |_| {});
-    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
-    assert_eq!(recorder_lost(&cell), 0, "the recording is whole");
-    let collab: Vec<&Value> = frames(&rec, "collab").collect();
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    assert_eq!(cell.record_summary().lost, 0, "the recording is whole");
+    let collab = messages(&rec);
+    let from = |c: &Collab| c.header.sender;
 
     // Only the leader calls for proposals; robot 3 (follower, helper, opponent:
     // none may initiate) answers but never calls.
-    let callers: std::collections::BTreeSet<u64> = collab
+    let callers: std::collections::BTreeSet<u32> = collab
         .iter()
-        .filter(|f| u(&f["kind"]) == CFP)
-        .map(|f| sender(f))
+        .filter(|(_, m)| *m == Message::CallForProposals)
+        .map(|(c, _)| from(c))
         .collect();
     assert_eq!(
         callers.into_iter().collect::<Vec<_>>(),
@@ -87,65 +67,67 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
     assert!(
         collab
             .iter()
-            .any(|f| sender(f) == 3 && u(&f["kind"]) == PROPOSE),
+            .any(|(c, m)| from(c) == 3 && matches!(m, Message::Propose { .. })),
         "robot 3 bids"
     );
-    for f in collab.iter().filter(|f| sender(f) == 3) {
+    for (c, m) in collab.iter().filter(|(c, _)| from(c) == 3) {
         assert!(
-            ![CFP, REQUEST_HELP, EXCITE, INHIBIT, 11, 12].contains(&u(&f["kind"])),
-            "robot 3 may not initiate, yet sent {f}"
+            !m.kind().initiates(),
+            "robot 3 may not initiate, yet sent {m:?} ({c:?})"
         );
     }
 
     // Each two-robot insertion is held by the robot the fixture accepted after
     // its request for help, and inserted by another.
-    let states: Vec<&Value> = frames(&rec, "sim/state").collect();
-    let requests: Vec<&&Value> = collab
+    let states: Vec<SimState> = frames(&rec, "sim/state");
+    let requests = collab
         .iter()
-        .filter(|f| {
-            sender(f) == FIXTURE && u(&f["kind"]) == REQUEST_HELP && u(&f["payload"][0]) == HOLD
-        })
-        .collect();
-    assert!(!requests.is_empty(), "the fixture asked for holders");
-    let feedback: Vec<&Value> = frames(&rec, "actuator/feedback").collect();
+        .filter(|(c, m)| from(c) == FIXTURE && *m == Message::RequestHelp(Help::Hold))
+        .count();
+    assert!(requests > 0, "the fixture asked for holders");
+    let feedback: Vec<ActuatorFeedback> = frames(&rec, "actuator/feedback");
     let mut held = 0;
-    for f in feedback.iter().filter(|f| u(&f["outcome"]) == INSERTED) {
+    for f in feedback
+        .iter()
+        .filter(|f| f.outcome() == Some(Outcome::Inserted))
+    {
         // The state the inserting robot acted on shows who held.
-        let Some(before) = states.iter().find(|s| tick(s) == tick(f)) else {
+        let Some(before) = states.iter().find(|s| s.header.tick == f.header.tick) else {
             continue;
         };
-        let (ep, part, inserter) = (u(&before["episode"]), u(&f["other"]), u(&f["robot"]));
-        if u(&before["tasks"][part as usize]["needs_hold"]) != 1 {
+        let part = f.other as u8;
+        if before.tasks()[part as usize].needs_hold != 1 {
             continue;
         }
-        let task = ep << 8 | part;
-        let accepted: Vec<u64> = collab
+        let task = task_id(before.episode, part);
+        let accepted: Vec<u32> = collab
             .iter()
-            .filter(|c| sender(c) == FIXTURE && u(&c["kind"]) == ACCEPT && u(&c["task"]) == task)
-            .map(|c| u(&c["to"]))
+            .filter(|(c, m)| {
+                from(c) == FIXTURE && matches!(m, Message::Accept { .. }) && c.task == task
+            })
+            .map(|(c, _)| c.to)
             .collect();
         let holder = *accepted
             .last()
             .unwrap_or_else(|| panic!("no holder accepted for task {task}"));
         assert!(
-            collab.iter().any(|c| sender(c) == holder
-                && u(&c["kind"]) == PROPOSE
-                && u(&c["task"]) == task
-                && u(&c["to"]) == FIXTURE),
+            collab.iter().any(|(c, m)| from(c) == holder
+                && matches!(m, Message::Propose { .. })
+                && c.task == task
+                && c.to == FIXTURE),
             "the holder {holder} answered the request for task {task}"
         );
-        let holders: Vec<u64> = before["robots"]
-            .as_array()
-            .expect("robots")
+        let holders: Vec<u32> = before
+            .robots()
             .iter()
-            .filter(|r| u(&r["holds_fixture"]) == 1)
-            .map(|r| u(&r["id"]))
+            .filter(|r| r.holds_fixture == 1)
+            .map(|r| r.id)
             .collect();
         assert!(
             holders.contains(&holder),
             "robot {holder} held task {task}: {holders:?}"
         );
-        assert_ne!(inserter, holder, "another robot inserted task {task}");
+        assert_ne!(f.robot, holder, "another robot inserted task {task}");
         held += 1;
     }
     assert_eq!(held, 3, "one two-robot insertion an episode");
@@ -153,46 +135,46 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
     // A jam ends after the fixture's advice is accepted: for every misfit, the
     // fixture advised the carrier, which accepted, and the part went in after.
     let mut jams = 0;
-    for j in feedback
-        .iter()
-        .filter(|f| u(&f["outcome"]) == JAMMED && u(&f["detail"]) == MISFIT)
-    {
-        let (robot, part, t) = (u(&j["robot"]), u(&j["holding"]), tick(j));
+    for j in feedback.iter().filter(|f| {
+        f.outcome() == Some(Outcome::Jammed)
+            && JamReason::from_code(f.detail) == Some(JamReason::Misfit)
+    }) {
+        let (robot, part, t) = (j.robot, j.holding, j.header.tick);
         let Some(ep) = states
             .iter()
-            .find(|s| tick(s) >= t)
-            .map(|s| u(&s["episode"]))
+            .find(|s| s.header.tick >= t)
+            .map(|s| s.episode)
         else {
             continue;
         };
-        let task = ep << 8 | part;
+        let task = task_id(ep, part);
         let advice = collab
             .iter()
-            .find(|f| {
-                sender(f) == FIXTURE
-                    && u(&f["kind"]) == REQUEST_HELP
-                    && u(&f["to"]) == robot
-                    && u(&f["task"]) == task
-                    && tick(f) >= t
+            .find(|(c, m)| {
+                from(c) == FIXTURE
+                    && matches!(m, Message::RequestHelp(h) if *h != Help::Hold)
+                    && c.to == robot
+                    && c.task == task
+                    && c.header.tick >= t
             })
             .unwrap_or_else(|| {
                 panic!("no advice for robot {robot}'s jam of task {task} at tick {t}")
             });
         let accept = collab
             .iter()
-            .find(|f| {
-                sender(f) == robot
-                    && u(&f["kind"]) == ACCEPT
-                    && u(&f["to"]) == FIXTURE
-                    && u(&f["task"]) == task
-                    && tick(f) >= tick(advice)
+            .find(|(c, m)| {
+                from(c) == robot
+                    && matches!(m, Message::Accept { .. })
+                    && c.to == FIXTURE
+                    && c.task == task
+                    && c.header.tick >= advice.0.header.tick
             })
             .unwrap_or_else(|| panic!("robot {robot} did not accept the advice for task {task}"));
         assert!(
-            feedback.iter().any(|f| u(&f["robot"]) == robot
-                && u(&f["outcome"]) == INSERTED
-                && u(&f["other"]) == part
-                && tick(f) >= tick(accept)),
+            feedback.iter().any(|f| f.robot == robot
+                && f.outcome() == Some(Outcome::Inserted)
+                && f.other == part as u32
+                && f.header.tick >= accept.0.header.tick),
             "task {task} went in after the advice was accepted"
         );
         jams += 1;
@@ -202,35 +184,36 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
     // Inhibition stops the carrier of a later part near the fixture: in the
     // ticks after an inhibition (and before any excitation) it does nothing, and
     // no robot ever tried to insert out of order.
-    let cmds: Vec<&Value> = frames(&rec, "actuator/cmd").collect();
+    let cmds: Vec<ActuatorCmd> = frames(&rec, "actuator/cmd");
     let mut stopped = 0;
-    for i in collab
+    for (i, _) in collab
         .iter()
-        .filter(|f| sender(f) == FIXTURE && u(&f["kind"]) == INHIBIT)
+        .filter(|(c, m)| from(c) == FIXTURE && matches!(m, Message::Inhibit { .. }))
     {
-        let (robot, t) = (u(&i["to"]), tick(i));
-        let excited = collab.iter().any(|f| {
-            u(&f["kind"]) == EXCITE && u(&f["to"]) == robot && (t..t + 6).contains(&tick(f))
+        let (robot, t) = (i.to, i.header.tick);
+        let excited = collab.iter().any(|(c, m)| {
+            matches!(m, Message::Excite { .. })
+                && c.to == robot
+                && (t..t + 6).contains(&c.header.tick)
         });
         if excited {
             continue;
         }
-        let after: Vec<u64> = cmds
+        let after: Vec<Option<CommandKind>> = cmds
             .iter()
-            .filter(|c| sender(c) == robot && (t + 3..=t + 5).contains(&tick(c)))
-            .map(|c| u(&c["kind"]))
+            .filter(|c| c.header.sender == robot && (t + 3..=t + 5).contains(&c.header.tick))
+            .map(|c| CommandKind::from_code(c.kind))
             .collect();
         assert!(
-            after.iter().all(|&k| k == NOOP),
+            after.iter().all(|&k| k == Some(CommandKind::Noop)),
             "robot {robot} inhibited at tick {t} went on: {after:?}"
         );
         stopped += !after.is_empty() as u32;
     }
     assert!(stopped >= 1, "a carrier was inhibited and stopped");
     assert!(
-        !feedback
-            .iter()
-            .any(|f| u(&f["outcome"]) == JAMMED && u(&f["detail"]) == OUT_OF_ORDER),
+        !feedback.iter().any(|f| f.outcome() == Some(Outcome::Jammed)
+            && JamReason::from_code(f.detail) == Some(JamReason::OutOfOrder)),
         "no insertion out of order"
     );
     let left = cell.leftovers_after(Duration::from_secs(5));
@@ -242,79 +225,58 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     let _one = one_at_a_time();
     // Robot 3 is only a helper, and helpers listen 3 cells far: it is far from
     // the fixture.
-    let (s, rec, _cell) = run("range", "2", |t| {
-        *t = t.replace(
-            "roles = [\"follower\", \"helper\", \"opponent\"]",
-            "roles = [\"helper\"]",
+    let (s, rec, _cell) = run("range", "2", |c| {
+        c.agents
+            .iter_mut()
+            .find(|a| a.id == 3)
+            .expect("robot 3")
+            .roles = vec![Role::Helper];
+        c.social.rules.insert(
+            Role::Helper.name().into(),
+            RuleConfig {
+                range: Some(3),
+                ..c.social.rule(Role::Helper)
+            },
         );
-        t.push_str("\n[social.rules.helper]\ninitiate = false\nsend = [\"propose\", \"refuse\", \"accept\", \"inform_done\", \"failure\", \"heartbeat\"]\nto = [\"broadcast\", \"one\"]\nrange = 3\n");
     });
-    assert_eq!(s["tasks_done"], s["tasks_total"], "{s}");
-    let collab: Vec<&Value> = frames(&rec, "collab").collect();
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let collab = messages(&rec);
     assert!(
         collab
             .iter()
-            .any(|f| sender(f) == FIXTURE && u(&f["kind"]) == REQUEST_HELP),
+            .any(|(c, m)| c.header.sender == FIXTURE && matches!(m, Message::RequestHelp(_))),
         "help was asked for"
     );
     assert!(
         !collab
             .iter()
-            .any(|f| sender(f) == 3 && u(&f["to"]) == FIXTURE),
+            .any(|(c, _)| c.header.sender == 3 && c.to == FIXTURE),
         "robot 3 never answered the fixture"
     );
-    for st in frames(&rec, "sim/state") {
-        let r3 = st["robots"]
-            .as_array()
-            .and_then(|rs| rs.iter().find(|r| u(&r["id"]) == 3))
-            .expect("robot 3 in the state");
-        assert_eq!(u(&r3["holds_fixture"]), 0, "robot 3 never held");
+    for st in frames::<SimState>(&rec, "sim/state") {
+        let r3 = robot(&st, 3).expect("robot 3 in the state");
+        assert_eq!(r3.holds_fixture, 0, "robot 3 never held");
     }
-    let last = frames(&rec, "agent/social")
-        .filter(|f| sender(f) == 3)
-        .last()
+    let last = frames::<SocialState>(&rec, "agent/social")
+        .into_iter()
+        .rfind(|f| f.header.sender == 3)
         .expect("robot 3's social state");
-    let out_of_range = u(&last["dropped"][4]);
-    assert!(out_of_range > 0, "robot 3 counted what it dropped: {last}");
+    assert!(
+        last.dropped[DropReason::OutOfRange as usize] > 0,
+        "robot 3 counted what it dropped: {last:?}"
+    );
 }
 
-/// Starts `cellctl up` in the background for one episode (real time, 50 Hz).
+/// Starts `cellctl up` in the background for one episode.
 fn start(cell: &TestCell) -> Guarded {
     cell.spawn_up(&["--episodes", "1"])
 }
 
-/// The latest `sim/state` of the running cell, by `cellctl echo`.
-fn latest_state(cell: &TestCell) -> Option<Value> {
-    let service = format!("cell/{}/sim/state", cell.name);
-    let (code, out, _) = cell.cellctl(&[
-        "echo",
-        &service,
-        "--cell",
-        &cell.name,
-        "--count",
-        "1",
-        "--timeout",
-        "2s",
-    ]);
-    (code == 0)
-        .then(|| serde_json::from_str(out.lines().next()?).ok())
-        .flatten()
-}
-
-fn pid_of(cell: &TestCell, name: &str) -> i32 {
-    run_pids(cell)
-        .into_iter()
-        .find(|(n, _)| n == name)
-        .unwrap_or_else(|| panic!("{name} in the pid list"))
-        .1
-}
-
 /// Real time, and a killed agent stays down (the others must do its work).
 fn realtime(test: &str) -> TestCell {
-    TestCell::with_cell(test, |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("restart = \"on-failure\"", "restart = \"never\"");
+    TestCell::with_cell(test, |c| {
+        c.clock.mode = ClockMode::Realtime;
+        c.supervision.restart = RestartPolicy::Never;
     })
 }
 
@@ -322,37 +284,37 @@ fn realtime(test: &str) -> TestCell {
 fn a_killed_task_winners_task_is_done_by_another() {
     let _one = one_at_a_time();
     let cell = realtime("winner");
+    let mut watch = cell.watch();
     let mut up = start(&cell);
     // Wait until a robot other than the leader carries a part, then kill it.
-    let (victim, part) = wait_for(Duration::from_secs(90), || {
-        let s = latest_state(&cell)?;
-        s["tasks"]
-            .as_array()?
-            .iter()
-            .take(u(&s["task_count"]) as usize)
-            .find_map(|t| {
-                (u(&t["status"]) == 1 && u(&t["by"]) != 1).then(|| (u(&t["by"]), u(&t["part"])))
+    let (victim, part) = watch
+        .until(Duration::from_secs(90), |w| {
+            let s = w.states.last()?;
+            s.tasks().iter().find_map(|t| {
+                (status(t) == Some(TaskStatus::Carried) && t.by != 1).then_some((t.by, t.part))
             })
-    })
-    .expect("a follower carries a part");
-    let pid = pid_of(&cell, &format!("robot-{victim}"));
+        })
+        .expect("a follower carries a part");
+    drop(watch);
+    let pid = cell.pid_of(&format!("robot-{victim}"));
     // SAFETY: a child of the cellctl up this test started.
     unsafe { libc::kill(pid, libc::SIGKILL) };
-    let status = up.wait(Duration::from_secs(240));
+    let status_up = up.wait(Duration::from_secs(240));
     assert!(
-        !status.success(),
+        !status_up.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.summary_path());
+    let s = cell.summary();
     assert_eq!(
-        s["tasks_done"], s["tasks_total"],
-        "every task done all the same: {s}"
+        s.tasks_done, s.tasks_total,
+        "every task done all the same: {s:?}"
     );
-    let rec = read_recording(&cell.run_dir().join("record.mcap"));
-    let last = frames(&rec, "sim/state").last().expect("states");
-    let t = &last["tasks"][part as usize];
-    assert_eq!(u(&t["status"]), 2, "part {part} is in");
-    assert_ne!(u(&t["by"]), victim, "another robot inserted part {part}");
+    let last = frames::<SimState>(&cell.recording(), "sim/state")
+        .pop()
+        .expect("states");
+    let t = &last.tasks()[part as usize];
+    assert_eq!(status(t), Some(TaskStatus::Inserted), "part {part} is in");
+    assert_ne!(t.by, victim, "another robot inserted part {part}");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
@@ -362,68 +324,63 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
     let _one = one_at_a_time();
     // The carrier is stopped first, so the hold surely begins before it dies;
     // silence alone must not end it (no heartbeat deadline, no health check).
-    let cell = TestCell::with_cell("holder", |t| {
-        *t = t
-            .replace("mode = \"lockstep\"", "mode = \"realtime\"")
-            .replace("restart = \"on-failure\"", "restart = \"never\"")
-            .replace(
-                "heartbeat_deadline_ms = 3000",
-                "heartbeat_deadline_ms = 600000",
-            )
-            .replace("health_timeout_ms = 10000", "health_timeout_ms = 600000");
-        assert!(t.contains("deadline_ms = 600000") && t.contains("timeout_ms = 600000"));
+    let cell = TestCell::with_cell("holder", |c| {
+        c.clock.mode = ClockMode::Realtime;
+        c.supervision.restart = RestartPolicy::Never;
+        c.social.heartbeat_deadline_ms = 600_000;
+        c.supervision.health_timeout_ms = 600_000;
     });
+    let mut watch = cell.watch();
     let mut up = start(&cell);
-    let carried_needing_hold = |s: &Value| {
-        s["tasks"]
-            .as_array()?
-            .iter()
-            .take(u(&s["task_count"]) as usize)
-            .find_map(|t| {
-                (u(&t["status"]) == 1 && u(&t["needs_hold"]) == 1)
-                    .then(|| (u(&t["by"]), u(&t["part"])))
+    let (carrier, part) = watch
+        .until(Duration::from_secs(90), |w| {
+            let s = w.states.last()?;
+            s.tasks().iter().find_map(|t| {
+                (status(t) == Some(TaskStatus::Carried) && t.needs_hold == 1)
+                    .then_some((t.by, t.part))
             })
-    };
-    let (carrier, part) = wait_for(Duration::from_secs(90), || {
-        carried_needing_hold(&latest_state(&cell)?)
-    })
-    .expect("a robot carries a part that needs a holder");
-    let pid = pid_of(&cell, &format!("robot-{carrier}"));
+        })
+        .expect("a robot carries a part that needs a holder");
+    let pid = cell.pid_of(&format!("robot-{carrier}"));
     // SAFETY: a child of the cellctl up this test started.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
-    let holder = wait_for(Duration::from_secs(120), || {
-        let s = latest_state(&cell)?;
-        s["robots"]
-            .as_array()?
+    let holder = watch.until(Duration::from_secs(120), |w| {
+        let s = w.states.last()?;
+        s.robots()
             .iter()
-            .take(u(&s["robot_count"]) as usize)
-            .find(|r| u(&r["holds_fixture"]) == 1 && u(&r["id"]) != carrier)
-            .map(|r| u(&r["id"]))
+            .find(|r| r.holds_fixture == 1 && r.id != carrier)
+            .map(|r| r.id)
     });
+    drop(watch);
     // SAFETY: as above; SIGKILL ends a stopped process too.
     unsafe { libc::kill(pid, libc::SIGKILL) };
     let holder = holder.expect("another robot holds for the stopped carrier's part");
-    let status = up.wait(Duration::from_secs(240));
+    let status_up = up.wait(Duration::from_secs(240));
     assert!(
-        !status.success(),
+        !status_up.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.summary_path());
-    assert_eq!(s["tasks_done"], s["tasks_total"], "every task done: {s}");
-    let rec = read_recording(&cell.run_dir().join("record.mcap"));
-    let task = part; // one episode: task id = part
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+    let rec = cell.recording();
+    let task = task_id(0, part); // one episode
     assert!(
-        frames(&rec, "collab").any(|f| sender(f) == FIXTURE
-            && u(&f["kind"]) == REJECT
-            && u(&f["to"]) == holder
-            && u(&f["task"]) == task
-            && u(&f["payload"][0]) == CANCEL),
+        messages(&rec)
+            .iter()
+            .any(|(c, m)| c.header.sender == FIXTURE
+                && *m
+                    == Message::Reject {
+                        price: 0.0,
+                        cancel: true
+                    }
+                && c.to == holder
+                && c.task == task),
         "the fixture called robot {holder}'s hold off"
     );
-    let last = frames(&rec, "sim/state").last().expect("states");
-    let t = &last["tasks"][part as usize];
-    assert_eq!(u(&t["status"]), 2, "part {part} is in");
-    assert_ne!(u(&t["by"]), carrier, "another robot inserted part {part}");
+    let last = frames::<SimState>(&rec, "sim/state").pop().expect("states");
+    let t = &last.tasks()[part as usize];
+    assert_eq!(status(t), Some(TaskStatus::Inserted), "part {part} is in");
+    assert_ne!(t.by, carrier, "another robot inserted part {part}");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
@@ -432,32 +389,36 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
 fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
     let _one = one_at_a_time();
     let cell = realtime("leader");
+    let mut watch = cell.watch();
     let mut up = start(&cell);
-    wait_for(Duration::from_secs(90), || {
-        let s = latest_state(&cell)?;
-        (u(&s["phase"]) == 1 && u(&s["episode_tick"]) > 20).then_some(())
-    })
-    .expect("the episode runs");
-    let pid = pid_of(&cell, "robot-1");
+    watch
+        .state(Duration::from_secs(90), |s| {
+            s.phase() == Some(SimPhase::Running) && s.episode_tick > 20
+        })
+        .expect("the episode runs");
+    drop(watch);
+    let pid = cell.pid_of("robot-1");
     // SAFETY: a child of the cellctl up this test started.
     unsafe { libc::kill(pid, libc::SIGKILL) };
-    let status = up.wait(Duration::from_secs(240));
+    let status_up = up.wait(Duration::from_secs(240));
     assert!(
-        !status.success(),
+        !status_up.success(),
         "a run that lost an agent does not exit 0"
     );
-    let s = read_json(&cell.summary_path());
-    assert_eq!(s["tasks_done"], s["tasks_total"], "the run finished: {s}");
-    let rec = read_recording(&cell.run_dir().join("record.mcap"));
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "the run finished: {s:?}");
+    let rec = cell.recording();
     assert!(
-        frames(&rec, "collab").any(|f| sender(f) == 2 && u(&f["kind"]) == CFP),
+        messages(&rec)
+            .iter()
+            .any(|(c, m)| c.header.sender == 2 && *m == Message::CallForProposals),
         "robot 2 (leader-capable) took over and announced tasks"
     );
-    let social = frames(&rec, "agent/social")
-        .filter(|f| sender(f) == 3)
-        .last()
+    let social = frames::<SocialState>(&rec, "agent/social")
+        .into_iter()
+        .rfind(|f| f.header.sender == 3)
         .expect("robot 3's state");
-    assert_eq!(u(&social["leader"]), 2, "robot 3 follows the new leader");
+    assert_eq!(social.leader, 2, "robot 3 follows the new leader");
     let left = cell.leftovers_after(Duration::from_secs(5));
     assert!(left.is_empty(), "left behind: {left:?}");
 }
@@ -466,12 +427,10 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
 fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
     let _one = one_at_a_time();
     let cell = TestCell::with_cell("garbage", realtime_100hz);
+    let mut watch = cell.watch();
     let mut up = start(&cell);
-    wait_for(Duration::from_secs(90), || {
-        let s = latest_state(&cell)?;
-        (u(&s["phase"]) == 1).then_some(())
-    })
-    .expect("the episode runs");
+    watch.first_episode();
+    drop(watch);
     let mut g = cell.command("collab-garbage");
     g.arg(&cell.cell_file).arg("20").stderr(Stdio::piped());
     let mut garbage = Guarded::spawn("collab-garbage", g);
@@ -485,18 +444,20 @@ fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
         "{}",
         up.stderr_text()
     );
-    let s = read_json(&cell.summary_path());
-    assert_eq!(s["tasks_done"], s["tasks_total"], "the cell went on: {s}");
-    let rec = read_recording(&cell.run_dir().join("record.mcap"));
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "the cell went on: {s:?}");
+    let rec = cell.recording();
     for agent in [2, 3, 9] {
-        let last = frames(&rec, "agent/social")
-            .filter(|f| sender(f) == agent)
-            .last()
+        let last = frames::<SocialState>(&rec, "agent/social")
+            .into_iter()
+            .rfind(|f| f.header.sender == agent)
             .expect("a social state");
-        let d = &last["dropped"];
+        let d = &last.dropped;
         assert!(
-            u(&d[0]) > 0 && u(&d[1]) > 0 && u(&d[2]) > 0,
-            "agent {agent} counted malformed, other-version and unknown-sender frames: {d}"
+            d[DropReason::Malformed as usize] > 0
+                && d[DropReason::ContractVersion as usize] > 0
+                && d[DropReason::UnknownSender as usize] > 0,
+            "agent {agent} counted malformed, other-version and unknown-sender frames: {d:?}"
         );
     }
 }

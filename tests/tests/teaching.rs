@@ -2,12 +2,14 @@
 //! of a teacher that solved it, solves a shifted variant with fewer faults than
 //! the same robot untaught (lockstep, fixed seed: both runs are reproducible).
 
+use cell_shared::config::{Role, SequenceStep};
 use cell_tests::*;
+use cell_tools::summary::TaskRecord;
 use std::process::Stdio;
 use std::time::Duration;
 
 /// `cellctl up` on `file` keeping the agents' experience; returns the summary.
-fn up_keeping(cell: &TestCell, file: &std::path::Path) -> serde_json::Value {
+fn up_keeping(cell: &TestCell, file: &std::path::Path) -> Summary {
     let summary = cell.dir.join("summary.json");
     let mut cmd = cell.command("cellctl");
     cmd.args(["up", "--quiet", "--episodes", "1", "--summary"])
@@ -21,60 +23,44 @@ fn up_keeping(cell: &TestCell, file: &std::path::Path) -> serde_json::Value {
         "cellctl up failed: {status}\n{}",
         up.stderr_text()
     );
-    read_json(&summary)
+    read_summary(&summary)
 }
 
 /// Robot 1 alone solves the base of family 0; then robots 1 and 2 meet its
 /// shifted variant, robot 1 teaching or not. Returns robot 2's faults per task,
 /// whether it followed plans, and how many plans it keeps.
 fn robot_2_on_the_variant(test: &str, teach: bool) -> (f64, bool, u64) {
-    let cell = TestCell::with_cell(test, |t| {
-        *t = t
-            .replace(
-                "two_robot_insertions = true",
-                "two_robot_insertions = false",
-            )
-            .replace("families = 2", "families = 1")
-            .replace("unrelated = 2", "unrelated = 0")
-            .replace("tasks_per_episode = 3", "tasks_per_episode = 6");
+    let cell = TestCell::with_cell(test, |c| {
+        c.scenario.two_robot_insertions = false;
+        c.scenario.families = 1;
+        c.scenario.unrelated = 0;
+        c.scenario.tasks_per_episode = 6;
     });
-    let text = std::fs::read_to_string(&cell.cell_file).expect("cell file");
-    let seq = "sequence = [\"base\", \"shift\", \"rotate\", \"reshape\", \"rot90\"]";
     // Phase 1: only robot 1 (with feeder and fixture) on the base.
-    let robot2 = "[[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\", \"leader\"]\nhome = [2, 30]\n";
-    let robot3 = "[[agents]]\nkind = \"robot\"\nid = 3\nroles = [\"follower\", \"helper\", \"opponent\"]\nhome = [16, 1]\n";
-    assert!(
-        text.contains(robot2) && text.contains(robot3),
-        "the default cell's robots"
-    );
-    let alone = text
-        .replace(seq, "sequence = [\"base\"]")
-        .replace(robot2, "")
-        .replace(robot3, "");
-    let first = cell.dir.join("first.toml");
-    std::fs::write(&first, alone).expect("write");
+    let first = cell.variant("first.toml", |c| {
+        c.scenario.sequence = vec![SequenceStep::Base];
+        c.agents.retain(|a| a.id != 2 && a.id != 3);
+    });
     let s = up_keeping(&cell, &first);
-    assert_eq!(s["tasks_done"], 6, "robot 1 solved the base: {s}");
+    assert_eq!(s.tasks_done, 6, "robot 1 solved the base: {s:?}");
     // Phase 2: robots 1 and 2 on the shifted variant.
-    let mut pair = text
-        .replace(seq, "sequence = [\"shift\"]")
-        .replace(robot3, "");
-    if !teach {
-        pair = pair.replace("roles = [\"leader\", \"teacher\"]", "roles = [\"leader\"]");
-    }
-    let second = cell.dir.join("second.toml");
-    std::fs::write(&second, pair).expect("write");
+    let second = cell.variant("second.toml", |c| {
+        c.scenario.sequence = vec![SequenceStep::Shift];
+        c.agents.retain(|a| a.id != 3);
+        if !teach {
+            c.agents[0].roles.retain(|r| *r != Role::Teacher);
+        }
+    });
     let s = up_keeping(&cell, &second);
-    assert_eq!(s["tasks_done"], 6, "the variant was solved: {s}");
-    let mine: Vec<&serde_json::Value> = s["task_records"]
-        .as_array()
-        .expect("task records")
+    assert_eq!(s.tasks_done, 6, "the variant was solved: {s:?}");
+    let mine: Vec<&TaskRecord> = s
+        .task_records
         .iter()
-        .filter(|r| r["robot"] == "robot-2")
+        .filter(|r| r.robot == "robot-2")
         .collect();
-    assert!(!mine.is_empty(), "robot 2 did a task: {s}");
-    let faults: u64 = mine.iter().map(|r| r["faults"].as_u64().unwrap_or(0)).sum();
-    let used = mine.iter().any(|r| r["experience_used"] == true);
+    assert!(!mine.is_empty(), "robot 2 did a task: {s:?}");
+    let faults: u32 = mine.iter().map(|r| r.faults).sum();
+    let used = mine.iter().any(|r| r.experience_used);
     let learnt = std::fs::read_to_string(
         cell.state_dir()
             .join(&cell.name)

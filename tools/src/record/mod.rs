@@ -453,6 +453,49 @@ pub fn record(
     let mut messages = 0u64;
     let mut failure: Option<anyhow::Error> = None;
     let mut stop = false;
+    // Every sample waiting on channel `c`: its header into the gap count, its
+    // bytes into the file. Maps go as protobuf (and as a grid when their cells
+    // change); the rest as JSON text, without a JSON tree between.
+    let mut take = |c: &Channel| -> Result<()> {
+        let name = services.name(c.topic);
+        let channel_id = c.id;
+        let mut write_failure = None;
+        let mut put = |h: cell_shared::frames::Header,
+                       port: u128,
+                       data: Vec<u8>,
+                       grid: Option<(u16, String)>| {
+            gaps.saw(&name, h.sender, port, h.seq);
+            let header = mcap::records::MessageHeader {
+                channel_id,
+                sequence: h.seq as u32,
+                log_time: std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_nanos() as u64),
+                publish_time: h.stamp_ns,
+            };
+            let mut result = writer.push(Job::Message(header, data));
+            if let Some((id, g)) = grid {
+                let gh = mcap::records::MessageHeader {
+                    channel_id: id,
+                    ..header
+                };
+                result = result.and_then(|_| writer.push(Job::Message(gh, g.into_bytes())));
+            }
+            match result {
+                Ok(()) => messages += 1,
+                Err(e) => {
+                    write_failure.get_or_insert(e);
+                }
+            }
+        };
+        match &c.source {
+            Source::Tap(t) => {
+                t.drain_text(&mut |h, port, text| put(h, port, text.as_bytes().to_vec(), None))
+            }
+            Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
+        }?;
+        write_failure.map_or(Ok(()), Err)
+    };
     while !stop {
         // Discover what exists now.
         for &topic in Topic::ALL {
@@ -538,52 +581,10 @@ pub fn record(
         let started = Instant::now();
         let result = waitset.wait_and_process(|id| {
             for (c, g) in channels.iter().zip(&guards) {
-                if !id.has_event_from(g) && !id.has_event_from(&tick) {
-                    continue;
-                }
-                let name = services.name(c.topic);
-                let channel_id = c.id;
-                // One message: its header into the gap count and the file.
-                let mut put = |h: cell_shared::frames::Header,
-                               port: u128,
-                               data: Vec<u8>,
-                               grid: Option<(u16, String)>| {
-                    gaps.saw(&name, h.sender, port, h.seq);
-                    let header = mcap::records::MessageHeader {
-                        channel_id,
-                        sequence: h.seq as u32,
-                        log_time: std::time::SystemTime::now()
-                            .duration_since(std::time::UNIX_EPOCH)
-                            .map_or(0, |d| d.as_nanos() as u64),
-                        publish_time: h.stamp_ns,
-                    };
-                    let mut result = writer.push(Job::Message(header, data));
-                    if let Some((id, g)) = grid {
-                        let gh = mcap::records::MessageHeader {
-                            channel_id: id,
-                            ..header
-                        };
-                        result = result.and_then(|_| writer.push(Job::Message(gh, g.into_bytes())));
+                if id.has_event_from(g) || id.has_event_from(&tick) {
+                    if let Err(e) = take(c) {
+                        failure.get_or_insert(e);
                     }
-                    match result {
-                        Ok(()) => messages += 1,
-                        Err(e) => {
-                            if failure.is_none() {
-                                failure = Some(e);
-                            }
-                        }
-                    }
-                };
-                // Maps go as protobuf (and as a grid when their cells change); the
-                // rest as JSON text, without a JSON tree between.
-                let r = match &c.source {
-                    Source::Tap(t) => t.drain_text(&mut |h, port, text| {
-                        put(h, port, text.as_bytes().to_vec(), None)
-                    }),
-                    Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
-                };
-                if let Err(e) = r {
-                    failure = Some(e);
                 }
             }
             if failure.is_some() || until() {
@@ -604,6 +605,15 @@ pub fn record(
             Err(e) => {
                 failure = Some(anyhow::anyhow!("waiting failed: {e:?}"));
                 stop = true;
+            }
+        }
+    }
+    // Stopped: what is still waiting goes into the file too.
+    if failure.is_none() {
+        for c in &channels {
+            if let Err(e) = take(c) {
+                failure.get_or_insert(e);
+                break;
             }
         }
     }
