@@ -225,6 +225,13 @@ impl TestCell {
         found
     }
 
+    /// Asserts that nothing of this cell's prefix is left (within 5 s: iceoryx2
+    /// removes some lazily).
+    pub fn assert_nothing_left(&self) {
+        let left = self.leftovers_after(Duration::from_secs(5));
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+
     /// Waits until every leftover is gone (iceoryx2 removes some lazily) or
     /// `timeout` passes; returns what is left.
     pub fn leftovers_after(&self, timeout: Duration) -> Vec<String> {
@@ -426,6 +433,15 @@ impl Guarded {
         }
     }
 
+    /// Waits for the exit (at most `timeout`) and asserts it was a success.
+    pub fn wait_ok(&mut self, timeout: Duration) {
+        let status = self.wait(timeout);
+        if !status.success() {
+            let err = self.stderr_text();
+            panic!("{} failed: {status}\n{err}", self.name);
+        }
+    }
+
     /// Sends `sig` to this child (ours, by pid).
     pub fn signal(&self, sig: i32) {
         // SAFETY: a signal to our own child process, not yet reaped.
@@ -475,14 +491,7 @@ pub fn wait_for<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Optio
 
 /// The pids `cellctl up` wrote into the run folder: `(name, pid)`.
 pub fn run_pids(cell: &TestCell) -> Vec<(String, i32)> {
-    std::fs::read_to_string(cell.run_dir().join("pids"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| {
-            let mut it = l.split_whitespace();
-            Some((it.next()?.to_string(), it.next()?.parse().ok()?))
-        })
-        .collect()
+    cell_tools::up::read_pids(&cell.run_dir())
 }
 
 /// Reads a JSON file as `T`.

@@ -182,6 +182,5 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
     drop((cmd, watch));
     sim.signal(libc::SIGTERM);
     assert!(sim.wait(Duration::from_secs(20)).success());
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

@@ -27,8 +27,7 @@ fn default_cell_runs_a_few_episodes_and_does_every_task() {
         done, s.tasks_total,
         "the contract net gave every task to a robot: {s:?}"
     );
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -85,8 +84,7 @@ fn agents_started_before_the_sim_wait_for_it() {
     assert!(sim.wait(Duration::from_secs(20)).success());
     let done = done.expect("the cell finished its episodes");
     assert_eq!((done.tasks_done_total, done.tasks_total), (6, 6));
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -98,8 +96,7 @@ fn realtime_cell_ticks_at_its_rate_and_does_every_task() {
     let s = cell.up_summary(&["--episodes", "1"]);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     assert_eq!(s.tasks_total, 3);
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -109,6 +106,5 @@ fn duration_ends_the_run_as_asked() {
         cell.up_summary(&["--duration", "2s"]).ended,
         EndReason::Duration
     );
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

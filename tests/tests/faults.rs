@@ -44,11 +44,7 @@ fn the_cell_and_the_recorder_survive_faulty_neighbours() {
         let name = f.name.clone();
         assert!(status.success(), "{name}: {}", f.stderr_text());
     }
-    assert!(
-        up.wait(Duration::from_secs(240)).success(),
-        "{}",
-        up.stderr_text()
-    );
+    up.wait_ok(Duration::from_secs(240));
     let s = cell.summary();
     assert_eq!(s.tasks_done, s.tasks_total, "the cell went on: {s:?}");
     assert!(s.deaths.is_empty(), "{s:?}");
@@ -77,6 +73,5 @@ fn the_cell_and_the_recorder_survive_faulty_neighbours() {
         "robot 2 dropped the flood as from an unknown sender: {:?}",
         robot2.dropped
     );
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

@@ -199,6 +199,5 @@ fn ls_echo_and_hz_on_a_running_cell() {
     let (code, _, err) = cell.cellctl(&["down", &name]);
     assert_eq!(code, 0, "{err}");
     up.wait(Duration::from_secs(60));
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

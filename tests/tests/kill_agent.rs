@@ -106,8 +106,7 @@ fn hung_agent(test: &str, when: impl FnOnce(&mut Watch)) {
         "only the hung one was started again: {s:?}"
     );
     assert_eq!(s.deaths.len(), 1, "{s:?}");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 /// Whether `pid` still runs (a zombie waiting for its reaper does not).
@@ -150,6 +149,5 @@ fn killing_the_supervisor_takes_every_child_with_it() {
     );
     // What the killed processes left in shared memory goes with the next look.
     let _ = cell.cellctl(&["down", &cell.name]);
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

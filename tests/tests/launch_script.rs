@@ -37,6 +37,5 @@ fn script_launches_the_cell_and_cellctl_down_stops_it() {
     );
     assert!(err.contains("is down"), "{err}");
     assert!(!cell.run_dir().join("supervisor.pid").exists());
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

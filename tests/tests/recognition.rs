@@ -101,6 +101,5 @@ fn robot_recognizes_a_reshown_structure_and_a_new_one_and_keeps_its_network() {
         "the network survived the restart"
     );
     drop((inlet, node));
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

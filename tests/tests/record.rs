@@ -122,8 +122,7 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     assert_eq!(code, 2);
     assert!(err.contains("not an MCAP"), "{err}");
 
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -178,13 +177,8 @@ fn a_full_disk_stops_the_recorder_with_a_clear_error_while_the_cell_goes_on() {
         err.contains("cannot write the recording") && err.contains("No space left"),
         "it says why: {err}"
     );
-    assert!(
-        up.wait(Duration::from_secs(240)).success(),
-        "{}",
-        up.stderr_text()
-    );
+    up.wait_ok(Duration::from_secs(240));
     let s = read_summary(&summary);
     assert_eq!(s.tasks_done, s.tasks_total, "the cell went on: {s:?}");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

@@ -75,6 +75,5 @@ fn replay_into_a_fresh_cell_delivers_every_sample() {
     );
     assert_eq!(got, recorded, "every recorded sample, in order");
     drop((inlet, node));
-    let left = target.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    target.assert_nothing_left();
 }

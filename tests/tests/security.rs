@@ -94,11 +94,7 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
             );
         }
     }
-    assert!(
-        up.wait(Duration::from_secs(240)).success(),
-        "{}",
-        up.stderr_text()
-    );
+    up.wait_ok(Duration::from_secs(240));
     stranger.signal(libc::SIGTERM);
     assert!(
         stranger.wait(Duration::from_secs(20)).success(),
@@ -111,6 +107,5 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
     assert_eq!(registered, 1, "the stranger did not join as robot 1");
     let s = cell.summary();
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }

@@ -216,8 +216,7 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
             && JamReason::from_code(f.detail) == Some(JamReason::OutOfOrder)),
         "no insertion out of order"
     );
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -267,6 +266,14 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     );
 }
 
+/// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
+fn assert_in_by_another(rec: &[Recorded], part: u8, lost: u32) {
+    let last = frames::<SimState>(rec, "sim/state").pop().expect("states");
+    let t = &last.tasks()[part as usize];
+    assert_eq!(status(t), Some(TaskStatus::Inserted), "part {part} is in");
+    assert_ne!(t.by, lost, "another robot inserted part {part}");
+}
+
 /// Starts `cellctl up` in the background for one episode.
 fn start(cell: &TestCell) -> Guarded {
     cell.spawn_up(&["--episodes", "1"])
@@ -309,14 +316,8 @@ fn a_killed_task_winners_task_is_done_by_another() {
         s.tasks_done, s.tasks_total,
         "every task done all the same: {s:?}"
     );
-    let last = frames::<SimState>(&cell.recording(), "sim/state")
-        .pop()
-        .expect("states");
-    let t = &last.tasks()[part as usize];
-    assert_eq!(status(t), Some(TaskStatus::Inserted), "part {part} is in");
-    assert_ne!(t.by, victim, "another robot inserted part {part}");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    assert_in_by_another(&cell.recording(), part, victim);
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -377,12 +378,8 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
                 && c.task == task),
         "the fixture called robot {holder}'s hold off"
     );
-    let last = frames::<SimState>(&rec, "sim/state").pop().expect("states");
-    let t = &last.tasks()[part as usize];
-    assert_eq!(status(t), Some(TaskStatus::Inserted), "part {part} is in");
-    assert_ne!(t.by, carrier, "another robot inserted part {part}");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    assert_in_by_another(&rec, part, carrier);
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -419,8 +416,7 @@ fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
         .rfind(|f| f.header.sender == 3)
         .expect("robot 3's state");
     assert_eq!(social.leader, 2, "robot 3 follows the new leader");
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
 }
 
 #[test]
@@ -434,16 +430,8 @@ fn malformed_and_foreign_collaboration_frames_are_dropped_and_counted() {
     let mut g = cell.command("collab-garbage");
     g.arg(&cell.cell_file).arg("20").stderr(Stdio::piped());
     let mut garbage = Guarded::spawn("collab-garbage", g);
-    assert!(
-        garbage.wait(Duration::from_secs(60)).success(),
-        "{}",
-        garbage.stderr_text()
-    );
-    assert!(
-        up.wait(Duration::from_secs(240)).success(),
-        "{}",
-        up.stderr_text()
-    );
+    garbage.wait_ok(Duration::from_secs(60));
+    up.wait_ok(Duration::from_secs(240));
     let s = cell.summary();
     assert_eq!(s.tasks_done, s.tasks_total, "the cell went on: {s:?}");
     let rec = cell.recording();

@@ -68,8 +68,7 @@ fn robot_2_on_the_variant(test: &str, teach: bool) -> (f64, bool, u64) {
     )
     .map(|t| t.matches("\"successes\"").count() as u64)
     .unwrap_or(0);
-    let left = cell.leftovers_after(Duration::from_secs(5));
-    assert!(left.is_empty(), "left behind: {left:?}");
+    cell.assert_nothing_left();
     (faults as f64 / mine.len() as f64, used, learnt)
 }
 

@@ -130,14 +130,7 @@ fn pin(cores: &[usize]) -> Result<()> {
 }
 
 fn pids(run_dir: &Path) -> Vec<(String, i32)> {
-    std::fs::read_to_string(run_dir.join("pids"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| {
-            let mut it = l.split_whitespace();
-            Some((it.next()?.to_string(), it.next()?.parse().ok()?))
-        })
-        .collect()
+    crate::up::read_pids(run_dir)
 }
 
 fn percentile(mut v: Vec<f64>, p: f64) -> Option<f64> {

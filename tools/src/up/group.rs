@@ -181,7 +181,7 @@ impl ChildGroup {
         self.sim.as_ref().is_some_and(ChildProc::running)
     }
 
-    /// `run/pids`: every process of the cell, `NAME PID` a line.
+    /// `run/pids`: every process of the cell, `NAME PID` a line ([`read_pids`]).
     pub fn write_pids(&self) {
         let pids: String = self
             .sim
@@ -252,4 +252,16 @@ impl Drop for ChildGroup {
             self.shutdown();
         }
     }
+}
+
+/// The processes of a cell `cellctl up` runs, from `run/pids`: `(name, pid)`.
+pub fn read_pids(run_dir: &Path) -> Vec<(String, i32)> {
+    std::fs::read_to_string(run_dir.join("pids"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            Some((it.next()?.to_string(), it.next()?.parse().ok()?))
+        })
+        .collect()
 }

@@ -17,6 +17,7 @@ use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
 use cell_shared::services::{cell_prefix, CellServices};
+pub use group::read_pids;
 use group::{ChildGroup, Spec};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
