@@ -25,7 +25,7 @@ use policy::{AfterDeath, EndReason, Policy, Seen};
 use progress::Progress;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 #[derive(Debug, clap::Args)]
@@ -109,46 +109,155 @@ pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
     Ok(cell)
 }
 
+/// The binaries `cellctl up` starts.
+struct Binaries {
+    sim: PathBuf,
+    agent: PathBuf,
+    recorder: Option<PathBuf>,
+}
+
+impl Binaries {
+    fn find(args: &UpArgs) -> Result<Self> {
+        let dir = children::bin_dir()?;
+        Ok(Self {
+            sim: children::binary(&dir, "cell-sim")?,
+            agent: children::binary(&dir, "cell-agent")?,
+            recorder: match args.no_record {
+                true => None,
+                false => Some(children::binary(&dir, "cell-record")?),
+            },
+        })
+    }
+}
+
+/// The cell's folder, locked for this run, and a fresh run folder with the
+/// effective cell file in it.
+struct RunFolder {
+    paths: CellPaths,
+    run_dir: PathBuf,
+    cell_file: PathBuf,
+    _lock: FolderLock,
+}
+
+impl RunFolder {
+    fn prepare(args: &UpArgs, cell: &CellConfig) -> Result<Self> {
+        let paths = match &args.state_dir {
+            Some(root) => CellPaths::new(root, &cell.name),
+            None => CellPaths::from_env(&cell.name),
+        };
+        cell_shared::paths::create_private_dir(&paths.cell_dir).with_context(|| {
+            format!("cannot create the cell folder {}", paths.cell_dir.display())
+        })?;
+        let lock = FolderLock::acquire(&paths.cell_dir).with_context(|| {
+            format!(
+                "is cell {:?} already up? (cellctl down {} stops it)",
+                cell.name, cell.name
+            )
+        })?;
+        if args.fresh && paths.agents_dir().exists() {
+            std::fs::remove_dir_all(paths.agents_dir()).with_context(|| {
+                format!("--fresh: cannot remove {}", paths.agents_dir().display())
+            })?;
+        }
+        let run_dir = paths.run_dir();
+        if run_dir.exists() {
+            std::fs::remove_dir_all(&run_dir)
+                .with_context(|| format!("cannot clear the run folder {}", run_dir.display()))?;
+        }
+        cell_shared::paths::create_private_dir(&run_dir)?;
+        let cell_file = run_dir.join("cell.toml");
+        std::fs::write(&cell_file, cell.to_toml())
+            .with_context(|| format!("cannot write {}", cell_file.display()))?;
+        std::fs::write(
+            paths.supervisor_pid_file(),
+            format!("{}\n", std::process::id()),
+        )?;
+        Ok(Self {
+            paths,
+            run_dir,
+            cell_file,
+            _lock: lock,
+        })
+    }
+
+    /// The arguments every child of the cell gets, then `extra`.
+    fn child_args(&self, extra: &[String]) -> Vec<String> {
+        let mut a = vec![
+            "--cell".to_string(),
+            self.cell_file.display().to_string(),
+            "--run-dir".to_string(),
+            self.run_dir.display().to_string(),
+        ];
+        a.extend_from_slice(extra);
+        a
+    }
+}
+
+/// Starts the recorder (first, so that it creates the services and misses
+/// nothing), the sim and every agent; returns the sim's pid.
+fn start_children(
+    group: &mut ChildGroup,
+    cell: &CellConfig,
+    bins: Binaries,
+    run: &RunFolder,
+) -> Result<i32> {
+    let (paths, run_dir) = (&run.paths, &run.run_dir);
+    if let Some(program) = bins.recorder {
+        let ready = run_dir.join("record.ready");
+        let spec = Spec {
+            name: "recorder".into(),
+            program,
+            args: vec![
+                "--cell".into(),
+                run.cell_file.display().to_string(),
+                "--out".into(),
+                run_dir.join("record.mcap").display().to_string(),
+                "--summary".into(),
+                run_dir.join("record.json").display().to_string(),
+                "--ready".into(),
+                ready.display().to_string(),
+            ],
+            log: paths.log_file("recorder"),
+        };
+        group.start_recorder(&spec, &ready, Duration::from_secs(15))?;
+    }
+    let sim_pid = group.start_sim(&Spec {
+        name: "sim".into(),
+        program: bins.sim,
+        args: run.child_args(&["--supervised".to_string()]),
+        log: paths.log_file("sim"),
+    })?;
+    let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
+    for agent in &cell.agents {
+        let kind = match agent.kind {
+            AgentKind::Robot => "robot",
+            AgentKind::Feeder => "feeder",
+            AgentKind::Fixture => "fixture",
+        };
+        let extra = [
+            "--state-dir".to_string(),
+            state_root.display().to_string(),
+            kind.to_string(),
+            "--id".to_string(),
+            agent.id.to_string(),
+        ];
+        group.start_agent(Spec {
+            name: agent.name(),
+            program: bins.agent.clone(),
+            args: run.child_args(&extra),
+            log: paths.log_file(&agent.name()),
+        })?;
+    }
+    group.write_pids();
+    Ok(sim_pid)
+}
+
 /// Runs `cellctl up`; returns the process exit code.
 pub fn run(args: UpArgs) -> Result<u8> {
     let cell = effective_cell(&args)?;
-    let bins = children::bin_dir()?;
-    let sim_bin = children::binary(&bins, "cell-sim")?;
-    let agent_bin = children::binary(&bins, "cell-agent")?;
-    let recorder_bin = match args.no_record {
-        true => None,
-        false => Some(children::binary(&bins, "cell-record")?),
-    };
-    let paths = match &args.state_dir {
-        Some(root) => CellPaths::new(root, &cell.name),
-        None => CellPaths::from_env(&cell.name),
-    };
-    cell_shared::paths::create_private_dir(&paths.cell_dir)
-        .with_context(|| format!("cannot create the cell folder {}", paths.cell_dir.display()))?;
-    let _lock = FolderLock::acquire(&paths.cell_dir).with_context(|| {
-        format!(
-            "is cell {:?} already up? (cellctl down {} stops it)",
-            cell.name, cell.name
-        )
-    })?;
-    if args.fresh && paths.agents_dir().exists() {
-        std::fs::remove_dir_all(paths.agents_dir())
-            .with_context(|| format!("--fresh: cannot remove {}", paths.agents_dir().display()))?;
-    }
-    let run_dir = paths.run_dir();
-    if run_dir.exists() {
-        std::fs::remove_dir_all(&run_dir)
-            .with_context(|| format!("cannot clear the run folder {}", run_dir.display()))?;
-    }
-    cell_shared::paths::create_private_dir(&run_dir)?;
-    let cell_file = run_dir.join("cell.toml");
-    std::fs::write(&cell_file, cell.to_toml())
-        .with_context(|| format!("cannot write {}", cell_file.display()))?;
-    std::fs::write(
-        paths.supervisor_pid_file(),
-        format!("{}\n", std::process::id()),
-    )?;
-    cell_shared::logging::init_file_only(&paths.log_file("cellctl-up"));
+    let bins = Binaries::find(&args)?;
+    let run = RunFolder::prepare(&args, &cell)?;
+    cell_shared::logging::init_file_only(&run.paths.log_file("cellctl-up"));
 
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, "supervisor")?;
@@ -176,72 +285,15 @@ pub fn run(args: UpArgs) -> Result<u8> {
         .attach_interval(POLL)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
 
-    let mut group = ChildGroup::new(&config, cell_prefix(&cell.name), &run_dir);
-    let common = |extra: &[String]| {
-        let mut a = vec![
-            "--cell".to_string(),
-            cell_file.display().to_string(),
-            "--run-dir".to_string(),
-            run_dir.display().to_string(),
-        ];
-        a.extend_from_slice(extra);
-        a
-    };
-    // The recorder first, so that it creates the services and misses nothing.
-    if let Some(program) = recorder_bin {
-        let ready = run_dir.join("record.ready");
-        let spec = Spec {
-            name: "recorder".into(),
-            program,
-            args: vec![
-                "--cell".into(),
-                cell_file.display().to_string(),
-                "--out".into(),
-                run_dir.join("record.mcap").display().to_string(),
-                "--summary".into(),
-                run_dir.join("record.json").display().to_string(),
-                "--ready".into(),
-                ready.display().to_string(),
-            ],
-            log: paths.log_file("recorder"),
-        };
-        group.start_recorder(&spec, &ready, Duration::from_secs(15))?;
-    }
-    let sim_pid = group.start_sim(&Spec {
-        name: "sim".into(),
-        program: sim_bin,
-        args: common(&["--supervised".to_string()]),
-        log: paths.log_file("sim"),
-    })?;
-    let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
-    for agent in &cell.agents {
-        let kind = match agent.kind {
-            AgentKind::Robot => "robot",
-            AgentKind::Feeder => "feeder",
-            AgentKind::Fixture => "fixture",
-        };
-        let extra = [
-            "--state-dir".to_string(),
-            state_root.display().to_string(),
-            kind.to_string(),
-            "--id".to_string(),
-            agent.id.to_string(),
-        ];
-        group.start_agent(Spec {
-            name: agent.name(),
-            program: agent_bin.clone(),
-            args: common(&extra),
-            log: paths.log_file(&agent.name()),
-        })?;
-    }
-    group.write_pids();
+    let mut group = ChildGroup::new(&config, cell_prefix(&cell.name), &run.run_dir);
+    let sim_pid = start_children(&mut group, &cell, bins, &run)?;
     say(
         &args,
         &format!(
             "cell {:?} up: sim (pid {sim_pid}) and {} agents; logs in {}",
             cell.name,
             group.agent_count(),
-            run_dir.display()
+            run.run_dir.display()
         ),
     );
 
@@ -292,43 +344,24 @@ pub fn run(args: UpArgs) -> Result<u8> {
     ) {
         sup.ended.get_or_insert(EndReason::Signal);
     }
-    let _ = sup.on_state(&inlets);
-    // Before the agents go (their samples leave with them): the report of the last
-    // task may still be on its way.
-    let done = sup.latest.map_or(0, |s| s.tasks_done_total as usize);
-    let deadline = Instant::now() + Duration::from_secs(2);
-    while sup.on_metrics(&inlets).is_ok()
-        && sup.task_metrics.len() < done
-        && Instant::now() < deadline
-    {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    sup.progress.interrupt();
-    sup.group.shutdown();
+    sup.finish(&inlets);
     drop(g_timer);
     drop(g_state);
     drop(g_metrics);
     drop(waitset);
     drop(inlets);
     drop(node);
-    let ended = match (&failure, sup.ended.take()) {
+    let ended = match (&failure, sup.ended) {
         (None, Some(e)) => e,
         _ => EndReason::Failed,
     };
-    let mut summary =
-        Summary::from_state(&cell.name, sup.latest.as_ref(), sup.deaths.clone(), ended);
-    summary.restarts = sup.restarts.clone();
-    summary.set_tasks(&sup.task_metrics, &sup.optimal);
-    summary.running_seconds = sup
-        .running_ns
-        .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
-    summary.recording = Recording::read(&run_dir.join("record.json"));
+    let summary = sup.summary(&cell.name, ended, &run.run_dir);
     if let Some(path) = &args.summary {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")
             .with_context(|| format!("cannot write the summary {}", path.display()))?;
     }
-    let _ = std::fs::remove_file(paths.supervisor_pid_file());
+    let _ = std::fs::remove_file(run.paths.supervisor_pid_file());
     say(
         &args,
         &format!(
@@ -392,6 +425,37 @@ struct Supervisor<'a> {
 }
 
 impl Supervisor<'_> {
+    /// The end of a run: the last states and task reports, then the children
+    /// stopped in order.
+    fn finish(&mut self, inlets: &Inlets) {
+        let _ = self.on_state(inlets);
+        // Before the agents go (their samples leave with them): the report of the
+        // last task may still be on its way.
+        let done = self.latest.map_or(0, |s| s.tasks_done_total as usize);
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while self.on_metrics(inlets).is_ok()
+            && self.task_metrics.len() < done
+            && Instant::now() < deadline
+        {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.progress.interrupt();
+        self.group.shutdown();
+    }
+
+    /// The run's summary, from what was seen.
+    fn summary(&self, cell: &str, ended: EndReason, run_dir: &Path) -> Summary {
+        let mut summary =
+            Summary::from_state(cell, self.latest.as_ref(), self.deaths.clone(), ended);
+        summary.restarts = self.restarts.clone();
+        summary.set_tasks(&self.task_metrics, &self.optimal);
+        summary.running_seconds = self
+            .running_ns
+            .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
+        summary.recording = Recording::read(&run_dir.join("record.json"));
+        summary
+    }
+
     fn on_metrics(&mut self, inlets: &Inlets) -> Result<()> {
         inlets.metrics.clear_events()?;
         while let Some(t) = inlets.truth.receive()? {
