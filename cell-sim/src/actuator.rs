@@ -4,8 +4,8 @@
 use crate::optimal::Voxel;
 use crate::world::World;
 use cell_shared::frames::{
-    ActuatorCmd, ActuatorFeedback, CollisionWith, CommandKind, GraspFailure, Header, JamReason,
-    Outcome, RejectReason, NO_PART,
+    ActuatorCmd, ActuatorFeedback, Approach, CollisionWith, CommandKind, GraspFailure, Header,
+    JamKind, JamReason, Motion, Outcome, RejectReason, NO_PART,
 };
 
 /// What became of a command (the feedback frame's body).
@@ -16,22 +16,21 @@ pub struct Effect {
     pub detail: u8,
     /// Robot collided with, or part grasped or inserted.
     pub other: u32,
+    /// How the fixture felt a jam (its sensor's; the robot's feedback has `detail`).
+    pub felt: Option<JamKind>,
 }
 
 impl Effect {
     pub fn ok() -> Self {
-        Self {
-            outcome: Outcome::Ok,
-            detail: 0,
-            other: 0,
-        }
+        Self::with(Outcome::Ok, 0, 0)
     }
 
-    fn with(outcome: Outcome, detail: u8, other: u32) -> Self {
+    pub fn with(outcome: Outcome, detail: u8, other: u32) -> Self {
         Self {
             outcome,
             detail,
             other,
+            felt: None,
         }
     }
 
@@ -45,6 +44,13 @@ impl Effect {
 
     fn jammed(reason: JamReason) -> Self {
         Self::with(Outcome::Jammed, reason as u8, 0)
+    }
+
+    fn felt(reason: JamReason, kind: JamKind) -> Self {
+        Self {
+            felt: Some(kind),
+            ..Self::jammed(reason)
+        }
     }
 }
 
@@ -90,15 +96,18 @@ pub fn apply(world: &mut World, r: usize, cmd: &ActuatorCmd, two_robot_insertion
         CommandKind::Grasp => grasp(world, r),
         CommandKind::Release => release(world, r),
         CommandKind::Rotate => rotate(world, r, cmd.arg),
-        CommandKind::Insert => insert(world, r, cmd.arg == 1, two_robot_insertions),
+        CommandKind::Insert => match Motion::from_code(cmd.arg as u8).filter(|_| cmd.arg >= 0) {
+            Some(motion) => insert(world, r, motion, two_robot_insertions),
+            None => Effect::rejected(RejectReason::OutOfRange),
+        },
         CommandKind::Hold => hold(world, r),
         CommandKind::Deliver => Effect::rejected(RejectReason::WrongAgent),
         // Registration is the sim's business, not the world's.
         CommandKind::Register | CommandKind::Deregister => Effect::ok(),
     };
     if kind == CommandKind::Insert && effect.outcome == Outcome::Jammed {
-        if let Some(p) = world.robots[r].holding {
-            world.jam = Some((world.robots[r].id, p, effect.detail));
+        if let (Some(p), Some(kind)) = (world.robots[r].holding, effect.felt) {
+            world.jam = Some((world.robots[r].id, p, kind));
         }
     }
     let robot = &mut world.robots[r];
@@ -143,6 +152,7 @@ fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
         return Effect::collision(CollisionWith::Robot, other.id);
     }
     world.robots[r].pos = target;
+    world.robots[r].came = Approach::of_move(d);
     Effect::ok()
 }
 
@@ -225,7 +235,10 @@ fn rotate(world: &mut World, r: usize, turns: i8) -> Effect {
     Effect::ok()
 }
 
-fn insert(world: &mut World, r: usize, wiggle: bool, two_robot_insertions: bool) -> Effect {
+/// An insert with `motion`: the fixture takes the part when it is its next, turned,
+/// brought in and moved as it must be, and held when it needs a holder. The robot
+/// feels only that it did not fit; the fixture's sensor feels how (`felt`).
+fn insert(world: &mut World, r: usize, motion: Motion, two_robot_insertions: bool) -> Effect {
     let Some(p) = world.robots[r].holding else {
         return Effect::jammed(JamReason::NotAtFixture);
     };
@@ -234,16 +247,16 @@ fn insert(world: &mut World, r: usize, wiggle: bool, two_robot_insertions: bool)
     }
     let part = &world.parts[p];
     if part.order != world.next_order {
-        return Effect::jammed(JamReason::OutOfOrder);
+        return Effect::felt(JamReason::OutOfOrder, JamKind::OutOfOrder);
     }
-    if part.rot != part.fits_rot || (part.tight && !wiggle) {
-        return Effect::jammed(JamReason::Misfit);
+    if let Err(kind) = part.need.check(part.rot, world.robots[r].came, motion) {
+        return Effect::felt(JamReason::Misfit, kind);
     }
     if two_robot_insertions && part.needs_hold {
         let id = world.robots[r].id;
         let held = world.robots.iter().any(|o| o.id != id && o.holding_fixture);
         if !held {
-            return Effect::jammed(JamReason::NeedsHold);
+            return Effect::felt(JamReason::NeedsHold, JamKind::NeedsHold);
         }
     }
     let id = world.robots[r].id;

@@ -2,10 +2,12 @@
 //! world it starts from, and its ground truth.
 
 use crate::generator::{self, KeepOut, VariantInfo};
+use crate::hidden::FamilyRules;
 use crate::optimal::task_optimum;
+use crate::requirement::Requirement;
 use crate::structure::Structure;
 use crate::world::{Part, Robot, World};
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, WorldKind};
 use cell_shared::frames::{VariantKind, MAX_TASKS};
 use cell_shared::rng::SplitMix64;
 
@@ -72,7 +74,7 @@ impl EpisodePlanner {
             }
         };
         let mut rng = SplitMix64::new(self.cell.seed).fork(0x7A5C_0000 + step as u64);
-        let parts = self.parts(&structure, &mut rng);
+        let parts = self.parts(&structure, info.family, &mut rng);
         let robots: Vec<Robot> = self
             .cell
             .robots()
@@ -89,6 +91,7 @@ impl EpisodePlanner {
                     faults: 0,
                     tasks_done: 0,
                     rejected: 0,
+                    came: None,
                 }
             })
             .collect();
@@ -110,7 +113,7 @@ impl EpisodePlanner {
             .iter()
             .map(|p| {
                 let pos = p.pos.unwrap_or((0, 0, 0));
-                task_optimum(&space, &homes, pos, p.fits_rot != 0).unwrap_or(0)
+                task_optimum(&space, &homes, pos, &p.need).unwrap_or(0)
             })
             .collect();
         Episode {
@@ -121,12 +124,34 @@ impl EpisodePlanner {
         }
     }
 
-    /// The parts at the structure's slots: an insertion order, some misaligned, some
-    /// tight, and (when two-robot insertions are on) the last one needing a holder.
-    /// With a feeder in the cell, parts wait in it until it delivers them.
-    fn parts(&self, structure: &Structure, rng: &mut SplitMix64) -> Vec<Part> {
+    /// The parts at the structure's slots: an insertion order, how each goes in,
+    /// and (when two-robot insertions are on) the last one needing a holder. The
+    /// open world draws them per episode (some misaligned, some tight); the hidden
+    /// world's are its family's. With a feeder in the cell, parts wait in it until
+    /// it delivers them.
+    fn parts(&self, structure: &Structure, family: u32, rng: &mut SplitMix64) -> Vec<Part> {
         let s = &self.cell.scenario;
         let n = structure.slots.len().min(MAX_TASKS);
+        let fed = self.cell.feeder().is_some();
+        if s.world == WorldKind::Hidden && self.file_structure.is_none() {
+            let rules = FamilyRules::of(&self.cell, family, n);
+            return structure
+                .slots
+                .iter()
+                .take(n)
+                .enumerate()
+                .map(|(i, slot)| Part {
+                    pos: Some((slot.x, slot.y, 0)),
+                    rot: 0,
+                    need: Requirement::exactly(rules.procedures[i]),
+                    needs_hold: s.two_robot_insertions && rules.holder == i,
+                    order: rules.order[i],
+                    inserted: false,
+                    by: 0,
+                    queued: fed,
+                })
+                .collect();
+        }
         let mut order: Vec<u8> = (0..n as u8).collect();
         rng.shuffle(&mut order);
         let mut picks: Vec<usize> = (0..n).collect();
@@ -134,7 +159,6 @@ impl EpisodePlanner {
         let misaligned: Vec<usize> = picks.iter().copied().take(s.misaligned as usize).collect();
         rng.shuffle(&mut picks);
         let tight: Vec<usize> = picks.iter().copied().take(s.tight as usize).collect();
-        let fed = self.cell.feeder().is_some();
         structure
             .slots
             .iter()
@@ -143,12 +167,14 @@ impl EpisodePlanner {
             .map(|(i, slot)| Part {
                 pos: Some((slot.x, slot.y, 0)),
                 rot: 0,
-                fits_rot: if misaligned.contains(&i) {
-                    1 + rng.below(3) as u8
-                } else {
-                    0
-                },
-                tight: tight.contains(&i),
+                need: Requirement::open(
+                    if misaligned.contains(&i) {
+                        1 + rng.below(3) as u8
+                    } else {
+                        0
+                    },
+                    tight.contains(&i),
+                ),
                 needs_hold: s.two_robot_insertions && order[i] as usize == n - 1,
                 order: order[i],
                 inserted: false,
@@ -198,8 +224,18 @@ mod tests {
             let mut orders: Vec<_> = ep.world.parts.iter().map(|p| p.order).collect();
             orders.sort_unstable();
             assert_eq!(orders, vec![0, 1, 2]);
-            assert_eq!(ep.world.parts.iter().filter(|p| p.fits_rot != 0).count(), 1);
-            assert_eq!(ep.world.parts.iter().filter(|p| p.tight).count(), 1);
+            assert_eq!(
+                ep.world.parts.iter().filter(|p| p.need.turns != 0).count(),
+                1
+            );
+            assert_eq!(
+                ep.world
+                    .parts
+                    .iter()
+                    .filter(|p| !p.need.takes_motion(cell_shared::frames::Motion::Plain))
+                    .count(),
+                1
+            );
             assert!(ep.world.parts.iter().all(|p| p.queued));
             assert_eq!(ep.world.parts.iter().filter(|p| p.needs_hold).count(), 1);
         }

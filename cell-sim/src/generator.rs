@@ -8,7 +8,7 @@
 use crate::layout::{Block, Layout, Side, SlotSpec, Transform};
 use crate::optimal::{FreeSpace, Voxel};
 use crate::structure::Structure;
-use cell_shared::config::{CellConfig, SequenceStep};
+use cell_shared::config::{CellConfig, SequenceStep, WorldKind};
 use cell_shared::frames::VariantKind;
 use cell_shared::rng::SplitMix64;
 use std::collections::BTreeSet;
@@ -56,13 +56,23 @@ impl KeepOut {
     }
 }
 
-/// A random base layout.
+/// A random base layout of the cell's world.
 pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
-    let (w, h, z) = (
-        cell.grid.width as i32,
-        cell.grid.height as i32,
-        cell.grid.z_levels,
-    );
+    if cell.scenario.world == WorldKind::Hidden {
+        return crate::hidden::base_layout(rng, cell);
+    }
+    let slots = base_slots(rng, cell);
+    Layout {
+        blocks: base_blocks(rng, cell),
+        slots,
+        ..Default::default()
+    }
+}
+
+/// Slots on the grid's western half, apart; the first `scenario.pockets` pockets
+/// open on a random side.
+pub fn base_slots(rng: &mut SplitMix64, cell: &CellConfig) -> Vec<SlotSpec> {
+    let (w, h) = (cell.grid.width as i32, cell.grid.height as i32);
     let s = &cell.scenario;
     let margin = 4;
     let mut slots: Vec<SlotSpec> = Vec::new();
@@ -88,8 +98,20 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
             x: spot.0,
             y: spot.1,
             pocket,
+            roofed: None,
         });
     }
+    slots
+}
+
+/// Walls (half of them to the ceiling), boxes lower than the ceiling, and a shelf
+/// in mid-air.
+pub fn base_blocks(rng: &mut SplitMix64, cell: &CellConfig) -> Vec<Block> {
+    let (w, h, z) = (
+        cell.grid.width as i32,
+        cell.grid.height as i32,
+        cell.grid.z_levels,
+    );
     let mut blocks = Vec::new();
     // Walls: straight, half of them to the ceiling.
     for _ in 0..3 + rng.below(2) {
@@ -140,7 +162,7 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
             z_max: z / 2 + 1,
         });
     }
-    Layout { blocks, slots }
+    blocks
 }
 
 /// A few cells added to or taken from the blocks; returns the count changed.
@@ -265,8 +287,11 @@ pub fn unrelated(cell: &CellConfig, k: u32) -> (Layout, VariantInfo) {
 pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structure {
     let (w, h, z) = (cell.grid.width, cell.grid.height, cell.grid.z_levels);
     place_slots(&mut layout, w, h, keep);
+    // Partitions, their openings and roofs are what the hidden world is about:
+    // never dropped. An opening a turn left sealed is carved wider instead.
+    let mut widen = 0;
     loop {
-        let mut s = layout.rasterize(w, h, z);
+        let mut s = layout.rasterize_widened(w, h, z, widen);
         for y in 0..h {
             for x in 0..w {
                 if keep.contains(x as i32, y as i32) {
@@ -277,13 +302,21 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
         if all_reachable(&s, keep) {
             return s;
         }
-        if layout.blocks.pop().is_none() {
-            // Only pockets are left in the way: open them up.
-            if let Some(slot) = layout.slots.iter_mut().find(|s| s.pocket.is_some()) {
-                slot.pocket = None;
-            } else {
-                return s;
-            }
+        if layout.blocks.pop().is_some() {
+            continue;
+        }
+        if !layout.partitions.is_empty() && widen < 2 {
+            widen += 1;
+            continue;
+        }
+        // Only open-world pockets are left in the way: open them up.
+        match layout
+            .slots
+            .iter_mut()
+            .find(|s| s.pocket.is_some() && s.roofed.is_none())
+        {
+            Some(slot) => slot.pocket = None,
+            None => return s,
         }
     }
 }
@@ -323,8 +356,28 @@ pub fn all_reachable(s: &Structure, keep: &KeepOut) -> bool {
 /// close to another slot to the nearest cell that is none of these.
 fn place_slots(layout: &mut Layout, w: u16, h: u16, keep: &KeepOut) {
     let mut taken: BTreeSet<(i32, i32)> = BTreeSet::new();
+    // Not on a partition, nor in what it walls in (the fixture's room), with room
+    // for a roofed pocket's cover around it.
+    let partitions = layout.partitions.clone();
+    let walled = |x: i32, y: i32| {
+        partitions.iter().any(|p| {
+            let near = p
+                .cells
+                .iter()
+                .any(|&(px, py)| (px - x).abs().max((py - y).abs()) <= 2);
+            let (fx, fy) = (keep.fixture.0 as i32, keep.fixture.1 as i32);
+            let r = p
+                .cells
+                .iter()
+                .map(|&(px, py)| (px - fx).abs().max((py - fy).abs()))
+                .min()
+                .unwrap_or(0);
+            near || (x - fx).abs().max((y - fy).abs()) <= r
+        })
+    };
     let ok = |x: i32, y: i32, taken: &BTreeSet<(i32, i32)>| {
-        x >= 2
+        !walled(x, y)
+            && x >= 2
             && y >= 2
             && x < w as i32 - 2
             && y < h as i32 - 2

@@ -1,9 +1,10 @@
-//! A structure described by its elements (blocks and feeder slots), so that a
-//! variant can transform the elements and rasterize them again: shifted, rotated by
-//! a small angle (each target cell takes the block cell it comes from, so rotated
-//! blocks have no holes), reshaped, or turned by 90°.
+//! A structure described by its elements (blocks, ceiling-high partitions with
+//! their openings, and feeder slots, some of them pockets), so that a variant can
+//! transform the elements and rasterize them again: shifted, rotated by a small
+//! angle (each target cell takes the block cell it comes from, so rotated blocks
+//! have no holes), reshaped, or turned by 90°.
 
-use crate::structure::{Slot, Structure};
+use crate::structure::{Features, Partition, Roof, Slot, Structure};
 use std::collections::BTreeSet;
 
 /// An obstacle: a footprint, solid from `z_min` up to (not including) `z_max`.
@@ -15,7 +16,7 @@ pub struct Block {
 }
 
 /// A side of a cell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Side {
     East,
     South,
@@ -43,19 +44,39 @@ impl Side {
     }
 }
 
-/// A feeder slot; a pocket is open on `open` and walled and roofed elsewhere.
+/// A feeder slot; a pocket is open on `pocket` and walled and roofed elsewhere.
+/// An open-world pocket is roofed over the slot only, so its open side shows in the
+/// top view; a `roofed` one (the hidden world's) is covered three cells by three,
+/// the roof at level `roofed` over a tunnel in from its open side, so the top view
+/// shows a square and not which side is open.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SlotSpec {
     pub x: i32,
     pub y: i32,
     pub pocket: Option<Side>,
+    pub roofed: Option<u16>,
+}
+
+/// A wall to the ceiling with an opening through it: the opening's cells (of the
+/// wall) are free at levels `z_lo..z_hi`, the rest of the wall is solid to the top.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PartitionSpec {
+    pub cells: BTreeSet<(i32, i32)>,
+    pub opening: BTreeSet<(i32, i32)>,
+    pub z_lo: u16,
+    pub z_hi: u16,
 }
 
 /// A structure as elements.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Layout {
     pub blocks: Vec<Block>,
     pub slots: Vec<SlotSpec>,
+    /// Kept whatever else the finishing step drops.
+    pub partitions: Vec<PartitionSpec>,
+    /// The point partitions turn about (the fixture's, whose room they are); the
+    /// rest turns about the grid's centre.
+    pub partition_center: (f64, f64),
 }
 
 /// A rigid transform about the grid's centre: rotate by `angle_deg` plus
@@ -101,33 +122,68 @@ impl Transform {
     }
 }
 
+/// The cells a set of cells covers after `t` about `c`: every target cell that
+/// comes from one of them (so a turned set has no holes).
+fn moved(cells: &BTreeSet<(i32, i32)>, t: &Transform, c: (f64, f64)) -> BTreeSet<(i32, i32)> {
+    // Bounding box of the forward-mapped cells, one cell of slack.
+    let mapped: Vec<_> = cells.iter().map(|&p| t.forward(p, c)).collect();
+    let (x0, x1) = minmax(mapped.iter().map(|p| p.0));
+    let (y0, y1) = minmax(mapped.iter().map(|p| p.1));
+    let mut out = BTreeSet::new();
+    for y in y0 - 1..=y1 + 1 {
+        for x in x0 - 1..=x1 + 1 {
+            if cells.contains(&t.inverse((x, y), c)) {
+                out.insert((x, y));
+            }
+        }
+    }
+    out
+}
+
 impl Layout {
-    /// The layout moved by `t` about the centre of a `width` × `height` grid.
+    /// The layout moved by `t` about the centre of a `width` × `height` grid (its
+    /// partitions about their own centre).
     pub fn transformed(&self, t: &Transform, width: u16, height: u16) -> Layout {
         let c = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+        let pc = self.partition_center;
         let blocks = self
             .blocks
             .iter()
-            .map(|b| {
-                // Bounding box of the forward-mapped cells, one cell of slack.
-                let mapped: Vec<_> = b.cells.iter().map(|&p| t.forward(p, c)).collect();
-                let (x0, x1) = minmax(mapped.iter().map(|p| p.0));
-                let (y0, y1) = minmax(mapped.iter().map(|p| p.1));
-                let mut cells = BTreeSet::new();
-                for y in y0 - 1..=y1 + 1 {
-                    for x in x0 - 1..=x1 + 1 {
-                        if b.cells.contains(&t.inverse((x, y), c)) {
-                            cells.insert((x, y));
+            .map(|b| Block {
+                cells: moved(&b.cells, t, c),
+                z_min: b.z_min,
+                z_max: b.z_max,
+            })
+            .filter(|b| !b.cells.is_empty())
+            .collect();
+        // A partition's opening goes where its cells go: those the moved wall has.
+        let partitions = self
+            .partitions
+            .iter()
+            .map(|p| {
+                let cells = moved(&p.cells, t, pc);
+                let mut opening: BTreeSet<_> =
+                    p.opening.iter().map(|&o| t.forward(o, pc)).collect();
+                opening.retain(|o| cells.contains(o));
+                if opening.is_empty() {
+                    // Turned off the wall's raster: the wall cell nearest its centre.
+                    let at = p.opening.iter().next().map(|&o| t.forward(o, pc));
+                    if let Some((ox, oy)) = at {
+                        if let Some(&n) = cells
+                            .iter()
+                            .min_by_key(|(x, y)| (x - ox).abs() + (y - oy).abs())
+                        {
+                            opening.insert(n);
                         }
                     }
                 }
-                Block {
+                PartitionSpec {
                     cells,
-                    z_min: b.z_min,
-                    z_max: b.z_max,
+                    opening,
+                    z_lo: p.z_lo,
+                    z_hi: p.z_hi,
                 }
             })
-            .filter(|b| !b.cells.is_empty())
             .collect();
         let slots = self
             .slots
@@ -138,28 +194,107 @@ impl Layout {
                     x,
                     y,
                     pocket: s.pocket.map(|side| t.side(side)),
+                    roofed: s.roofed,
                 }
             })
             .collect();
-        Layout { blocks, slots }
+        Layout {
+            blocks,
+            slots,
+            partitions,
+            partition_center: (pc.0 + t.dx as f64, pc.1 + t.dy as f64),
+        }
     }
 
-    /// Voxels of the layout on a grid. Pockets are stamped last: three walls to the
-    /// ceiling and a roof over the slot from z = 1, so the part is reached only from
-    /// the open side at floor level. Slots outside the grid are dropped.
+    /// Voxels of the layout on a grid: blocks, then partitions (each opening
+    /// carved through every wall cell within `widen` cells of it), then slots.
+    /// Open-world pockets: three walls to the ceiling and a roof over the slot from
+    /// z = 1, so the part is reached only from the open side at floor level. Roofed
+    /// pockets: see [`SlotSpec`]. Slots outside the grid are dropped.
     pub fn rasterize(&self, width: u16, height: u16, z_levels: u16) -> Structure {
+        self.rasterize_widened(width, height, z_levels, 0)
+    }
+
+    /// [`Layout::rasterize`] with every opening carved `widen` cells wider.
+    pub fn rasterize_widened(
+        &self,
+        width: u16,
+        height: u16,
+        z_levels: u16,
+        widen: i32,
+    ) -> Structure {
         let mut s = Structure::empty(width, height, z_levels);
         for b in &self.blocks {
             for &(x, y) in &b.cells {
                 s.fill(x, y, b.z_min, b.z_max);
             }
         }
+        let mut features = Features::default();
+        for p in &self.partitions {
+            let z_hi = p.z_hi.min(z_levels.saturating_sub(1));
+            let mut opening = BTreeSet::new();
+            for &(x, y) in &p.cells {
+                if !s.in_bounds(x, y) {
+                    continue;
+                }
+                let near = p
+                    .opening
+                    .iter()
+                    .any(|&(ox, oy)| (ox - x).abs().max((oy - y).abs()) <= widen);
+                s.fill(x, y, 0, z_levels);
+                if near {
+                    let (x, y) = (x as u16, y as u16);
+                    let carve: u32 = (p.z_lo..z_hi).map(|z| 1u32 << z).sum();
+                    s.set_column(x, y, s.column(x, y) & !carve);
+                    opening.insert((x, y));
+                }
+            }
+            features.partitions.push(Partition {
+                cells: p
+                    .cells
+                    .iter()
+                    .filter(|&&(x, y)| s.in_bounds(x, y))
+                    .map(|&(x, y)| (x as u16, y as u16))
+                    .collect(),
+                opening: opening.into_iter().collect(),
+                z_lo: p.z_lo,
+                z_hi,
+            });
+        }
         for slot in &self.slots {
             if !s.in_bounds(slot.x, slot.y) {
                 continue;
             }
             s.clear(slot.x as u16, slot.y as u16);
-            if let Some(open) = slot.pocket {
+            if let (Some(open), Some(roof)) = (slot.pocket, slot.roofed) {
+                let roof = roof.clamp(1, z_levels.saturating_sub(1).max(1));
+                let (fx, fy) = open.step();
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let (x, y) = (slot.x + dx, slot.y + dy);
+                        if (dx, dy) == (0, 0) || (dx, dy) == (fx, fy) {
+                            // The slot and the tunnel in: free below the roof.
+                            if s.in_bounds(x, y) {
+                                s.clear(x as u16, y as u16);
+                            }
+                            s.fill(x, y, roof, z_levels);
+                        } else {
+                            s.fill(x, y, 0, z_levels);
+                        }
+                    }
+                }
+                // The way into the tunnel.
+                let (bx, by) = (slot.x + 2 * fx, slot.y + 2 * fy);
+                if s.in_bounds(bx, by) {
+                    s.clear(bx as u16, by as u16);
+                }
+                features.roofs.push(Roof {
+                    x: slot.x as u16,
+                    y: slot.y as u16,
+                    open,
+                    z: roof,
+                });
+            } else if let Some(open) = slot.pocket {
                 for side in Side::ALL {
                     let (dx, dy) = side.step();
                     let (nx, ny) = (slot.x + dx, slot.y + dy);
@@ -179,6 +314,7 @@ impl Layout {
                 pocket: slot.pocket.is_some(),
             });
         }
+        s.features = features;
         s
     }
 }
@@ -190,6 +326,65 @@ fn minmax(values: impl Iterator<Item = i32>) -> (i32, i32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_roofed_pocket_shows_a_square_and_hides_its_open_side() {
+        let l = Layout {
+            slots: vec![SlotSpec {
+                x: 5,
+                y: 5,
+                pocket: Some(Side::North),
+                roofed: Some(2),
+            }],
+            ..Default::default()
+        };
+        let s = l.rasterize(16, 16, 5);
+        let top = s.top_view();
+        for y in 4..=6 {
+            for x in 4..=6 {
+                assert_eq!(top[y * 16 + x], 1, "({x},{y}) in the top view");
+            }
+        }
+        assert!(
+            !s.is_solid(5, 5, 0) && !s.is_solid(5, 5, 1),
+            "under the roof"
+        );
+        assert!(s.is_solid(5, 5, 2) && s.is_solid(5, 4, 4), "roofed");
+        assert!(
+            !s.is_solid(5, 4, 0) && !s.is_solid(5, 3, 0),
+            "the tunnel in from the north"
+        );
+        for (x, y) in [(4, 5), (6, 5), (5, 6), (4, 4), (6, 6)] {
+            assert_eq!(s.column(x, y), s.full_column(), "wall at ({x},{y})");
+        }
+        assert_eq!(s.features.roofs.len(), 1);
+    }
+
+    #[test]
+    fn a_partition_reaches_the_ceiling_but_at_its_opening() {
+        let cells: BTreeSet<_> = (0..16).map(|y| (8, y)).collect();
+        let l = Layout {
+            partitions: vec![PartitionSpec {
+                cells,
+                opening: [(8, 3)].into(),
+                z_lo: 1,
+                z_hi: 3,
+            }],
+            ..Default::default()
+        };
+        let s = l.rasterize(16, 16, 5);
+        assert_eq!(
+            s.top_view()[3 * 16 + 8],
+            1,
+            "the top view shows a solid line"
+        );
+        assert!(s.is_solid(8, 3, 0) && s.is_solid(8, 3, 3) && s.is_solid(8, 3, 4));
+        assert!(!s.is_solid(8, 3, 1) && !s.is_solid(8, 3, 2));
+        assert_eq!(s.column(8, 4), s.full_column());
+        let wide = l.rasterize_widened(16, 16, 5, 1);
+        assert!(!wide.is_solid(8, 4, 1), "widened by a cell");
+        assert_eq!(wide.features.partitions[0].opening.len(), 3);
+    }
 
     fn square_block() -> Block {
         let mut cells = BTreeSet::new();
@@ -213,7 +408,9 @@ mod tests {
                 x: 5,
                 y: 5,
                 pocket: None,
+                roofed: None,
             }],
+            ..Default::default()
         };
         let t = Transform {
             dx: 2,
@@ -238,7 +435,9 @@ mod tests {
                 x: 8,
                 y: 8,
                 pocket: Some(Side::East),
+                roofed: None,
             }],
+            ..Default::default()
         };
         let t = Transform {
             quarter_turns: 1,
@@ -253,7 +452,7 @@ mod tests {
     fn small_rotation_leaves_no_holes() {
         let l = Layout {
             blocks: vec![square_block()],
-            slots: vec![],
+            ..Default::default()
         };
         let t = Transform {
             angle_deg: 15.0,
@@ -267,12 +466,13 @@ mod tests {
     #[test]
     fn pocket_is_walled_roofed_and_open_on_one_side() {
         let l = Layout {
-            blocks: vec![],
             slots: vec![SlotSpec {
                 x: 5,
                 y: 5,
                 pocket: Some(Side::West),
+                roofed: None,
             }],
+            ..Default::default()
         };
         let s = l.rasterize(16, 16, 4);
         assert!(!s.is_solid(5, 5, 0), "the part's voxel is free");

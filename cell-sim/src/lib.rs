@@ -5,10 +5,12 @@
 pub mod actuator;
 pub mod episode;
 pub mod generator;
+pub mod hidden;
 pub mod intake;
 pub mod layout;
 pub mod optimal;
 pub mod process;
+pub mod requirement;
 pub mod scenario_file;
 pub mod sim_core;
 pub mod structure;

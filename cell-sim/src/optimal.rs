@@ -1,6 +1,7 @@
 //! Shortest action counts on the real obstacles (breadth-first search over voxels):
 //! the ground truth of each task's optimum, and the generator's reachability check.
 
+use crate::requirement::Requirement;
 use crate::structure::Structure;
 use std::collections::VecDeque;
 
@@ -80,22 +81,33 @@ pub fn neighbours(s: &Structure, (x, y, z): Voxel) -> impl Iterator<Item = Voxel
     })
 }
 
-/// The optimum of one task: from the nearest home (at the top level) to the part,
-/// grasp, carry it to the insertion point above the fixture, the turns it needs (one
-/// command), insert. `None` when the part or the fixture cannot be reached.
+/// The optimum of one task: from the nearest of `from` (robots' positions) to the
+/// part, grasp, carry it into the insertion point above the fixture from a side it
+/// takes, the turns it needs (one command), insert. `None` when the part or the
+/// fixture cannot be reached.
 pub fn task_optimum(
     space: &FreeSpace,
-    homes: &[Voxel],
+    from: &[Voxel],
     part: Voxel,
-    needs_turn: bool,
+    need: &Requirement,
 ) -> Option<u32> {
     let from_part = space.distances(part);
-    let to_fixture = space.distance_in(&from_part, (space.fixture.0, space.fixture.1, 1))?;
-    let to_part = homes
+    let point = (space.fixture.0, space.fixture.1, 1);
+    // The last move comes into the point from a side it takes.
+    let to_fixture = need
+        .approaches()
+        .filter_map(|a| a.from_voxel(point))
+        .filter(|&v| {
+            space.structure.in_bounds(v.0 as i32, v.1 as i32) && v.2 < space.structure.z_levels
+        })
+        .filter_map(|v| space.distance_in(&from_part, v))
+        .min()?
+        + 1;
+    let to_part = from
         .iter()
         .filter_map(|&h| space.distance_in(&from_part, h))
         .min()?;
-    Some(to_part + 1 + to_fixture + u32::from(needs_turn) + 1)
+    Some(to_part + 1 + to_fixture + u32::from(need.turns != 0) + 1)
 }
 
 #[cfg(test)]
@@ -144,8 +156,17 @@ mod tests {
         };
         assert!(!space.is_free((4, 4, 0)));
         assert!(space.is_free((4, 4, 1)));
-        let opt = task_optimum(&space, &[(0, 0, 2)], (1, 0, 0), true).expect("reachable");
+        let need = Requirement::open(1, false);
+        let opt = task_optimum(&space, &[(0, 0, 2)], (1, 0, 0), &need).expect("reachable");
         // home → part: 1 + 2 down = 3; grasp; part (1,0,0) → (4,4,1): 3 + 4 + 1 = 8; turn; insert.
         assert_eq!(opt, 3 + 1 + 8 + 1 + 1);
+        // Only from the east: around to (5,4,1), then in.
+        let east = Requirement::exactly(cell_shared::frames::Procedure {
+            turns: 0,
+            approach: cell_shared::frames::Approach::East,
+            motion: cell_shared::frames::Motion::Plain,
+        });
+        let opt = task_optimum(&space, &[(0, 0, 2)], (1, 0, 0), &east).expect("reachable");
+        assert_eq!(opt, 3 + 1 + (4 + 4 + 1 + 1) + 1);
     }
 }

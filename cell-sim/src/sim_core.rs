@@ -254,14 +254,7 @@ impl SimCore {
             cmd.robot,
             if again { " again" } else { "" }
         );
-        self.answer(
-            cmd,
-            Effect {
-                outcome: Outcome::Registered,
-                detail: 0,
-                other: 0,
-            },
-        );
+        self.answer(cmd, Effect::with(Outcome::Registered, 0, 0));
         self.last_progress = self.clock.now_ns();
         if self.phase == SimPhase::Waiting
             && self.expected.iter().all(|&id| self.gate.is_registered(id))
@@ -406,8 +399,8 @@ impl SimCore {
             };
             self.answer(&cmd, effect);
         }
-        if let Some((robot, _, reason)) = self.world.jam {
-            self.world.last_jam = Some((robot, reason, self.tick));
+        if let Some((robot, _, kind)) = self.world.jam {
+            self.world.last_jam = Some((robot, kind, self.tick));
         }
         self.tick += 1;
         self.episode_tick += 1;

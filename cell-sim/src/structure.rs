@@ -11,6 +11,33 @@ pub struct Slot {
     pub pocket: bool,
 }
 
+/// A ceiling-high wall and its opening, as rasterized.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct Partition {
+    pub cells: Vec<(u16, u16)>,
+    /// Wall cells free at levels `z_lo..z_hi`.
+    pub opening: Vec<(u16, u16)>,
+    pub z_lo: u16,
+    pub z_hi: u16,
+}
+
+/// A roofed pocket: its slot, the side it opens to, the level of its roof.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Roof {
+    pub x: u16,
+    pub y: u16,
+    pub open: crate::layout::Side,
+    pub z: u16,
+}
+
+/// What a top view does not show, as the sim knows it (for people and tests; no
+/// robot is told).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct Features {
+    pub partitions: Vec<Partition>,
+    pub roofs: Vec<Roof>,
+}
+
 /// Obstacles as solid voxels: one bit per z level per cell.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Structure {
@@ -20,6 +47,7 @@ pub struct Structure {
     /// `solid[y * width + x]` has bit z set when voxel (x, y, z) is solid.
     solid: Vec<u32>,
     pub slots: Vec<Slot>,
+    pub features: Features,
 }
 
 impl Structure {
@@ -34,6 +62,7 @@ impl Structure {
             z_levels,
             solid: vec![0; width as usize * height as usize],
             slots: Vec::new(),
+            features: Features::default(),
         }
     }
 

@@ -2,9 +2,11 @@
 //! the parts. Pure state; the rules that change it are in `actuator`.
 
 use crate::optimal::{FreeSpace, Voxel};
+use crate::requirement::Requirement;
 use crate::structure::Structure;
 use cell_shared::frames::{
-    RobotState, SimState, TaskState, TaskStatus, MAX_ROBOTS, MAX_TASKS, NO_PART,
+    Approach, JamKind, JamReason, Motion, RobotState, SimState, TaskState, TaskStatus, MAX_ROBOTS,
+    MAX_TASKS, NO_PART,
 };
 
 /// A robot's gripper and its counters.
@@ -22,6 +24,9 @@ pub struct Robot {
     pub faults: u32,
     pub tasks_done: u32,
     pub rejected: u32,
+    /// The side its last move came into its voxel from (what an insertion there
+    /// was brought in from).
+    pub came: Option<Approach>,
 }
 
 /// A part and what the fixture wants of it.
@@ -31,10 +36,8 @@ pub struct Part {
     pub pos: Option<Voxel>,
     /// Quarter turns it has been rotated by.
     pub rot: u8,
-    /// The rotation at which it fits (0 = arrives aligned).
-    pub fits_rot: u8,
-    /// Jams unless wiggled in.
-    pub tight: bool,
+    /// How it goes into the fixture.
+    pub need: Requirement,
     /// Needs a second robot holding (when two-robot insertions are on).
     pub needs_hold: bool,
     /// Place in the fixture's insertion order.
@@ -56,11 +59,11 @@ pub struct World {
     pub parts: Vec<Part>,
     /// Order place of the next part the fixture takes.
     pub next_order: u8,
-    /// The last insertion that jammed this tick: robot, part, `JamReason` code.
-    pub jam: Option<(u32, usize, u8)>,
-    /// The last jam of the episode, for the fixture's sensor: robot, `JamReason`
-    /// code, and the tick whose commands jammed it (set by the sim, which keeps time).
-    pub last_jam: Option<(u32, u8, u64)>,
+    /// The last insertion that jammed this tick: robot, part, how the fixture felt it.
+    pub jam: Option<(u32, usize, JamKind)>,
+    /// The last jam of the episode, for the fixture's sensor: robot, how it was
+    /// felt, and the tick whose commands jammed it (set by the sim, which keeps time).
+    pub last_jam: Option<(u32, JamKind, u64)>,
 }
 
 impl World {
@@ -145,11 +148,15 @@ impl World {
         {
             let part = &self.parts[p];
             state.fixture_part = p as u8;
-            state.fixture_turns = (part.fits_rot + 4 - part.rot) % 4;
-            state.fixture_tight = part.tight as u8;
+            state.fixture_turns = (part.need.turns + 4 - part.rot) % 4;
+            state.fixture_tight = (!part.need.takes_motion(Motion::Plain)) as u8;
         }
-        if let Some((robot, reason, tick)) = self.last_jam {
-            state.fixture_jam = reason;
+        if let Some((robot, kind, tick)) = self.last_jam {
+            state.fixture_jam = match kind {
+                JamKind::OutOfOrder => JamReason::OutOfOrder,
+                JamKind::NeedsHold => JamReason::NeedsHold,
+                _ => JamReason::Misfit,
+            } as u8;
             state.fixture_jam_robot = robot;
             state.fixture_jam_tick = tick;
         }

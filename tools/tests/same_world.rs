@@ -5,6 +5,7 @@
 //! multi-process runs before the sim was split into a pure core and its process.
 
 use cell_shared::config::CellConfig;
+use cell_shared::frames::Motion;
 use cell_sim::episode::{Episode, EpisodePlanner};
 use cell_sim::world::Fnv;
 use cell_tools::harness::Harness;
@@ -30,8 +31,8 @@ fn structure_hash(e: &Episode) -> u64 {
         let (x, y, z) = p.pos.unwrap_or((u16::MAX, u16::MAX, u16::MAX));
         h.u64(x as u64 | (y as u64) << 16 | (z as u64) << 32);
         h.u64(
-            p.fits_rot as u64
-                | (p.tight as u64) << 8
+            p.need.turns as u64
+                | (!p.need.takes_motion(Motion::Plain) as u64) << 8
                 | (p.needs_hold as u64) << 9
                 | (p.order as u64) << 16
                 | (p.queued as u64) << 24,

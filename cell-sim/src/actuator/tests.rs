@@ -1,9 +1,10 @@
 //! One test per actuator rule.
 
 use super::*;
+use crate::requirement::Requirement;
 use crate::structure::Structure;
 use crate::world::{Part, Robot};
-use cell_shared::frames::Header;
+use cell_shared::frames::{Approach, Header, Motion, Procedure};
 
 fn robot(id: u32, pos: Voxel) -> Robot {
     Robot {
@@ -17,6 +18,7 @@ fn robot(id: u32, pos: Voxel) -> Robot {
         faults: 0,
         tasks_done: 0,
         rejected: 0,
+        came: None,
     }
 }
 
@@ -24,8 +26,7 @@ fn part(pos: Voxel, order: u8) -> Part {
     Part {
         pos: Some(pos),
         rot: 0,
-        fits_rot: 0,
-        tight: false,
+        need: Requirement::open(0, false),
         needs_hold: false,
         order,
         inserted: false,
@@ -203,6 +204,7 @@ fn rotate_turns_the_held_part_and_checks_its_argument() {
 
 fn at_fixture_holding(w: &mut World, p: usize) {
     w.robots[0].pos = w.insertion_point();
+    w.robots[0].came = Some(Approach::Above);
     w.robots[0].holding = Some(p);
     w.parts[p].pos = None;
 }
@@ -237,7 +239,7 @@ fn insert_away_from_the_fixture_or_empty_handed_jams() {
 #[test]
 fn misaligned_part_jams_until_rotated() {
     let mut w = world();
-    w.parts[0].fits_rot = 2;
+    w.parts[0].need = Requirement::open(2, false);
     at_fixture_holding(&mut w, 0);
     assert_eq!(
         apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail,
@@ -253,7 +255,7 @@ fn misaligned_part_jams_until_rotated() {
 #[test]
 fn tight_part_jams_unless_wiggled() {
     let mut w = world();
-    w.parts[0].tight = true;
+    w.parts[0].need = Requirement::open(0, true);
     at_fixture_holding(&mut w, 0);
     assert_eq!(
         apply(&mut w, 0, &cmd(CommandKind::Insert), false).detail,
@@ -372,4 +374,43 @@ fn no_command_makes_the_actuator_panic() {
             }
         }
     }
+}
+
+#[test]
+fn a_hidden_part_goes_in_only_its_way_and_the_fixture_feels_how_it_did_not() {
+    let mut w = world();
+    w.parts[0].need = Requirement::exactly(Procedure {
+        turns: 1,
+        approach: Approach::West,
+        motion: Motion::Press,
+    });
+    // Carried in from above, unturned, plainly: the side is wrong first.
+    at_fixture_holding(&mut w, 0);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Insert), false);
+    assert_eq!(
+        (e.detail, e.felt),
+        (JamReason::Misfit as u8, Some(JamKind::Blocked))
+    );
+    // Out to the west, back in moving east: now it is tilted.
+    apply(&mut w, 0, &mv([0, 0, 1]), false);
+    apply(&mut w, 0, &mv([-1, 0, 0]), false);
+    apply(&mut w, 0, &mv([0, 0, -1]), false);
+    apply(&mut w, 0, &mv([1, 0, 0]), false);
+    assert_eq!(w.robots[0].came, Some(Approach::West));
+    let e = apply(&mut w, 0, &cmd(CommandKind::Insert), false);
+    assert_eq!(e.felt, Some(JamKind::Tilted));
+    apply(&mut w, 0, &cmd(CommandKind::Rotate).with_arg(1), false);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(1), false);
+    assert_eq!(
+        (e.detail, e.felt),
+        (JamReason::Misfit as u8, Some(JamKind::Stuck))
+    );
+    assert!(w.jam.is_some_and(|(_, p, k)| p == 0 && k == JamKind::Stuck));
+    let e = apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(2), false);
+    assert_eq!(e.outcome, Outcome::Inserted);
+    // A motion that is none is refused.
+    let mut w = world();
+    at_fixture_holding(&mut w, 1);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(7), false);
+    assert_eq!(e.outcome, Outcome::Rejected);
 }

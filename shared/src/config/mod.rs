@@ -81,9 +81,24 @@ pub enum SequenceStep {
     Rot90,
 }
 
+/// What the scenario generator builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorldKind {
+    /// Walls, boxes and pockets whose open side the top view shows; misalignment,
+    /// tightness and the insertion order drawn per episode.
+    Open,
+    /// What a top view cannot show: the fixture behind a ceiling-high partition
+    /// whose opening must be found, roofed pockets whose open side must be found,
+    /// and an insertion procedure, order and holders fixed per family.
+    Hidden,
+}
+
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
+    /// What the generator builds (not used with a scenario file).
+    pub world: WorldKind,
     /// A scenario file (text grid of heights); when set, every episode uses its
     /// structure and `families`, `sequence` and `unrelated` are not used.
     pub file: Option<String>,
@@ -221,6 +236,7 @@ impl Default for ScenarioConfig {
     fn default() -> Self {
         use SequenceStep::*;
         Self {
+            world: WorldKind::Open,
             file: None,
             families: 2,
             sequence: vec![Base, Shift, Rotate, Reshape, Rot90],
