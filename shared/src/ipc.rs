@@ -3,7 +3,7 @@
 //! paired with their companion events, and dead-node cleanup.
 
 use crate::services::{CellServices, EventService, FixedService, SliceService};
-use crate::topics::{FixedFrame, SliceHeader};
+use crate::topics::{FixedFrame, Reader, SliceHeader, Topic};
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -36,6 +36,21 @@ pub enum IpcError {
     /// Sending, receiving or waiting failed.
     #[error("{service}: {message}")]
     Transfer { service: String, message: String },
+    /// The contract does not let this reader open the service.
+    #[error("{service} is not for a {reader:?} to read")]
+    NotReadable { service: String, reader: Reader },
+}
+
+/// Refuses `reader` on `topic` when the registry does not let it read it.
+fn readable(services: &CellServices, topic: Topic, reader: Reader) -> Result<(), IpcError> {
+    if reader.may_read(topic) {
+        Ok(())
+    } else {
+        Err(IpcError::NotReadable {
+            service: services.name(topic),
+            reader,
+        })
+    }
 }
 
 /// The iceoryx2 config of every process: defaults, and the prefix from
@@ -332,6 +347,18 @@ impl<T: FixedFrame> Inlet<T> {
         Self::open_with_buffer(node, services, Some(services.sizing.buffer))
     }
 
+    /// [`Inlet::open`] for an agent: refused when the contract does not let
+    /// `reader` know what the topic carries.
+    pub fn open_for(
+        node: &Node<ipc::Service>,
+        services: &CellServices,
+        reader: Reader,
+        buffer: Option<usize>,
+    ) -> Result<Self, IpcError> {
+        readable(services, T::TOPIC, reader)?;
+        Self::open_with_buffer(node, services, buffer.or(Some(services.sizing.buffer)))
+    }
+
     /// Like [`Inlet::open`] with a buffer of `buffer` samples (`None`: the most
     /// the service allows).
     pub fn open_with_buffer(
@@ -369,6 +396,17 @@ impl<T: FixedFrame> Inlet<T> {
 }
 
 impl<H: SliceHeader> SliceInlet<H> {
+    /// [`SliceInlet::open`] for an agent: refused when the contract does not let
+    /// `reader` know what the topic carries.
+    pub fn open_for(
+        node: &Node<ipc::Service>,
+        services: &CellServices,
+        reader: Reader,
+    ) -> Result<Self, IpcError> {
+        readable(services, H::TOPIC, reader)?;
+        Self::open(node, services)
+    }
+
     /// The subscribing side of `H`'s topic.
     pub fn open(node: &Node<ipc::Service>, services: &CellServices) -> Result<Self, IpcError> {
         Self::new(

@@ -44,6 +44,27 @@ pub enum Owners {
     Agents,
 }
 
+/// Who may read a topic: what an agent may know is what it can open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Readers {
+    /// Every agent and tool.
+    All,
+    /// The fixture agent (its own sensor) and tools.
+    Fixture,
+    /// Tools only (the ground truth).
+    Tools,
+}
+
+/// Who opens a topic to read it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reader {
+    Robot,
+    Feeder,
+    Fixture,
+    /// The sim, the recorder, inspectors, benches, tests.
+    Tool,
+}
+
 /// What the registry says of a topic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TopicSpec {
@@ -53,6 +74,7 @@ pub struct TopicSpec {
     pub owners: Owners,
     /// Late joiners get the last sample(s).
     pub history: bool,
+    pub readers: Readers,
 }
 
 /// Called by [`Topic::visit`] with the topic's type.
@@ -63,7 +85,7 @@ pub trait TopicVisitor {
 }
 
 macro_rules! topics {
-    ($( $(#[$doc:meta])* $variant:ident = $path:literal, $shape:ident $ty:ty, $owners:ident, history $history:literal; )*) => {
+    ($( $(#[$doc:meta])* $variant:ident = $path:literal, $shape:ident $ty:ty, $owners:ident, history $history:literal, read by $readers:ident; )*) => {
         /// The topics of a cell.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
         pub enum Topic {
@@ -80,6 +102,7 @@ macro_rules! topics {
                         shape: topics!(@shape $shape),
                         owners: Owners::$owners,
                         history: $history,
+                        readers: Readers::$readers,
                     },)*
                 }
             }
@@ -112,25 +135,49 @@ macro_rules! topics {
 
 topics! {
     /// The top-view map, n×m cells (1 = obstacle): sim → all, at every episode start.
-    VisionMap = "vision/map", slice MapHeader, Sim, history true;
+    VisionMap = "vision/map", slice MapHeader, Sim, history true, read by All;
     /// The sim's state every tick: robots, tasks, phase, counters, world digest.
-    SimState = "sim/state", fixed SimState, Sim, history true;
-    /// Ground truth per episode (family, variant, optimum): for tools only.
-    SimTruth = "sim/truth", fixed SimTruth, Sim, history true;
+    SimState = "sim/state", fixed SimState, Sim, history true, read by All;
+    /// Ground truth per episode (family, variant, optimum, the hidden features).
+    SimTruth = "sim/truth", fixed SimTruth, Sim, history true, read by Tools;
+    /// The fixture's own sensor: what sits at its insertion point, how a jam felt,
+    /// the order and the holders its role knows.
+    FixtureSensor = "fixture/sensor", fixed FixtureSensor, Sim, history true, read by Fixture;
     /// Every agent's command of a tick: agents → sim.
-    ActuatorCmd = "actuator/cmd", fixed ActuatorCmd, Agents, history false;
+    ActuatorCmd = "actuator/cmd", fixed ActuatorCmd, Agents, history false, read by All;
     /// The sim's answer to each command: sim → agents.
-    ActuatorFeedback = "actuator/feedback", fixed ActuatorFeedback, Sim, history false;
+    ActuatorFeedback = "actuator/feedback", fixed ActuatorFeedback, Sim, history false, read by All;
     /// What a robot made of a map (class, similarity, the shadowed map).
-    VisionAgent = "vision/agent", slice VisionAgentHeader, Agents, history false;
+    VisionAgent = "vision/agent", slice VisionAgentHeader, Agents, history false, read by All;
     /// Collaboration frames between agents.
-    Collab = "collab", fixed Collab, Agents, history false;
+    Collab = "collab", fixed Collab, Agents, history false, read by All;
     /// A taught plan with its class prototype.
-    CollabExperience = "collab/experience", slice ExperienceHeader, Agents, history false;
+    CollabExperience = "collab/experience", slice ExperienceHeader, Agents, history false, read by All;
     /// A robot's account of each finished task.
-    AgentMetrics = "agent/metrics", fixed TaskMetrics, Agents, history false;
+    AgentMetrics = "agent/metrics", fixed TaskMetrics, Agents, history false, read by All;
     /// Every agent's social state (roles, leader, motivation, counts).
-    AgentSocial = "agent/social", fixed SocialState, Agents, history false;
+    AgentSocial = "agent/social", fixed SocialState, Agents, history false, read by All;
+}
+
+impl Reader {
+    /// What an agent of `kind` reads topics as.
+    pub fn agent(kind: crate::config::AgentKind) -> Self {
+        use crate::config::AgentKind;
+        match kind {
+            AgentKind::Robot => Reader::Robot,
+            AgentKind::Feeder => Reader::Feeder,
+            AgentKind::Fixture => Reader::Fixture,
+        }
+    }
+
+    /// Whether this reader may open `topic`.
+    pub fn may_read(self, topic: Topic) -> bool {
+        match topic.spec().readers {
+            Readers::All => true,
+            Readers::Fixture => matches!(self, Reader::Fixture | Reader::Tool),
+            Readers::Tools => self == Reader::Tool,
+        }
+    }
 }
 
 impl Topic {
@@ -188,5 +235,16 @@ mod tests {
         assert_eq!(Topic::VisionMap.type_name(), "[u8] with cell::MapHeader");
         assert_eq!(Topic::VisionMap.spec().shape, Shape::Slice);
         assert_eq!(Topic::Collab.spec().owners, Owners::Agents);
+    }
+
+    #[test]
+    fn robots_may_not_read_the_fixtures_sensor_nor_the_truth() {
+        assert!(!Reader::Robot.may_read(Topic::FixtureSensor));
+        assert!(!Reader::Robot.may_read(Topic::SimTruth));
+        assert!(!Reader::Feeder.may_read(Topic::FixtureSensor));
+        assert!(Reader::Fixture.may_read(Topic::FixtureSensor));
+        assert!(!Reader::Fixture.may_read(Topic::SimTruth));
+        assert!(Reader::Tool.may_read(Topic::SimTruth));
+        assert!(Reader::Robot.may_read(Topic::SimState));
     }
 }

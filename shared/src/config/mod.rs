@@ -236,7 +236,7 @@ impl Default for ScenarioConfig {
     fn default() -> Self {
         use SequenceStep::*;
         Self {
-            world: WorldKind::Open,
+            world: WorldKind::Hidden,
             file: None,
             families: 2,
             sequence: vec![Base, Shift, Rotate, Reshape, Rot90],
@@ -247,7 +247,7 @@ impl Default for ScenarioConfig {
             misaligned: 1,
             tight: 1,
             two_robot_insertions: true,
-            max_ticks_per_episode: 1500,
+            max_ticks_per_episode: 3000,
         }
     }
 }

@@ -122,9 +122,9 @@ impl Default for AfsParams {
     fn default() -> Self {
         Self {
             alpha: 0.5,
-            l_max: 6,
+            l_max: 4,
             beta: 0.2,
-            rho: 0.5,
+            rho: 0.6,
             c_max: 8,
         }
     }

@@ -212,6 +212,8 @@ pub enum RejectReason {
     WrongAgent = 10,
     /// Nothing to deliver: the part is unknown, delivered already, or its slot is taken.
     NothingToDeliver = 11,
+    /// A release where a part lies already: one voxel holds one part.
+    PartThere = 12,
 }
 
 macro_rules! code_enum {
@@ -229,7 +231,7 @@ code_enum!(JamReason { Misfit = 1, OutOfOrder = 2, NeedsHold = 3, NotAtFixture =
 code_enum!(RejectReason {
     UnknownCommand = 1, UnknownRobot = 2, OutOfRange = 3, NotRegistered = 4,
     Duplicate = 5, WrongTick = 6, NotRunning = 7, NotOwner = 8, NothingHeld = 9,
-    WrongAgent = 10, NothingToDeliver = 11
+    WrongAgent = 10, NothingToDeliver = 11, PartThere = 12
 });
 
 /// Sentinel for "holds nothing" in [`ActuatorFeedback::holding`].

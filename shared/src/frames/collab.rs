@@ -143,21 +143,18 @@ pub(super) const HEARTBEAT_LACKS: usize = 5;
 pub enum HelpKind {
     /// Hold the part in the fixture while the carrier inserts.
     Hold = 1,
-    /// Turn the held part by `value` quarter turns, then insert.
-    Reorient = 2,
-    /// Wiggle the part in.
-    Wiggle = 3,
     /// Take the part away (it is not the fixture's next).
     Remove = 4,
+    /// Insert it this way (payload bytes 1–3: turns, approach, motion).
+    Insert = 5,
 }
 
 impl HelpKind {
     pub fn from_code(code: u8) -> Option<Self> {
         Some(match code {
             1 => HelpKind::Hold,
-            2 => HelpKind::Reorient,
-            3 => HelpKind::Wiggle,
             4 => HelpKind::Remove,
+            5 => HelpKind::Insert,
             _ => return None,
         })
     }

@@ -6,17 +6,15 @@
 //! No code outside this file reads or writes the payload bytes.
 
 use super::collab::*;
-use super::Header;
+use super::{Approach, Header, Motion, Procedure};
 
 /// What a `request_help` asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Help {
     /// Hold the part in the fixture while the carrier inserts.
     Hold,
-    /// Turn the held part by `turns` quarter turns (1..=3), then insert.
-    Reorient { turns: u8 },
-    /// Wiggle the part in.
-    Wiggle,
+    /// Insert the held part this way (the fixture's advice).
+    Insert(Procedure),
     /// Take the part away (it is not the fixture's next).
     Remove,
 }
@@ -108,9 +106,9 @@ pub enum Malformed {
 /// Payload bytes a kind uses (the rest must be zero).
 fn used_bytes(kind: CollabKind) -> usize {
     match kind {
+        CollabKind::RequestHelp => 4,
         CollabKind::Propose
         | CollabKind::Reject
-        | CollabKind::RequestHelp
         | CollabKind::Excite
         | CollabKind::Inhibit
         | CollabKind::Evaluation => 1,
@@ -152,6 +150,30 @@ fn strength(value: f32) -> Result<f32, Malformed> {
         });
     }
     Ok(value)
+}
+
+/// A procedure in payload bytes 1–3 (turns, approach, motion).
+fn procedure(p: &[u8; COLLAB_PAYLOAD]) -> Result<Procedure, Malformed> {
+    if p[1] > 3 {
+        return Err(Malformed::Code {
+            at: 1,
+            what: "quarter turns",
+            code: p[1],
+        });
+    }
+    Ok(Procedure {
+        turns: p[1],
+        approach: Approach::from_code(p[2]).ok_or(Malformed::Code {
+            at: 2,
+            what: "approach",
+            code: p[2],
+        })?,
+        motion: Motion::from_code(p[3]).ok_or(Malformed::Code {
+            at: 3,
+            what: "motion",
+            code: p[3],
+        })?,
+    })
 }
 
 fn drive(p: &[u8; COLLAB_PAYLOAD]) -> Result<Drive, Malformed> {
@@ -208,14 +230,17 @@ impl Message {
                 actions
             }
             Message::RequestHelp(help) => {
-                let (code, value) = match help {
-                    Help::Hold => (HelpKind::Hold, 0.0),
-                    Help::Reorient { turns } => (HelpKind::Reorient, turns as f32),
-                    Help::Wiggle => (HelpKind::Wiggle, 0.0),
-                    Help::Remove => (HelpKind::Remove, 0.0),
-                };
-                p[0] = code as u8;
-                value
+                p[0] = match help {
+                    Help::Hold => HelpKind::Hold,
+                    Help::Remove => HelpKind::Remove,
+                    Help::Insert(how) => {
+                        p[1] = how.turns;
+                        p[2] = how.approach as u8;
+                        p[3] = how.motion as u8;
+                        HelpKind::Insert
+                    }
+                } as u8;
+                0.0
             }
             Message::Excite { drive, strength } | Message::Inhibit { drive, strength } => {
                 p[0] = drive as u8;
@@ -299,19 +324,13 @@ impl Collab {
                 experience_used: flag(p, 4, 1, "experience-used")?,
             },
             CollabKind::RequestHelp => {
+                if v.to_bits() != 0 {
+                    return Err(Malformed::Value(kind, v));
+                }
                 let help = match HelpKind::from_code(p[0]) {
                     Some(HelpKind::Hold) => Help::Hold,
-                    Some(HelpKind::Reorient) => {
-                        if !(v == 1.0 || v == 2.0 || v == 3.0) {
-                            return Err(Malformed::Range {
-                                what: "quarter turns",
-                                value: v,
-                            });
-                        }
-                        Help::Reorient { turns: v as u8 }
-                    }
-                    Some(HelpKind::Wiggle) => Help::Wiggle,
                     Some(HelpKind::Remove) => Help::Remove,
+                    Some(HelpKind::Insert) => Help::Insert(procedure(p)?),
                     None => {
                         return Err(Malformed::Code {
                             at: 0,
@@ -320,8 +339,10 @@ impl Collab {
                         })
                     }
                 };
-                if !matches!(help, Help::Reorient { .. }) && v.to_bits() != 0 {
-                    return Err(Malformed::Value(kind, v));
+                if !matches!(help, Help::Insert(_)) {
+                    if let Some(at) = (1..4).find(|&i| p[i] != 0) {
+                        return Err(Malformed::Unused(at));
+                    }
                 }
                 Message::RequestHelp(help)
             }

@@ -1,5 +1,8 @@
-//! `sim/state`: what the sim publishes every tick. Everything an agent may know of
-//! the world's state (not its obstacle heights, and not the ground truth).
+//! `sim/state`: what the sim publishes every tick. Everything any agent may know of
+//! the world's state: where robots and parts are and what became of each task —
+//! not the obstacles' heights, not how a part goes in, not the insertion order nor
+//! which part needs a holder (the fixture's sensor, `fixture/sensor`, and the
+//! ground truth, `sim/truth`, are for the fixture and for tools).
 
 use super::Header;
 use iceoryx2::prelude::ZeroCopySend;
@@ -95,10 +98,10 @@ pub struct TaskState {
     pub part: u8,
     /// A [`TaskStatus`] code.
     pub status: u8,
-    /// Position in the fixture's insertion order (0 first).
-    pub order: u8,
-    /// 1 when the insertion needs a second robot holding.
-    pub needs_hold: u8,
+    /// Quarter turns the part lies turned by from how it arrived (the vision
+    /// system sees how it lies; the fixture alone knows how it must be turned).
+    pub rot: u8,
+    pub _pad0: u8,
     /// Where the part lies (its slot at first); meaningless while carried.
     pub part_x: u16,
     pub part_y: u16,
@@ -131,11 +134,7 @@ pub struct SimState {
     /// Where the fixture's insertion point is (x, y; a part goes in from z = 1).
     pub fixture_x: u16,
     pub fixture_y: u16,
-    /// Order position of the next part the fixture takes.
-    pub next_order: u8,
-    /// The fixture's sensor: the part a carrier holds at the insertion point
-    /// (`NO_PART` if none), for the fixture agent.
-    pub fixture_part: u8,
+    pub _pad0: [u8; 2],
     /// `map_seq` of the current map.
     pub map_seq: u64,
     pub tasks_done_total: u32,
@@ -145,18 +144,6 @@ pub struct SimState {
     pub frames_ignored: u32,
     pub robots: [RobotState; MAX_ROBOTS],
     pub tasks: [TaskState; MAX_TASKS],
-    /// The fixture's sensor, for the fixture agent (robots do not read it): quarter
-    /// turns `fixture_part` still needs to fit, 1 if it only goes in wiggled.
-    pub fixture_turns: u8,
-    pub fixture_tight: u8,
-    /// The last insertion that jammed at the fixture this episode: a `JamReason`
-    /// code (0 = none), the robot, and the tick whose commands jammed it. It stays
-    /// until the next jam: a fixture agent that acts on a later state than the one
-    /// right after the jam (in real time it may skip a state) still feels it, once.
-    pub fixture_jam: u8,
-    pub _pad3: u8,
-    pub fixture_jam_robot: u32,
-    pub fixture_jam_tick: u64,
     /// Digest of the world's state after this tick (see `cell-sim`): equal digests,
     /// equal worlds. Time stamps are not in it.
     pub digest: u64,

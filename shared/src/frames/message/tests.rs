@@ -19,8 +19,11 @@ fn verdict() -> impl Strategy<Value = Verdict> {
 fn help() -> impl Strategy<Value = Help> {
     prop_oneof![
         Just(Help::Hold),
-        (1u8..=3).prop_map(|turns| Help::Reorient { turns }),
-        Just(Help::Wiggle),
+        (0u8..4, 0usize..5, 0usize..3).prop_map(|(turns, a, m)| Help::Insert(Procedure {
+            turns,
+            approach: Approach::ALL[a],
+            motion: Motion::ALL[m],
+        })),
         Just(Help::Remove),
     ]
 }
@@ -138,15 +141,36 @@ fn malformed_frames_are_refused_with_their_reason() {
             },
         ),
         (
-            frame(RequestHelp, 4.0, &[(0, HelpKind::Reorient as u8)]),
-            Malformed::Range {
+            frame(RequestHelp, 0.0, &[(0, HelpKind::Insert as u8), (1, 4)]),
+            Malformed::Code {
+                at: 1,
                 what: "quarter turns",
-                value: 4.0,
+                code: 4,
             },
         ),
         (
-            frame(RequestHelp, 2.0, &[(0, HelpKind::Wiggle as u8)]),
+            frame(RequestHelp, 0.0, &[(0, HelpKind::Insert as u8), (2, 9)]),
+            Malformed::Code {
+                at: 2,
+                what: "approach",
+                code: 9,
+            },
+        ),
+        (
+            frame(RequestHelp, 0.0, &[(0, HelpKind::Insert as u8), (3, 3)]),
+            Malformed::Code {
+                at: 3,
+                what: "motion",
+                code: 3,
+            },
+        ),
+        (
+            frame(RequestHelp, 2.0, &[(0, HelpKind::Hold as u8)]),
             Malformed::Value(RequestHelp, 2.0),
+        ),
+        (
+            frame(RequestHelp, 0.0, &[(0, HelpKind::Hold as u8), (2, 1)]),
+            Malformed::Unused(2),
         ),
         (
             frame(Excite, 1.0, &[(0, 0)]),
