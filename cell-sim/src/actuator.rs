@@ -2,10 +2,10 @@
 //! earns. Commands of one tick are applied one robot after the other, in id order.
 
 use crate::optimal::Voxel;
-use crate::world::World;
+use crate::world::{Jam, World};
 use cell_shared::frames::{
-    ActuatorCmd, ActuatorFeedback, Approach, CollisionWith, CommandKind, GraspFailure, Header,
-    JamKind, JamReason, Motion, Outcome, RejectReason, NO_PART,
+    ActuatorCmd, ActuatorFeedback, Approach, Attempt, CollisionWith, CommandKind, GraspFailure,
+    Header, JamKind, JamReason, Motion, Outcome, RejectReason, NO_PART,
 };
 
 /// What became of a command (the feedback frame's body).
@@ -105,9 +105,29 @@ pub fn apply(world: &mut World, r: usize, cmd: &ActuatorCmd, two_robot_insertion
         // Registration is the sim's business, not the world's.
         CommandKind::Register | CommandKind::Deregister => Effect::ok(),
     };
-    if kind == CommandKind::Insert && effect.outcome == Outcome::Jammed {
-        if let (Some(p), Some(kind)) = (world.robots[r].holding, effect.felt) {
-            world.jam = Some((world.robots[r].id, p, kind));
+    if kind == CommandKind::Insert {
+        // What the fixture felt of the attempt: its sensor reports it.
+        let robot = &world.robots[r];
+        let attempt = |p: usize| Attempt {
+            turns: world.parts[p].rot,
+            approach: robot.came.map_or(u8::MAX, |a| a as u8),
+            motion: cmd.arg as u8,
+            _pad: 0,
+        };
+        match (effect.outcome, robot.holding, effect.felt) {
+            (Outcome::Jammed, Some(p), Some(felt)) => {
+                world.jam = Some(Jam {
+                    robot: robot.id,
+                    part: p,
+                    kind: felt,
+                    attempt: attempt(p),
+                })
+            }
+            (Outcome::Inserted, _, _) => {
+                let p = effect.other as usize;
+                world.inserted = Some((p, attempt(p)));
+            }
+            _ => {}
         }
     }
     let robot = &mut world.robots[r];
@@ -201,21 +221,47 @@ fn deliver(world: &mut World, part: i8) -> Effect {
 /// drops where it is, and it stops holding the fixture.
 pub fn let_go(world: &mut World, r: usize) {
     world.robots[r].holding_fixture = false;
-    if world.robots[r].holding.is_some() {
-        release(world, r);
+    let Some(p) = world.robots[r].holding else {
+        return;
+    };
+    if release(world, r).outcome != Outcome::Released {
+        // A part lies where it lets go: this one rests on top of it.
+        world.robots[r].holding = None;
+        let (x, y, mut z) = world.robots[r].pos;
+        while part_lies(world, (x, y, z))
+            && z + 1 < world.structure.z_levels
+            && !world.structure.is_solid(x, y, z + 1)
+        {
+            z += 1;
+        }
+        world.parts[p].pos = Some((x, y, z));
+        world.parts[p].by = 0;
     }
 }
 
+fn part_lies(world: &World, at: (u16, u16, u16)) -> bool {
+    world.parts.iter().any(|q| !q.inserted && q.pos == Some(at))
+}
+
 fn release(world: &mut World, r: usize) -> Effect {
+    if world.robots[r].holding.is_none() {
+        return Effect::rejected(RejectReason::NothingHeld);
+    }
+    let (x, y, mut z) = world.robots[r].pos;
+    let lies = |w: &World, z: u16| part_lies(w, (x, y, z));
+    if lies(world, z) {
+        return Effect::rejected(RejectReason::PartThere);
+    }
     let Some(p) = world.robots[r].holding.take() else {
         return Effect::rejected(RejectReason::NothingHeld);
     };
-    // The part drops to the floor or onto what is below it.
-    let (x, y, mut z) = world.robots[r].pos;
-    while z > 0
-        && !world.structure.is_solid(x, y, z - 1)
-        && !((x, y) == world.fixture && z - 1 == 0)
-    {
+    // The part drops to the floor or onto what is below it: the structure, the
+    // fixture, or a part lying there (parts stack: one voxel holds one part, so
+    // a grasp there takes the one the robot came for).
+    let rests_on = |w: &World, z: u16| {
+        w.structure.is_solid(x, y, z) || ((x, y) == w.fixture && z == 0) || lies(w, z)
+    };
+    while z > 0 && !rests_on(world, z - 1) {
         z -= 1;
     }
     world.parts[p].pos = Some((x, y, z));
@@ -269,11 +315,13 @@ fn insert(world: &mut World, r: usize, motion: Motion, two_robot_insertions: boo
     Effect::with(Outcome::Inserted, 0, p as u32)
 }
 
+/// A hold: from beside the fixture's body (on the floor) or beside its insertion
+/// point, with empty hands.
 fn hold(world: &mut World, r: usize) -> Effect {
     let robot = &world.robots[r];
     let (fx, fy, fz) = world.insertion_point();
     let (x, y, z) = robot.pos;
-    let beside = z == fz && (x.abs_diff(fx) + y.abs_diff(fy)) == 1;
+    let beside = z <= fz && (x.abs_diff(fx) + y.abs_diff(fy)) == 1;
     if !beside || robot.holding.is_some() {
         return Effect::jammed(JamReason::NotAtFixture);
     }

@@ -3,6 +3,7 @@
 
 use crate::generator::{self, KeepOut, VariantInfo};
 use crate::hidden::FamilyRules;
+use crate::layout::Layout;
 use crate::optimal::task_optimum;
 use crate::requirement::Requirement;
 use crate::structure::Structure;
@@ -73,6 +74,23 @@ impl EpisodePlanner {
                 (generator::finish(layout, &self.cell, &self.keep), info)
             }
         };
+        self.episode_on(index, step, structure, info)
+    }
+
+    /// Episode `index` on a structure of the caller's (a bench's variant of a
+    /// family): its parts as the sequence step `step` would draw them.
+    pub fn episode_of(&self, index: u32, step: u32, layout: Layout, info: VariantInfo) -> Episode {
+        let structure = generator::finish(layout, &self.cell, &self.keep);
+        self.episode_on(index, step, structure, info)
+    }
+
+    fn episode_on(
+        &self,
+        index: u32,
+        step: u32,
+        structure: Structure,
+        info: VariantInfo,
+    ) -> Episode {
         let mut rng = SplitMix64::new(self.cell.seed).fork(0x7A5C_0000 + step as u64);
         let parts = self.parts(&structure, info.family, &mut rng);
         let robots: Vec<Robot> = self
@@ -100,6 +118,8 @@ impl EpisodePlanner {
         let world = World {
             jam: None,
             last_jam: None,
+            inserted: None,
+            last_inserted: None,
             structure,
             fixture: self.keep.fixture,
             robots,

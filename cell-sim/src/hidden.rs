@@ -1,6 +1,7 @@
 //! The hidden world: what a top view cannot show. The fixture stands in a room
 //! of ceiling-high walls (a partition seen from above as a solid square) whose one
-//! opening — 1–2 cells wide, 1–3 levels high — must be found by trying; pockets are
+//! opening — 1–2 cells wide, 1–3 levels high, on any side on the grid, anywhere
+//! along it — must be found by trying; pockets are
 //! roofed three cells by three, so which side is open must be found too; and how
 //! each part goes in (its turns, the side it is brought in from, the motion), the
 //! order parts go in and which needs a holder are fixed per family. All of it is
@@ -9,7 +10,7 @@
 
 use crate::generator::{base_blocks, base_slots};
 use crate::layout::{Layout, PartitionSpec, Side};
-use cell_shared::config::CellConfig;
+use cell_shared::config::{AgentKind, CellConfig};
 use cell_shared::frames::{Approach, Motion, Procedure};
 use cell_shared::rng::SplitMix64;
 use std::collections::BTreeSet;
@@ -31,20 +32,23 @@ fn room_cells(fx: i32, fy: i32, radius: i32) -> BTreeSet<(i32, i32)> {
 }
 
 /// The room's radius on this grid: [`ROOM_RADIUS`], less where the grid is small
-/// (0: no room).
+/// (0: no room). The walls stay inside the grid on the west, north and south, and
+/// the agents' homes outside.
 pub fn room_radius(cell: &CellConfig) -> i32 {
     let (w, h) = (cell.grid.width as i32, cell.grid.height as i32);
     let (fx, fy) = (cell.fixture.x as i32, cell.fixture.y as i32);
-    // Room for the walls inside the grid on the west, north and south, and for the
-    // robots' homes outside.
     let fits = |r: i32| {
         fx - r >= 2
             && fy - r >= 1
             && fy + r <= h - 2
-            && cell.robots().all(|a| {
-                let [x, y] = cell.home_of(a);
-                (x as i32 - fx).abs().max((y as i32 - fy).abs()) > r + 1
-            })
+            && cell
+                .agents
+                .iter()
+                .filter(|a| a.kind != AgentKind::Fixture)
+                .all(|a| {
+                    let [x, y] = cell.home_of(a);
+                    (x as i32 - fx).abs().max((y as i32 - fy).abs()) > r + 1
+                })
     };
     (2..=ROOM_RADIUS.min(w / 3))
         .rev()
@@ -52,23 +56,36 @@ pub fn room_radius(cell: &CellConfig) -> i32 {
         .unwrap_or(0)
 }
 
-/// The fixture's room: its walls and one opening on the west or south side (the
-/// sides that stay on the grid when a variant turns the room by a quarter), at a
-/// place along it and at levels drawn from `rng`.
-fn room(rng: &mut SplitMix64, cell: &CellConfig) -> Option<PartitionSpec> {
-    let r = room_radius(cell);
+/// Levels `z_lo..z_hi` of an opening 1–3 levels high, below the top level (which
+/// stays closed: no way over a partition).
+fn opening_levels(rng: &mut SplitMix64, z: u16) -> (u16, u16) {
+    let high = (1 + rng.below(3) as u16).min(z.saturating_sub(1).max(1));
+    let z_lo = rng.below((z.saturating_sub(high) as usize).max(1)) as u16;
+    let z_hi = (z_lo + high).min(z.saturating_sub(1));
+    (z_lo, z_hi.max(z_lo + 1))
+}
+
+/// Walls `r` cells around the fixture with one opening on a side inside the grid
+/// (west, north or south), at a place along it and at levels drawn from `rng`. (A
+/// quarter turn can take it past the grid's edge: the transform then puts it on
+/// the nearest wall cell of the grid.)
+fn ring(rng: &mut SplitMix64, cell: &CellConfig, r: i32) -> Option<PartitionSpec> {
     if r == 0 {
         return None;
     }
     let (fx, fy) = (cell.fixture.x as i32, cell.fixture.y as i32);
-    let z = cell.grid.z_levels;
-    let side = [Side::West, Side::South][rng.below(2)];
-    let along = rng.range_i32(-(r - 2), r - 2);
+    let (w, h) = (cell.grid.width as i32, cell.grid.height as i32);
+    let side = [Side::West, Side::North, Side::South][rng.below(3)];
     let width = 1 + rng.below(2) as i32;
-    let high = (1 + rng.below(3) as u16).min(z.saturating_sub(1).max(1));
-    // The top level stays closed: no way over the wall.
-    let z_lo = rng.below((z.saturating_sub(high) as usize).max(1)) as u16;
-    let z_hi = (z_lo + high).min(z.saturating_sub(1));
+    // Along the side, off its corners, and inside the grid.
+    let (centre, extent) = match side {
+        Side::West | Side::East => (fy, h),
+        Side::North | Side::South => (fx, w),
+    };
+    let hi = (r - 2).min(extent - 2 - centre - (width - 1));
+    let lo = (-(r - 2)).max(1 - centre);
+    let along = rng.range_i32(lo, hi.max(lo));
+    let (z_lo, z_hi) = opening_levels(rng, cell.grid.z_levels);
     let (sx, sy) = side.step();
     let opening = (0..width)
         .map(|k| {
@@ -83,7 +100,7 @@ fn room(rng: &mut SplitMix64, cell: &CellConfig) -> Option<PartitionSpec> {
         cells: room_cells(fx, fy, r),
         opening,
         z_lo,
-        z_hi: z_hi.max(z_lo + 1),
+        z_hi,
     })
 }
 
@@ -91,8 +108,8 @@ fn room(rng: &mut SplitMix64, cell: &CellConfig) -> Option<PartitionSpec> {
 /// outside it, and slots, the pockets among them roofed.
 pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
     let (fx, fy) = (cell.fixture.x as i32, cell.fixture.y as i32);
-    let partition = room(rng, cell);
     let r = room_radius(cell);
+    let partitions: Vec<PartitionSpec> = ring(rng, cell, r).into_iter().collect();
     let mut blocks = base_blocks(rng, cell);
     // Nothing of the blocks inside the room or on its walls.
     for b in &mut blocks {
@@ -110,7 +127,7 @@ pub fn base_layout(rng: &mut SplitMix64, cell: &CellConfig) -> Layout {
     Layout {
         blocks,
         slots,
-        partitions: partition.into_iter().collect(),
+        partitions,
         partition_center: (fx as f64, fy as f64),
     }
 }
@@ -155,12 +172,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_room_has_one_opening_below_the_ceiling_on_a_side_facing_the_robots() {
+    fn the_room_has_one_opening_below_the_ceiling_on_a_side_inside_the_grid() {
         let cell = CellConfig::default_cell();
         assert_eq!(room_radius(&cell), ROOM_RADIUS);
         for seed in 0..20 {
             let mut rng = SplitMix64::new(seed);
-            let p = room(&mut rng, &cell).expect("a room");
+            let p = ring(&mut rng, &cell, ROOM_RADIUS).expect("a room");
             assert!((1..=2).contains(&p.opening.len()), "{:?}", p.opening);
             assert!(p.opening.iter().all(|o| p.cells.contains(o)));
             assert!(p.z_hi < cell.grid.z_levels && p.z_hi > p.z_lo && p.z_hi - p.z_lo <= 3);
@@ -210,17 +227,23 @@ mod world_tests {
                 let s = &ep.world.structure;
                 let f = &s.features;
                 let what = format!("seed {seed} episode {e} {:?}\n{}", ep.info.kind, s.render());
-                assert_eq!(f.partitions.len(), 1, "{what}");
-                let p = &f.partitions[0];
-                assert!(p.cells.len() > 20, "{what}");
-                assert!(!p.opening.is_empty() && p.opening.len() <= 6, "{what}");
-                // The top view shows a solid wall; only the opening's levels are free.
-                for &(x, y) in &p.cells {
-                    assert_ne!(s.column(x, y), 0, "({x},{y}) seen from above: {what}");
+                assert_eq!(f.partitions.len(), 1, "the room: {what}");
+                for p in &f.partitions {
+                    assert!(p.cells.len() > 20, "{what}");
+                    // Widened (by at most two cells each way) only where a turn sealed it.
                     assert!(
-                        s.is_solid(x, y, s.z_levels - 1),
-                        "no way over at ({x},{y}): {what}"
+                        !p.opening.is_empty() && p.opening.len() <= 10,
+                        "{:?} {what}",
+                        p.opening
                     );
+                    // The top view shows a solid wall; only the opening's levels are free.
+                    for &(x, y) in &p.cells {
+                        assert_ne!(s.column(x, y), 0, "({x},{y}) seen from above: {what}");
+                        assert!(
+                            s.is_solid(x, y, s.z_levels - 1),
+                            "no way over at ({x},{y}): {what}"
+                        );
+                    }
                 }
                 let pockets = s.slots.iter().filter(|sl| sl.pocket).count();
                 assert_eq!(f.roofs.len(), pockets, "{what}");

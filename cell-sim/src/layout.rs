@@ -164,13 +164,18 @@ impl Layout {
                 let cells = moved(&p.cells, t, pc);
                 let mut opening: BTreeSet<_> =
                     p.opening.iter().map(|&o| t.forward(o, pc)).collect();
-                opening.retain(|o| cells.contains(o));
+                let on_grid = |&(x, y): &(i32, i32)| {
+                    x >= 0 && y >= 0 && x < width as i32 && y < height as i32
+                };
+                opening.retain(|o| cells.contains(o) && on_grid(o));
                 if opening.is_empty() {
-                    // Turned off the wall's raster: the wall cell nearest its centre.
+                    // Turned off the wall's raster or off the grid: the wall cell on
+                    // the grid nearest its centre.
                     let at = p.opening.iter().next().map(|&o| t.forward(o, pc));
                     if let Some((ox, oy)) = at {
                         if let Some(&n) = cells
                             .iter()
+                            .filter(|c| on_grid(c))
                             .min_by_key(|(x, y)| (x - ox).abs() + (y - oy).abs())
                         {
                             opening.insert(n);

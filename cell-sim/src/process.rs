@@ -26,6 +26,7 @@ struct Ports {
     state: Outlet<SimState>,
     truth: Outlet<SimTruth>,
     feedback: Outlet<ActuatorFeedback>,
+    sensor: Outlet<FixtureSensor>,
     digests: std::io::BufWriter<std::fs::File>,
 }
 
@@ -35,6 +36,7 @@ impl Ports {
         for e in out {
             match e {
                 Emit::Feedback(f) => self.feedback.send(f)?,
+                Emit::Sensor(s) => self.sensor.send(s)?,
                 Emit::State(s) => self.state.send(s)?,
                 Emit::Map(h, cells) => self.map.send(h, &cells)?,
                 Emit::Truth(t) => self.truth.send(t)?,
@@ -58,6 +60,7 @@ impl Ports {
         self.map.update_connections()?;
         self.state.update_connections()?;
         self.truth.update_connections()?;
+        self.sensor.update_connections()?;
         Ok(())
     }
 }
@@ -82,6 +85,7 @@ pub fn run(
         state: Outlet::open(&node, &services)?,
         truth: Outlet::open(&node, &services)?,
         feedback: Outlet::open(&node, &services)?,
+        sensor: Outlet::open(&node, &services)?,
         digests: std::io::BufWriter::new(digests),
     };
     // Every agent's command of a tick must fit, beside whatever tools and faulty

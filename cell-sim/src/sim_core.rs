@@ -22,6 +22,8 @@ use tracing::{info, warn};
 #[derive(Debug, Clone, PartialEq)]
 pub enum Emit {
     Feedback(ActuatorFeedback),
+    /// The fixture's sensor, just before each state.
+    Sensor(FixtureSensor),
     State(SimState),
     /// The top view of a new episode's structure.
     Map(MapHeader, Vec<u8>),
@@ -44,11 +46,14 @@ pub struct SimCore {
     planner: EpisodePlanner,
     /// The planner's episodes this run plays, in order.
     episodes: std::ops::Range<u32>,
+    /// An episode of the caller's played instead of the planner's of its index.
+    given: Option<Episode>,
     clock: Box<dyn Clock>,
     state_stamp: HeaderStamper,
     feedback_stamp: HeaderStamper,
     truth_stamp: HeaderStamper,
     map_stamp: HeaderStamper,
+    sensor_stamp: HeaderStamper,
     /// Every agent takes part in the tick: robots, feeder and fixture.
     expected: Vec<u32>,
     gate: TickGate,
@@ -94,12 +99,14 @@ impl SimCore {
         let now = clock.now_ns();
         let mut core = Self {
             episodes: 0..planner.episode_count(),
+            given: None,
             planner,
             clock,
             state_stamp: HeaderStamper::new(SIM_SENDER),
             feedback_stamp: HeaderStamper::new(SIM_SENDER),
             truth_stamp: HeaderStamper::new(SIM_SENDER),
             map_stamp: HeaderStamper::new(SIM_SENDER),
+            sensor_stamp: HeaderStamper::new(SIM_SENDER),
             expected: cell.agents.iter().map(|a| a.id).collect(),
             gate: TickGate::default(),
             nodes: BTreeMap::new(),
@@ -127,6 +134,14 @@ impl SimCore {
     /// Plays only the planner's episodes `episodes` (a harness runs one variant).
     pub fn playing(mut self, episodes: std::ops::Range<u32>) -> Self {
         self.episodes = episodes;
+        self
+    }
+
+    /// Plays `episode` alone (a bench's variant of a family).
+    pub fn playing_episode(mut self, episode: Episode) -> Self {
+        self.episodes = episode.index..episode.index + 1;
+        self.world = episode.world.clone();
+        self.given = Some(episode);
         self
     }
 
@@ -351,7 +366,10 @@ impl SimCore {
     }
 
     fn start_episode(&mut self, index: u32) {
-        let episode = self.planner.episode(index);
+        let episode = match self.given.as_ref().filter(|e| e.index == index) {
+            Some(e) => e.clone(),
+            None => self.planner.episode(index),
+        };
         let mut world = episode.world.clone();
         // Counters and registration carry over from episode to episode.
         for r in &mut world.robots {
@@ -392,6 +410,7 @@ impl SimCore {
         let two_robot = self.cell.scenario.two_robot_insertions;
         let feeder = self.cell.feeder().map(|f| f.id);
         self.world.jam = None;
+        self.world.inserted = None;
         for cmd in self.gate.take() {
             let effect = match self.world.robot_index(cmd.robot) {
                 Some(r) => actuator::apply(&mut self.world, r, &cmd, two_robot),
@@ -399,8 +418,11 @@ impl SimCore {
             };
             self.answer(&cmd, effect);
         }
-        if let Some((robot, _, kind)) = self.world.jam {
-            self.world.last_jam = Some((robot, kind, self.tick));
+        if let Some(jam) = self.world.jam {
+            self.world.last_jam = Some((jam, self.tick));
+        }
+        if let Some((part, attempt)) = self.world.inserted {
+            self.world.last_inserted = Some((part, attempt, self.tick));
         }
         self.tick += 1;
         self.episode_tick += 1;
@@ -455,6 +477,10 @@ impl SimCore {
     }
 
     fn publish_state(&mut self) {
+        let episode = self.episode.as_ref().map_or(0, |e| e.index);
+        let mut sensor = self.world.sensor(episode);
+        sensor.header = self.sensor_stamp.next(self.tick, self.clock.as_ref());
+        self.out.push(Emit::Sensor(sensor));
         let mut state = SimState {
             header: self.state_stamp.next(self.tick, self.clock.as_ref()),
             phase: self.phase as u8,

@@ -5,8 +5,8 @@ use crate::optimal::{FreeSpace, Voxel};
 use crate::requirement::Requirement;
 use crate::structure::Structure;
 use cell_shared::frames::{
-    Approach, JamKind, JamReason, Motion, RobotState, SimState, TaskState, TaskStatus, MAX_ROBOTS,
-    MAX_TASKS, NO_PART,
+    Approach, Attempt, FixtureSensor, JamKind, RobotState, SimState, TaskState, TaskStatus,
+    MAX_ROBOTS, MAX_TASKS, NO_PART,
 };
 
 /// A robot's gripper and its counters.
@@ -49,6 +49,15 @@ pub struct Part {
     pub queued: bool,
 }
 
+/// An insertion that jammed, as the fixture felt it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Jam {
+    pub robot: u32,
+    pub part: usize,
+    pub kind: JamKind,
+    pub attempt: Attempt,
+}
+
 /// One episode's world.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct World {
@@ -59,11 +68,14 @@ pub struct World {
     pub parts: Vec<Part>,
     /// Order place of the next part the fixture takes.
     pub next_order: u8,
-    /// The last insertion that jammed this tick: robot, part, how the fixture felt it.
-    pub jam: Option<(u32, usize, JamKind)>,
-    /// The last jam of the episode, for the fixture's sensor: robot, how it was
-    /// felt, and the tick whose commands jammed it (set by the sim, which keeps time).
-    pub last_jam: Option<(u32, JamKind, u64)>,
+    /// The last insertion that jammed this tick.
+    pub jam: Option<Jam>,
+    /// The last jam of the episode, for the fixture's sensor, and the tick whose
+    /// commands jammed it (set by the sim, which keeps time).
+    pub last_jam: Option<(Jam, u64)>,
+    /// The part that went in this tick and how; the last of the episode and its tick.
+    pub inserted: Option<(usize, Attempt)>,
+    pub last_inserted: Option<(usize, Attempt, u64)>,
 }
 
 impl World {
@@ -136,41 +148,55 @@ impl World {
         self.robots.iter().find(|o| o.registered && o.pos == v)
     }
 
-    /// The fixture's sensor and its last jam, into a `sim/state` frame.
-    fn fill_fixture_sensor(&self, state: &mut SimState) {
-        state.fixture_part = NO_PART;
+    /// The fixture's sensor of episode `episode`: what a carrier holds at the
+    /// insertion point, the last jam with the attempt that jammed, and the order
+    /// and holders the fixture's role knows.
+    pub fn sensor(&self, episode: u32) -> FixtureSensor {
+        let mut s = FixtureSensor {
+            episode,
+            task_count: self.parts.len().min(MAX_TASKS) as u8,
+            ..Default::default()
+        };
         let at = self.insertion_point();
-        if let Some(p) = self
+        if let Some(r) = self
             .robots
             .iter()
-            .filter(|r| r.registered && r.pos == at)
-            .find_map(|r| r.holding)
+            .find(|r| r.registered && r.pos == at && r.holding.is_some())
         {
-            let part = &self.parts[p];
-            state.fixture_part = p as u8;
-            state.fixture_turns = (part.need.turns + 4 - part.rot) % 4;
-            state.fixture_tight = (!part.need.takes_motion(Motion::Plain)) as u8;
+            s.carrier = r.id;
+            s.part = r.holding.map_or(NO_PART, |p| p as u8);
         }
-        if let Some((robot, kind, tick)) = self.last_jam {
-            state.fixture_jam = match kind {
-                JamKind::OutOfOrder => JamReason::OutOfOrder,
-                JamKind::NeedsHold => JamReason::NeedsHold,
-                _ => JamReason::Misfit,
-            } as u8;
-            state.fixture_jam_robot = robot;
-            state.fixture_jam_tick = tick;
+        s.next_part = self
+            .parts
+            .iter()
+            .position(|p| !p.inserted && p.order == self.next_order)
+            .map_or(NO_PART, |p| p as u8);
+        for (i, p) in self.parts.iter().take(MAX_TASKS).enumerate() {
+            s.order[i] = p.order;
+            s.needs_hold[i] = p.needs_hold as u8;
         }
+        if let Some((jam, tick)) = self.last_jam {
+            s.jam = jam.kind as u8;
+            s.jam_part = jam.part as u8;
+            s.jam_robot = jam.robot;
+            s.attempt = jam.attempt;
+            s.jam_tick = tick;
+        }
+        if let Some((part, attempt, tick)) = self.last_inserted {
+            s.inserted = part as u8;
+            s.inserted_attempt = attempt;
+            s.inserted_tick = tick;
+        }
+        s
     }
 
     /// Fills the world part of a `sim/state` frame.
     pub fn fill_state(&self, state: &mut SimState) {
-        self.fill_fixture_sensor(state);
         state.width = self.structure.width;
         state.height = self.structure.height;
         state.z_levels = self.structure.z_levels;
         state.fixture_x = self.fixture.0;
         state.fixture_y = self.fixture.1;
-        state.next_order = self.next_order;
         state.robot_count = self.robots.len().min(MAX_ROBOTS) as u8;
         for (slot, r) in state.robots.iter_mut().zip(&self.robots) {
             *slot = RobotState {
@@ -203,8 +229,7 @@ impl World {
             *slot = TaskState {
                 part: i as u8,
                 status: status as u8,
-                order: p.order,
-                needs_hold: p.needs_hold as u8,
+                rot: p.rot,
                 part_x: x,
                 part_y: y,
                 part_z: z,

@@ -43,6 +43,8 @@ fn world() -> World {
     World {
         jam: None,
         last_jam: None,
+        inserted: None,
+        last_inserted: None,
         structure: s,
         fixture: (8, 8),
         robots: vec![robot(1, (4, 5, 0)), robot(2, (0, 0, 3))],
@@ -179,6 +181,31 @@ fn release_drops_the_part_to_the_floor() {
     assert_eq!(w.parts[0].pos, Some((5, 5, 2)));
     let e = apply(&mut w, 0, &cmd(CommandKind::Release), false);
     assert_eq!(e, Effect::rejected(RejectReason::NothingHeld));
+}
+
+#[test]
+fn parts_stack_one_to_a_voxel() {
+    let mut w = world();
+    // Part 1 lies at (2, 2, 0); part 0, let go above it, rests on it.
+    w.robots[0].holding = Some(0);
+    w.parts[0].pos = None;
+    w.robots[0].pos = (2, 2, 3);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Release), false);
+    assert_eq!(e.outcome, Outcome::Released);
+    assert_eq!(w.parts[0].pos, Some((2, 2, 1)));
+    // A grasp at the bottom takes the part lying there.
+    w.robots[0].pos = (2, 2, 0);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Grasp), false);
+    assert_eq!((e.outcome, e.other), (Outcome::Grasped, 1));
+    // Letting go where a part lies is refused; a robot that dies there drops its
+    // part on top of the stack.
+    w.robots[0].pos = (2, 2, 1);
+    let e = apply(&mut w, 0, &cmd(CommandKind::Release), false);
+    assert_eq!(e, Effect::rejected(RejectReason::PartThere));
+    assert_eq!(w.robots[0].holding, Some(1));
+    let_go(&mut w, 0);
+    assert_eq!(w.robots[0].holding, None);
+    assert_eq!(w.parts[1].pos, Some((2, 2, 2)));
 }
 
 #[test]
@@ -405,7 +432,9 @@ fn a_hidden_part_goes_in_only_its_way_and_the_fixture_feels_how_it_did_not() {
         (e.detail, e.felt),
         (JamReason::Misfit as u8, Some(JamKind::Stuck))
     );
-    assert!(w.jam.is_some_and(|(_, p, k)| p == 0 && k == JamKind::Stuck));
+    assert!(w
+        .jam
+        .is_some_and(|j| j.part == 0 && j.kind == JamKind::Stuck && j.attempt.motion == 1));
     let e = apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(2), false);
     assert_eq!(e.outcome, Outcome::Inserted);
     // A motion that is none is refused.

@@ -85,11 +85,12 @@ fn it_waits_for_every_agent_then_starts_the_first_episode() {
             Emit::Feedback(_) => "feedback",
             Emit::Map(..) => "map",
             Emit::Truth(_) => "truth",
+            Emit::Sensor(_) => "sensor",
             Emit::State(_) => "state",
             _ => "other",
         })
         .collect();
-    assert_eq!(kinds, vec!["feedback", "map", "truth", "state"]);
+    assert_eq!(kinds, vec!["feedback", "map", "truth", "sensor", "state"]);
     assert_eq!(core.phase(), SimPhase::Running);
     assert_eq!(states(&out)[0].episode_tick, 0);
 }
@@ -125,6 +126,10 @@ fn a_lockstep_tick_waits_for_every_command_and_answers_in_id_order() {
         "id order, whatever the arrival order"
     );
     assert!(matches!(out[2], Emit::Digest { tick: 1, .. }));
+    assert!(
+        matches!(out[3], Emit::Sensor(s) if s.header.tick == 1),
+        "the sensor before the state"
+    );
     assert_eq!(states(&out)[0].header.tick, 1);
 }
 
