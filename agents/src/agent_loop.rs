@@ -211,6 +211,14 @@ impl AgentLoop {
         self.latest = Some(s);
     }
 
+    /// The fixture's sensor (only a fixture's runtime can open it): to the brain
+    /// at once, ahead of the state it comes with.
+    pub fn sensor(&mut self, s: FixtureSensor, brain: &mut dyn Brain) {
+        if self.is_from_sim(&s.header, "fixture/sensor") {
+            brain.on_sensor(&s);
+        }
+    }
+
     /// A map: taken now but applied after the feedback of the batch (the sim
     /// answers a tick before it sends the next episode's map).
     pub fn map(&mut self, h: MapHeader, cells: &[u8]) {

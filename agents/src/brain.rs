@@ -39,6 +39,8 @@ pub trait Brain {
     }
     /// The sim's answer to one of this agent's commands.
     fn on_feedback(&mut self, feedback: &ActuatorFeedback);
+    /// What the fixture's own sensor tells (only a fixture can open it).
+    fn on_sensor(&mut self, _sensor: &FixtureSensor) {}
     /// The turn's command went out with this sequence number (feedback names it:
     /// in real time an answer can come for an older command than the last).
     fn on_command_sent(&mut self, _seq: u64) {}
@@ -69,6 +71,9 @@ impl<B: Brain + ?Sized> Brain for &mut B {
     }
     fn on_feedback(&mut self, feedback: &ActuatorFeedback) {
         (**self).on_feedback(feedback)
+    }
+    fn on_sensor(&mut self, sensor: &FixtureSensor) {
+        (**self).on_sensor(sensor)
     }
     fn on_command_sent(&mut self, seq: u64) {
         (**self).on_command_sent(seq)

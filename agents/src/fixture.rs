@@ -1,19 +1,27 @@
-//! The fixture agent: it holds the product and knows the insertion order. It
-//! keeps robots whose part is not next away from its insertion point (inhibits
-//! their drive to persist, excites the next part's carrier), advises a carrier
-//! whose part jammed (turn it by so much, wiggle it, take it away), and asks for a
-//! second robot to hold when a part needs one: it calls for help, accepts the
-//! nearest offer, and tells the holder when the part is in. The sim keeps the
-//! physics (its sensor in `sim/state` tells what lies at the insertion point);
-//! the decisions are the fixture's.
+//! The fixture agent: it holds the product and, as the cell's coordinator, knows
+//! the order parts go in and which need a holder (its sensor, `fixture/sensor`,
+//! carries that with what it feels). It keeps robots whose part is not next away
+//! from its insertion point (inhibits their drive to persist, excites the next
+//! part's carrier), asks for a second robot to hold when a part needs one (calls
+//! for help, accepts the nearest offer, tells the holder when the part is in), and
+//! advises a carrier how to insert. How each part goes in it does not know: it
+//! learns it like a robot — from how a jam felt (brought in from the wrong side,
+//! tilted, stuck) it rules procedures out, and what went in it keeps, under the
+//! AFS class of the work-space (its own network), so the next carrier of that part
+//! on a map of that class is told at once.
 
 use crate::brain::{Brain, Taught, Turn};
+use crate::learning::experience::ExperienceStore;
+use crate::robot::recognizer::Recognizer;
 use crate::runtime;
 use crate::social::rules::{distance, Organization};
 use anyhow::Result;
 use cell_shared::config::CellConfig;
 use cell_shared::frames::*;
-use std::collections::BTreeMap;
+use cell_shared::lock::FolderLock;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use tracing::{info, warn};
 
 /// City-block cells around the insertion point inside which a carrier whose part
 /// is not next is inhibited.
@@ -32,6 +40,60 @@ struct HoldCall {
     holder: Option<(u32, u64)>,
 }
 
+/// The procedures a part may still go in by, narrowed by every jam the fixture
+/// felt: brought in from the wrong side rules that side out; tilted says the side
+/// was right and the turns wrong; stuck says side and turns were right.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidates {
+    left: BTreeSet<Procedure>,
+}
+
+impl Default for Candidates {
+    fn default() -> Self {
+        Self {
+            left: Procedure::all().collect(),
+        }
+    }
+}
+
+impl Candidates {
+    /// What a jam of `kind` at `tried` rules out.
+    pub fn felt(&mut self, tried: Procedure, kind: JamKind) {
+        match kind {
+            JamKind::Blocked => self.left.retain(|p| p.approach != tried.approach),
+            JamKind::Tilted => self
+                .left
+                .retain(|p| p.approach == tried.approach && p.turns != tried.turns),
+            JamKind::Stuck => self.left.retain(|p| {
+                p.approach == tried.approach && p.turns == tried.turns && p.motion != tried.motion
+            }),
+            JamKind::OutOfOrder | JamKind::NeedsHold => {}
+        }
+    }
+
+    /// The candidate cheapest to try next after `tried` (the same side, the same
+    /// turns, first).
+    pub fn best(&self, after: Option<Procedure>) -> Option<Procedure> {
+        self.left.iter().copied().min_by_key(|p| match after {
+            Some(t) => {
+                (p.approach != t.approach) as u32 * 10
+                    + ((p.turns + 4 - t.turns) % 4) as u32 * 2
+                    + p.motion as u32
+            }
+            None => 0,
+        })
+    }
+}
+
+/// The attempt a sensor reports, as a procedure (none when the side is unknown).
+fn tried(a: Attempt) -> Option<Procedure> {
+    Some(Procedure {
+        turns: a.turns % 4,
+        approach: Approach::from_code(a.approach)?,
+        motion: Motion::from_code(a.motion)?,
+    })
+}
+
 #[derive(Debug)]
 pub struct Fixture {
     pub id: u32,
@@ -40,19 +102,75 @@ pub struct Fixture {
     bid_window: u64,
     hold_deadline: u64,
     heartbeat_every: u64,
+    help_wait: u64,
     episode: u32,
-    next_seen: Option<(u32, u8)>,
     excited: Option<u32>,
     inhibited: BTreeMap<u32, u64>,
     call: Option<HoldCall>,
-    /// Tick of the last jam advised on.
+    /// The latest of its sensor.
+    sensor: Option<FixtureSensor>,
+    /// Its recognition of the work-space, and what it learnt per class.
+    recognizer: Recognizer,
+    knowledge: ExperienceStore,
+    class: Option<u32>,
+    map: (Vec<u8>, u16, u16),
+    agent_dir: Option<PathBuf>,
+    dirty: bool,
+    /// What is left to try for each part of this episode.
+    candidates: BTreeMap<u8, Candidates>,
+    /// Tick of the last jam advised on, and of the last insertion learnt from.
     advised_jam: Option<u64>,
-    help_wait: u64,
+    learnt_insert: Option<u64>,
+    /// The carrier and part told already how it goes in, at the point.
+    told: Option<(u32, u8)>,
+    /// The next task its last heartbeat named.
+    announced_next: Option<u32>,
     pub stats: SocialState,
 }
 
 impl Fixture {
+    /// The fixture `id` of `cell`, with nothing learnt and nothing kept.
     pub fn new(cell: &CellConfig, id: u32) -> Self {
+        let recognizer = Recognizer::in_memory(cell, None).unwrap_or_else(|_| {
+            Recognizer::in_memory(&CellConfig::default_cell(), None)
+                .expect("the default cell's recognition starts")
+        });
+        Self::with(cell, id, recognizer, ExperienceStore::empty(), None)
+    }
+
+    /// The fixture `id` of `cell` from what it keeps in `agent_dir` (its network and
+    /// what it learnt of how parts go in).
+    pub fn open(
+        cell: &CellConfig,
+        cell_file: Option<&Path>,
+        id: u32,
+        agent_dir: &Path,
+    ) -> Result<Self> {
+        let recognizer = Recognizer::open(cell, cell_file, agent_dir)?;
+        let (knowledge, note) = ExperienceStore::open(agent_dir);
+        if let Some(note) = note {
+            warn!("{note}");
+        }
+        info!(
+            "knows how parts go in on {} classes",
+            knowledge.classes.len()
+        );
+        Ok(Self::with(
+            cell,
+            id,
+            recognizer,
+            knowledge,
+            Some(agent_dir.to_path_buf()),
+        ))
+    }
+
+    fn with(
+        cell: &CellConfig,
+        id: u32,
+        recognizer: Recognizer,
+        knowledge: ExperienceStore,
+        agent_dir: Option<PathBuf>,
+    ) -> Self {
         let org = Organization::new(cell);
         let roles = org.permissions(id).map_or(0, |p| p.role_bits());
         Self {
@@ -62,19 +180,34 @@ impl Fixture {
             bid_window: cell.social.window_ticks(&cell.clock),
             hold_deadline: cell.social.stall_ticks as u64,
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
+            help_wait: cell.social.help_wait as u64,
             episode: u32::MAX,
-            next_seen: None,
             excited: None,
             inhibited: BTreeMap::new(),
             call: None,
+            sensor: None,
+            recognizer,
+            knowledge,
+            class: None,
+            map: (Vec::new(), 0, 0),
+            agent_dir,
+            dirty: false,
+            candidates: BTreeMap::new(),
             advised_jam: None,
-            help_wait: cell.social.help_wait as u64,
+            learnt_insert: None,
+            told: None,
+            announced_next: None,
             stats: SocialState {
                 roles,
                 task: NO_TASK,
                 ..Default::default()
             },
         }
+    }
+
+    /// What it knows of how parts go in.
+    pub fn knowledge(&self) -> &ExperienceStore {
+        &self.knowledge
     }
 
     fn say(&mut self, c: Collab, out: &mut Vec<Collab>) {
@@ -86,6 +219,15 @@ impl Fixture {
         Collab::carrying(to, task, message)
     }
 
+    /// The procedure it knows `part` goes in by on this map's class.
+    fn known(&self, part: u8) -> Option<Procedure> {
+        self.knowledge
+            .class(self.class?)?
+            .procedures
+            .get(&part)
+            .copied()
+    }
+
     pub fn turn(&mut self, state: &SimState, due: &[Collab]) -> Turn {
         let mut out = Vec::new();
         let tick = state.header.tick;
@@ -93,8 +235,9 @@ impl Fixture {
             self.episode = state.episode;
             self.call = None;
             self.excited = None;
-            self.next_seen = None;
             self.inhibited.clear();
+            self.candidates.clear();
+            self.told = None;
         }
         for f in due {
             let Some(message) = self.org.receive(f, self.id, self.pos, &mut self.stats) else {
@@ -110,10 +253,17 @@ impl Fixture {
                 }
             }
         }
-        self.guard_order(state, tick, &mut out);
-        self.advise(state, &mut out);
-        self.call_holder(state, tick, &mut out);
-        if tick.is_multiple_of(self.heartbeat_every) {
+        // Its sensor of this tick (it comes just before the state).
+        if let Some(sensor) = self.sensor.filter(|s| s.episode == state.episode) {
+            self.learn(&sensor);
+            self.guard_order(state, &sensor, tick, &mut out);
+            self.advise(state, &sensor, &mut out);
+            self.call_holder(state, &sensor, tick, &mut out);
+        }
+        // Its heartbeat names the part it takes next: at once when that changes.
+        let next_changed = self.announced_next != Some(self.stats.task);
+        if tick.is_multiple_of(self.heartbeat_every) || next_changed {
+            self.announced_next = Some(self.stats.task);
             let hb = Message::Heartbeat {
                 load: 0.0,
                 leader: 0,
@@ -123,6 +273,7 @@ impl Fixture {
             let hb = Self::msg(BROADCAST, self.stats.task, hb);
             self.say(hb, &mut out);
         }
+        self.save();
         Turn {
             kind: Some(CommandKind::Noop),
             collab: out,
@@ -133,10 +284,45 @@ impl Fixture {
         }
     }
 
+    /// A part went in: how it went in is kept for its class.
+    fn learn(&mut self, sensor: &FixtureSensor) {
+        if sensor.inserted == NO_PART || self.learnt_insert == Some(sensor.inserted_tick) {
+            return;
+        }
+        self.learnt_insert = Some(sensor.inserted_tick);
+        let (Some(class), Some(p)) = (self.class, tried(sensor.inserted_attempt)) else {
+            return;
+        };
+        let (cells, w, h) = &self.map;
+        if self
+            .knowledge
+            .learn_procedure(class, (cells, *w, *h), sensor.inserted, p)
+        {
+            info!("part {} goes in by {p:?} on class {class}", sensor.inserted);
+            self.dirty = true;
+        }
+    }
+
+    fn save(&mut self) {
+        let Some(dir) = self.agent_dir.as_ref().filter(|_| self.dirty) else {
+            return;
+        };
+        self.dirty = false;
+        if let Err(e) = self.knowledge.save(dir) {
+            warn!("cannot save what the fixture learnt: {e}");
+        }
+    }
+
     /// The next part's carrier is excited to come; carriers of later parts near
     /// the insertion point are inhibited until their turn.
-    fn guard_order(&mut self, state: &SimState, tick: u64, out: &mut Vec<Collab>) {
-        let next = state.tasks().iter().find(|t| t.order == state.next_order);
+    fn guard_order(
+        &mut self,
+        state: &SimState,
+        sensor: &FixtureSensor,
+        tick: u64,
+        out: &mut Vec<Collab>,
+    ) {
+        let next = state.tasks().iter().find(|t| t.part == sensor.next_part);
         self.stats.task = next.map_or(NO_TASK, |t| task_id(state.episode, t.part));
         if let Some(t) =
             next.filter(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Carried))
@@ -152,7 +338,7 @@ impl Fixture {
             }
         }
         for t in state.tasks() {
-            if t.order == state.next_order
+            if t.part == sensor.next_part
                 || TaskStatus::from_code(t.status) != Some(TaskStatus::Carried)
             {
                 continue;
@@ -174,40 +360,61 @@ impl Fixture {
         }
     }
 
-    /// A jam at the insertion point: the fixture's sensor knows how the part sits.
-    /// Each jam is advised once, while advice still helps (the carrier waits
-    /// `help_wait` ticks for it), on whichever state first shows it.
-    fn advise(&mut self, state: &SimState, out: &mut Vec<Collab>) {
-        let Some(reason) = JamReason::from_code(state.fixture_jam) else {
+    /// How to insert: a carrier that brings a part it knows the procedure of is
+    /// told it at once; after a jam (advised once, while advice still helps) the
+    /// carrier is told the cheapest procedure the jams left, or to take a part
+    /// that is not next away.
+    fn advise(&mut self, state: &SimState, sensor: &FixtureSensor, out: &mut Vec<Collab>) {
+        let help = |part: u8, h: Help| (task_id(state.episode, part), Message::RequestHelp(h));
+        if sensor.part != NO_PART && self.told != Some((sensor.carrier, sensor.part)) {
+            self.told = Some((sensor.carrier, sensor.part));
+            if let Some(p) = self
+                .known(sensor.part)
+                .filter(|_| sensor.part == sensor.next_part)
+            {
+                let (task, m) = help(sensor.part, Help::Insert(p));
+                self.say(Self::msg(sensor.carrier, task, m), out);
+                self.stats.helped += 1;
+            }
+        }
+        let Some(kind) = JamKind::from_code(sensor.jam) else {
             return;
         };
-        let jam = state.fixture_jam_tick;
+        let jam = sensor.jam_tick;
         let fresh = state.header.tick <= jam + 1 + self.help_wait;
         if self.advised_jam == Some(jam) || !fresh {
             return;
         }
         self.advised_jam = Some(jam);
-        let robot = state.fixture_jam_robot;
-        let part = state.fixture_part;
-        if part == NO_PART {
-            return;
-        }
-        let task = task_id(state.episode, part);
-        let help = match reason {
-            JamReason::Misfit if (1..=3).contains(&state.fixture_turns) => Help::Reorient {
-                turns: state.fixture_turns,
-            },
-            JamReason::Misfit if state.fixture_tight == 1 => Help::Wiggle,
-            JamReason::OutOfOrder => Help::Remove,
-            _ => return,
+        let part = sensor.jam_part;
+        let advice = match kind {
+            JamKind::OutOfOrder => Some(Help::Remove),
+            JamKind::NeedsHold => None,
+            JamKind::Blocked | JamKind::Tilted | JamKind::Stuck => {
+                let attempt = tried(sensor.attempt);
+                let c = self.candidates.entry(part).or_default();
+                if let Some(t) = attempt {
+                    c.felt(t, kind);
+                }
+                c.best(attempt).map(Help::Insert)
+            }
         };
-        self.say(Self::msg(robot, task, Message::RequestHelp(help)), out);
+        if let Some(h) = advice {
+            let (task, m) = help(part, h);
+            self.say(Self::msg(sensor.jam_robot, task, m), out);
+        }
     }
 
     /// A part that needs a holder is on its way or at the insertion point: call
     /// for one, accept the nearest offer, call again when the holder does not come
     /// or leaves; tell the holder when the part is in.
-    fn call_holder(&mut self, state: &SimState, tick: u64, out: &mut Vec<Collab>) {
+    fn call_holder(
+        &mut self,
+        state: &SimState,
+        sensor: &FixtureSensor,
+        tick: u64,
+        out: &mut Vec<Collab>,
+    ) {
         if let Some(call) = self.call.clone() {
             let t = state.tasks().iter().find(|t| t.part == call.part);
             if t.is_none_or(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Inserted)) {
@@ -281,8 +488,8 @@ impl Fixture {
             return;
         }
         let wanted = state.tasks().iter().find(|t| {
-            t.order == state.next_order
-                && t.needs_hold == 1
+            t.part == sensor.next_part
+                && sensor.needs_hold(t.part)
                 && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
         });
         if let Some(t) = wanted {
@@ -317,6 +524,22 @@ impl Brain for Fixture {
         Some(self.stats)
     }
 
+    fn on_map(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<crate::brain::VisionOut>> {
+        self.class = match self.recognizer.present(cells) {
+            Ok((p, _)) => Some(p.class as u32),
+            Err(e) => {
+                warn!("cannot recognize map {}: {e}", h.map_seq);
+                None
+            }
+        };
+        self.map = (cells.to_vec(), h.width, h.height);
+        Ok(None)
+    }
+
+    fn on_sensor(&mut self, s: &FixtureSensor) {
+        self.sensor = Some(*s);
+    }
+
     fn on_feedback(&mut self, _f: &ActuatorFeedback) {}
 
     fn on_tick(
@@ -330,223 +553,17 @@ impl Brain for Fixture {
     }
 }
 
-/// Runs the fixture `id` of `cell` until SIGINT or SIGTERM.
-pub fn run(cell: CellConfig, id: u32) -> Result<()> {
-    runtime::run_agent(&cell, id, Fixture::new)
+/// Runs the fixture `id` of `cell` until SIGINT or SIGTERM, keeping what it learns
+/// in `agent_dir`.
+pub fn run(cell: CellConfig, cell_file: Option<&Path>, id: u32, agent_dir: &Path) -> Result<()> {
+    let _lock = FolderLock::acquire(agent_dir)?;
+    let mut fixture = Fixture::open(&cell, cell_file, id, agent_dir)?;
+    let name = cell
+        .agent(id)
+        .map(|a| a.name())
+        .unwrap_or_else(|| format!("fixture-{id}"));
+    runtime::run(&cell, id, &name, &mut fixture)
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn state() -> SimState {
-        let mut s = SimState {
-            task_count: 2,
-            robot_count: 2,
-            fixture_x: 28,
-            fixture_y: 16,
-            fixture_part: NO_PART,
-            ..Default::default()
-        };
-        s.robots[0] = RobotState {
-            id: 1,
-            registered: 1,
-            holding: 1,
-            x: 27,
-            y: 16,
-            z: 2,
-            ..Default::default()
-        };
-        s.robots[1] = RobotState {
-            id: 2,
-            registered: 1,
-            holding: NO_PART,
-            x: 10,
-            y: 10,
-            z: 7,
-            ..Default::default()
-        };
-        s.tasks[0] = TaskState {
-            part: 0,
-            order: 0,
-            status: TaskStatus::Waiting as u8,
-            ..Default::default()
-        };
-        s.tasks[1] = TaskState {
-            part: 1,
-            order: 1,
-            status: TaskStatus::Carried as u8,
-            by: 1,
-            needs_hold: 1,
-            ..Default::default()
-        };
-        s
-    }
-
-    fn kinds(t: &Turn) -> Vec<(CollabKind, u32)> {
-        t.collab
-            .iter()
-            .filter_map(|c| Some((c.kind()?, c.to)))
-            .collect()
-    }
-
-    #[test]
-    fn a_carrier_of_a_later_part_near_the_fixture_is_inhibited_then_excited() {
-        let cell = CellConfig::default_cell();
-        let mut f = Fixture::new(&cell, 9);
-        let mut s = state();
-        s.header.tick = 1;
-        let t = f.turn(&s, &[]);
-        assert!(kinds(&t).contains(&(CollabKind::Inhibit, 1)));
-        s.header.tick = 2;
-        assert!(
-            !kinds(&f.turn(&s, &[])).contains(&(CollabKind::Inhibit, 1)),
-            "not every tick"
-        );
-        s.tasks[0].status = TaskStatus::Inserted as u8;
-        s.next_order = 1;
-        s.header.tick = 3;
-        let t = f.turn(&s, &[]);
-        assert!(kinds(&t).contains(&(CollabKind::Excite, 1)));
-        assert!(
-            kinds(&t).contains(&(CollabKind::RequestHelp, BROADCAST)),
-            "part 1 needs a holder"
-        );
-    }
-
-    /// Part 0 is in, part 1 (carried by robot 1) needs a holder: the fixture has
-    /// called for one.
-    fn calling_for_a_holder() -> (Fixture, SimState) {
-        let mut f = Fixture::new(&CellConfig::default_cell(), 9);
-        let mut s = state();
-        s.tasks[0].status = TaskStatus::Inserted as u8;
-        s.next_order = 1;
-        f.turn(&s, &[]);
-        (f, s)
-    }
-
-    /// Robot 2 offers to hold for `task` at `cost`.
-    fn offer(task: u32, cost: f32) -> Collab {
-        let bid = Message::Propose {
-            cost,
-            alternative: false,
-        };
-        let mut c = Collab::carrying(9, task, bid);
-        c.header = Header::new(2, 0, 0, 0);
-        c
-    }
-
-    #[test]
-    fn the_nearest_offer_holds_and_hears_when_the_part_is_in() {
-        let (mut f, mut s) = calling_for_a_holder();
-        let task = task_id(0, 1);
-        let offer = offer(task, 20.0);
-        s.header.tick = 2;
-        let t = f.turn(&s, &[offer]);
-        assert!(
-            kinds(&t).contains(&(CollabKind::Accept, 2)),
-            "{:?}",
-            kinds(&t)
-        );
-        s.tasks[1].status = TaskStatus::Inserted as u8;
-        s.header.tick = 3;
-        let t = f.turn(&s, &[]);
-        assert!(kinds(&t).contains(&(CollabKind::InformDone, 2)));
-    }
-
-    #[test]
-    fn a_hold_is_called_off_when_nobody_carries_the_part_and_called_again_when_one_does() {
-        let (mut f, mut s) = calling_for_a_holder();
-        let task = task_id(0, 1);
-        let offer = offer(task, 0.0);
-        s.header.tick = 2;
-        assert!(kinds(&f.turn(&s, &[offer])).contains(&(CollabKind::Accept, 2)));
-        // The carrier dies: the sim lets go of its part.
-        s.robots[0].registered = 0;
-        s.tasks[1].status = TaskStatus::Waiting as u8;
-        s.tasks[1].by = 0;
-        s.header.tick = 3;
-        let t = f.turn(&s, &[]);
-        let cancel = t
-            .collab
-            .iter()
-            .find(|c| c.kind() == Some(CollabKind::Reject) && c.to == 2)
-            .expect("the holder is told");
-        assert_eq!(
-            (cancel.message(), cancel.task),
-            (
-                Ok(Message::Reject {
-                    price: 0.0,
-                    cancel: true
-                }),
-                task
-            )
-        );
-        s.header.tick = 4;
-        assert!(!kinds(&f.turn(&s, &[])).contains(&(CollabKind::RequestHelp, BROADCAST)));
-        // Robot 2 picks the part up: it needs a holder again.
-        s.tasks[1].status = TaskStatus::Carried as u8;
-        s.tasks[1].by = 2;
-        s.header.tick = 5;
-        assert!(kinds(&f.turn(&s, &[])).contains(&(CollabKind::RequestHelp, BROADCAST)));
-    }
-
-    #[test]
-    fn a_misaligned_part_gets_turned_a_tight_one_wiggled() {
-        let cell = CellConfig::default_cell();
-        let mut f = Fixture::new(&cell, 9);
-        let mut s = state();
-        s.fixture_part = 0;
-        s.fixture_jam = JamReason::Misfit as u8;
-        s.fixture_jam_robot = 1;
-        s.fixture_turns = 3;
-        let t = f.turn(&s, &[]);
-        let help = t
-            .collab
-            .iter()
-            .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
-            .expect("advice");
-        assert_eq!(
-            help.message(),
-            Ok(Message::RequestHelp(Help::Reorient { turns: 3 }))
-        );
-        s.fixture_turns = 0;
-        s.fixture_tight = 1;
-        s.fixture_jam_tick = 1;
-        s.header.tick = 2;
-        let t = f.turn(&s, &[]);
-        let help = t
-            .collab
-            .iter()
-            .find(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
-            .expect("advice");
-        assert_eq!(help.message(), Ok(Message::RequestHelp(Help::Wiggle)));
-    }
-
-    fn advised(t: &Turn) -> bool {
-        t.collab
-            .iter()
-            .any(|c| c.kind() == Some(CollabKind::RequestHelp) && c.to == 1)
-    }
-
-    #[test]
-    fn a_jam_is_advised_once_even_when_the_state_right_after_it_was_skipped() {
-        let cell = CellConfig::default_cell();
-        let mut f = Fixture::new(&cell, 9);
-        let mut s = state();
-        s.fixture_part = 0;
-        s.fixture_jam = JamReason::Misfit as u8;
-        s.fixture_jam_robot = 1;
-        s.fixture_turns = 1;
-        // The jam happened in tick 10; in real time the fixture first acts on 12.
-        s.fixture_jam_tick = 10;
-        s.header.tick = 12;
-        assert!(advised(&f.turn(&s, &[])), "a skipped state loses no jam");
-        s.header.tick = 13;
-        assert!(!advised(&f.turn(&s, &[])), "one jam, one advice");
-        // A jam the fixture learns of only after the carrier stopped waiting is old news.
-        let mut late = Fixture::new(&cell, 9);
-        s.header.tick = 10 + 2 + cell.social.help_wait as u64;
-        assert!(!advised(&late.turn(&s, &[])));
-    }
-}
+mod tests;

@@ -8,10 +8,11 @@ use crate::agent_loop::{AgentLoop, Outgoing};
 use crate::brain::{Brain, MAX_TAUGHT_STEPS};
 use anyhow::Result;
 use cell_shared::clock::MonotonicClock;
-use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::config::{AgentKind, CellConfig, ClockMode};
 use cell_shared::frames::*;
 use cell_shared::ipc::{self, Inlet, Outlet, SliceInlet, SliceOutlet};
 use cell_shared::services::{CellServices, RECORDER_BUFFER_FACTOR};
+use cell_shared::topics::{Reader, Topic};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::time::Duration;
@@ -51,9 +52,38 @@ struct Inlets {
     map: SliceInlet<MapHeader>,
     collab: Inlet<Collab>,
     experience: SliceInlet<ExperienceHeader>,
+    /// Only a fixture's: the contract refuses it to anyone else.
+    sensor: Option<Inlet<FixtureSensor>>,
 }
 
 impl Inlets {
+    /// Every topic this agent may read, each opened as `reader` (the contract
+    /// refuses a topic the reader may not know).
+    fn open(
+        node: &Node<iceoryx2::prelude::ipc::Service>,
+        services: &CellServices,
+        reader: Reader,
+    ) -> Result<Self> {
+        let buffer = Some(services.sizing.buffer);
+        Ok(Self {
+            state: Inlet::open_for(node, services, reader, buffer)?,
+            feedback: Inlet::open_for(node, services, reader, buffer)?,
+            map: SliceInlet::open_for(node, services, reader)?,
+            // Collaboration frames of a whole tick must fit: the largest buffer allowed.
+            collab: Inlet::open_for(
+                node,
+                services,
+                reader,
+                Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR),
+            )?,
+            experience: SliceInlet::open_for(node, services, reader)?,
+            sensor: match reader.may_read(Topic::FixtureSensor) {
+                true => Some(Inlet::open_for(node, services, reader, buffer)?),
+                false => None,
+            },
+        })
+    }
+
     /// Everything waiting, into the loop, in the order the loop expects.
     fn drain(&self, agent: &mut AgentLoop, brain: &mut dyn Brain) -> Result<()> {
         self.state.clear_events()?;
@@ -61,6 +91,12 @@ impl Inlets {
         self.feedback.clear_events()?;
         self.collab.clear_events()?;
         self.experience.clear_events()?;
+        if let Some(sensor) = &self.sensor {
+            sensor.clear_events()?;
+            while let Some(s) = sensor.receive()? {
+                agent.sensor(*s.payload(), brain);
+            }
+        }
         while let Some(c) = self.collab.receive()? {
             agent.collab(*c.payload());
         }
@@ -109,31 +145,24 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
         metrics: Outlet::open(&node, &services)?,
         vision: SliceOutlet::open(&node, &services, cells)?,
     };
-    let inlets = Inlets {
-        state: Inlet::open(&node, &services)?,
-        feedback: Inlet::open(&node, &services)?,
-        map: SliceInlet::open(&node, &services)?,
-        // Collaboration frames of a whole tick must fit: the largest buffer allowed.
-        collab: Inlet::open_with_buffer(
-            &node,
-            &services,
-            Some(services.sizing.buffer * RECORDER_BUFFER_FACTOR),
-        )?,
-        experience: SliceInlet::open(&node, &services)?,
-    };
+    let reader = Reader::agent(cell.agent(id).map_or(AgentKind::Robot, |a| a.kind));
+    let inlets = Inlets::open(&node, &services, reader)?;
     let waitset = ipc::waitset()?;
     let attach = |l| {
         waitset
             .attach_notification(l)
             .map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"))
     };
-    let guards = [
+    let mut guards = vec![
         attach(&inlets.state.listener)?,
         attach(&inlets.feedback.listener)?,
         attach(&inlets.map.listener)?,
         attach(&inlets.collab.listener)?,
         attach(&inlets.experience.listener)?,
     ];
+    if let Some(sensor) = &inlets.sensor {
+        guards.push(attach(&sensor.listener)?);
+    }
     let g_timer = waitset
         .attach_interval(REGISTER_RETRY)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;

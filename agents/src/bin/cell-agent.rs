@@ -37,7 +37,8 @@ enum Kind {
         #[arg(long)]
         id: u32,
     },
-    /// The fixture: knows the insertion order, advises on jams, calls for holders.
+    /// The fixture: senses its insertion point, knows the order, calls for holders,
+    /// learns how parts go in and advises the robots.
     Fixture {
         /// The fixture's id in the cell file.
         #[arg(long)]
@@ -84,7 +85,12 @@ fn main() -> ExitCode {
             &paths.agent_dir(&name),
         ),
         AgentKind::Feeder => cell_agents::feeder::run(cell.clone(), id),
-        AgentKind::Fixture => cell_agents::fixture::run(cell.clone(), id),
+        AgentKind::Fixture => cell_agents::fixture::run(
+            cell.clone(),
+            args.cell.as_deref(),
+            id,
+            &paths.agent_dir(&name),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

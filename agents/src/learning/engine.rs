@@ -35,11 +35,18 @@ pub const MOVES: [[i8; 3]; 6] = [
 /// Value of a voxel the lookahead found no way out of.
 const DEAD_END: u32 = 1_000_000;
 
-/// Learned values for one goal.
+/// A voxel in the frame the values are kept in (a class prototype's: the map's
+/// voxel less the map's shift onto it).
+type Key = (i32, i32, u16);
+
+/// Learned values, per goal, kept in one frame: the values a robot learned on one
+/// map of a class serve on the next (shifted onto it), goal by goal.
 #[derive(Debug, Clone, Default)]
 pub struct Engine {
     goal: Option<Voxel>,
-    values: HashMap<Voxel, u32>,
+    /// The current map's shift onto the frame the values are kept in.
+    frame: (i32, i32),
+    values: HashMap<Key, HashMap<Key, u32>>,
 }
 
 fn distance(a: Voxel, b: Voxel) -> u32 {
@@ -61,6 +68,28 @@ fn neighbours(belief: &Belief, v: Voxel) -> impl Iterator<Item = Voxel> + '_ {
 }
 
 impl Engine {
+    /// Values are kept in a frame this map is shifted by `frame` from.
+    pub fn set_frame(&mut self, frame: (i32, i32)) {
+        self.frame = frame;
+        self.goal = None;
+    }
+
+    fn key(&self, (x, y, z): Voxel) -> Key {
+        (x as i32 - self.frame.0, y as i32 - self.frame.1, z)
+    }
+
+    fn table(&self) -> Option<&HashMap<Key, u32>> {
+        self.values.get(&self.key(self.goal?))
+    }
+
+    fn set(&mut self, v: Voxel, value: u32) {
+        let (Some(goal), k) = (self.goal, self.key(v)) else {
+            return;
+        };
+        let g = self.key(goal);
+        self.values.entry(g).or_default().insert(k, value);
+    }
+
     /// The cost of entering `n`, `None` if it is believed solid or blocked.
     fn enter(belief: &Belief, n: Voxel, goal: Voxel, blocked: &[Voxel]) -> Option<u32> {
         if n == goal {
@@ -124,15 +153,15 @@ impl Engine {
         for (s, hv) in h {
             // Values only rise; a voxel that reaches no frontier is a dead end.
             let v = self.value(s).max(hv.min(DEAD_END));
-            self.values.insert(s, v);
+            self.set(s, v);
         }
     }
 
     /// The value of `v`: learned, or the optimistic distance to the goal.
     pub fn value(&self, v: Voxel) -> u32 {
         let g = self.goal.unwrap_or(v);
-        self.values
-            .get(&v)
+        self.table()
+            .and_then(|t| t.get(&self.key(v)))
             .copied()
             .unwrap_or_else(|| distance(v, g))
     }
@@ -149,10 +178,8 @@ impl Engine {
         rng: &mut SplitMix64,
         explore: f64,
     ) -> Option<[i8; 3]> {
-        if self.goal != Some(goal) {
-            self.goal = Some(goal);
-            self.values.clear();
-        }
+        // What was learnt for this goal (in this frame) is kept, for the next time.
+        self.goal = Some(goal);
         self.look_ahead(belief, here, goal, blocked);
         let mut options: Vec<([i8; 3], u32)> = Vec::with_capacity(6);
         for m in MOVES {
@@ -176,7 +203,7 @@ impl Engine {
         let best = options.iter().map(|o| o.1).min()?;
         // The value here is at least the best it leads to (values only rise).
         let v = self.value(here).max(best);
-        self.values.insert(here, v);
+        self.set(here, v);
         if explore > 0.0 && rng.chance(explore) {
             return Some(options[rng.below(options.len())].0);
         }
@@ -256,6 +283,20 @@ mod tests {
                 .expect("a move");
             assert_ne!(m, [1, 0, 0], "the punished move");
         }
+    }
+
+    #[test]
+    fn values_of_a_goal_are_kept_in_their_frame_for_a_shifted_map() {
+        let belief = Belief::new(8, 8, 1, &[0; 64]);
+        let mut engine = Engine::default();
+        let mut rng = SplitMix64::new(1);
+        engine.step(&belief, (0, 0, 0), (5, 0, 0), &[], &mut rng, 0.0);
+        let learnt = engine.value((0, 0, 0));
+        engine.step(&belief, (0, 5, 0), (0, 7, 0), &[], &mut rng, 0.0);
+        // The same goal on a map shifted by one cell: the value follows the shift.
+        engine.set_frame((1, 0));
+        engine.step(&belief, (3, 3, 0), (6, 0, 0), &[], &mut rng, 0.0);
+        assert_eq!(engine.value((1, 0, 0)), learnt);
     }
 
     #[test]

@@ -1,16 +1,19 @@
-//! The experience store: plans that worked, kept under the AFS class of the
-//! work-space they were learned on, with that work-space's map (the prototype to
-//! align a new map with), their cost, and how often they worked and failed.
-//! Versioned JSON in the robot's experience folder; saved atomically; a file that
-//! cannot be read is set aside (renamed, never deleted) and reported.
+//! The experience store: what worked, kept under the AFS class of the work-space
+//! it was learned on, with that work-space's map (the prototype to align a new map
+//! with): the ways (plans, per part and phase, with their cost and how often they
+//! worked and failed), how each part went in, the order the parts went in, and
+//! which needed a holder — the whole procedure of the structure. Versioned JSON
+//! in the agent's experience folder; saved atomically; a file that cannot be read
+//! (or is of another version) is set aside (renamed, never deleted) and reported.
 
 use crate::robot::belief::Voxel;
+use cell_shared::frames::Procedure;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The store's format version.
-pub const EXPERIENCE_VERSION: u32 = 1;
+/// The store's format version (2: procedures, order and holders beside the ways).
+pub const EXPERIENCE_VERSION: u32 = 2;
 /// The store's file in the experience folder.
 pub const EXPERIENCE_FILE: &str = "experience.json";
 
@@ -59,6 +62,15 @@ pub struct ClassExperience {
     pub prototype: String,
     /// Plans by (part, phase).
     pub plans: Vec<((u8, Phase), Plan)>,
+    /// How each part went in.
+    #[serde(default)]
+    pub procedures: BTreeMap<u8, Procedure>,
+    /// The parts in the order they went in, as far as seen.
+    #[serde(default)]
+    pub order: Vec<u8>,
+    /// Parts that needed a second robot holding.
+    #[serde(default)]
+    pub holders: BTreeSet<u8>,
 }
 
 impl ClassExperience {
@@ -74,6 +86,33 @@ impl ClassExperience {
             .iter()
             .find(|(k, _)| *k == (part, phase))
             .map(|(_, p)| p)
+    }
+}
+
+/// What a class's experience holds beside its ways, for teaching.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Knowledge {
+    pub procedures: BTreeMap<u8, Procedure>,
+    pub order: Vec<u8>,
+    pub holders: BTreeSet<u8>,
+}
+
+impl ClassExperience {
+    /// Procedures, order and holders.
+    pub fn knowledge(&self) -> Knowledge {
+        Knowledge {
+            procedures: self.procedures.clone(),
+            order: self.order.clone(),
+            holders: self.holders.clone(),
+        }
+    }
+
+    /// Where `part` comes in the order learnt (unknown: after the known ones).
+    pub fn rank(&self, part: u8) -> usize {
+        self.order
+            .iter()
+            .position(|&p| p == part)
+            .unwrap_or(self.order.len() + part as usize)
     }
 }
 
@@ -192,7 +231,68 @@ impl ExperienceStore {
                     .map(|&c| if c != 0 { '1' } else { '0' })
                     .collect(),
                 plans: Vec::new(),
+                procedures: BTreeMap::new(),
+                order: Vec::new(),
+                holders: BTreeSet::new(),
             })
+    }
+
+    /// `part` went in by `p` on a map of `class`. Returns whether that is news.
+    pub fn learn_procedure(
+        &mut self,
+        class: u32,
+        map: (&[u8], u16, u16),
+        part: u8,
+        p: Procedure,
+    ) -> bool {
+        self.class_entry(class, map).procedures.insert(part, p) != Some(p)
+    }
+
+    /// The parts went in in `order` (as far as seen) on a map of `class`: kept
+    /// when it says more than what is known, or otherwise (the class is not what
+    /// it was). Returns whether that is news.
+    pub fn learn_order(&mut self, class: u32, map: (&[u8], u16, u16), order: &[u8]) -> bool {
+        let known = &mut self.class_entry(class, map).order;
+        let agrees = known.iter().zip(order).all(|(a, b)| a == b);
+        if order.len() > known.len() || !agrees {
+            *known = order.to_vec();
+            return true;
+        }
+        false
+    }
+
+    /// `part` needed a holder on a map of `class`. Returns whether that is news.
+    pub fn learn_holder(&mut self, class: u32, map: (&[u8], u16, u16), part: u8) -> bool {
+        self.class_entry(class, map).holders.insert(part)
+    }
+
+    /// What another agent taught of `class` (procedures, order, holders), where
+    /// this agent knows nothing of its own. Returns whether anything was filed.
+    pub fn adopt_knowledge(
+        &mut self,
+        class: u32,
+        map: (&[u8], u16, u16),
+        knowledge: &Knowledge,
+    ) -> bool {
+        let entry = self.class_entry(class, map);
+        if (entry.width, entry.height) != (map.1, map.2) {
+            return false;
+        }
+        let mut any = false;
+        for (&part, &p) in &knowledge.procedures {
+            if let std::collections::btree_map::Entry::Vacant(e) = entry.procedures.entry(part) {
+                e.insert(p);
+                any = true;
+            }
+        }
+        if entry.order.len() < knowledge.order.len() {
+            entry.order = knowledge.order.clone();
+            any = true;
+        }
+        for &h in &knowledge.holders {
+            any |= entry.holders.insert(h);
+        }
+        any
     }
 
     /// A plan taught by another agent, for `class` of this agent's network: filed
@@ -244,7 +344,7 @@ impl ExperienceStore {
             Err(e) => format!("unreadable ({e})"),
             Ok(bytes) => match serde_json::from_slice::<ExperienceStore>(&bytes) {
                 Ok(s) if s.version != EXPERIENCE_VERSION => {
-                    format!("format version {}, this build reads {EXPERIENCE_VERSION}", s.version)
+                    format!("format version {}, this build reads {EXPERIENCE_VERSION} (version 2 keeps each part's insertion procedure, the order and the holders beside the ways)", s.version)
                 }
                 Ok(s) => match s.invalid_class() {
                     None => return (s, None),

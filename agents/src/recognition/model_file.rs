@@ -13,8 +13,10 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"CELLAFS\0";
-/// The model format this build reads and writes.
-pub const MODEL_VERSION: u32 = 1;
+/// The model format this build reads and writes. Version 2: networks of the
+/// hidden world's maps (the layout is version 1's; what a version-1 network learnt
+/// of the open world's maps, with its l_max 6 and rho 0.5, does not carry over).
+pub const MODEL_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 4 + 4 + 4 + 8 + 4 + 8 + 8 + 4;
 
 /// Why a model could not be read or written.
@@ -30,7 +32,7 @@ pub enum ModelError {
     #[error("model {path}: not an AFS model file (bad magic)")]
     NotAModel { path: PathBuf },
     /// Written by another format version.
-    #[error("model {path}: format version {found}, this build reads version {MODEL_VERSION}")]
+    #[error("model {path}: format version {found}, this build reads version {MODEL_VERSION} (version 2 networks know the hidden world's maps; an older one learnt another world's)")]
     Version { path: PathBuf, found: u32 },
     /// Shorter or longer than its header says (a torn write, a truncated copy).
     #[error(
@@ -278,9 +280,9 @@ mod tests {
             Err(ModelError::Checksum { .. })
         ));
         let mut other = good.clone();
-        other[8] = 2;
+        other[8] = 1;
         let e = decode(&other, p).expect_err("version");
-        assert!(e.to_string().contains("version 2"), "{e}");
+        assert!(e.to_string().contains("format version 1"), "{e}");
         assert!(matches!(
             decode(b"hello world, not a model", p),
             Err(ModelError::NotAModel { .. })

@@ -1,6 +1,8 @@
-//! What a robot believes of the work-space. It sees the top view (where obstacles
-//! stand, not how high) and learns heights from collisions: a voxel it bumped into
-//! is solid; one it stood in is free.
+//! What a robot believes of the work-space. It sees the top view (where something
+//! stands, not how high, nor what is under an overhang) and learns the rest voxel
+//! by voxel: one it bumped into is solid, one it stood in is free. Nothing is
+//! assumed of the voxels around a bump (an obstacle need not stand on the floor:
+//! a partition has openings under it, a roof a pocket).
 
 /// A voxel (x, y, z).
 pub type Voxel = (u16, u16, u16);
@@ -59,17 +61,11 @@ impl Belief {
         self.free[self.index(x, y)] & (1 << z) != 0
     }
 
-    /// The gripper bumped into `v`: it is solid, and (obstacles mostly stand on the
-    /// floor) so is what lies below it, except voxels known to be free.
+    /// The gripper bumped into `v`: it is solid.
     pub fn bumped(&mut self, (x, y, z): Voxel) {
         let i = self.index(x, y);
-        let below = if z == 31 {
-            u32::MAX
-        } else {
-            (1u32 << (z + 1)) - 1
-        };
-        self.solid[i] |= below & !self.free[i];
         self.solid[i] |= 1 << z;
+        self.free[i] &= !(1 << z);
     }
 
     /// The gripper is in `v` (or a part is seen lying there): it is free.
@@ -79,55 +75,57 @@ impl Belief {
         self.solid[i] &= !(1 << z);
     }
 
-    /// Cost of entering `v`, `None` if believed solid. Voxels over a seen obstacle
-    /// whose height is unknown cost more, the more the lower they lie (obstacles
-    /// stand on the floor): the robot prefers open space, and crosses an obstacle
-    /// from above, where one bump tells the whole column.
+    /// Cost of entering `v`, `None` if believed solid. A voxel over something the
+    /// top view shows, not yet tried, costs more (it may be solid): the robot
+    /// prefers what it sees open, and tries the rest when it must.
     pub fn cost(&self, v: Voxel) -> Option<u32> {
         if self.known_solid(v) {
             None
         } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
             Some(1)
         } else {
-            let depth = self.z_levels.saturating_sub(1).saturating_sub(v.2) as u32;
-            Some(1 + UNKNOWN_PENALTY + DEPTH_PENALTY * depth)
+            Some(1 + UNKNOWN_PENALTY)
         }
     }
 }
 
 /// Extra cost of a voxel whose freedom is unknown.
 pub const UNKNOWN_PENALTY: u32 = 3;
-/// Extra cost of such a voxel for every level below the top.
-pub const DEPTH_PENALTY: u32 = 2;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn a_bump_marks_the_column_below_except_known_free_voxels() {
+    fn a_bump_tells_one_voxel_and_a_visit_frees_it() {
         let mut map = vec![0u8; 16];
         map[5] = 1;
         let mut b = Belief::new(4, 4, 4, &map);
-        b.visited((1, 1, 0));
         b.bumped((1, 1, 2));
-        assert!(b.known_solid((1, 1, 2)) && b.known_solid((1, 1, 1)));
-        assert!(!b.known_solid((1, 1, 0)), "known free stays free");
+        assert!(b.known_solid((1, 1, 2)));
+        assert!(
+            !b.known_solid((1, 1, 1)) && !b.known_solid((1, 1, 0)),
+            "nothing is assumed below a bump (an opening may be there)"
+        );
+        assert_eq!(b.cost((1, 1, 2)), None);
+        assert_eq!(
+            b.cost((1, 1, 0)),
+            Some(1 + UNKNOWN_PENALTY),
+            "unknown: dearer"
+        );
         assert_eq!(
             b.cost((1, 1, 3)),
             Some(1 + UNKNOWN_PENALTY),
-            "the top level"
+            "at every height"
         );
+        assert_eq!(b.cost((0, 0, 0)), Some(1), "open in the top view");
         b.visited((1, 1, 0));
-        let mut low = Belief::new(4, 4, 4, &map);
+        assert_eq!(b.cost((1, 1, 0)), Some(1));
+        b.visited((1, 1, 2));
         assert_eq!(
-            low.cost((1, 1, 0)),
-            Some(1 + UNKNOWN_PENALTY + 3 * DEPTH_PENALTY),
-            "low over an obstacle costs more"
+            b.cost((1, 1, 2)),
+            Some(1),
+            "a part seen lying there frees it"
         );
-        low.visited((1, 1, 0));
-        assert_eq!(low.cost((1, 1, 0)), Some(1));
-        assert_eq!(b.cost((1, 1, 2)), None);
-        assert_eq!(b.cost((0, 0, 0)), Some(1));
     }
 }

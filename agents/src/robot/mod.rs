@@ -4,6 +4,7 @@
 
 pub mod belief;
 pub mod brain;
+pub mod insertion;
 pub mod process;
 pub mod recognizer;
 pub mod society;

@@ -19,8 +19,9 @@ use std::collections::{BTreeMap, BTreeSet};
 const LOAD_COST: f64 = 40.0;
 /// Cost taken off a bid when the bidder has a plan for the task.
 const PLAN_BONUS: f64 = 10.0;
-/// Faults on one task after which the robot gives it up and reports failure.
-const GIVE_UP_FAULTS: u32 = 60;
+/// Faults on one task after which the robot gives it up and reports failure, when
+/// another robot could take it over (alone, giving up only drops the part).
+const GIVE_UP_FAULTS: u32 = 300;
 
 #[derive(Debug, Clone)]
 pub struct Society {
@@ -37,9 +38,15 @@ pub struct Society {
     delivered: BTreeSet<u32>,
     /// Tasks awarded to this robot and not done, in award order.
     awarded: Vec<u32>,
+    /// Whether another robot is in the cell (one could take a task over).
+    others: bool,
     /// The fixture accepted this robot as holder: task and fixture.
     hold: Option<(u32, u32)>,
     advice: Option<Advice>,
+    /// Tasks of this episode the fixture called a holder for.
+    hold_called: BTreeSet<u32>,
+    /// The task the fixture said it takes next.
+    fixture_next: Option<u32>,
     /// Tasks peers say they work on (from heartbeats), for a new leader.
     peer_tasks: BTreeMap<u32, u32>,
     fixture_agent: Option<u32>,
@@ -79,8 +86,11 @@ impl Society {
             episode: u32::MAX,
             delivered: BTreeSet::new(),
             awarded: Vec::new(),
+            others: false,
             hold: None,
             advice: None,
+            hold_called: BTreeSet::new(),
+            fixture_next: None,
             peer_tasks: BTreeMap::new(),
             fixture_agent: cell.fixture_agent().map(|a| a.id),
             feeder: cell.feeder().is_some(),
@@ -117,11 +127,16 @@ impl Society {
             return self.directives();
         };
         let here = [me.x, me.y];
+        self.others = state
+            .robots()
+            .iter()
+            .any(|r| r.registered != 0 && r.id != self.me);
         if state.episode != self.episode {
             self.episode = state.episode;
             self.awarded.clear();
             self.hold = None;
             self.advice = None;
+            self.hold_called.clear();
             self.allocator.clear();
             self.faults_on_task = 0;
             // Parts already lying in their slots were delivered before this robot
@@ -217,6 +232,11 @@ impl Society {
         Directives {
             awarded: self.awarded.iter().map(|&t| task_parts(t).1).collect(),
             hold_for: self.hold.map(|(t, _)| task_parts(t).1),
+            hold_called: self.hold_called.iter().map(|&t| task_parts(t).1).collect(),
+            next_part: self
+                .fixture_next
+                .filter(|&t| task_parts(t).0 == self.episode)
+                .map(|t| task_parts(t).1),
             stopped: self.motivation.stopped(),
             advice: self.advice.take(),
             fixture_agent: self.fixture_agent.is_some(),
@@ -255,6 +275,10 @@ impl Society {
                     self.peer_tasks.insert(from, f.task);
                 } else {
                     self.peer_tasks.remove(&from);
+                }
+                // The coordinator's heartbeat names the part it takes next.
+                if from_fixture {
+                    self.fixture_next = (f.task != NO_TASK).then_some(f.task);
                 }
             }
             Message::InformDone { .. } if self.org.kind(from) == Some(AgentKind::Feeder) => {
@@ -416,6 +440,7 @@ impl Society {
         let fixture = f.header.sender;
         match help {
             Help::Hold => {
+                self.hold_called.insert(f.task);
                 let can = !carrying && self.motivation.willing() && self.hold.is_none();
                 let m = if can {
                     Message::Propose {
@@ -429,9 +454,8 @@ impl Society {
             }
             advice if f.to == self.me && carrying => {
                 self.advice = Some(match advice {
-                    Help::Reorient { turns } => Advice::Reorient(turns),
-                    Help::Wiggle => Advice::Wiggle,
-                    _ => Advice::StandClear,
+                    Help::Insert(procedure) => Advice::Insert(procedure),
+                    Help::Remove | Help::Hold => Advice::StandClear,
                 });
                 self.stats.was_helped += 1;
                 let m = Collab::carrying(fixture, f.task, Message::Accept { price: 0.0 });
@@ -530,7 +554,7 @@ impl Society {
     /// A fault on the current task; too many and the robot gives it up.
     pub fn on_fault(&mut self, strategy: &Strategy, here: [u16; 2]) {
         self.faults_on_task += 1;
-        if self.faults_on_task < GIVE_UP_FAULTS {
+        if self.faults_on_task < GIVE_UP_FAULTS || !self.others {
             return;
         }
         self.faults_on_task = 0;
@@ -602,10 +626,6 @@ mod tests {
             z_levels: 8,
             fixture_x: 28,
             fixture_y: 16,
-            next_order: rng.below(5) as u8,
-            fixture_part: rng.next_u64() as u8,
-            fixture_jam: rng.below(6) as u8,
-            fixture_turns: rng.next_u64() as u8,
             episode: rng.below(3) as u32,
             ..Default::default()
         };
@@ -626,8 +646,7 @@ mod tests {
             *t = TaskState {
                 part: i as u8,
                 status: rng.below(5) as u8,
-                order: rng.next_u64() as u8,
-                needs_hold: rng.below(2) as u8,
+                rot: rng.next_u64() as u8,
                 part_x: rng.below(40) as u16,
                 part_y: rng.below(40) as u16,
                 by: rng.below(12) as u32,
@@ -656,7 +675,6 @@ mod tests {
             z_levels: 8,
             fixture_x: 28,
             fixture_y: 16,
-            fixture_part: NO_PART,
             ..Default::default()
         };
         s.header.tick = tick;
@@ -680,7 +698,6 @@ mod tests {
         s.tasks[0] = TaskState {
             part: 0,
             status: TaskStatus::Carried as u8,
-            needs_hold: 1,
             by: 1,
             part_x: 15,
             part_y: 18,

@@ -1,12 +1,17 @@
 //! The robot's problem-solving strategy: simple general procedures tried step by
-//! step, with experience in front of them. Fetch the part, carry it to the
-//! fixture, wait for its turn, insert; when the part jams, wiggle it, then rotate it
-//! a quarter turn and try again. The way there is the learning engine's (trial and
-//! error, heights learned from collisions) or, when the map's class has a plan for
-//! this part and phase, the plan's, shifted onto the map and repaired by the engine
-//! where it fails. Finished phases become experience of the class.
+//! step, with experience in front of them. Fetch the part (the one the order
+//! learnt puts first), carry it to the fixture, insert it — "insert a misaligned
+//! part": another motion, a turn, another side, until it goes in (`insertion`);
+//! a part that is not the fixture's next is put down beside it and another
+//! fetched; one that needs a holder waits for one. The way there is the learning
+//! engine's (trial and error, what is solid learned from collisions, values kept
+//! per class and goal) or, when the map's class has a plan for this part and
+//! phase, the plan's, shifted onto the map and repaired by the engine where it
+//! fails. Finished phases, the procedure that worked, the order seen and the
+//! holders needed become experience of the class.
 
 use super::belief::{Belief, Voxel};
+use super::insertion::{InsertionSearch, Step};
 use super::tracker::{PhaseTracker, TaskReport, TaskStats};
 use crate::learning::align::best_shift;
 use crate::learning::engine::{Engine, MOVES};
@@ -14,7 +19,7 @@ use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
 use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 /// What the social layer asks of the strategy, tick by tick.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -23,13 +28,17 @@ pub struct Directives {
     pub awarded: Vec<u8>,
     /// The fixture accepted the robot as holder of this part.
     pub hold_for: Option<u8>,
+    /// Parts of this episode the fixture called a holder for.
+    pub hold_called: Vec<u8>,
+    /// The part the fixture said it takes next (the coordinator knows the order).
+    pub next_part: Option<u8>,
     /// Motivation to persist is too low: stop the current action.
     pub stopped: bool,
-    /// The fixture's advice for the jammed part held at its insertion point.
+    /// The fixture's advice for the part held at its insertion point.
     pub advice: Option<Advice>,
-    /// The cell has a fixture agent: it knows the insertion order (the robot does
-    /// not read it) and advises on jams; without one the robot goes by the sim's
-    /// `next_order` and picks a holder by a fixed rule.
+    /// The cell has a fixture agent: it knows the insertion order and advises on
+    /// jams (the robot waits a little for its advice); without one the robot finds
+    /// the order and the procedures by trying.
     pub fixture_agent: bool,
     /// Ticks a jammed robot waits for advice before its own procedure.
     pub help_wait: u32,
@@ -38,11 +47,9 @@ pub struct Directives {
 /// What the fixture advised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Advice {
-    /// Turn the part by this many quarter turns, then insert.
-    Reorient(u8),
-    /// Wiggle it in.
-    Wiggle,
-    /// Move it away from the insertion point (it is not the next).
+    /// Insert it this way.
+    Insert(Procedure),
+    /// Take it away from the insertion point (it is not the next).
     StandClear,
 }
 
@@ -74,8 +81,8 @@ impl Decision {
 
 /// Ticks without progress after which the robot tries a random move.
 const STALL_TICKS: u32 = 12;
-/// Moves remembered for their feedback (answers come within a few ticks).
-const SENT_MOVES_KEPT: usize = 32;
+/// Commands remembered for their feedback (answers come within a few ticks).
+const SENT_KEPT: usize = 32;
 /// Share of moves made at random while searching without a plan (exploration).
 const EXPLORE: f64 = 0.02;
 /// Faults while following a plan after which the plan is given up for the phase.
@@ -96,17 +103,31 @@ pub struct Strategy {
     map_seq: u64,
     /// The last decision, until its command goes out.
     unsent: Option<Decision>,
-    /// Moves sent, newest last, by sequence number: a collision is learnt from
-    /// the move its feedback answers (in real time, under load, that can be an
-    /// older one than the last; taking the last for it walls in free voxels).
-    sent_moves: VecDeque<(u64, [i8; 3])>,
-    /// Where the insertion procedure is: plain, wiggle, rotate, …
-    insert_step: u32,
+    /// Commands sent, newest last, by sequence number: feedback is learnt from as
+    /// the answer to the command it names (in real time, under load, that can be
+    /// an older one than the last; taking the last for it walls in free voxels).
+    sent: VecDeque<(u64, Decision)>,
+    /// The side the gripper came into its voxel from (its last move).
+    came: Option<Approach>,
+    /// The search for how the part in hand goes in.
+    insertion: Option<InsertionSearch>,
+    /// Parts that jammed as not the fixture's next, since the last went in.
+    not_next: BTreeSet<u8>,
+    /// Parts of this map that need a holder.
+    needs_holder: BTreeSet<u8>,
+    /// Parts in the order they went in on this map, as seen.
+    inserted_seen: Vec<u8>,
+    /// How the part about to be grasped lies (its quarter turns, as seen).
+    grasped_rot: u8,
+    /// Procedures, order or holders learnt since the last call (for teaching).
+    known_changed: bool,
     /// A robot got in the way: step aside at random next.
     dodge: bool,
     stalled: u32,
-    /// The trial-and-error engine's values for the current goal.
+    /// The trial-and-error engine of the current class (values per goal, in the
+    /// class prototype's frame), and those of the other classes met.
     engine: Engine,
+    engines: BTreeMap<u32, Engine>,
     /// Plans that worked, by class.
     experience: ExperienceStore,
     /// The current map, its class, and its shift onto the class prototype.
@@ -117,6 +138,8 @@ pub struct Strategy {
     tracker: Option<PhaseTracker>,
     /// The task under way: its part and counts.
     task: Option<(u8, TaskStats)>,
+    /// Counts of parts of this map put down before they went in.
+    set_aside: BTreeMap<u8, TaskStats>,
     reports: Vec<TaskReport>,
     dirty: bool,
     /// Plans stored or improved since the last call (for teaching).
@@ -126,6 +149,8 @@ pub struct Strategy {
     advised: Vec<Decision>,
     /// Ticks waited for advice since the last jam (`None`: not waiting).
     jam_wait: Option<u32>,
+    /// Ticks waited at the insertion point for a holder the fixture did not call.
+    holder_wait: Option<u32>,
     /// The spot beside the fixture this robot goes to hold from (kept, so the
     /// engine learns the way to one goal).
     hold_spot: Option<Voxel>,
@@ -143,11 +168,18 @@ impl Strategy {
             belief: None,
             map_seq: 0,
             unsent: None,
-            sent_moves: VecDeque::new(),
-            insert_step: 0,
+            sent: VecDeque::new(),
+            came: None,
+            insertion: None,
+            not_next: BTreeSet::new(),
+            needs_holder: BTreeSet::new(),
+            inserted_seen: Vec::new(),
+            grasped_rot: 0,
+            known_changed: false,
             dodge: false,
             stalled: 0,
             engine: Engine::default(),
+            engines: BTreeMap::new(),
             experience: ExperienceStore::empty(),
             map_cells: Vec::new(),
             class: None,
@@ -155,12 +187,14 @@ impl Strategy {
             episode: 0,
             tracker: None,
             task: None,
+            set_aside: BTreeMap::new(),
             reports: Vec::new(),
             dirty: false,
             learned: Vec::new(),
             social: Directives::default(),
             advised: Vec::new(),
             jam_wait: None,
+            holder_wait: None,
             hold_spot: None,
             helping: false,
         }
@@ -170,20 +204,15 @@ impl Strategy {
     pub fn direct(&mut self, mut d: Directives) {
         if let Some(a) = d.advice.take() {
             self.jam_wait = None;
-            self.advised = match a {
-                Advice::Reorient(k) => vec![
-                    Decision {
-                        arg: (k % 4).max(1) as i8,
-                        ..Decision::of(CommandKind::Rotate)
-                    },
-                    Decision::of(CommandKind::Insert),
-                ],
-                Advice::Wiggle => vec![Decision {
-                    arg: 1,
-                    ..Decision::of(CommandKind::Insert)
-                }],
-                Advice::StandClear => vec![Decision::step([0, 0, 1])],
-            };
+            match a {
+                Advice::Insert(p) => {
+                    self.advised.clear();
+                    if let Some(s) = &mut self.insertion {
+                        s.advise(p);
+                    }
+                }
+                Advice::StandClear => self.advised = vec![Decision::step([0, 0, 1])],
+            }
         }
         self.social = d;
     }
@@ -208,6 +237,11 @@ impl Strategy {
     /// Plans stored or improved since the last call: (class, part, phase).
     pub fn take_learned(&mut self) -> Vec<(u32, u8, Phase)> {
         std::mem::take(&mut self.learned)
+    }
+
+    /// Whether procedures, the order or holders were learnt since the last call.
+    pub fn take_known_changed(&mut self) -> bool {
+        std::mem::take(&mut self.known_changed)
     }
 
     pub fn experience_mut(&mut self) -> &mut ExperienceStore {
@@ -243,11 +277,27 @@ impl Strategy {
         self.map_seq = header.map_seq;
         self.episode = header.episode;
         self.belief = Some(Belief::new(header.width, header.height, z_levels, cells));
-        self.insert_step = 0;
         self.map_cells = cells.to_vec();
+        // The engine of the class met before (what it learnt is kept per class).
+        let old = std::mem::take(&mut self.engine);
+        if let Some(c) = self.class {
+            self.engines.insert(c, old);
+        }
+        self.engine = class
+            .and_then(|c| self.engines.remove(&c))
+            .unwrap_or_default();
         self.class = class;
         self.tracker = None;
         self.task = None;
+        self.set_aside.clear();
+        self.insertion = None;
+        self.holder_wait = None;
+        self.not_next.clear();
+        self.inserted_seen.clear();
+        self.needs_holder = class
+            .and_then(|c| self.experience.class(c))
+            .map(|c| c.holders.clone())
+            .unwrap_or_default();
         self.shift = match class.and_then(|c| self.experience.class(c)) {
             Some(known) if (known.width, known.height) == (header.width, header.height) => {
                 best_shift(
@@ -260,6 +310,7 @@ impl Strategy {
             }
             _ => (0, 0),
         };
+        self.engine.set_frame(self.shift);
     }
 
     /// Plans were taught for the current class: the map is aligned with the
@@ -300,7 +351,7 @@ impl Strategy {
         self.map_seq
     }
 
-    /// Learns from the answer to the last command.
+    /// Learns from the answer to a command.
     pub fn on_feedback(&mut self, fb: &ActuatorFeedback) {
         let Some(outcome) = fb.outcome() else { return };
         let here = (fb.x, fb.y, fb.z);
@@ -318,26 +369,33 @@ impl Strategy {
                 }
             }
         }
+        // The command this answers (by its sequence number).
+        let answered = self
+            .sent
+            .iter()
+            .find(|(s, _)| *s == fb.cmd_seq)
+            .map(|&(_, d)| d);
         if outcome == Outcome::Ok && fb.cmd_kind == CommandKind::Move as u8 {
             if let Some(t) = &mut self.tracker {
                 t.moved(here);
             }
+            self.came = answered.and_then(|d| Approach::of_move(d.d));
         }
         if let Some(b) = &mut self.belief {
             if fb.x < b.width && fb.y < b.height && fb.z < b.z_levels {
                 b.visited(here);
             }
         }
+        let held = (fb.holding != NO_PART).then_some(fb.holding);
         match outcome {
             Outcome::Collision => {
                 let with = CollisionWith::from_code(fb.detail);
-                let answered = self.sent_moves.iter().find(|(s, _)| *s == fb.cmd_seq);
-                if let Some(&(_, d)) = answered {
+                if let Some(d) = answered.filter(|d| d.kind == CommandKind::Move) {
                     // It did not move: the voxel hit is next to where it stands.
                     let target = (
-                        fb.x as i32 + d[0] as i32,
-                        fb.y as i32 + d[1] as i32,
-                        fb.z as i32 + d[2] as i32,
+                        fb.x as i32 + d.d[0] as i32,
+                        fb.y as i32 + d.d[1] as i32,
+                        fb.z as i32 + d.d[2] as i32,
                     );
                     if let Some(b) = &mut self.belief {
                         if matches!(with, Some(CollisionWith::Obstacle))
@@ -351,18 +409,65 @@ impl Strategy {
                     self.dodge = true;
                 }
             }
-            Outcome::Jammed if JamReason::from_code(fb.detail) == Some(JamReason::Misfit) => {
-                self.insert_step += 1;
-                if self.social.fixture_agent {
-                    self.advised.clear();
-                    self.jam_wait = Some(0);
+            Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => {
+                if let (Some(s), Some(d)) = (&mut self.insertion, answered) {
+                    s.rotated(d.arg.rem_euclid(4) as u8);
                 }
             }
-            Outcome::Ok if fb.cmd_kind == CommandKind::Rotate as u8 => self.insert_step += 1,
-            Outcome::Grasped => self.finish_phase(Phase::Fetch),
+            Outcome::Jammed => match JamReason::from_code(fb.detail) {
+                Some(JamReason::Misfit) => {
+                    let motion = answered
+                        .and_then(|d| Motion::from_code(d.arg as u8))
+                        .unwrap_or(Motion::Plain);
+                    if let Some(s) = &mut self.insertion {
+                        s.jammed(self.came, motion);
+                    }
+                    if self.social.fixture_agent {
+                        self.advised.clear();
+                        self.jam_wait = Some(0);
+                    }
+                }
+                Some(JamReason::OutOfOrder) => {
+                    if let Some(p) = held {
+                        self.not_next.insert(p);
+                    }
+                }
+                Some(JamReason::NeedsHold) => {
+                    if let Some(p) = held {
+                        self.needs_holder.insert(p);
+                        self.learn(|e, class, map| e.learn_holder(class, map, p));
+                    }
+                }
+                _ => {}
+            },
+            Outcome::Grasped => {
+                self.finish_phase(Phase::Fetch);
+                let part = fb.other as u8;
+                let known = self
+                    .class
+                    .and_then(|c| self.experience.class(c))
+                    .and_then(|c| c.procedures.get(&part).copied());
+                let mut search = InsertionSearch::new(part, known);
+                search.rot = self.grasped_rot;
+                self.insertion = Some(search);
+            }
+            Outcome::Released => {
+                self.insertion = None;
+                self.holder_wait = None;
+            }
             Outcome::Inserted => {
-                self.insert_step = 0;
+                let part = fb.other as u8;
+                if let (Some(s), Some(approach), Some(d)) = (&self.insertion, self.came, answered) {
+                    let p = Procedure {
+                        turns: s.rot,
+                        approach,
+                        motion: Motion::from_code(d.arg as u8).unwrap_or(Motion::Plain),
+                    };
+                    self.learn(|e, class, map| e.learn_procedure(class, map, part, p));
+                }
+                self.insertion = None;
                 self.jam_wait = None;
+                self.holder_wait = None;
                 self.advised.clear();
                 self.finish_phase(Phase::Carry);
                 if let Some((part, stats)) = self.task.take() {
@@ -378,6 +483,19 @@ impl Strategy {
         }
     }
 
+    /// Files what `f` learns into the experience of the current class (when the map
+    /// has one), marking it changed and worth teaching when it is news.
+    fn learn(&mut self, f: impl FnOnce(&mut ExperienceStore, u32, (&[u8], u16, u16)) -> bool) {
+        let (Some(class), Some(b)) = (self.class, &self.belief) else {
+            return;
+        };
+        let map = (self.map_cells.as_slice(), b.width, b.height);
+        if f(&mut self.experience, class, map) {
+            self.dirty = true;
+            self.known_changed = true;
+        }
+    }
+
     /// Begins (or goes on with) a phase of the task on `part`: a stored plan of the
     /// class, shifted onto this map, is followed if there is one.
     fn ensure_phase(&mut self, part: u8, phase: Phase, here: Voxel) {
@@ -388,15 +506,17 @@ impl Strategy {
         {
             return;
         }
-        // A new part starts new counts (a phase begun again keeps them).
+        // Another part: the counts of this one are set aside (a part put down and
+        // fetched again goes on counting), the other's taken up or begun.
         if self.task.as_ref().is_none_or(|(p, _)| *p != part) {
-            self.task = Some((
-                part,
-                TaskStats {
-                    trials: 1,
-                    ..Default::default()
-                },
-            ));
+            if let Some((p, stats)) = self.task.take() {
+                self.set_aside.insert(p, stats);
+            }
+            let stats = self.set_aside.remove(&part).unwrap_or(TaskStats {
+                trials: 1,
+                ..Default::default()
+            });
+            self.task = Some((part, stats));
         }
         let (dx, dy) = self.shift;
         let (w, h) = self
@@ -477,11 +597,11 @@ impl Strategy {
 
     /// The last decision went out as command `seq`.
     pub fn command_sent(&mut self, seq: u64) {
-        if let Some(d) = self.unsent.take().filter(|d| d.kind == CommandKind::Move) {
-            if self.sent_moves.len() == SENT_MOVES_KEPT {
-                self.sent_moves.pop_front();
+        if let Some(d) = self.unsent.take() {
+            if self.sent.len() == SENT_KEPT {
+                self.sent.pop_front();
             }
-            self.sent_moves.push_back((seq, d.d));
+            self.sent.push_back((seq, d));
         }
     }
 
@@ -519,37 +639,49 @@ impl Strategy {
             }
         }
         let tasks = state.tasks();
+        self.see_insertions(tasks);
         if me.holding != NO_PART {
             let Some(task) = tasks.iter().find(|t| t.part == me.holding) else {
-                return Decision::of(CommandKind::Release);
+                return self.let_go(state, here);
             };
             if !self.social.awarded.contains(&task.part) {
                 // The leader took the task back: put the part down for its new winner.
-                return Decision::of(CommandKind::Release);
+                return self.let_go(state, here);
             }
             if !self.advised.is_empty() {
                 return self.advised.remove(0);
             }
-            // Holding a later part while the fixture's next one is ours and lies
-            // waiting (its carrier died, say): put this one down and fetch that,
-            // or both wait for each other.
-            let next_is_ours = tasks.iter().any(|t| {
-                t.order == state.next_order
-                    && self.social.awarded.contains(&t.part)
-                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
-            });
-            if task.order != state.next_order && next_is_ours {
-                return Decision::of(CommandKind::Release);
+            if self.social.next_part == Some(task.part) {
+                self.not_next.remove(&task.part); // the fixture says it is next now
             }
-            if self.social.stopped {
-                return Decision::of(CommandKind::Noop); // inhibited: stop here
-            }
-            if !self.social.fixture_agent && task.order != state.next_order {
-                return Decision::of(CommandKind::Noop); // not our turn yet: wait
+            let not_next = self.not_next.contains(&task.part);
+            if not_next || self.social.stopped {
+                // Not wanted yet (it jammed as out of order, or the fixture inhibits
+                // its carrier). When another awarded part waits, put this one down
+                // (out of the way; where it is when inhibited) and fetch that; else
+                // wait with it, off the insertion point.
+                let other = tasks.iter().any(|t| {
+                    t.part != task.part
+                        && self.social.awarded.contains(&t.part)
+                        && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+                        && !self.not_next.contains(&t.part)
+                });
+                if other {
+                    self.not_next.insert(task.part);
+                    return match not_next {
+                        true => self.put_down(state, here, insertion),
+                        false => self.let_go(state, here),
+                    };
+                }
+                if here == insertion {
+                    return Decision::step([0, 0, 1]);
+                }
+                return Decision::of(CommandKind::Noop);
             }
             self.ensure_phase(task.part, Phase::Carry, here);
-            if here == insertion {
-                if task.needs_hold == 1 && !self.holder_beside(state) {
+            let at_point = here == insertion;
+            if at_point {
+                if !self.holder_beside(state) && self.await_holder(task.part) {
                     return Decision::of(CommandKind::Noop); // wait for the holder
                 }
                 if let Some(waited) = self.jam_wait.as_mut() {
@@ -558,9 +690,32 @@ impl Strategy {
                         return Decision::of(CommandKind::Noop); // the fixture will advise
                     }
                 }
-                return self.insert_procedure();
             }
-            return self.go(state, here, insertion);
+            let came = self.came;
+            let part = task.part;
+            let search = self
+                .insertion
+                .get_or_insert_with(|| InsertionSearch::new(part, None));
+            let Some(p) = search.plan(came) else {
+                // Nothing left to try: put it down for another go.
+                self.insertion = None;
+                return self.let_go(state, here);
+            };
+            return match search.step(p, at_point, came) {
+                Step::Rotate(k) => Decision {
+                    arg: k as i8,
+                    ..Decision::of(CommandKind::Rotate)
+                },
+                Step::Insert(m) => Decision {
+                    arg: m as i8,
+                    ..Decision::of(CommandKind::Insert)
+                },
+                Step::Approach(a) => match a.from_voxel(insertion) {
+                    Some(from) if here == from => Decision::step(a.step()),
+                    Some(from) => self.go(state, here, from),
+                    None => self.go(state, here, insertion),
+                },
+            };
         }
         if self.is_holder(state) {
             self.helping = true;
@@ -570,15 +725,7 @@ impl Strategy {
         if self.social.stopped {
             return Decision::of(CommandKind::Noop);
         }
-        // Of the parts awarded, the one the fixture takes first.
-        let mine = tasks
-            .iter()
-            .filter(|t| {
-                self.social.awarded.contains(&t.part)
-                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
-            })
-            .min_by_key(|t| t.order);
-        if let Some(task) = mine {
+        if let Some(task) = self.next_to_fetch(tasks) {
             let part = (task.part_x, task.part_y, task.part_z);
             self.ensure_phase(task.part, Phase::Fetch, here);
             if let Some(b) = &mut self.belief {
@@ -588,6 +735,7 @@ impl Strategy {
                 }
             }
             if here == part {
+                self.grasped_rot = task.rot % 4;
                 return Decision::of(CommandKind::Grasp);
             }
             return self.go(state, here, part);
@@ -599,39 +747,119 @@ impl Strategy {
         self.go(state, here, home)
     }
 
-    /// Whether this robot holds now: the fixture accepted it as holder; without a
-    /// fixture agent, the fixed rule — when the next part needs a holder and a
-    /// robot carries it, the lowest-id other registered robot with empty hands holds.
-    fn is_holder(&self, state: &SimState) -> bool {
-        if self.social.fixture_agent {
-            return self.social.hold_for.is_some_and(|p| {
-                state.tasks().iter().any(|t| {
-                    t.part == p && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
-                })
-            });
-        }
-        let next = state.tasks().iter().find(|t| {
-            t.order == state.next_order
-                && t.needs_hold == 1
-                && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
-        });
-        let Some(task) = next else { return false };
-        let helper = state
-            .robots()
+    /// Of the parts awarded and waiting, the one to fetch: not one that jammed as
+    /// not yet due; the one the fixture takes next, else the first in the order
+    /// learnt (else the lowest part).
+    fn next_to_fetch<'t>(&self, tasks: &'t [TaskState]) -> Option<&'t TaskState> {
+        let known = self.class.and_then(|c| self.experience.class(c));
+        tasks
             .iter()
-            .filter(|r| r.registered == 1 && r.id != task.by && r.holding == NO_PART)
-            .map(|r| r.id)
-            .min();
-        helper == Some(self.id)
+            .filter(|t| {
+                self.social.awarded.contains(&t.part)
+                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+                    && !self.not_next.contains(&t.part)
+            })
+            .min_by_key(|t| {
+                (
+                    self.social.next_part != Some(t.part),
+                    known.map_or(t.part as usize, |c| c.rank(t.part)),
+                    t.part,
+                )
+            })
     }
 
-    /// The spots beside the insertion point a holder can hold from.
+    /// Notes parts that went in since the last look: the order of the map, learnt
+    /// as it is seen; what was not next may be next now.
+    fn see_insertions(&mut self, tasks: &[TaskState]) {
+        let new: Vec<u8> = tasks
+            .iter()
+            .filter(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Inserted))
+            .map(|t| t.part)
+            .filter(|p| !self.inserted_seen.contains(p))
+            .collect();
+        if new.is_empty() {
+            return;
+        }
+        self.inserted_seen.extend(new);
+        self.not_next.clear();
+        let seen = self.inserted_seen.clone();
+        self.learn(|e, class, map| e.learn_order(class, map, &seen));
+    }
+
+    /// Puts the part in hand down near the fixture, out of its way: two or three
+    /// cells off its insertion point, where no other part lies (parts dropped on
+    /// one cell would be grasped in the wrong order).
+    fn put_down(&mut self, state: &SimState, here: Voxel, insertion: Voxel) -> Decision {
+        let (fx, fy, z) = (insertion.0 as i32, insertion.1 as i32, insertion.2);
+        let taken: Vec<(u16, u16)> = state
+            .tasks()
+            .iter()
+            .filter(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting))
+            .map(|t| (t.part_x, t.part_y))
+            .collect();
+        let spots: Vec<Voxel> = (2..=3)
+            .flat_map(|r| [(fx - r, fy), (fx, fy - r), (fx, fy + r), (fx + r, fy)])
+            .filter(|&(x, y)| x >= 0 && y >= 0 && x < state.width as i32 && y < state.height as i32)
+            .map(|(x, y)| (x as u16, y as u16, z))
+            .filter(|&(x, y, _)| !taken.contains(&(x, y)))
+            .collect();
+        if spots.contains(&here) {
+            self.insertion = None;
+            return self.let_go(state, here);
+        }
+        let free = |v: &Voxel| self.belief.as_ref().is_some_and(|b| b.cost(*v).is_some());
+        match spots.iter().copied().find(free) {
+            Some(spot) => self.go(state, here, spot),
+            None => self.let_go(state, here),
+        }
+    }
+
+    /// Lets go of the part in hand; where another part lies (one voxel holds
+    /// one part), it steps aside first.
+    fn let_go(&mut self, state: &SimState, here: Voxel) -> Decision {
+        let lies = state.tasks().iter().any(|t| {
+            TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+                && (t.part_x, t.part_y, t.part_z) == here
+        });
+        match lies {
+            true => self.random_step(state, here),
+            false => Decision::of(CommandKind::Release),
+        }
+    }
+
+    /// Whether to wait at the insertion point for a holder of `part`: while the
+    /// fixture's call for one is open; and, a few ticks, when the robot knows the
+    /// part needs one (the fixture will call). Else it tries: a jam tells.
+    fn await_holder(&mut self, part: u8) -> bool {
+        if self.social.hold_called.contains(&part) {
+            return true;
+        }
+        if !(self.social.fixture_agent && self.needs_holder.contains(&part)) {
+            return false;
+        }
+        let waited = self.holder_wait.get_or_insert(0);
+        *waited += 1;
+        *waited <= self.social.help_wait
+    }
+
+    /// Whether this robot holds now: the fixture accepted it as holder of a part
+    /// that is carried.
+    fn is_holder(&self, state: &SimState) -> bool {
+        self.social.hold_for.is_some_and(|p| {
+            state.tasks().iter().any(|t| {
+                t.part == p && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
+            })
+        })
+    }
+
+    /// The spots a holder can hold from: beside the fixture's body, on the floor
+    /// (below the sides a carrier may have to come into the insertion point from).
     fn hold_spots(state: &SimState, insertion: Voxel) -> Vec<Voxel> {
-        let (x, y, z) = (insertion.0 as i32, insertion.1 as i32, insertion.2);
+        let (x, y) = (insertion.0 as i32, insertion.1 as i32);
         [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)]
             .into_iter()
             .filter(|&(a, b)| a >= 0 && b >= 0 && a < state.width as i32 && b < state.height as i32)
-            .map(|(a, b)| (a as u16, b as u16, z))
+            .map(|(a, b)| (a as u16, b as u16, 0))
             .collect()
     }
 
@@ -666,21 +894,6 @@ impl Strategy {
                 d
             }
             None => Decision::of(CommandKind::Noop),
-        }
-    }
-
-    /// Plain insert, wiggle it in, rotate a quarter turn; and again.
-    fn insert_procedure(&self) -> Decision {
-        match self.insert_step % 3 {
-            0 => Decision::of(CommandKind::Insert),
-            1 => Decision {
-                arg: 1,
-                ..Decision::of(CommandKind::Insert)
-            },
-            _ => Decision {
-                arg: 1,
-                ..Decision::of(CommandKind::Rotate)
-            },
         }
     }
 
