@@ -279,6 +279,7 @@ pub struct Watch {
     state: Inlet<SimState>,
     feedback: Inlet<ActuatorFeedback>,
     cmd: Inlet<ActuatorCmd>,
+    sensor: Inlet<FixtureSensor>,
     node: Node<Ipc>,
     services: CellServices,
     /// Everything seen so far.
@@ -291,6 +292,8 @@ pub struct Seen {
     pub states: Vec<SimState>,
     pub feedbacks: Vec<ActuatorFeedback>,
     pub cmds: Vec<ActuatorCmd>,
+    /// The fixture's sensor (a test reads it as a tool may).
+    pub sensors: Vec<FixtureSensor>,
 }
 
 impl std::fmt::Debug for Watch {
@@ -309,6 +312,7 @@ impl Watch {
             state: Inlet::open_with_buffer(&node, &services, all).expect("sim/state"),
             feedback: Inlet::open_with_buffer(&node, &services, all).expect("feedback"),
             cmd: Inlet::open_with_buffer(&node, &services, all).expect("actuator/cmd"),
+            sensor: Inlet::open_with_buffer(&node, &services, all).expect("fixture/sensor"),
             node,
             services,
             seen: Seen::default(),
@@ -333,11 +337,16 @@ impl Watch {
             waitset.attach_notification(&self.state.listener),
             waitset.attach_notification(&self.feedback.listener),
             waitset.attach_notification(&self.cmd.listener),
+            waitset.attach_notification(&self.sensor.listener),
         ];
         loop {
             let _ = self.state.clear_events();
             let _ = self.feedback.clear_events();
             let _ = self.cmd.clear_events();
+            let _ = self.sensor.clear_events();
+            while let Ok(Some(s)) = self.sensor.receive() {
+                self.seen.sensors.push(*s.payload());
+            }
             while let Ok(Some(s)) = self.state.receive() {
                 self.seen.states.push(*s.payload());
             }

@@ -80,6 +80,7 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
     // Each two-robot insertion is held by the robot the fixture accepted after
     // its request for help, and inserted by another.
     let states: Vec<SimState> = frames(&rec, "sim/state");
+    let sensors: Vec<FixtureSensor> = frames(&rec, "fixture/sensor");
     let requests = collab
         .iter()
         .filter(|(c, m)| from(c) == FIXTURE && *m == Message::RequestHelp(Help::Hold))
@@ -96,7 +97,10 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
             continue;
         };
         let part = f.other as u8;
-        if before.tasks()[part as usize].needs_hold != 1 {
+        let needs_hold = sensors
+            .iter()
+            .any(|s| s.header.tick == f.header.tick && s.needs_hold(part));
+        if !needs_hold {
             continue;
         }
         let task = task_id(before.episode, part);
@@ -336,8 +340,9 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
     let (carrier, part) = watch
         .until(Duration::from_secs(90), |w| {
             let s = w.states.last()?;
+            let sensor = w.sensors.last()?;
             s.tasks().iter().find_map(|t| {
-                (status(t) == Some(TaskStatus::Carried) && t.needs_hold == 1)
+                (status(t) == Some(TaskStatus::Carried) && sensor.needs_hold(t.part))
                     .then_some((t.by, t.part))
             })
         })

@@ -7,9 +7,10 @@
 //! Rand index between the partitions of 10 shuffled presentation orders and the
 //! original order, with and without the centre-seeking initiation.
 
+use crate::world_arg::WorldArg;
 use anyhow::{Context, Result};
 use cell_agents::recognition::{network, AfsNetwork, AfsParams, BinaryMap};
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, WorldKind};
 use cell_shared::rng::SplitMix64;
 use cell_sim::generator::{self, KeepOut};
 use cell_sim::layout::{Layout, Transform};
@@ -47,6 +48,9 @@ pub struct EvalArgs {
     /// Shuffled orders for the order-dependence figure.
     #[arg(long, default_value_t = 10)]
     pub orders: usize,
+    /// The generator's world the families are built in.
+    #[arg(long, value_enum, default_value_t = WorldArg::Hidden)]
+    pub world: WorldArg,
 }
 
 /// The variant kinds measured, in table order.
@@ -65,9 +69,10 @@ fn to_map(layout: Layout, cell: &CellConfig, keep: &KeepOut) -> BinaryMap {
 }
 
 /// Families and unrelated structures of the default cell's generator.
-pub fn dataset(families: u32, seed: u64) -> (Vec<Family>, Vec<BinaryMap>) {
+pub fn dataset(families: u32, seed: u64, world: WorldKind) -> (Vec<Family>, Vec<BinaryMap>) {
     let mut cell = CellConfig::default_cell();
     cell.seed = seed;
+    cell.scenario.world = world;
     cell.scenario.families = families;
     let keep = KeepOut::from_config(&cell);
     let (w, h) = (cell.grid.width, cell.grid.height);
@@ -272,7 +277,7 @@ struct Report {
 
 pub fn run(args: EvalArgs) -> Result<u8> {
     let defaults = AfsParams::default();
-    let (fams, unrelated) = dataset(args.families, args.seed);
+    let (fams, unrelated) = dataset(args.families, args.seed, args.world.kind());
     let mut sweep = Vec::new();
     for &l_max in &args.l_max {
         for &rho in &args.rho {

@@ -16,6 +16,8 @@ use cell_agents::robot::brain::RobotBrain;
 use cell_shared::clock::ManualClock;
 use cell_shared::config::{AgentKind, CellConfig, ClockMode};
 use cell_shared::frames::*;
+use cell_shared::topics::{Reader, Topic};
+use cell_sim::episode::Episode;
 use cell_sim::sim_core::{Emit, SimCore};
 use std::sync::Arc;
 use std::time::Duration;
@@ -24,6 +26,8 @@ use std::time::Duration;
 /// from the caller: `Box::new(&mut brain)`).
 pub struct Member<'a> {
     pub id: u32,
+    /// Whether the contract lets it read the fixture's sensor.
+    senses_fixture: bool,
     agent: AgentLoop,
     pub brain: Box<dyn Brain + 'a>,
 }
@@ -62,6 +66,17 @@ pub struct Harness<'a> {
     pub record: Record,
 }
 
+/// What a harness plays.
+#[derive(Debug, Clone)]
+pub enum Play {
+    /// Every episode of the run.
+    All,
+    /// The planner's episodes of this range.
+    Range(std::ops::Range<u32>),
+    /// This episode alone (a variant of the caller's making).
+    Episode(Box<Episode>),
+}
+
 /// The brain the cell file gives agent `id`: a robot from nothing (or the cell's
 /// model), kept in memory; the feeder; the fixture.
 pub fn brain_for(cell: &CellConfig, id: u32) -> Result<Box<dyn Brain>> {
@@ -93,18 +108,32 @@ impl<'a> Harness<'a> {
         brains: Vec<(u32, Box<dyn Brain + 'a>)>,
         episodes: Option<std::ops::Range<u32>>,
     ) -> Result<Self> {
+        Self::playing(cell, brains, episodes.map_or(Play::All, Play::Range))
+    }
+
+    /// The cell with these brains, playing what `play` says.
+    pub fn playing(
+        cell: &CellConfig,
+        brains: Vec<(u32, Box<dyn Brain + 'a>)>,
+        play: Play,
+    ) -> Result<Self> {
         if cell.clock.mode != ClockMode::Lockstep {
             bail!("the harness runs lockstep cells only");
         }
         let clock = Arc::new(ManualClock::default());
         let mut core = SimCore::new(cell.clone(), None, Box::new(clock.clone()));
-        if let Some(range) = episodes {
-            core = core.playing(range);
-        }
+        core = match play {
+            Play::All => core,
+            Play::Range(range) => core.playing(range),
+            Play::Episode(episode) => core.playing_episode(*episode),
+        };
         let mut members: Vec<Member> = brains
             .into_iter()
             .map(|(id, brain)| Member {
                 id,
+                senses_fixture: cell
+                    .agent(id)
+                    .is_some_and(|a| Reader::agent(a.kind).may_read(Topic::FixtureSensor)),
                 agent: AgentLoop::new(id, true, Box::new(clock.clone())),
                 brain,
             })
@@ -188,6 +217,12 @@ impl<'a> Harness<'a> {
                 match o {
                     Outgoing::Collab(c) => m.agent.collab(*c),
                     Outgoing::Teach(h, p) => m.agent.taught(*h, p.clone()),
+                    _ => {}
+                }
+            }
+            for e in &emitted {
+                match e {
+                    Emit::Sensor(s) if m.senses_fixture => m.agent.sensor(*s, m.brain.as_mut()),
                     _ => {}
                 }
             }

@@ -15,3 +15,4 @@ pub mod record;
 pub mod soak;
 pub mod summary;
 pub mod up;
+pub mod world_arg;

@@ -234,3 +234,90 @@ pub fn learning_curve(
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("cannot draw {}", path.display()))
 }
+
+/// One variant kind's medians, with and without experience.
+#[derive(Debug, Clone)]
+pub struct ReuseBar {
+    pub kind: String,
+    pub with_actions: f64,
+    pub without_actions: f64,
+    pub with_faults: f64,
+    pub without_faults: f64,
+}
+
+/// The paper's claim at a glance: per variant kind, the first part's actions
+/// (left) and faults (right), with and without the experience of the base.
+pub fn reuse_bars(path: &Path, bars: &[ReuseBar]) -> Result<()> {
+    ensure_font()?;
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(path, (1000, 460)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (left, right) = root.split_horizontally(500);
+        type Pick = fn(&ReuseBar) -> (f64, f64);
+        let panels: [(&DrawingArea<_, _>, &str, Pick); 2] = [
+            (&left, "actions", |b| (b.without_actions, b.with_actions)),
+            (&right, "faults", |b| (b.without_faults, b.with_faults)),
+        ];
+        for (area, what, get) in panels {
+            let top = bars
+                .iter()
+                .map(|b| get(b).0.max(get(b).1))
+                .filter(|v| v.is_finite())
+                .fold(1.0f64, f64::max)
+                * 1.15;
+            let n = bars.len().max(1) as f64;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("first part on a variant: {what}"),
+                    ("sans-serif", 18),
+                )
+                .margin(12)
+                .x_label_area_size(35)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..n, 0.0..top)?;
+            let names: Vec<String> = bars.iter().map(|b| b.kind.clone()).collect();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(bars.len().max(1))
+                .x_label_formatter(&|x| {
+                    let i = (*x - 0.5).round();
+                    if i >= 0.0 && (i - (*x - 0.5)).abs() < 0.01 {
+                        names.get(i as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                })
+                .y_desc(format!("{what} (median)"))
+                .draw()?;
+            let (without, with) = (palette(0), palette(1));
+            chart
+                .draw_series(bars.iter().enumerate().map(|(i, b)| {
+                    let x = i as f64;
+                    Rectangle::new([(x + 0.1, 0.0), (x + 0.48, get(b).0)], without.filled())
+                }))?
+                .label("without experience")
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], without.filled())
+                });
+            chart
+                .draw_series(bars.iter().enumerate().map(|(i, b)| {
+                    let x = i as f64;
+                    Rectangle::new([(x + 0.52, 0.0), (x + 0.9, get(b).1)], with.filled())
+                }))?
+                .label("with the base's experience")
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], with.filled()));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("cannot draw {}", path.display()))
+}

@@ -1,8 +1,8 @@
 //! The cell does not change by accident: for seeds 1, 2 and 3 every episode of
 //! the default cell (structure, slots, parts and what they need, the optimum)
 //! and the run itself (its sim/state digest sequence, made here by the in-process
-//! harness) hash to what `tests/reference/default-cell.txt` says, a file made from
-//! multi-process runs before the sim was split into a pure core and its process.
+//! harness) hash to what `tests/reference/default-cell.txt` says, a file made by
+//! `write_reference` below (the harness runs as the processes do: `determinism.rs`).
 
 use cell_shared::config::CellConfig;
 use cell_shared::frames::Motion;
@@ -122,38 +122,30 @@ fn one_seed_twice_is_one_run_another_seed_another() {
     assert_ne!(a, run(12));
 }
 
-/// Writes the reference from digest logs of real runs (`CELL_REFERENCE_DIGESTS`
-/// names a folder with `seed-N.log`). Run by hand only, before a change.
+/// Writes the reference from the in-process harness (which `determinism.rs`
+/// checks against the processes). Run by hand only, when the world or the
+/// agents change on purpose: `cargo test -p cell-tools --test same_world --
+/// --ignored write_reference`.
 #[test]
 #[ignore]
 fn write_reference() {
-    let dir = std::env::var("CELL_REFERENCE_DIGESTS").expect("CELL_REFERENCE_DIGESTS");
     let mut out = String::from(
-        "# The default cell (`cellctl up --fresh --seed S --episodes 12`), seeds 1-3, made\n\
-         # before the sim's lifecycle moved into a pure core. Per episode: its ticks, the\n\
-         # FNV-1a of its sim/state digests (run/sim-digests.log: tick, digest) and of the\n\
-         # generated structure with its tasks and optimum.\n\
+        "# The default cell (`cellctl up --fresh --seed S --episodes 12`), seeds 1-3, its\n\
+         # hidden world. Per episode: its ticks, the FNV-1a of its sim/state digests\n\
+         # (run/sim-digests.log: tick, digest) and of the generated structure with its\n\
+         # tasks and optimum. Made by `write_reference` in tools/tests/same_world.rs.\n\
          # seed episode ticks digests structure\n",
     );
     for seed in 1..=3u64 {
-        let log = std::fs::read_to_string(format!("{dir}/seed-{seed}.log")).expect("log");
+        let mut h = Harness::new(&cell(seed)).expect("harness");
+        h.run(10_000_000).expect("runs to its end");
+        let got = digest_hashes(&h.record.digests);
         let planner = EpisodePlanner::new(&cell(seed), None);
         for episode in 0..12u32 {
-            let mut h = Fnv::new();
-            let mut ticks = 0;
-            for l in log.lines() {
-                let f: Vec<&str> = l.split_whitespace().collect();
-                if f[0].parse::<u32>().expect("episode") != episode {
-                    continue;
-                }
-                h.u64(f[1].parse().expect("tick"));
-                h.u64(u64::from_str_radix(f[2], 16).expect("digest"));
-                ticks += 1;
-            }
+            let (ticks, hash) = got.get(&episode).copied().unwrap_or_default();
             let e = planner.episode(episode);
             out.push_str(&format!(
-                "{seed} {episode} {ticks} {:016x} {:016x}\n",
-                h.finish(),
+                "{seed} {episode} {ticks} {hash:016x} {:016x}\n",
                 structure_hash(&e)
             ));
         }

@@ -1,30 +1,36 @@
 //! `cellctl bench learning`: the learning engine and experience, measured in one
 //! run on seeded scenario suites. Episodes run in this process in the harness: the
-//! sim's own core with the robot's own brain and runtime loop (no IPC: the
-//! decisions are what is measured, not the transport).
+//! sim's own core with the robot's and the fixture's own brains and runtime loops
+//! (no IPC: the decisions are what is measured, not the transport). The cell: one
+//! robot (it leads and is awarded every task) and the fixture agent, no feeder, no
+//! two-robot insertions; every run faces a fixture with no experience.
 //!
-//! * tabula rasa against tabular Q-learning (epsilon 0.1, learning rate 0.1,
-//!   discount 0.95, zero-initialised, reward 1 only at the goal, no strategies,
-//!   capped at 100× the optimum): actions until the first success;
-//! * the first task on a variant of a family learned before, with experience against
-//!   the same robot with none: actions and faults;
-//! * the first task on unrelated structures, with and without experience;
+//! * first success: our robot from nothing against tabular Q-learning on the first
+//!   part of each family's base (the action-penalty representation: −1 an action,
+//!   values starting at minus the Manhattan distance still to go, a collision known
+//!   like ours, epsilon 0.1, learning rate 0.5, no discount, the same actions,
+//!   capped at 1000× the optimum): actions until the first part is in;
+//! * reuse: the first part on each variant of a family, by our robot with the
+//!   experience of the family's base against the same robot with none: actions and
+//!   faults until it is in, per variant kind;
+//! * unrelated structures, with everything learned and without;
 //! * the learning curve: actions ÷ optimum per task over the default sequence.
 
+mod qlearning;
+mod suite;
+
 use super::median;
-use crate::harness::Harness;
-use anyhow::{Context, Result};
+use crate::harness::{Harness, Play};
+use crate::world_arg::WorldArg;
+use anyhow::{bail, Context, Result};
 use cell_agents::brain::Brain;
-use cell_agents::learning::engine::MOVES;
+use cell_agents::fixture::Fixture;
 use cell_agents::robot::brain::RobotBrain;
-use cell_shared::config::{CellConfig, SequenceStep};
+use cell_shared::config::{AgentKind, CellConfig, SequenceStep, WorldKind};
 use cell_shared::frames::*;
-use cell_shared::rng::SplitMix64;
-use cell_sim::actuator;
 use cell_sim::episode::{Episode, EpisodePlanner};
-use cell_sim::world::World;
 use serde::Serialize;
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -32,7 +38,8 @@ pub struct LearningArgs {
     /// Write the figures as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Draw the learning curve as a PNG here.
+    /// Draw, per variant kind, actions and faults with and without experience, and
+    /// the learning curve, as PNGs with this stem (`STEM-reuse.png`, `STEM-curve.png`).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Structure families in the suites.
@@ -41,151 +48,121 @@ pub struct LearningArgs {
     /// Seed of the suites.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The world the suites are built in.
+    #[arg(long, value_enum, default_value_t = WorldArg::Hidden)]
+    pub world: WorldArg,
 }
 
-/// A cell with one robot doing every task (the fixed split gives it all).
-fn one_robot_cell(seed: u64, families: u32) -> CellConfig {
+/// Ticks an episode of the bench may run: enough for a robot from nothing to
+/// finish (a run that never reaches its goal measures nothing).
+const BENCH_TICKS: u32 = 200_000;
+/// Q-learning's cap, in optima.
+const Q_CAP_OPTIMA: u64 = 1000;
+
+/// The bench's cell: one robot and the fixture agent, `families` families.
+pub fn bench_cell(seed: u64, families: u32, world: WorldKind) -> CellConfig {
     let mut cell = CellConfig::default_cell();
     cell.seed = seed;
-    // One robot: no feeder, no fixture agent, no two-robot insertions.
-    cell.agents.truncate(1);
+    cell.agents
+        .retain(|a| a.id == 1 || a.kind == AgentKind::Fixture);
+    cell.scenario.world = world;
     cell.scenario.two_robot_insertions = false;
     cell.scenario.families = families;
     cell.scenario.unrelated = families;
+    cell.scenario.max_ticks_per_episode = BENCH_TICKS;
     cell
 }
 
 /// A robot from nothing, its experience kept in memory.
 fn fresh(cell: &CellConfig) -> Result<RobotBrain> {
-    RobotBrain::open(cell, None, cell.agents[0].id, None)
+    RobotBrain::open(cell, None, robot_id(cell), None)
 }
 
-/// Runs planner episode `episode` of `cell` with `robot` (alone in the cell: it
-/// leads and is awarded every task) until `tasks` tasks are done or the episode
-/// ends; returns the finished tasks' reports.
+fn robot_id(cell: &CellConfig) -> u32 {
+    cell.robots().next().map_or(1, |a| a.id)
+}
+
+/// What the robot had done when the first part went in.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct FirstPart {
+    actions: u32,
+    faults: u32,
+}
+
+/// Runs planner episode `episode` of `cell` with `robot` and a fixture from
+/// nothing, until `tasks` parts are in (or the episode ends); returns the robot's
+/// counts at that moment and the task reports.
 fn run_episode(
     cell: &CellConfig,
     robot: &mut RobotBrain,
-    episode: u32,
-    tasks: usize,
-) -> Result<Vec<TaskMetrics>> {
-    let id = cell.agents[0].id;
-    let mut h = Harness::with_brains(
-        cell,
-        vec![(id, Box::new(robot) as Box<dyn Brain>)],
-        Some(episode..episode + 1),
-    )?;
-    h.run_until(u64::MAX, |r| r.metrics.len() >= tasks)?;
-    Ok(h.record.metrics)
+    episode: &Episode,
+    tasks: u32,
+) -> Result<(Option<FirstPart>, Vec<TaskMetrics>)> {
+    let id = robot_id(cell);
+    let mut brains: Vec<(u32, Box<dyn Brain + '_>)> = vec![(id, Box::new(robot))];
+    if let Some(f) = cell.fixture_agent() {
+        brains.push((f.id, Box::new(Fixture::new(cell, f.id))));
+    }
+    let play = Play::Episode(Box::new(episode.clone()));
+    let mut h = Harness::playing(cell, brains, play)?;
+    let episode = episode.index;
+    let done = |r: &crate::harness::Record| {
+        r.last_state
+            .is_some_and(|s| s.episode == episode && s.tasks_done_total >= tasks)
+    };
+    h.run_until(u64::MAX, done)?;
+    let first = h
+        .record
+        .last_state
+        .filter(|s| s.tasks_done_total >= tasks.min(1))
+        .and_then(|s| s.robot(id).copied())
+        .map(|r| FirstPart {
+            actions: r.actions,
+            faults: r.faults,
+        });
+    Ok((first, h.record.metrics))
 }
 
-/// The cap on the episode's first task (the part of order 0): 100× its optimum.
-fn first_task_cap(ep: &Episode) -> u64 {
-    let first = ep
-        .world
-        .parts
-        .iter()
-        .position(|p| p.order == 0)
-        .unwrap_or(0);
-    100 * ep.optimal.get(first).copied().unwrap_or(0) as u64
-}
-
-/// Tabular Q-learning on the first task of `world` (the part of order 0): actions
-/// until it is inserted, or the cap. Its actions: the six moves, grasp, insert,
-/// insert wiggling, rotate, release, no-op; every step counts.
-fn q_learning_first_success(mut world: World, cap: u64, seed: u64) -> u64 {
-    const ACTIONS: usize = 12;
-    let (eps, alpha, gamma) = (0.1, 0.1, 0.95);
-    let mut rng = SplitMix64::new(seed).fork(0x0E1E_u64);
-    let mut q: HashMap<u64, [f64; ACTIONS]> = HashMap::new();
-    for r in &mut world.robots {
-        r.registered = true;
-    }
-    let target = world.parts.iter().position(|p| p.order == 0).unwrap_or(0);
-    let key = |w: &World| {
-        let r = &w.robots[0];
-        let (x, y, z) = r.pos;
-        let held = r.holding.map_or(0u64, |p| p as u64 + 1);
-        let rot = r.holding.map_or(0u64, |p| w.parts[p].rot as u64);
-        (x as u64) | (y as u64) << 16 | (z as u64) << 32 | held << 40 | rot << 48
+/// The first part of `ep` by a copy of `experienced` and by a fresh robot.
+fn first_part_pair(
+    cell: &CellConfig,
+    experienced: &RobotBrain,
+    ep: &Episode,
+    kind: &'static str,
+    name: String,
+) -> Result<Pair> {
+    let (with, _) = run_episode(cell, &mut experienced.clone(), ep, 1)?;
+    let (without, _) = run_episode(cell, &mut fresh(cell)?, ep, 1)?;
+    let (Some(w), Some(wo)) = (with, without) else {
+        bail!("{name}: the first part never went in within {BENCH_TICKS} ticks");
     };
-    let id = world.robots[0].id;
-    let command = |a: usize| -> ActuatorCmd {
-        let h = Header::new(id, 0, 0, 0);
-        match a {
-            0..=5 => ActuatorCmd::moving(h, id, MOVES[a]),
-            6 => ActuatorCmd::new(h, id, CommandKind::Grasp),
-            7 => ActuatorCmd::new(h, id, CommandKind::Insert),
-            8 => ActuatorCmd::new(h, id, CommandKind::Insert).with_arg(1),
-            9 => ActuatorCmd::new(h, id, CommandKind::Rotate).with_arg(1),
-            10 => ActuatorCmd::new(h, id, CommandKind::Release),
-            _ => ActuatorCmd::new(h, id, CommandKind::Noop),
-        }
-    };
-    let mut s = key(&world);
-    for step in 1..=cap {
-        let row = *q.entry(s).or_insert([0.0; ACTIONS]);
-        let a = if rng.chance(eps) {
-            rng.below(ACTIONS)
-        } else {
-            // Greedy, ties broken at random (zero-initialised: a random walk at first).
-            let best = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let ties: Vec<usize> = (0..ACTIONS).filter(|&i| row[i] == best).collect();
-            ties[rng.below(ties.len())]
-        };
-        actuator::apply(&mut world, 0, &command(a), false);
-        let done = world.parts[target].inserted;
-        let reward = if done { 1.0 } else { 0.0 };
-        let s2 = key(&world);
-        let next = if done {
-            0.0
-        } else {
-            q.get(&s2)
-                .map_or(0.0, |r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max))
-        };
-        let e = q.entry(s).or_insert([0.0; ACTIONS]);
-        e[a] += alpha * (reward + gamma * next - e[a]);
-        if done {
-            return step;
-        }
-        s = s2;
-    }
-    cap
+    Ok(Pair {
+        structure: name,
+        kind,
+        with_actions: w.actions,
+        with_faults: w.faults,
+        without_actions: wo.actions,
+        without_faults: wo.faults,
+    })
 }
 
 #[derive(Debug, Serialize)]
 struct Pair {
     structure: String,
+    kind: &'static str,
     with_actions: u32,
     with_faults: u32,
     without_actions: u32,
     without_faults: u32,
-    plan_kept: u32,
-    plan_steps: u32,
 }
 
-/// The first task of `ep` done by a copy of `experienced` and by a fresh robot.
-fn first_task_pair(
-    cell: &CellConfig,
-    experienced: &RobotBrain,
-    ep: &Episode,
-    name: String,
-) -> Result<Option<Pair>> {
-    let mut with = experienced.clone();
-    let w = run_episode(cell, &mut with, ep.index, 1)?;
-    let wo = run_episode(cell, &mut fresh(cell)?, ep.index, 1)?;
-    let (Some(w), Some(wo)) = (w.first(), wo.first()) else {
-        return Ok(None);
-    };
-    Ok(Some(Pair {
-        structure: name,
-        with_actions: w.actions,
-        with_faults: w.faults,
-        without_actions: wo.actions,
-        without_faults: wo.faults,
-        plan_kept: w.plan_kept,
-        plan_steps: w.plan_steps,
-    }))
+#[derive(Debug, Serialize)]
+struct FirstSuccess {
+    family: u32,
+    ours: u32,
+    qlearning: u64,
+    reached: bool,
+    optimum: u32,
 }
 
 #[derive(Debug, Serialize)]
@@ -199,70 +176,113 @@ struct CurvePoint {
     experience_used: bool,
 }
 
+/// Medians of a set of pairs, and its two ratios.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct Reuse {
+    pairs: usize,
+    with_actions: f64,
+    without_actions: f64,
+    with_faults: f64,
+    without_faults: f64,
+    reuse_actions: f64,
+    reuse_faults: f64,
+}
+
+impl Reuse {
+    fn of<'p>(pairs: impl Iterator<Item = &'p Pair>) -> Self {
+        let pairs: Vec<&Pair> = pairs.collect();
+        let med = |f: &dyn Fn(&Pair) -> u32| median(pairs.iter().map(|p| f(p) as f64).collect());
+        let (wa, woa) = (med(&|p| p.with_actions), med(&|p| p.without_actions));
+        let (wf, wof) = (med(&|p| p.with_faults), med(&|p| p.without_faults));
+        Self {
+            pairs: pairs.len(),
+            with_actions: wa,
+            without_actions: woa,
+            with_faults: wf,
+            without_faults: wof,
+            reuse_actions: woa / wa,
+            reuse_faults: (wof + 1.0) / (wf + 1.0),
+        }
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct Report {
     families: u32,
     seed: u64,
-    first_success: Vec<(u64, u64)>,
+    world: &'static str,
+    first_success: Vec<FirstSuccess>,
+    qlearning_reached: usize,
+    qlearning_runs: usize,
     reuse: Vec<Pair>,
+    by_kind: BTreeMap<String, Reuse>,
     unrelated: Vec<Pair>,
     curve: Vec<CurvePoint>,
     ratios: serde_json::Map<String, serde_json::Value>,
 }
 
 pub fn run(args: LearningArgs) -> Result<u8> {
-    let cell = one_robot_cell(args.seed, args.families);
+    let world = args.world.kind();
+    let cell = bench_cell(args.seed, args.families, world);
     let planner = EpisodePlanner::new(&cell, None);
     let per_family = cell.scenario.sequence.len() as u32;
-    let step_of = |kind: SequenceStep| {
-        cell.scenario
-            .sequence
-            .iter()
-            .position(|&s| s == kind)
-            .map(|p| p as u32)
-    };
-    let base_ep = |f: u32| f * per_family + step_of(SequenceStep::Base).unwrap_or(0);
+    let base_step = cell
+        .scenario
+        .sequence
+        .iter()
+        .position(|&s| s == SequenceStep::Base)
+        .unwrap_or(0) as u32;
+    let base_ep = |f: u32| f * per_family + base_step;
     let unrelated_ep = |k: u32| args.families * per_family + k;
 
-    // Tabula rasa against Q-learning, on the first task of every base structure.
+    // Our robot from nothing against Q-learning, on the first part of every base.
     let mut first_success = Vec::new();
     for f in 0..args.families {
         let ep = planner.episode(base_ep(f));
-        let cap = first_task_cap(&ep);
-        let ours = run_episode(&cell, &mut fresh(&cell)?, ep.index, 1)?
-            .first()
-            .map_or(cap, |r| r.actions as u64);
-        let q = q_learning_first_success(ep.world.clone(), cap, args.seed + f as u64);
-        eprintln!("first success, family {f}: ours {ours} actions, Q-learning {q} (cap {cap})");
-        first_success.push((ours, q));
+        let (ours, _) = run_episode(&cell, &mut fresh(&cell)?, &ep, 1)?;
+        let Some(ours) = ours else {
+            bail!("family {f}: our robot did not get its first part in within {BENCH_TICKS} ticks");
+        };
+        let first = qlearning::first_part(&ep.world);
+        let optimum = ep.optimal.get(first).copied().unwrap_or(1).max(1);
+        let cap = Q_CAP_OPTIMA * optimum as u64;
+        let q = qlearning::first_success(ep.world.clone(), cap, args.seed + f as u64);
+        eprintln!(
+            "first success, family {f}: ours {} actions, Q-learning {} ({}; optimum {optimum})",
+            ours.actions,
+            q.actions,
+            if q.reached { "reached" } else { "at its cap" }
+        );
+        first_success.push(FirstSuccess {
+            family: f,
+            ours: ours.actions,
+            qlearning: q.actions,
+            reached: q.reached,
+            optimum,
+        });
     }
 
-    // Reuse: learn the base, then the first task of each variant with and without.
+    // Reuse: learn each base, then the first part of each variant with and without.
     let mut learned = fresh(&cell)?;
-    // Pairs where either robot did not finish its first task in time are left out
-    // of the medians; how many is printed.
-    let mut tried = 0usize;
     let mut reuse = Vec::new();
     for f in 0..args.families {
         let base = planner.episode(base_ep(f));
         let mut robot = fresh(&cell)?;
-        run_episode(&cell, &mut robot, base.index, usize::MAX)?;
-        // The experienced robot learns this family's base too (and keeps the others).
-        run_episode(&cell, &mut learned, base.index, usize::MAX)?;
-        for kind in [
-            SequenceStep::Shift,
-            SequenceStep::Rotate,
-            SequenceStep::Reshape,
-        ] {
-            let Some(k) = step_of(kind) else { continue };
-            let ep = planner.episode(f * per_family + k);
-            tried += 1;
-            reuse.extend(first_task_pair(
-                &cell,
-                &robot,
-                &ep,
-                format!("family {f} {kind:?}"),
-            )?);
+        run_episode(&cell, &mut robot, &base, u32::MAX)?;
+        // The robot with everything learns this family's base too.
+        run_episode(&cell, &mut learned, &base, u32::MAX)?;
+        for v in suite::variants(&cell, &planner, f, base.index + 1) {
+            let name = format!("family {f} {}", v.kind);
+            let pair = first_part_pair(&cell, &robot, &v.episode, v.kind, name)?;
+            eprintln!(
+                "{}: with {} actions {} faults, without {} actions {} faults",
+                pair.structure,
+                pair.with_actions,
+                pair.with_faults,
+                pair.without_actions,
+                pair.without_faults
+            );
+            reuse.push(pair);
         }
     }
 
@@ -270,21 +290,26 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut unrelated = Vec::new();
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
-        tried += 1;
-        unrelated.extend(first_task_pair(
-            &cell,
-            &learned,
-            &ep,
-            format!("unrelated {k}"),
-        )?);
+        let pair = first_part_pair(&cell, &learned, &ep, "unrelated", format!("unrelated {k}"))?;
+        eprintln!(
+            "{}: with {} actions {} faults, without {} actions {} faults",
+            pair.structure,
+            pair.with_actions,
+            pair.with_faults,
+            pair.without_actions,
+            pair.without_faults
+        );
+        unrelated.push(pair);
     }
 
     // The learning curve over the default sequence, twice through.
     let default_cell = {
-        let mut c = CellConfig::default_cell();
-        c.seed = args.seed;
-        c.agents.truncate(1);
-        c.scenario.two_robot_insertions = false;
+        let mut c = bench_cell(
+            args.seed,
+            CellConfig::default_cell().scenario.families,
+            world,
+        );
+        c.scenario.unrelated = CellConfig::default_cell().scenario.unrelated;
         c
     };
     let default_planner = EpisodePlanner::new(&default_cell, None);
@@ -293,7 +318,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let n = default_planner.episode_count();
     for e in 0..2 * n {
         let ep = default_planner.episode(e);
-        for r in run_episode(&default_cell, &mut robot, e, usize::MAX)? {
+        for r in run_episode(&default_cell, &mut robot, &ep, u32::MAX)?.1 {
             let opt = ep.optimal.get(r.part as usize).copied().unwrap_or(0).max(1);
             curve.push(CurvePoint {
                 task: curve.len(),
@@ -307,17 +332,19 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         }
     }
 
-    let left_out = tried - reuse.len() - unrelated.len();
-    eprintln!("pairs left out (a first task not finished within the episode's ticks): {left_out} of {tried}");
-    let med = |v: Vec<u32>| median(v.into_iter().map(f64::from).collect());
-    let ours = median(first_success.iter().map(|p| p.0 as f64).collect());
-    let q = median(first_success.iter().map(|p| p.1 as f64).collect());
-    let with_a = med(reuse.iter().map(|p| p.with_actions).collect());
-    let without_a = med(reuse.iter().map(|p| p.without_actions).collect());
-    let with_f = med(reuse.iter().map(|p| p.with_faults).collect());
-    let without_f = med(reuse.iter().map(|p| p.without_faults).collect());
-    let un_with = med(unrelated.iter().map(|p| p.with_actions).collect());
-    let un_without = med(unrelated.iter().map(|p| p.without_actions).collect());
+    let ours = median(first_success.iter().map(|p| p.ours as f64).collect());
+    let q = median(first_success.iter().map(|p| p.qlearning as f64).collect());
+    let reached = first_success.iter().filter(|p| p.reached).count();
+    let pooled = Reuse::of(reuse.iter().filter(|p| suite::POOLED.contains(&p.kind)));
+    let mut by_kind = BTreeMap::new();
+    for kind in suite::KINDS {
+        let r = Reuse::of(reuse.iter().filter(|p| p.kind == kind));
+        if r.pairs > 0 {
+            by_kind.insert(kind.to_string(), r);
+        }
+    }
+    let un = Reuse::of(unrelated.iter());
+    let unrelated_penalty = un.with_actions / un.without_actions;
     let mut ratios = serde_json::Map::new();
     ratios.insert(
         "first_success_vs_qlearning".into(),
@@ -325,57 +352,104 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     );
     ratios.insert(
         "reuse_actions".into(),
-        serde_json::json!(without_a / with_a),
+        serde_json::json!(pooled.reuse_actions),
     );
     ratios.insert(
         "reuse_faults".into(),
-        serde_json::json!((without_f + 1.0) / (with_f + 1.0)),
+        serde_json::json!(pooled.reuse_faults),
     );
     ratios.insert(
         "unrelated_penalty".into(),
-        serde_json::json!(un_with / un_without),
+        serde_json::json!(unrelated_penalty),
     );
-    println!("| measure | with ours / experience | baseline / without | ratio | target |");
+
+    println!(
+        "world {}, seed {}, {} families",
+        args.world.name(),
+        args.seed,
+        args.families
+    );
+    println!("| measure | ours / with experience | baseline / without | ratio | target |");
     println!("|---|---:|---:|---:|---|");
     println!(
-        "| first success, actions (median of {}) | {ours:.0} | Q-learning {q:.0} | {:.1} | ≥ 3 |",
+        "| first success, actions (median of {}) | {ours:.0} | Q-learning {q:.0} ({reached} of {} reached) | {:.1} | ≥ 3, every run reaching its goal |",
+        first_success.len(),
         first_success.len(),
         q / ours
     );
-    println!("| variant, first task, actions (median of {}) | {with_a:.0} | {without_a:.0} | {:.2} | ≥ 5 |", reuse.len(), without_a / with_a);
     println!(
-        "| variant, first task, faults | {with_f:.1} | {without_f:.1} | {:.2} | ≥ 5 |",
-        (without_f + 1.0) / (with_f + 1.0)
+        "| variant (shift-1, shift-2, reshape), first part, actions (median of {}) | {:.0} | {:.0} | {:.2} | ≥ 5 |",
+        pooled.pairs, pooled.with_actions, pooled.without_actions, pooled.reuse_actions
     );
-    println!("| unrelated, first task, actions (median of {}) | {un_with:.0} | {un_without:.0} | {:.2} | ≤ 1.2 |", unrelated.len(), un_with / un_without);
-    let first_pass: Vec<f64> = curve
-        .iter()
-        .filter(|c| c.episode < n)
-        .map(|c| c.ratio)
-        .collect();
-    let second_pass: Vec<f64> = curve
-        .iter()
-        .filter(|c| c.episode >= n)
-        .map(|c| c.ratio)
-        .collect();
+    println!(
+        "| variant (shift-1, shift-2, reshape), first part, faults | {:.1} | {:.1} | {:.2} | ≥ 5 |",
+        pooled.with_faults, pooled.without_faults, pooled.reuse_faults
+    );
+    for kind in suite::KINDS {
+        let Some(r) = by_kind.get(kind) else { continue };
+        println!(
+            "| {kind}: actions, faults (median of {}) | {:.0}, {:.1} | {:.0}, {:.1} | {:.2}, {:.2} | |",
+            r.pairs,
+            r.with_actions,
+            r.with_faults,
+            r.without_actions,
+            r.without_faults,
+            r.reuse_actions,
+            r.reuse_faults
+        );
+    }
+    println!(
+        "| unrelated, first part, actions (median of {}) | {:.0} | {:.0} | {:.2} | ≤ 1.2 |",
+        un.pairs, un.with_actions, un.without_actions, unrelated_penalty
+    );
+    let pass = |first: bool| -> Vec<f64> {
+        curve
+            .iter()
+            .filter(|c| (c.episode < n) == first)
+            .map(|c| c.ratio)
+            .collect()
+    };
     println!(
         "learning curve: actions ÷ optimum, median {:.2} over the first pass through the sequence, {:.2} over the second",
-        median(first_pass),
-        median(second_pass)
+        median(pass(true)),
+        median(pass(false))
     );
-    if let Some(path) = &args.plot {
+    if let Some(stem) = &args.plot {
+        let with_stem = |suffix: &str| {
+            let mut name = stem.file_name().unwrap_or_default().to_os_string();
+            name.push(suffix);
+            stem.with_file_name(name)
+        };
+        let bars: Vec<crate::plot::ReuseBar> = suite::KINDS
+            .iter()
+            .filter_map(|&k| Some((k, by_kind.get(k)?)))
+            .map(|(kind, r)| crate::plot::ReuseBar {
+                kind: kind.to_string(),
+                with_actions: r.with_actions,
+                without_actions: r.without_actions,
+                with_faults: r.with_faults,
+                without_faults: r.without_faults,
+            })
+            .collect();
+        let reuse_png = with_stem("-reuse.png");
+        crate::plot::reuse_bars(&reuse_png, &bars)?;
         let points: Vec<(f64, f64, bool)> = curve
             .iter()
             .map(|c| (c.task as f64, c.ratio, c.experience_used))
             .collect();
-        crate::plot::learning_curve(path, &points, n)?;
-        eprintln!("plot: {}", path.display());
+        let curve_png = with_stem("-curve.png");
+        crate::plot::learning_curve(&curve_png, &points, n)?;
+        eprintln!("plots: {}, {}", reuse_png.display(), curve_png.display());
     }
     let report = Report {
         families: args.families,
         seed: args.seed,
+        world: args.world.name(),
+        qlearning_reached: reached,
+        qlearning_runs: first_success.len(),
         first_success,
         reuse,
+        by_kind,
         unrelated,
         curve,
         ratios,
@@ -391,36 +465,41 @@ pub fn run(args: LearningArgs) -> Result<u8> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_plan_for_a_shifted_structure_is_repaired_not_thrown_away() {
-        let cell = one_robot_cell(7, 2);
-        let mut robot = fresh(&cell).expect("robot");
-        let learned = run_episode(&cell, &mut robot, 0, usize::MAX).expect("runs");
-        assert_eq!(learned.len(), 3, "the base is solved");
-        let reports = run_episode(&cell, &mut robot, 1, usize::MAX).expect("runs");
-        assert_eq!(reports.len(), 3, "the shifted variant is solved");
-        let (steps, kept): (u32, u32) = reports
-            .iter()
-            .map(|r| (r.plan_steps, r.plan_kept))
-            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-        assert!(
-            reports.iter().all(|r| r.experience_used != 0),
-            "the plans of the base apply"
-        );
-        assert!(
-            kept * 2 >= steps,
-            "most of the plan survives repair: {kept}/{steps}"
-        );
+    fn base(cell: &CellConfig, family: u32) -> Episode {
+        let per_family = cell.scenario.sequence.len() as u32;
+        EpisodePlanner::new(cell, None).episode(family * per_family)
     }
 
     #[test]
-    fn tabula_rasa_finds_the_goal_long_before_q_learning() {
-        let cell = one_robot_cell(3, 1);
-        let ep = EpisodePlanner::new(&cell, None).episode(0);
-        let cap = first_task_cap(&ep);
-        let ours = run_episode(&cell, &mut fresh(&cell).expect("robot"), 0, 1).expect("runs")[0]
-            .actions as u64;
-        let q = q_learning_first_success(ep.world.clone(), cap, 3);
-        assert!(ours * 3 <= q, "ours {ours}, Q-learning {q}");
+    fn q_learning_reaches_the_first_part_of_a_hidden_base_within_its_cap() {
+        let cell = bench_cell(1, 2, WorldKind::Hidden);
+        let ep = base(&cell, 0);
+        let optimum = ep.optimal[qlearning::first_part(&ep.world)].max(1) as u64;
+        let run = qlearning::first_success(ep.world.clone(), Q_CAP_OPTIMA * optimum, 1);
+        assert!(run.reached, "{} actions, optimum {optimum}", run.actions);
+        assert!(run.actions >= optimum, "no learner beats the optimum");
+    }
+
+    #[test]
+    fn a_robot_that_learned_a_base_gets_the_shifted_variant_in_with_far_fewer_actions() {
+        let cell = bench_cell(1, 2, WorldKind::Hidden);
+        let planner = EpisodePlanner::new(&cell, None);
+        let b = base(&cell, 0);
+        let mut robot = fresh(&cell).expect("robot");
+        let (first, _) = run_episode(&cell, &mut robot, &b, u32::MAX).expect("base");
+        assert!(first.is_some(), "the base is done");
+        let shifted = suite::variants(&cell, &planner, 0, b.index + 1)
+            .into_iter()
+            .find(|v| v.kind == "shift-1")
+            .expect("a shift-1 variant");
+        let pair = first_part_pair(&cell, &robot, &shifted.episode, "shift-1", "f0".into())
+            .expect("both get the first part in");
+        assert!(
+            pair.with_actions * 3 <= pair.without_actions,
+            "with experience {} actions, without {}",
+            pair.with_actions,
+            pair.without_actions
+        );
+        assert!(pair.with_faults < pair.without_faults, "{pair:?}");
     }
 }

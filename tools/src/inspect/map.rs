@@ -58,13 +58,12 @@ pub fn render(map: &MapHeader, cells: &[u8], state: &SimState) -> String {
         out.push('\n');
     }
     out.push_str(&format!(
-        "episode {}/{} tick {}, tasks {}/{}, next in the fixture: order {}\n",
+        "episode {}/{} tick {}, tasks {}/{}\n",
         state.episode + 1,
         state.episodes_total,
         state.episode_tick,
         state.tasks_done_total,
         state.tasks_total,
-        state.next_order
     ));
     for r in state.robots() {
         let holding = if r.holding == NO_PART {
