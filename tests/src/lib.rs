@@ -182,14 +182,35 @@ impl TestCell {
     /// Starts `cellctl up --fresh --quiet EXTRA --summary …` on this cell in the
     /// background (stderr kept for the test to read).
     pub fn spawn_up(&self, extra: &[&str]) -> Guarded {
+        self.spawn_up_of(&self.cell_file, true, extra)
+    }
+
+    /// Starts `cellctl up [--fresh] --quiet EXTRA --summary … CELL_FILE` in the
+    /// background: without `fresh`, the agents keep what earlier runs of this
+    /// test's cell learned.
+    pub fn spawn_up_of(&self, cell_file: &Path, fresh: bool, extra: &[&str]) -> Guarded {
         let mut cmd = self.command("cellctl");
-        cmd.args(["up", "--fresh", "--quiet"])
+        cmd.arg("up")
+            .args(fresh.then_some("--fresh"))
+            .arg("--quiet")
             .args(extra)
             .arg("--summary")
             .arg(self.summary_path())
-            .arg(&self.cell_file)
+            .arg(cell_file)
             .stderr(Stdio::piped());
         Guarded::spawn("cellctl up", cmd)
+    }
+
+    /// [`TestCell::up_summary`] of another cell file of this test, fresh or not.
+    pub fn up_summary_of(&self, cell_file: &Path, fresh: bool, extra: &[&str]) -> Summary {
+        let mut up = self.spawn_up_of(cell_file, fresh, extra);
+        let status = up.wait(Duration::from_secs(300));
+        assert!(
+            status.success(),
+            "cellctl up failed: {status}\n{}",
+            up.stderr_text()
+        );
+        self.summary()
     }
 
     /// The pid of process `name` of the running cell (from `run/pids`).

@@ -96,7 +96,7 @@ fn bad_input_is_refused_with_where_and_what() {
     assert_ne!(code, 0, "l_max above n + m = 5");
     assert!(err.contains("l_max"), "{err}");
     let junk = cell.dir.join("junk.afs");
-    std::fs::write(&junk, "CELLAFS\0\x01\0\0\0 truncated").expect("junk");
+    std::fs::write(&junk, "CELLAFS\0\x02\0\0\0 truncated").expect("junk");
     let (code, _, err) = cell.cellctl(&[
         "afs",
         "classify",

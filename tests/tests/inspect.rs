@@ -92,6 +92,31 @@ fn ls_echo_and_hz_on_a_running_cell() {
             .is_some_and(|p| p.contains(&serde_json::json!(node("robot-3")))),
         "{cmd}"
     );
+    // What only the fixture may sense: the sim publishes it, the fixture reads it
+    // (and inspectors may), no robot has a port on it.
+    let sensor = v["services"]
+        .as_array()
+        .expect("services")
+        .iter()
+        .find(|s| s["name"] == format!("cell/{name}/fixture/sensor"))
+        .expect("fixture/sensor listed");
+    assert_eq!(
+        sensor["ports"]["publishers"],
+        serde_json::json!([node("sim")])
+    );
+    let readers: Vec<&str> = ["subscribers", "listeners"]
+        .iter()
+        .flat_map(|p| sensor["ports"][*p].as_array().into_iter().flatten())
+        .filter_map(|n| n.as_str())
+        .collect();
+    assert!(
+        readers.iter().any(|n| n.starts_with(&node("fixture-9"))),
+        "the fixture reads its sensor: {sensor}"
+    );
+    assert!(
+        !readers.iter().any(|n| n.starts_with(&node("robot-"))),
+        "no robot opens the fixture's sensor: {sensor}"
+    );
 
     let (code, out, err) = cell.cellctl(&[
         "echo",
