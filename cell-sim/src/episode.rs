@@ -147,12 +147,36 @@ impl EpisodePlanner {
     /// The parts at the structure's slots: an insertion order, how each goes in,
     /// and (when two-robot insertions are on) the last one needing a holder. The
     /// open world draws them per episode (some misaligned, some tight); the hidden
-    /// world's are its family's. With a feeder in the cell, parts wait in it until
+    /// world's are its family's; a scenario file's are what it says. With a feeder in the cell, parts wait in it until
     /// it delivers them.
     fn parts(&self, structure: &Structure, family: u32, rng: &mut SplitMix64) -> Vec<Part> {
         let s = &self.cell.scenario;
         let n = structure.slots.len().min(MAX_TASKS);
         let fed = self.cell.feeder().is_some();
+        if let Some(rules) = structure
+            .features
+            .rules
+            .as_ref()
+            .filter(|r| r.order.len() >= n)
+        {
+            // A scenario file's own rules.
+            return structure
+                .slots
+                .iter()
+                .take(n)
+                .enumerate()
+                .map(|(i, slot)| Part {
+                    pos: Some((slot.x, slot.y, 0)),
+                    rot: 0,
+                    need: Requirement::exactly(rules.procedures[i]),
+                    needs_hold: s.two_robot_insertions && rules.holders[i],
+                    order: rules.order[i],
+                    inserted: false,
+                    by: 0,
+                    queued: fed,
+                })
+                .collect();
+        }
         if s.world == WorldKind::Hidden && self.file_structure.is_none() {
             let rules = FamilyRules::of(&self.cell, family, n);
             return structure

@@ -5,7 +5,11 @@
 //! wall to the ceiling; `s` a feeder slot; `p` a pocket slot (roofed from z = 1: the
 //! part is reached at floor level from a free side). Lines starting with `;` are
 //! comments; blank lines are skipped. The rows must match the cell's grid.
-//! Errors read `FILE:LINE:COLUMN: what is wrong`.
+//! Lines starting with `@` say what the grid cannot (openings in walls, roofed
+//! pockets and their open side, how each part goes in, the order, holders): see
+//! [`directives`]. Errors read `FILE:LINE:COLUMN: what is wrong`.
+
+mod directives;
 
 use crate::structure::{Slot, Structure};
 use cell_shared::config::CellConfig;
@@ -60,11 +64,17 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
     let mut y = 0usize;
     let mut last_line = 0;
     let mut slot_at: Vec<(usize, usize)> = Vec::new();
+    let mut walls: Vec<(u16, u16)> = Vec::new();
+    let mut said = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         last_line = line_no;
         let line = raw.trim_end();
         if line.trim().is_empty() || line.starts_with(';') {
+            continue;
+        }
+        if let Some(rest) = line.strip_prefix('@') {
+            said.push(directives::Directive::parse(line_no, rest));
             continue;
         }
         if y >= g.height as usize {
@@ -91,7 +101,10 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
             match ch {
                 '.' | '0' => {}
                 '1'..='9' => s.fill(xi, yi, 0, ch as u16 - '0' as u16),
-                '#' => s.fill(xi, yi, 0, g.z_levels),
+                '#' => {
+                    s.fill(xi, yi, 0, g.z_levels);
+                    walls.push((x as u16, y as u16));
+                }
                 's' | 'p' => {
                     if s.slots.len() == MAX_TASKS {
                         return Err(at(line_no, x + 1, format!("more than {MAX_TASKS} slots")));
@@ -144,6 +157,9 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
             "no feeder slot ('s' or 'p'): nothing to do".into(),
         ));
     }
+    let insertion = (cell.fixture.x, cell.fixture.y, 1);
+    directives::apply(&said, &mut s, &walls, insertion)
+        .map_err(|(line, column, message)| at(line, column, message))?;
     let keep = crate::generator::KeepOut::from_config(cell);
     if let Some(i) = crate::generator::unreachable_slot(&s, &keep) {
         let (line, column) = slot_at[i];
@@ -171,6 +187,7 @@ pub fn parse(text: &str, file: &str, cell: &CellConfig) -> Result<Structure, Sce
 mod tests {
     use super::*;
     use cell_shared::config::GridConfig;
+    use cell_shared::frames::{Approach, Motion, Procedure};
 
     fn small_cell() -> CellConfig {
         let mut c = CellConfig::default_cell();
@@ -192,9 +209,14 @@ mod tests {
     fn no_corruption_of_a_scenario_file_makes_the_parser_panic() {
         let mut rng = cell_shared::rng::SplitMix64::new(3);
         let cell = small_cell();
+        let directed = with(
+            "@opening 2 2 0 1\n@pocket 5 5 south 1\n@part 1 turns 2 from west motion press holder\n@order 1 0\n",
+        );
         for _ in 0..500 {
-            let bytes = rng.mutate(GOOD.as_bytes());
-            let _ = parse(&String::from_utf8_lossy(&bytes), "fuzz.txt", &cell);
+            for text in [GOOD, directed.as_str()] {
+                let bytes = rng.mutate(text.as_bytes());
+                let _ = parse(&String::from_utf8_lossy(&bytes), "fuzz.txt", &cell);
+            }
         }
     }
 
@@ -249,6 +271,69 @@ mod tests {
             e.to_string(),
             "g.txt:7:6: the part at (5, 5) cannot be reached from the robots' homes"
         );
+    }
+
+    /// GOOD with directives from line 10 on.
+    fn with(directives: &str) -> String {
+        format!("{GOOD}{directives}")
+    }
+
+    #[test]
+    fn directives_open_walls_roof_pockets_and_fix_how_parts_go_in() {
+        let text = with(
+            "@opening 2 2 0 1\n@pocket 5 5 south 1\n@part 1 turns 2 from west motion press holder\n@order 1 0\n",
+        );
+        let s = parse(&text, "g.txt", &small_cell()).expect("valid");
+        // The wall at (2, 2) is open at levels 0 and 1 only.
+        assert!(!s.is_solid(2, 2, 0) && !s.is_solid(2, 2, 1) && s.is_solid(2, 2, 2));
+        assert_eq!(s.features.partitions[0].opening, vec![(2, 2)]);
+        // The pocket opens south under a roof at level 1; its other sides are walls.
+        assert!(!s.is_solid(5, 6, 0) && s.is_solid(5, 6, 1));
+        assert!(s.is_solid(4, 5, 0) && s.is_solid(6, 5, 0) && s.is_solid(5, 4, 0));
+        assert_eq!(s.features.roofs[0].open, crate::layout::Side::South);
+        let rules = s.features.rules.clone().expect("rules");
+        assert_eq!(rules.order, vec![1, 0], "part 1 goes in first");
+        assert_eq!(rules.holders, vec![false, true]);
+        assert_eq!(
+            rules.procedures[1],
+            Procedure {
+                turns: 2,
+                approach: Approach::West,
+                motion: Motion::Press
+            }
+        );
+        // The episodes' parts are the file's.
+        let mut cell = small_cell();
+        cell.scenario.two_robot_insertions = true;
+        let e = crate::episode::EpisodePlanner::new(&cell, Some(s)).episode(0);
+        assert_eq!(e.world.parts[1].order, 0);
+        assert!(e.world.parts[1].needs_hold && !e.world.parts[0].needs_hold);
+        assert_eq!(e.world.parts[1].need.only().map(|p| p.turns), Some(2));
+    }
+
+    #[test]
+    fn every_directive_error_names_its_line_and_column() {
+        let cases = [
+            ("@opening 3 3 0 1", "g.txt:10:10: an opening outside its partition: (3, 3) is not a wall ('#')"),
+            ("@opening 2 2 1 4", "g.txt:10:16: an opening above the ceiling: level 4, the levels are 0 to 3"),
+            ("@opening 2 2 1", "g.txt:10:15: the highest level is missing"),
+            ("@pocket 3 3 south 1", "g.txt:10:9: (3, 3) is not a pocket slot ('p')"),
+            ("@pocket 5 5 up 1", "g.txt:10:13: the open side is one of north, east, south, west"),
+            ("@part 0 turns 1 from below motion plain", "g.txt:10:22: no insertion procedure comes from \"below\": use above, north, east, south or west"),
+            ("@part 0 turns 1 from north motion twist", "g.txt:10:35: no insertion procedure has the motion \"twist\": use plain, wiggle or press"),
+            ("@part 0 turns 4 from north motion plain", "g.txt:10:15: the quarter turns \"4\" is not a number below 4"),
+            ("@part 2 turns 0 from north motion plain", "g.txt:10:7: no part 2: the grid has 2 slots"),
+            ("@part 0 turns 0 from east motion plain", "g.txt:10:22: part 0 cannot be brought in from East: that side of the insertion point is solid"),
+            ("@part 0 turns 0 from north motion plain extra", "g.txt:10:41: unexpected \"extra\" at the end"),
+            ("@order 1", "g.txt:10:9: the order skips part 0"),
+            ("@order 1 1", "g.txt:10:10: the order names part 1 twice"),
+            ("@order 0 5", "g.txt:10:10: no part 5: the grid has 2 slots"),
+            ("@roof 1 1 2", "g.txt:10:2: unknown directive @roof: use @opening, @pocket, @part or @order"),
+        ];
+        for (line, want) in cases {
+            let e = parse(&with(&format!("{line}\n")), "g.txt", &small_cell()).expect_err(line);
+            assert_eq!(e.to_string(), want, "{line}");
+        }
     }
 
     #[test]

@@ -36,6 +36,17 @@ pub struct Roof {
 pub struct Features {
     pub partitions: Vec<Partition>,
     pub roofs: Vec<Roof>,
+    /// How the parts at the slots go in, when a scenario file says so.
+    pub rules: Option<PartRules>,
+}
+
+/// What a scenario file fixes of the parts at its slots (index = slot): how each
+/// goes in, the place it has in the order, and whether it needs a holder.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct PartRules {
+    pub procedures: Vec<cell_shared::frames::Procedure>,
+    pub order: Vec<u8>,
+    pub holders: Vec<bool>,
 }
 
 /// Obstacles as solid voxels: one bit per z level per cell.

@@ -49,6 +49,15 @@ fn bad_scenario_file_is_refused_naming_its_line_and_column() {
     std::fs::write(cell.dir.join("grid.txt"), rows.join("\n") + "\n").expect("scenario file");
     let err = refused(&cell, &["up", &cell.cell_file.display().to_string()]);
     assert!(err.contains("grid.txt:4:6: unknown cell 'x'"), "{err}");
+    // What the grid cannot say is checked as closely: an opening where no wall is.
+    rows[3] = format!("{}s{}", ".".repeat(5), ".".repeat(26));
+    rows.push("@opening 1 1 0 1".into());
+    std::fs::write(cell.dir.join("grid.txt"), rows.join("\n") + "\n").expect("scenario file");
+    let err = refused(&cell, &["up", &cell.cell_file.display().to_string()]);
+    assert!(
+        err.contains("grid.txt:33:10: an opening outside its partition"),
+        "{err}"
+    );
 }
 
 /// The sim's answer to command `seq` of the test, if it comes within `within`.

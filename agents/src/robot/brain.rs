@@ -120,9 +120,14 @@ impl RobotBrain {
                     continue;
                 }
             };
+            let map = (plan.prototype.as_slice(), plan.width, plan.height);
+            let known = self
+                .strategy
+                .experience_mut()
+                .adopt_knowledge(class, map, &plan.knowledge);
             let filed = self.strategy.experience_mut().adopt(
                 class,
-                (&plan.prototype, plan.width, plan.height),
+                map,
                 plan.part,
                 plan.phase,
                 Plan {
@@ -132,7 +137,7 @@ impl RobotBrain {
                     failures: plan.failures,
                 },
             );
-            if filed {
+            if filed || known {
                 any = true;
                 self.society.stats.learnt += 1;
                 info!(
@@ -153,6 +158,7 @@ impl RobotBrain {
     /// the current class for a peer that said it has none.
     fn teach(&mut self) -> Vec<Taught> {
         let learned = self.strategy.take_learned();
+        let known_changed = self.strategy.take_known_changed();
         let lacking = self.society.take_lacking();
         if !self.teacher {
             return Vec::new();
@@ -161,6 +167,18 @@ impl RobotBrain {
             .into_iter()
             .map(|(c, p, ph)| (c, p, ph, BROADCAST))
             .collect();
+        // New procedures, order or holders ride on a plan of the class (any one
+        // does) when no plan of it goes out anyway.
+        if let Some(class) = self.strategy.class().filter(|_| known_changed) {
+            let plan = self
+                .strategy
+                .experience()
+                .class(class)
+                .and_then(|c| c.plans.first());
+            if let (Some(((p, ph), _)), false) = (plan, wanted.iter().any(|w| w.0 == class)) {
+                wanted.push((class, *p, *ph, BROADCAST));
+            }
+        }
         if let Some(class) = self.strategy.class() {
             if let Some(c) = self.strategy.experience().class(class) {
                 for &peer in &lacking {
@@ -185,6 +203,7 @@ impl RobotBrain {
                 path: p.path.clone(),
                 successes: p.successes,
                 failures: p.failures,
+                knowledge: c.knowledge(),
             };
             if plan.path.len() >= 2 && plan.path.len() <= MAX_TAUGHT_STEPS {
                 let (mut h, bytes) = teaching::encode(&plan, Header::default());

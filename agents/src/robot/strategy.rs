@@ -320,6 +320,7 @@ impl Strategy {
         let Some(known) = self.class.and_then(|c| self.experience.class(c)) else {
             return;
         };
+        self.needs_holder.extend(known.holders.iter().copied());
         let Some(b) = &self.belief else { return };
         if (known.width, known.height) == (b.width, b.height) {
             self.shift = best_shift(

@@ -1,11 +1,13 @@
 //! A taught plan on `collab/experience`: the class prototype (the map the plan was
-//! learned on, one byte a cell) followed by the plan — part, phase, and its path.
+//! learned on, one byte a cell) followed by the plan — part, phase, and its path —
+//! and by what the class's experience holds beside its ways: how each part went
+//! in (turns, side, motion), the order they went in, and which needed a holder.
 //! Class numbers are private to each network, so the receiver recognizes the
 //! prototype with its own and files the plan under its own class.
 
-use crate::learning::experience::Phase;
+use crate::learning::experience::{Knowledge, Phase};
 use crate::robot::belief::Voxel;
-use cell_shared::frames::{ExperienceHeader, Header, BROADCAST};
+use cell_shared::frames::{Approach, ExperienceHeader, Header, Motion, Procedure, BROADCAST};
 
 /// A plan as taught.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,6 +20,8 @@ pub struct TaughtPlan {
     pub path: Vec<Voxel>,
     pub successes: u32,
     pub failures: u32,
+    /// The class's procedures, order and holders.
+    pub knowledge: Knowledge,
 }
 
 /// Why a received plan was refused.
@@ -54,6 +58,7 @@ pub fn encode(plan: &TaughtPlan, header: Header) -> (ExperienceHeader, Vec<u8>) 
             bytes.extend_from_slice(&v.to_le_bytes());
         }
     }
+    encode_knowledge(&plan.knowledge, &mut bytes);
     let h = ExperienceHeader {
         header,
         to: BROADCAST,
@@ -92,9 +97,11 @@ pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachE
         _ => return Err(TeachError::Plan("unknown phase")),
     };
     let steps = u16::from_le_bytes([plan[2], plan[3]]) as usize;
-    if plan.len() != 4 + 6 * steps || steps < 2 {
+    let path_end = 4 + 6 * steps;
+    if plan.len() < path_end || steps < 2 {
         return Err(TeachError::Plan("the path length does not match"));
     }
+    let knowledge = decode_knowledge(&plan[path_end..])?;
     let word = |i: usize| u16::from_le_bytes([plan[i], plan[i + 1]]);
     let path: Vec<Voxel> = (0..steps)
         .map(|k| {
@@ -114,7 +121,61 @@ pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachE
         path,
         successes: h.successes,
         failures: h.failures,
+        knowledge,
     })
+}
+
+/// Procedures (count, then part, turns, side, motion each), the order (count,
+/// parts), holders (count, parts).
+fn encode_knowledge(k: &Knowledge, bytes: &mut Vec<u8>) {
+    let procedures: Vec<_> = k.procedures.iter().take(u8::MAX as usize).collect();
+    bytes.push(procedures.len() as u8);
+    for (&part, p) in procedures {
+        bytes.extend_from_slice(&[part, p.turns, p.approach as u8, p.motion as u8]);
+    }
+    for parts in [k.order.clone(), k.holders.iter().copied().collect()] {
+        let parts = &parts[..parts.len().min(u8::MAX as usize)];
+        bytes.push(parts.len() as u8);
+        bytes.extend_from_slice(parts);
+    }
+}
+
+fn decode_knowledge(mut b: &[u8]) -> Result<Knowledge, TeachError> {
+    let short = TeachError::Plan("the knowledge is cut short");
+    let mut take = |n: usize| -> Result<&[u8], TeachError> {
+        if b.len() < n {
+            return Err(short.clone());
+        }
+        let (head, rest) = b.split_at(n);
+        b = rest;
+        Ok(head)
+    };
+    let mut k = Knowledge::default();
+    let n = take(1)?[0] as usize;
+    for _ in 0..n {
+        let e = take(4)?;
+        let (Some(approach), Some(motion)) = (Approach::from_code(e[2]), Motion::from_code(e[3]))
+        else {
+            return Err(TeachError::Plan("an unknown side or motion"));
+        };
+        if e[1] > 3 {
+            return Err(TeachError::Plan("more than three quarter turns"));
+        }
+        let p = Procedure {
+            turns: e[1],
+            approach,
+            motion,
+        };
+        k.procedures.insert(e[0], p);
+    }
+    let n = take(1)?[0] as usize;
+    k.order = take(n)?.to_vec();
+    let n = take(1)?[0] as usize;
+    k.holders = take(n)?.iter().copied().collect();
+    if !b.is_empty() {
+        return Err(TeachError::Plan("bytes after the knowledge"));
+    }
+    Ok(k)
 }
 
 #[cfg(test)]
@@ -131,6 +192,19 @@ mod tests {
             path: vec![(0, 0, 3), (1, 0, 3), (1, 1, 3)],
             successes: 3,
             failures: 1,
+            knowledge: Knowledge {
+                procedures: [(
+                    2,
+                    Procedure {
+                        turns: 1,
+                        approach: Approach::West,
+                        motion: Motion::Press,
+                    },
+                )]
+                .into(),
+                order: vec![1, 2, 0],
+                holders: [0].into(),
+            },
         }
     }
 
@@ -179,5 +253,27 @@ mod tests {
         let mut short = h;
         short.width = 0;
         assert!(decode(&short, &bytes).is_err());
+        // The knowledge: part, turns, side, motion follow the count and the path.
+        let at = 8 + 4 + 6 * 3 + 1;
+        let mut bad = bytes.clone();
+        bad[at + 1] = 4;
+        assert_eq!(
+            decode(&h, &bad),
+            Err(TeachError::Plan("more than three quarter turns"))
+        );
+        let mut bad = bytes.clone();
+        bad[at + 3] = 9;
+        assert_eq!(
+            decode(&h, &bad),
+            Err(TeachError::Plan("an unknown side or motion"))
+        );
+        let mut long = bytes.clone();
+        long.push(0);
+        let mut hh = h;
+        hh.plan_len += 1;
+        assert_eq!(
+            decode(&hh, &long),
+            Err(TeachError::Plan("bytes after the knowledge"))
+        );
     }
 }

@@ -231,6 +231,9 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
             cell.scenario.families = 1;
             cell.scenario.unrelated = 0;
             cell.scenario.tasks_per_episode = 6;
+            // Room for robots from nothing to finish (a run cut short measures
+            // nothing).
+            cell.scenario.max_ticks_per_episode = 20_000;
             use SequenceStep::*;
             cell.scenario.sequence = vec![Base, Shift, Shift, Reshape, Shift, Rotate];
             let n = cell.scenario.sequence_len();
