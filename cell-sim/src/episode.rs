@@ -255,7 +255,9 @@ mod tests {
 
     #[test]
     fn every_task_has_an_optimum_and_waits_in_the_feeder() {
-        let cell = CellConfig::default_cell();
+        // The open world draws one misaligned and one tight part an episode.
+        let mut cell = CellConfig::default_cell();
+        cell.scenario.world = WorldKind::Open;
         let p = EpisodePlanner::new(&cell, None);
         for e in 0..12 {
             let ep = p.episode(e);
