@@ -6,6 +6,7 @@
 use crate::actuator::{self, Effect};
 use crate::episode::{Episode, EpisodePlanner};
 use crate::intake::{self, Ignored, Intake};
+use crate::optimal::Voxel;
 use crate::structure::Structure;
 use crate::tick_gate::TickGate;
 use crate::world::World;
@@ -64,6 +65,10 @@ pub struct SimCore {
     unseen: BTreeMap<u32, u32>,
     world: World,
     episode: Option<Episode>,
+    /// Where every robot was when each part of the episode became available (at
+    /// the start, or when the feeder delivered it): a task's optimum counts from
+    /// where the robot that did it was then.
+    available_at: Vec<Option<Vec<(u32, Voxel)>>>,
     phase: SimPhase,
     /// Ticks since the run started (the header tick) and within the episode.
     tick: u64,
@@ -108,6 +113,7 @@ impl SimCore {
             map_stamp: HeaderStamper::new(SIM_SENDER),
             sensor_stamp: HeaderStamper::new(SIM_SENDER),
             expected: cell.agents.iter().map(|a| a.id).collect(),
+            available_at: Vec::new(),
             gate: TickGate::default(),
             nodes: BTreeMap::new(),
             unseen: BTreeMap::new(),
@@ -388,6 +394,8 @@ impl SimCore {
         };
         self.tasks_total += world.parts.len() as u32;
         self.world = world;
+        self.available_at = vec![None; self.world.parts.len()];
+        self.note_available();
         self.episode_tick = 0;
         self.map_seq += 1;
         self.phase = SimPhase::Running;
@@ -411,12 +419,20 @@ impl SimCore {
         let feeder = self.cell.feeder().map(|f| f.id);
         self.world.jam = None;
         self.world.inserted = None;
+        let mut inserted = Vec::new();
         for cmd in self.gate.take() {
             let effect = match self.world.robot_index(cmd.robot) {
                 Some(r) => actuator::apply(&mut self.world, r, &cmd, two_robot),
                 None => actuator::apply_device(&mut self.world, &cmd, feeder == Some(cmd.robot)),
             };
+            if effect.outcome == Outcome::Inserted {
+                inserted.push((cmd.robot, effect.other as usize));
+            }
             self.answer(&cmd, effect);
+        }
+        self.note_available();
+        if !inserted.is_empty() {
+            self.optimum_of_carriers(&inserted);
         }
         if let Some(jam) = self.world.jam {
             self.world.last_jam = Some((jam, self.tick));
@@ -513,6 +529,43 @@ impl SimCore {
             map_seq: self.map_seq,
         };
         self.out.push(Emit::Map(header, cells));
+    }
+
+    /// Notes where the robots are for every part that became available.
+    fn note_available(&mut self) {
+        let robots: Vec<(u32, Voxel)> = self.world.robots.iter().map(|r| (r.id, r.pos)).collect();
+        for (p, at) in self.world.parts.iter().zip(&mut self.available_at) {
+            if at.is_none() && !p.queued {
+                *at = Some(robots.clone());
+            }
+        }
+    }
+
+    /// The optimum of each task just done, from where its robot was when its part
+    /// became available (the sim's truth says it again).
+    fn optimum_of_carriers(&mut self, inserted: &[(u32, usize)]) {
+        let Some(e) = &mut self.episode else {
+            return;
+        };
+        let space = e.world.free_space();
+        for &(robot, part) in inserted {
+            let from = self
+                .available_at
+                .get(part)
+                .and_then(|at| at.as_ref()?.iter().find(|(id, _)| *id == robot))
+                .map(|&(_, pos)| pos);
+            let (Some(from), Some(p)) = (from, e.world.parts.get(part)) else {
+                continue;
+            };
+            let Some(slot) = p.pos else { continue };
+            if let (Some(o), Some(slot_o)) = (
+                crate::optimal::task_optimum(&space, &[from], slot, &p.need),
+                e.optimal.get_mut(part),
+            ) {
+                *slot_o = o;
+            }
+        }
+        self.publish_truth();
     }
 
     fn publish_truth(&mut self) {

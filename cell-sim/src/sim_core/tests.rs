@@ -267,3 +267,56 @@ fn commands_from_strangers_or_of_another_version_are_counted_not_answered() {
     let out = noops(&mut core, &[1, 2]);
     assert_eq!(states(&out)[0].frames_ignored, 2);
 }
+
+#[test]
+fn a_done_task_has_its_optimum_from_where_its_robot_was_when_the_part_came() {
+    // Robot 1 starts on part 0, right above the insertion point: grasp, down,
+    // insert is the least it can do, far less than from a robot home.
+    let c = cell();
+    let (fx, fy) = (c.fixture.x, c.fixture.y);
+    let mut ep = EpisodePlanner::new(&c, None).episode(0);
+    let p = &mut ep.world.parts[0];
+    p.pos = Some((fx, fy, 2));
+    p.need = crate::requirement::Requirement::open(0, false);
+    p.needs_hold = false;
+    for (i, q) in ep.world.parts.iter_mut().enumerate() {
+        q.order = i as u8;
+    }
+    ep.world.robots[0].pos = (fx, fy, 2);
+    let clock = Arc::new(ManualClock::default());
+    let mut core = SimCore::new(c, None, Box::new(clock.clone())).playing_episode(ep);
+    core.take();
+    let truths = |out: &[Emit]| -> Vec<SimTruth> {
+        out.iter()
+            .filter_map(|e| match e {
+                Emit::Truth(t) => Some(*t),
+                _ => None,
+            })
+            .collect()
+    };
+    let first = truths(&register(&mut core, &[1, 2]));
+    assert!(
+        first[0].optimal_actions[0] > 3,
+        "{:?}",
+        first[0].optimal_actions
+    );
+    let mut out = Vec::new();
+    for c1 in [
+        ActuatorCmd::new(Header::default(), 1, CommandKind::Grasp),
+        ActuatorCmd::moving(Header::default(), 1, [0, 0, -1]),
+        ActuatorCmd::new(Header::default(), 1, CommandKind::Insert).with_arg(0),
+    ] {
+        let tick = core.tick();
+        let mut c1 = c1;
+        c1.header = Header::new(1, 0, tick, 0);
+        core.command(c1, node(1));
+        core.command(cmd(2, CommandKind::Noop, tick), node(2));
+        core.commands_taken();
+        out = core.take();
+    }
+    assert_eq!(feedback(&out)[0].1, Outcome::Inserted);
+    let again = truths(&out);
+    assert_eq!(again.len(), 1, "the truth again, once the task is done");
+    assert_eq!(again[0].optimal_actions[0], 3);
+    assert_eq!(again[0].optimal_actions[1], first[0].optimal_actions[1]);
+}

@@ -61,7 +61,10 @@ pub struct SimTruth {
     /// Cells changed by a `Reshape` variant.
     pub reshaped_cells: u16,
     pub map_seq: u64,
-    /// Least number of actions for each task on the real obstacles: from the nearest
-    /// robot home to the part, grasp, carry to the fixture, turn, insert.
+    /// Least number of actions for each task on the real obstacles: to the part,
+    /// grasp, carry to the fixture (in from a side the part takes), turn, insert.
+    /// From the nearest robot home when the episode starts; once a task is done,
+    /// from where the robot that did it was when its part became available (the
+    /// sim publishes the truth again).
     pub optimal_actions: [u32; MAX_TASKS],
 }
