@@ -27,6 +27,11 @@ pub enum Side {
 impl Side {
     pub const ALL: [Side; 4] = [Side::East, Side::South, Side::West, Side::North];
 
+    /// Its code on `sim/truth`: its place in [`Side::ALL`].
+    pub fn code(self) -> u8 {
+        Side::ALL.iter().position(|&s| s == self).unwrap_or(0) as u8
+    }
+
     /// Step towards this side (y grows to the south).
     pub fn step(self) -> (i32, i32) {
         match self {

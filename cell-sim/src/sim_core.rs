@@ -576,7 +576,7 @@ impl SimCore {
         for (slot, &o) in optimal.iter_mut().zip(&e.optimal) {
             *slot = o;
         }
-        let truth = SimTruth {
+        let mut truth = SimTruth {
             header: self.truth_stamp.next(self.tick, self.clock.as_ref()),
             episode: e.index,
             family: e.info.family,
@@ -588,7 +588,31 @@ impl SimCore {
             reshaped_cells: e.info.reshaped_cells as u16,
             map_seq: self.map_seq,
             optimal_actions: optimal,
+            ..SimTruth::default()
         };
+        let features = &e.world.structure.features;
+        let openings = features.partitions.iter().flat_map(|p| {
+            p.opening.iter().map(|&(x, y)| TruthOpening {
+                x,
+                y,
+                z_lo: p.z_lo,
+                z_hi: p.z_hi,
+            })
+        });
+        for (slot, o) in truth.openings.iter_mut().zip(openings) {
+            *slot = o;
+            truth.opening_count += 1;
+        }
+        for (slot, r) in truth.roofs.iter_mut().zip(&features.roofs) {
+            *slot = TruthRoof {
+                x: r.x,
+                y: r.y,
+                open: r.open.code(),
+                _pad: 0,
+                z: r.z,
+            };
+            truth.roof_count += 1;
+        }
         self.out.push(Emit::Truth(truth));
     }
 }

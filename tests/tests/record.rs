@@ -105,12 +105,18 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
         "learning.png",
         "faults.png",
         "motivation.png",
+        "experience.png",
         "map-0.png",
     ] {
         assert!(report_dir.join(f).is_file(), "{f} in the report");
     }
     let html = std::fs::read_to_string(report_dir.join("index.html")).expect("page");
     assert!(html.contains("learning.png") && html.contains("<table>"));
+    // Per variant kind, with and without experience: the first episode is a base.
+    assert!(
+        html.contains("experience.png") && html.contains("<tr><td>base</td>"),
+        "{html}"
+    );
     let junk = cell.dir.join("junk.mcap");
     std::fs::write(&junk, "not a recording").expect("junk");
     let (code, _, err) = cell.cellctl(&[

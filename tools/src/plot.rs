@@ -245,9 +245,9 @@ pub struct ReuseBar {
     pub without_faults: f64,
 }
 
-/// The paper's claim at a glance: per variant kind, the first part's actions
-/// (left) and faults (right), with and without the experience of the base.
-pub fn reuse_bars(path: &Path, bars: &[ReuseBar]) -> Result<()> {
+/// The paper's claim at a glance: per variant kind, actions (left) and faults
+/// (right) of `what` (a variant's first part, a task) with and without experience.
+pub fn reuse_bars(path: &Path, what_of: &str, bars: &[ReuseBar]) -> Result<()> {
     ensure_font()?;
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (1000, 460)).into_drawing_area();
@@ -267,10 +267,7 @@ pub fn reuse_bars(path: &Path, bars: &[ReuseBar]) -> Result<()> {
                 * 1.15;
             let n = bars.len().max(1) as f64;
             let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("first part on a variant: {what}"),
-                    ("sans-serif", 18),
-                )
+                .caption(format!("{what_of}: {what}"), ("sans-serif", 18))
                 .margin(12)
                 .x_label_area_size(35)
                 .y_label_area_size(50)
@@ -279,7 +276,7 @@ pub fn reuse_bars(path: &Path, bars: &[ReuseBar]) -> Result<()> {
             chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(bars.len().max(1))
+                .x_labels(bars.len().max(1) * 2 + 1)
                 .x_label_formatter(&|x| {
                     let i = (*x - 0.5).round();
                     if i >= 0.0 && (i - (*x - 0.5)).abs() < 0.01 {
@@ -305,7 +302,7 @@ pub fn reuse_bars(path: &Path, bars: &[ReuseBar]) -> Result<()> {
                     let x = i as f64;
                     Rectangle::new([(x + 0.52, 0.0), (x + 0.9, get(b).1)], with.filled())
                 }))?
-                .label("with the base's experience")
+                .label("with experience")
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], with.filled()));
             chart
                 .configure_series_labels()

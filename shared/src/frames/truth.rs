@@ -67,4 +67,48 @@ pub struct SimTruth {
     /// from where the robot that did it was when its part became available (the
     /// sim publishes the truth again).
     pub optimal_actions: [u32; MAX_TASKS],
+    /// What a top view does not show, for pictures: the openings of the walls
+    /// that reach the ceiling, and the roofed pockets.
+    pub opening_count: u8,
+    pub roof_count: u8,
+    pub _pad: [u8; 2],
+    pub openings: [TruthOpening; MAX_OPENINGS],
+    pub roofs: [TruthRoof; MAX_TASKS],
+}
+
+/// Openings `sim/truth` can name.
+pub const MAX_OPENINGS: usize = 8;
+
+/// One cell of a wall's opening: free at levels `z_lo..z_hi`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("cell::TruthOpening")]
+#[repr(C)]
+pub struct TruthOpening {
+    pub x: u16,
+    pub y: u16,
+    pub z_lo: u16,
+    pub z_hi: u16,
+}
+
+/// A roofed pocket: its slot, the side it opens to (0 east, 1 south, 2 west,
+/// 3 north), the level of its roof.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("cell::TruthRoof")]
+#[repr(C)]
+pub struct TruthRoof {
+    pub x: u16,
+    pub y: u16,
+    pub open: u8,
+    pub _pad: u8,
+    pub z: u16,
+}
+
+impl SimTruth {
+    pub fn openings(&self) -> &[TruthOpening] {
+        &self.openings[..(self.opening_count as usize).min(MAX_OPENINGS)]
+    }
+
+    pub fn roofs(&self) -> &[TruthRoof] {
+        &self.roofs[..(self.roof_count as usize).min(MAX_TASKS)]
+    }
 }

@@ -432,7 +432,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
             })
             .collect();
         let reuse_png = with_stem("-reuse.png");
-        crate::plot::reuse_bars(&reuse_png, &bars)?;
+        crate::plot::reuse_bars(&reuse_png, "first part on a variant", &bars)?;
         let points: Vec<(f64, f64, bool)> = curve
             .iter()
             .map(|c| (c.task as f64, c.ratio, c.experience_used))

@@ -1,8 +1,10 @@
 //! `cellctl report FILE.mcap --out DIR`: pictures of a recorded run, and one HTML
 //! page that shows them: actions ÷ optimum of every task per robot (the learning
 //! curves), faults over time, every agent's motivation over time (from
-//! `agent/social`), the classes the robots' networks gave each map, and the
-//! work-space of every episode.
+//! `agent/social`), per variant kind the actions and faults of a task with and
+//! without experience, the classes the robots' networks gave each map, and the
+//! work-space of every episode with what its top view does not show (openings
+//! in orange, roofed pockets in blue, from `sim/truth`).
 
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
@@ -34,6 +36,18 @@ struct Run {
     maps: Vec<(u32, usize, usize, Vec<u8>)>,
     /// By agent: (tick, help, persist)
     motivation: BTreeMap<u32, Vec<(u64, f64, f64)>>,
+    /// By episode: its variant kind's code.
+    variants: BTreeMap<u32, u8>,
+    /// By episode: what the top view does not show.
+    hidden: BTreeMap<u32, Hidden>,
+}
+
+/// Openings (x, y, lowest and highest free level) and roofed pockets (x, y, the
+/// side it opens to as `sim/truth` codes it).
+#[derive(Debug, Default, Clone)]
+struct Hidden {
+    openings: Vec<(i32, i32, u64, u64)>,
+    roofs: Vec<(i32, i32, u8)>,
 }
 
 fn read(file: &Path) -> Result<Run> {
@@ -72,6 +86,30 @@ fn read(file: &Path) -> Result<Run> {
             )),
             "sim/truth" => {
                 let e = u(&v["episode"]) as u32;
+                run.variants.insert(e, u(&v["variant"]) as u8);
+                let list = |key: &str, count: &str| -> Vec<Value> {
+                    v[key]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .take(u(&v[count]) as usize)
+                        .cloned()
+                        .collect()
+                };
+                let i = |v: &Value| v.as_i64().unwrap_or(-1) as i32;
+                run.hidden.insert(
+                    e,
+                    Hidden {
+                        openings: list("openings", "opening_count")
+                            .iter()
+                            .map(|o| (i(&o["x"]), i(&o["y"]), u(&o["z_lo"]), u(&o["z_hi"])))
+                            .collect(),
+                        roofs: list("roofs", "roof_count")
+                            .iter()
+                            .map(|r| (i(&r["x"]), i(&r["y"]), u(&r["open"]) as u8))
+                            .collect(),
+                    },
+                );
                 for (i, o) in v["optimal_actions"]
                     .as_array()
                     .into_iter()
@@ -289,23 +327,66 @@ fn motivation(path: &Path, run: &Run) -> Draw {
     Ok(())
 }
 
-fn workspace(path: &Path, w: usize, h: usize, cells: &[u8]) -> Draw {
-    let scale = 8u32;
-    let root = BitMapBackend::new(path, (w as u32 * scale, h as u32 * scale)).into_drawing_area();
+fn workspace(path: &Path, w: usize, h: usize, cells: &[u8], hidden: Option<&Hidden>) -> Draw {
+    let scale = 8i32;
+    let root = BitMapBackend::new(path, (w as u32 * scale as u32, h as u32 * scale as u32))
+        .into_drawing_area();
     root.fill(&WHITE)?;
+    let cell = |x: i32, y: i32| {
+        [
+            (x * scale, y * scale),
+            (x * scale + scale, y * scale + scale),
+        ]
+    };
     for y in 0..h {
         for x in 0..w {
             if cells.get(y * w + x).copied().unwrap_or(0) != 0 {
-                let (x0, y0) = (x as i32 * scale as i32, y as i32 * scale as i32);
-                root.draw(&Rectangle::new(
-                    [(x0, y0), (x0 + scale as i32, y0 + scale as i32)],
-                    BLACK.filled(),
-                ))?;
+                root.draw(&Rectangle::new(cell(x as i32, y as i32), BLACK.filled()))?;
             }
         }
     }
+    let orange = RGBColor(240, 140, 0);
+    let blue = RGBColor(30, 100, 230);
+    for &(x, y, _, _) in hidden.map_or(&[][..], |h| &h.openings) {
+        root.draw(&Rectangle::new(cell(x, y), orange.filled()))?;
+    }
+    // A roofed pocket: its slot outlined, the way in under the roof filled.
+    const STEP: [(i32, i32); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
+    for &(x, y, open) in hidden.map_or(&[][..], |h| &h.roofs) {
+        let (dx, dy) = STEP[(open as usize).min(3)];
+        root.draw(&Rectangle::new(cell(x, y), blue.stroke_width(2)))?;
+        root.draw(&Rectangle::new(
+            cell(x + dx, y + dy),
+            blue.mix(0.6).filled(),
+        ))?;
+    }
     root.present()?;
     Ok(())
+}
+
+/// Per variant kind, the medians of a task's actions and faults with and without
+/// experience (kinds with neither are left out).
+fn by_kind(run: &Run) -> Vec<crate::plot::ReuseBar> {
+    use cell_shared::frames::VariantKind;
+    let mut per: BTreeMap<u8, [Vec<(f64, f64)>; 2]> = BTreeMap::new();
+    for &(_, e, _, actions, faults, used) in &run.tasks {
+        let kind = run.variants.get(&e).copied().unwrap_or(u8::MAX);
+        per.entry(kind).or_default()[used as usize].push((actions as f64, faults as f64));
+    }
+    let med = |v: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| match v.is_empty() {
+        true => f64::NAN,
+        false => crate::bench::median(v.iter().map(f).collect()),
+    };
+    per.into_iter()
+        .map(|(kind, [without, with])| crate::plot::ReuseBar {
+            kind: VariantKind::from_code(kind)
+                .map_or("?".into(), |k| format!("{k:?}").to_lowercase()),
+            with_actions: med(&with, |p| p.0),
+            without_actions: med(&without, |p| p.0),
+            with_faults: med(&with, |p| p.1),
+            without_faults: med(&without, |p| p.1),
+        })
+        .collect()
 }
 
 pub fn run(args: ReportArgs) -> Result<u8> {
@@ -322,7 +403,14 @@ pub fn run(args: ReportArgs) -> Result<u8> {
     let mut maps = String::new();
     for (i, (episode, w, h, cells)) in run.maps.iter().enumerate() {
         let name = format!("map-{i}.png");
-        workspace(&args.out.join(&name), *w, *h, cells).map_err(err("a work-space"))?;
+        workspace(
+            &args.out.join(&name),
+            *w,
+            *h,
+            cells,
+            run.hidden.get(episode),
+        )
+        .map_err(err("a work-space"))?;
         maps.push_str(&format!(
             "<figure><img src=\"{name}\"><figcaption>episode {episode}</figcaption></figure>\n"
         ));
@@ -337,8 +425,29 @@ pub fn run(args: ReportArgs) -> Result<u8> {
     }
     classes.push_str("</table>\n");
     let used = run.tasks.iter().filter(|t| t.5).count();
+    let bars = by_kind(&run);
+    let mut kinds = String::from("<table><tr><th>variant</th><th>actions with experience</th><th>without</th><th>faults with</th><th>without</th></tr>\n");
+    let cell = |v: f64| {
+        if v.is_nan() {
+            "-".to_string()
+        } else {
+            format!("{v:.0}")
+        }
+    };
+    for b in &bars {
+        kinds.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            b.kind,
+            cell(b.with_actions),
+            cell(b.without_actions),
+            cell(b.with_faults),
+            cell(b.without_faults)
+        ));
+    }
+    kinds.push_str("</table>\n");
+    crate::plot::reuse_bars(&args.out.join("experience.png"), "a task (median)", &bars)?;
     let html = format!(
-        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>cell report</title>\n<style>body{{font-family:sans-serif;margin:2em}} figure{{display:inline-block;margin:.5em}} img{{border:1px solid #ccc}} td,th{{padding:.2em .8em}}</style></head><body>\n<h1>Run of {}</h1>\n<p>{} tasks, {} of them following a stored plan; {} maps.</p>\n<h2>Learning</h2><img src=\"learning.png\">\n<h2>Faults</h2><img src=\"faults.png\">\n<h2>Motivation</h2><img src=\"motivation.png\">\n<h2>Classes the networks formed</h2>\n{classes}<h2>Work-spaces</h2>\n{maps}</body></html>\n",
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>cell report</title>\n<style>body{{font-family:sans-serif;margin:2em}} figure{{display:inline-block;margin:.5em}} img{{border:1px solid #ccc}} td,th{{padding:.2em .8em}}</style></head><body>\n<h1>Run of {}</h1>\n<p>{} tasks, {} of them following a stored plan; {} maps.</p>\n<h2>Learning</h2><img src=\"learning.png\">\n<h2>With and without experience, per variant kind</h2><img src=\"experience.png\">\n{kinds}<h2>Faults</h2><img src=\"faults.png\">\n<h2>Motivation</h2><img src=\"motivation.png\">\n<h2>Classes the networks formed</h2>\n{classes}<h2>Work-spaces</h2>\n{maps}</body></html>\n",
         args.file.display(),
         run.tasks.len(),
         used,
