@@ -1,11 +1,12 @@
 //! The agent process: a thin shell of ports around the pure [`AgentLoop`]. It
-//! drains the inlets in a fixed order (collaboration and taught plans first, so
-//! that whatever a peer sent before its command is in hand; then state, maps and
-//! feedback), lets the loop ask the agent's [`Brain`] for its turn, and sends what
-//! the loop leaves.
+//! drains the inlets in a fixed order (the state first, so that whatever was
+//! sent before it — the sensor, collaboration frames and taught plans a peer sent
+//! before its command, feedback, maps — is in hand when it is), lets the loop
+//! ask the agent's [`Brain`] for its turn, and sends what the loop leaves.
 
 use crate::agent_loop::{AgentLoop, Outgoing};
 use crate::brain::{Brain, MAX_TAUGHT_STEPS};
+use crate::social::teaching;
 use anyhow::Result;
 use cell_shared::clock::MonotonicClock;
 use cell_shared::config::{AgentKind, CellConfig, ClockMode};
@@ -84,13 +85,21 @@ impl Inlets {
         })
     }
 
-    /// Everything waiting, into the loop, in the order the loop expects.
+    /// Everything waiting, into the loop, in the order the loop expects. The
+    /// state is taken first: whatever belongs to its tick (the sensor, the
+    /// feedback, a new map, the collaboration frames and plans sent before the
+    /// commands that let the sim go on) was published before it, so it is there
+    /// when the state is — taken after it, none of it can be missed by a hair
+    /// and come a turn late.
     fn drain(&self, agent: &mut AgentLoop, brain: &mut dyn Brain) -> Result<()> {
         self.state.clear_events()?;
         self.map.clear_events()?;
         self.feedback.clear_events()?;
         self.collab.clear_events()?;
         self.experience.clear_events()?;
+        while let Some(s) = self.state.receive()? {
+            agent.state(*s.payload());
+        }
         if let Some(sensor) = &self.sensor {
             sensor.clear_events()?;
             while let Some(s) = sensor.receive()? {
@@ -102,9 +111,6 @@ impl Inlets {
         }
         while let Some(e) = self.experience.receive()? {
             agent.taught(*e.user_header(), e.payload().to_vec());
-        }
-        while let Some(s) = self.state.receive()? {
-            agent.state(*s.payload());
         }
         while let Some(m) = self.map.receive()? {
             agent.map(*m.user_header(), m.payload());
@@ -140,7 +146,11 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let ports = Ports {
         cmd: Outlet::open(&node, &services)?,
         collab: Outlet::open(&node, &services)?,
-        experience: SliceOutlet::open(&node, &services, cells + 4 + 6 * MAX_TAUGHT_STEPS)?,
+        experience: SliceOutlet::open(
+            &node,
+            &services,
+            cells + 4 + 6 * MAX_TAUGHT_STEPS + teaching::MAX_KNOWLEDGE_BYTES,
+        )?,
         social: Outlet::open(&node, &services)?,
         metrics: Outlet::open(&node, &services)?,
         vision: SliceOutlet::open(&node, &services, cells)?,

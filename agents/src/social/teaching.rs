@@ -7,7 +7,9 @@
 
 use crate::learning::experience::{Knowledge, Phase};
 use crate::robot::belief::Voxel;
-use cell_shared::frames::{Approach, ExperienceHeader, Header, Motion, Procedure, BROADCAST};
+use cell_shared::frames::{
+    Approach, ExperienceHeader, Header, Motion, Procedure, BROADCAST, MAX_TASKS,
+};
 
 /// A plan as taught.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +43,11 @@ pub enum TeachError {
     #[error("the plan is malformed: {0}")]
     Plan(&'static str),
 }
+
+/// The most bytes a plan's knowledge takes: a procedure, a place in the order
+/// and a holder flag for every part of an episode (the publisher's slice is sized
+/// with it).
+pub const MAX_KNOWLEDGE_BYTES: usize = 3 + 6 * MAX_TASKS;
 
 const PHASE_FETCH: u8 = 1;
 const PHASE_CARRY: u8 = 2;
@@ -128,13 +135,13 @@ pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachE
 /// Procedures (count, then part, turns, side, motion each), the order (count,
 /// parts), holders (count, parts).
 fn encode_knowledge(k: &Knowledge, bytes: &mut Vec<u8>) {
-    let procedures: Vec<_> = k.procedures.iter().take(u8::MAX as usize).collect();
+    let procedures: Vec<_> = k.procedures.iter().take(MAX_TASKS).collect();
     bytes.push(procedures.len() as u8);
     for (&part, p) in procedures {
         bytes.extend_from_slice(&[part, p.turns, p.approach as u8, p.motion as u8]);
     }
     for parts in [k.order.clone(), k.holders.iter().copied().collect()] {
-        let parts = &parts[..parts.len().min(u8::MAX as usize)];
+        let parts = &parts[..parts.len().min(MAX_TASKS)];
         bytes.push(parts.len() as u8);
         bytes.extend_from_slice(parts);
     }
@@ -206,6 +213,22 @@ mod tests {
                 holders: [0].into(),
             },
         }
+    }
+
+    #[test]
+    fn the_fullest_plan_fits_the_publishers_slice() {
+        let all = |n: usize| (0..n as u8).collect::<Vec<u8>>();
+        let mut p = plan();
+        p.path = vec![(0, 0, 0); crate::brain::MAX_TAUGHT_STEPS];
+        p.knowledge.procedures = all(MAX_TASKS + 3)
+            .into_iter()
+            .map(|k| (k, p.knowledge.procedures[&2]))
+            .collect();
+        p.knowledge.order = all(MAX_TASKS + 3);
+        p.knowledge.holders = all(MAX_TASKS + 3).into_iter().collect();
+        let (_, bytes) = encode(&p, Header::default());
+        let most = p.prototype.len() + 4 + 6 * crate::brain::MAX_TAUGHT_STEPS + MAX_KNOWLEDGE_BYTES;
+        assert!(bytes.len() <= most, "{} > {most}", bytes.len());
     }
 
     #[test]
