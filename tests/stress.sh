@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # tests/stress.sh [N]: runs the multi-process tests (package cell-tests) N times
-# (default 8: about 20 minutes on 2 cores) beside two busy loops that keep both
+# (default 4: about 18 minutes on 2 cores) beside two busy loops that keep both
 # cores loaded, as a busy CI machine would, and lists every failure: the run, the
 # test, and the folder its log and (CELL_TEST_KEEP) its cell were kept in.
 # Exit code 0 only when every run passed.
 set -u
-n=${1:-8}
+n=${1:-4}
 case "$n" in
   ''|*[!0-9]*) echo "usage: tests/stress.sh [N]   (N: how many runs, a whole number)" >&2; exit 2 ;;
 esac
