@@ -153,13 +153,14 @@ impl EpisodePlanner {
         let s = &self.cell.scenario;
         let n = structure.slots.len().min(MAX_TASKS);
         let fed = self.cell.feeder().is_some();
-        if let Some(rules) = structure
+        let file_rules = structure
             .features
             .rules
-            .as_ref()
-            .filter(|r| r.order.len() >= n)
-        {
-            // A scenario file's own rules.
+            .clone()
+            .filter(|r| r.order.len() >= n);
+        let family_rules = (s.world == WorldKind::Hidden && self.file_structure.is_none())
+            .then(|| FamilyRules::of(&self.cell, family, n).part_rules());
+        if let Some(rules) = file_rules.or(family_rules) {
             return structure
                 .slots
                 .iter()
@@ -170,25 +171,6 @@ impl EpisodePlanner {
                     rot: 0,
                     need: Requirement::exactly(rules.procedures[i]),
                     needs_hold: s.two_robot_insertions && rules.holders[i],
-                    order: rules.order[i],
-                    inserted: false,
-                    by: 0,
-                    queued: fed,
-                })
-                .collect();
-        }
-        if s.world == WorldKind::Hidden && self.file_structure.is_none() {
-            let rules = FamilyRules::of(&self.cell, family, n);
-            return structure
-                .slots
-                .iter()
-                .take(n)
-                .enumerate()
-                .map(|(i, slot)| Part {
-                    pos: Some((slot.x, slot.y, 0)),
-                    rot: 0,
-                    need: Requirement::exactly(rules.procedures[i]),
-                    needs_hold: s.two_robot_insertions && rules.holder == i,
                     order: rules.order[i],
                     inserted: false,
                     by: 0,

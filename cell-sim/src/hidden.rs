@@ -142,6 +142,15 @@ pub struct FamilyRules {
 }
 
 impl FamilyRules {
+    /// The same rules as a scenario file states them.
+    pub fn part_rules(&self) -> crate::structure::PartRules {
+        crate::structure::PartRules {
+            procedures: self.procedures.clone(),
+            order: self.order.clone(),
+            holders: (0..self.order.len()).map(|i| i == self.holder).collect(),
+        }
+    }
+
     /// The rules of `family` for `n` parts: deterministic in (seed, family).
     pub fn of(cell: &CellConfig, family: u32, n: usize) -> Self {
         let mut rng = SplitMix64::new(cell.seed).fork(0x9A27_0000 + family as u64);

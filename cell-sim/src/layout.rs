@@ -278,32 +278,9 @@ impl Layout {
             s.clear(slot.x as u16, slot.y as u16);
             if let (Some(open), Some(roof)) = (slot.pocket, slot.roofed) {
                 let roof = roof.clamp(1, z_levels.saturating_sub(1).max(1));
-                let (fx, fy) = open.step();
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let (x, y) = (slot.x + dx, slot.y + dy);
-                        if (dx, dy) == (0, 0) || (dx, dy) == (fx, fy) {
-                            // The slot and the tunnel in: free below the roof.
-                            if s.in_bounds(x, y) {
-                                s.clear(x as u16, y as u16);
-                            }
-                            s.fill(x, y, roof, z_levels);
-                        } else {
-                            s.fill(x, y, 0, z_levels);
-                        }
-                    }
-                }
-                // The way into the tunnel.
-                let (bx, by) = (slot.x + 2 * fx, slot.y + 2 * fy);
-                if s.in_bounds(bx, by) {
-                    s.clear(bx as u16, by as u16);
-                }
-                features.roofs.push(Roof {
-                    x: slot.x as u16,
-                    y: slot.y as u16,
-                    open,
-                    z: roof,
-                });
+                features
+                    .roofs
+                    .push(roofed_pocket(&mut s, slot.x, slot.y, open, roof));
             } else if let Some(open) = slot.pocket {
                 for side in Side::ALL {
                     let (dx, dy) = side.step();
@@ -326,6 +303,37 @@ impl Layout {
         }
         s.features = features;
         s
+    }
+}
+
+/// Rasterizes a roofed pocket at slot (x, y): the 3×3 cells around it walled to
+/// the ceiling but the slot and the tunnel towards `open`, which are roofed from
+/// level `roof`; the cell beyond the tunnel is cleared as the way in.
+pub fn roofed_pocket(s: &mut Structure, x: i32, y: i32, open: Side, roof: u16) -> Roof {
+    let z_levels = s.z_levels;
+    let (fx, fy) = open.step();
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let (cx, cy) = (x + dx, y + dy);
+            if (dx, dy) == (0, 0) || (dx, dy) == (fx, fy) {
+                if s.in_bounds(cx, cy) {
+                    s.clear(cx as u16, cy as u16);
+                }
+                s.fill(cx, cy, roof, z_levels);
+            } else {
+                s.fill(cx, cy, 0, z_levels);
+            }
+        }
+    }
+    let (bx, by) = (x + 2 * fx, y + 2 * fy);
+    if s.in_bounds(bx, by) {
+        s.clear(bx as u16, by as u16);
+    }
+    Roof {
+        x: x as u16,
+        y: y as u16,
+        open,
+        z: roof,
     }
 }
 

@@ -149,14 +149,7 @@ impl TestCell {
     /// Runs `cellctl up --fresh --quiet EXTRA --summary S CELL_FILE` to its end
     /// (watchdog: 300 s), checks it exits 0, and returns the summary.
     pub fn up_summary(&self, extra: &[&str]) -> Summary {
-        let mut up = self.spawn_up(extra);
-        let status = up.wait(Duration::from_secs(300));
-        assert!(
-            status.success(),
-            "cellctl up failed: {status}\n{}",
-            up.stderr_text()
-        );
-        self.summary()
+        self.up_summary_of(&self.cell_file, true, extra)
     }
 
     /// Where `cellctl up` started by [`TestCell::spawn_up`] writes its summary.

@@ -17,7 +17,7 @@
 //! the slots' reading order.
 
 use crate::layout::Side;
-use crate::structure::{PartRules, Partition, Roof, Structure};
+use crate::structure::{PartRules, Partition, Structure};
 use cell_shared::frames::{Approach, Motion, Procedure};
 
 /// One `@` line: its number and its words with their columns.
@@ -220,31 +220,8 @@ pub fn apply(
                     return Err((d.line, roof_col, "the roof's level is 1 or more".into()));
                 }
                 ws.done()?;
-                let (fx, fy) = open.step();
-                let (sx, sy) = (x as i32, y as i32);
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let (cx, cy) = (sx + dx, sy + dy);
-                        if (dx, dy) == (0, 0) || (dx, dy) == (fx, fy) {
-                            if s.in_bounds(cx, cy) {
-                                s.clear(cx as u16, cy as u16);
-                            }
-                            s.fill(cx, cy, roof, s.z_levels);
-                        } else {
-                            s.fill(cx, cy, 0, s.z_levels);
-                        }
-                    }
-                }
-                let (bx, by) = (sx + 2 * fx, sy + 2 * fy);
-                if s.in_bounds(bx, by) {
-                    s.clear(bx as u16, by as u16);
-                }
-                s.features.roofs.push(Roof {
-                    x,
-                    y,
-                    open,
-                    z: roof,
-                });
+                let r = crate::layout::roofed_pocket(s, x as i32, y as i32, open, roof);
+                s.features.roofs.push(r);
             }
             "part" => {
                 let k_col = ws.column();

@@ -136,6 +136,10 @@ fn first_part_pair(
     let (Some(w), Some(wo)) = (with, without) else {
         bail!("{name}: the first part never went in within {BENCH_TICKS} ticks");
     };
+    eprintln!(
+        "{name}: with {} actions {} faults, without {} actions {} faults",
+        w.actions, w.faults, wo.actions, wo.faults
+    );
     Ok(Pair {
         structure: name,
         kind,
@@ -273,16 +277,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         run_episode(&cell, &mut learned, &base, u32::MAX)?;
         for v in suite::variants(&cell, &planner, f, base.index + 1) {
             let name = format!("family {f} {}", v.kind);
-            let pair = first_part_pair(&cell, &robot, &v.episode, v.kind, name)?;
-            eprintln!(
-                "{}: with {} actions {} faults, without {} actions {} faults",
-                pair.structure,
-                pair.with_actions,
-                pair.with_faults,
-                pair.without_actions,
-                pair.without_faults
-            );
-            reuse.push(pair);
+            reuse.push(first_part_pair(&cell, &robot, &v.episode, v.kind, name)?);
         }
     }
 
@@ -290,16 +285,8 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut unrelated = Vec::new();
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
-        let pair = first_part_pair(&cell, &learned, &ep, "unrelated", format!("unrelated {k}"))?;
-        eprintln!(
-            "{}: with {} actions {} faults, without {} actions {} faults",
-            pair.structure,
-            pair.with_actions,
-            pair.with_faults,
-            pair.without_actions,
-            pair.without_faults
-        );
-        unrelated.push(pair);
+        let name = format!("unrelated {k}");
+        unrelated.push(first_part_pair(&cell, &learned, &ep, "unrelated", name)?);
     }
 
     // The learning curve over the default sequence, twice through.
