@@ -39,6 +39,35 @@ pub fn best_shift(
     (best.1, best.2)
 }
 
+/// How well `prototype` shifted by `shift` lays over `map`: obstacle cells they
+/// share ÷ obstacle cells of either (1: the same structure; near 0: unrelated).
+pub fn overlap(
+    prototype: &[u8],
+    map: &[u8],
+    width: usize,
+    height: usize,
+    shift: (i32, i32),
+) -> f64 {
+    let (mut shared, mut either) = (0u32, 0u32);
+    for y in 0..height as i32 {
+        for x in 0..width as i32 {
+            let (px, py) = (x - shift.0, y - shift.1);
+            let p = px >= 0
+                && py >= 0
+                && px < width as i32
+                && py < height as i32
+                && prototype[py as usize * width + px as usize] != 0;
+            let m = map[y as usize * width + x as usize] != 0;
+            shared += (p && m) as u32;
+            either += (p || m) as u32;
+        }
+    }
+    match either {
+        0 => 1.0,
+        n => shared as f64 / n as f64,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -66,5 +95,22 @@ mod tests {
             (0, 0),
             "nothing to match: no shift"
         );
+    }
+
+    #[test]
+    fn overlap_is_one_for_the_same_structure_shifted_and_falls_as_it_differs() {
+        let (w, h) = (8, 6);
+        let mut proto = vec![0u8; w * h];
+        for x in 1..5 {
+            proto[2 * w + x] = 1;
+        }
+        let mut moved = vec![0u8; w * h];
+        for x in 2..6 {
+            moved[3 * w + x] = 1;
+        }
+        assert_eq!(overlap(&proto, &moved, w, h, (1, 1)), 1.0);
+        assert_eq!(overlap(&proto, &moved, w, h, (0, 0)), 0.0);
+        moved[3 * w + 5] = 0;
+        assert_eq!(overlap(&proto, &moved, w, h, (1, 1)), 0.75);
     }
 }

@@ -125,6 +125,11 @@ pub struct PhaseResult {
     pub used_plan: bool,
     /// Share of the plan's steps that survived repair (0..=1).
     pub kept: f64,
+    /// The phase went the whole way: its part was taken where it first lay (its
+    /// slot), not where a robot put it down. Only a whole way is filed as a plan:
+    /// a piece of one (a part fetched again a cell away, a carry taken over
+    /// half-way) would pass for a short plan and replace the way itself.
+    pub whole: bool,
 }
 
 /// Plans that worked, by class.
@@ -189,7 +194,17 @@ impl ExperienceStore {
             return false;
         }
         let entry = self.class_entry(class, map);
-        match entry.plans.iter_mut().find(|(k, _)| *k == (part, phase)) {
+        let stored = entry.plans.iter_mut().find(|(k, _)| *k == (part, phase));
+        if !result.whole {
+            if let (Some((_, plan)), true) = (stored, result.used_plan) {
+                match result.kept >= 0.5 {
+                    true => plan.successes += 1,
+                    false => plan.failures += 1,
+                }
+            }
+            return false;
+        }
+        match stored {
             None => {
                 entry.plans.push(((part, phase), Plan::new(result.path)));
                 true
@@ -410,6 +425,7 @@ mod tests {
             path: p,
             used_plan: used,
             kept,
+            whole: true,
         }
     }
 
@@ -448,6 +464,28 @@ mod tests {
         );
         assert_eq!(p.cost, 12);
         assert_eq!(s.class(3).map(|c| c.prototype.as_str()), Some("0100"));
+    }
+
+    #[test]
+    fn a_piece_of_a_way_is_not_filed_and_replaces_no_plan() {
+        let mut s = ExperienceStore::empty();
+        let piece = |used| PhaseResult {
+            whole: false,
+            ..result(path(1), used, 1.0)
+        };
+        assert!(!s.record(3, MAP, 0, Phase::Carry, piece(false)));
+        assert!(s.class(3).is_none_or(|c| c.plan(0, Phase::Carry).is_none()));
+        s.record(3, MAP, 0, Phase::Carry, result(path(10), false, 0.0));
+        assert!(!s.record(3, MAP, 0, Phase::Carry, piece(true)));
+        let plan = s
+            .class(3)
+            .and_then(|c| c.plan(0, Phase::Carry))
+            .expect("plan");
+        assert_eq!(
+            (plan.cost, plan.successes),
+            (10, 2),
+            "kept, its use counted"
+        );
     }
 
     #[test]

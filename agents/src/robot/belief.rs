@@ -2,7 +2,10 @@
 //! stands, not how high, nor what is under an overhang) and learns the rest voxel
 //! by voxel: one it bumped into is solid, one it stood in is free. Nothing is
 //! assumed of the voxels around a bump (an obstacle need not stand on the floor:
-//! a partition has openings under it, a roof a pocket).
+//! a partition has openings under it, a roof a pocket). What experience holds of
+//! a class (the voxels its ways pass through) is believed free too, until a bump
+//! says otherwise: descriptive knowledge of the structure, the way through a
+//! partition's opening whoever learnt it and from wherever.
 
 /// A voxel (x, y, z).
 pub type Voxel = (u16, u16, u16);
@@ -18,6 +21,8 @@ pub struct Belief {
     solid: Vec<u32>,
     /// Known free voxels.
     free: Vec<u32>,
+    /// Extra cost of a voxel whose freedom is unknown (see [`Belief::cost`]).
+    unknown_penalty: u32,
 }
 
 impl Belief {
@@ -32,6 +37,7 @@ impl Belief {
             map,
             solid: vec![0; n],
             free: vec![0; n],
+            unknown_penalty: UNKNOWN_PENALTY,
         }
     }
 
@@ -75,6 +81,18 @@ impl Belief {
         self.solid[i] &= !(1 << z);
     }
 
+    /// Experience says `v` is free (a way of the class passes through it): believed
+    /// unless this episode bumped into it.
+    pub fn remembered_free(&mut self, v: Voxel) {
+        if self.in_grid(v.0 as i32, v.1 as i32, v.2 as i32) && !self.known_solid(v) {
+            let i = self.index(v.0, v.1);
+            self.free[i] |= 1 << v.2;
+            // The structure is known: what experience shows is the way, and
+            // trying where it shows none is a gamble.
+            self.unknown_penalty = REMEMBERED_UNKNOWN_PENALTY;
+        }
+    }
+
     /// Cost of entering `v`, `None` if believed solid. A voxel over something the
     /// top view shows, not yet tried, costs more (it may be solid): the robot
     /// prefers what it sees open, and tries the rest when it must.
@@ -84,13 +102,15 @@ impl Belief {
         } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
             Some(1)
         } else {
-            Some(1 + UNKNOWN_PENALTY)
+            Some(1 + self.unknown_penalty)
         }
     }
 }
 
 /// Extra cost of a voxel whose freedom is unknown.
 pub const UNKNOWN_PENALTY: u32 = 3;
+/// The same where experience of the structure says where the way is.
+pub const REMEMBERED_UNKNOWN_PENALTY: u32 = 24;
 
 #[cfg(test)]
 mod tests {
@@ -121,6 +141,12 @@ mod tests {
         assert_eq!(b.cost((0, 0, 0)), Some(1), "open in the top view");
         b.visited((1, 1, 0));
         assert_eq!(b.cost((1, 1, 0)), Some(1));
+        b.remembered_free((2, 1, 1));
+        assert_eq!(b.cost((2, 1, 1)), Some(1), "remembered free");
+        b.bumped((2, 1, 1));
+        b.remembered_free((2, 1, 1));
+        assert_eq!(b.cost((2, 1, 1)), None, "a bump this episode wins");
+        b.remembered_free((9, 9, 9));
         b.visited((1, 1, 2));
         assert_eq!(
             b.cost((1, 1, 2)),

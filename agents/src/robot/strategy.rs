@@ -13,7 +13,7 @@
 use super::belief::{Belief, Voxel};
 use super::insertion::{InsertionSearch, Step};
 use super::tracker::{PhaseTracker, TaskReport, TaskStats};
-use crate::learning::align::best_shift;
+use crate::learning::align::{best_shift, overlap};
 use crate::learning::engine::{Engine, MOVES};
 use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
 use crate::learning::synthesis::synthesize_shortest;
@@ -91,6 +91,10 @@ const PLAN_GIVE_UP: u32 = 4;
 const PLAN_PATIENCE: u32 = 24;
 /// How far (cells) a new map is searched for the shift onto a class prototype.
 const ALIGN_REACH: i32 = 4;
+/// Overlap (shared ÷ either obstacle cells) of the shifted prototype and the map
+/// from which the map is taken for the class's structure itself (measured: shifted
+/// and reshaped variants lay over their base at 0.87–1.0, turned ones at 0.4–0.6).
+const TRUST_OVERLAP: f64 = 0.8;
 
 /// One robot's decision maker. Pure: feed it feedback and state, it answers with
 /// the next command.
@@ -117,6 +121,8 @@ pub struct Strategy {
     needs_holder: BTreeSet<u8>,
     /// Parts in the order they went in on this map, as seen.
     inserted_seen: Vec<u8>,
+    /// Where each part first lay this episode (its slot).
+    slots: BTreeMap<u8, Voxel>,
     /// How the part about to be grasped lies (its quarter turns, as seen).
     grasped_rot: u8,
     /// Procedures, order or holders learnt since the last call (for teaching).
@@ -174,6 +180,7 @@ impl Strategy {
             not_next: BTreeSet::new(),
             needs_holder: BTreeSet::new(),
             inserted_seen: Vec::new(),
+            slots: BTreeMap::new(),
             grasped_rot: 0,
             known_changed: false,
             dodge: false,
@@ -294,6 +301,7 @@ impl Strategy {
         self.holder_wait = None;
         self.not_next.clear();
         self.inserted_seen.clear();
+        self.slots.clear();
         self.needs_holder = class
             .and_then(|c| self.experience.class(c))
             .map(|c| c.holders.clone())
@@ -311,6 +319,36 @@ impl Strategy {
             _ => (0, 0),
         };
         self.engine.set_frame(self.shift);
+        self.remember_ways();
+    }
+
+    /// When the map is the class's structure (its prototype, shifted, lays over
+    /// it), the voxels the class's ways pass through are believed free: whichever
+    /// part or robot a way was learnt for, it shows where the structure lets a
+    /// gripper through.
+    fn remember_ways(&mut self) {
+        let (Some(known), Some(b)) = (
+            self.class.and_then(|c| self.experience.class(c)),
+            &mut self.belief,
+        ) else {
+            return;
+        };
+        if (known.width, known.height) != (b.width, b.height) {
+            return;
+        }
+        let (w, h) = (b.width as usize, b.height as usize);
+        if overlap(&known.prototype_cells(), &self.map_cells, w, h, self.shift) < TRUST_OVERLAP {
+            return; // only similar (turned, say): its ways are hints to repair, not facts
+        }
+        let (dx, dy) = self.shift;
+        for (_, plan) in &known.plans {
+            for &(x, y, z) in &plan.path {
+                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                if nx >= 0 && ny >= 0 {
+                    b.remembered_free((nx as u16, ny as u16, z));
+                }
+            }
+        }
     }
 
     /// Plans were taught for the current class: the map is aligned with the
@@ -331,6 +369,7 @@ impl Strategy {
                 ALIGN_REACH,
             );
         }
+        self.remember_ways();
         if self.tracker.as_ref().is_some_and(|t| t.plan.is_none()) {
             self.tracker = None;
         }
@@ -572,7 +611,15 @@ impl Strategy {
             })
             .collect();
         // A plan given up counts as a plan that failed.
+        // Whole: the part was taken where it first lay (a fetch ends there, a
+        // carry begins there).
+        let taken_at = match phase {
+            Phase::Fetch => t.trajectory.last(),
+            Phase::Carry => t.trajectory.first(),
+        };
+        let whole = taken_at.is_some() && self.slots.get(&t.part) == taken_at;
         let result = PhaseResult {
+            whole,
             path,
             used_plan: t.plan.is_some() || t.abandoned,
             kept: if t.abandoned { 0.0 } else { t.kept_share() },
@@ -640,7 +687,12 @@ impl Strategy {
             }
         }
         let tasks = state.tasks();
+        self.see_slots(tasks);
         self.see_insertions(tasks);
+        if let Some(next) = self.social.next_part {
+            // The fixture says it is next now, whether in hand or lying.
+            self.not_next.remove(&next);
+        }
         if me.holding != NO_PART {
             let Some(task) = tasks.iter().find(|t| t.part == me.holding) else {
                 return self.let_go(state, here);
@@ -652,9 +704,7 @@ impl Strategy {
             if !self.advised.is_empty() {
                 return self.advised.remove(0);
             }
-            if self.social.next_part == Some(task.part) {
-                self.not_next.remove(&task.part); // the fixture says it is next now
-            }
+
             let not_next = self.not_next.contains(&task.part);
             if not_next || self.social.stopped {
                 // Not wanted yet (it jammed as out of order, or the fixture inhibits
@@ -676,6 +726,10 @@ impl Strategy {
                 }
                 if here == insertion {
                     return Decision::step([0, 0, 1]);
+                }
+                if Self::on_a_waiting_part(state, here, task.part) {
+                    // Not on a part another robot comes for: it could not get in.
+                    return self.random_step(state, here);
                 }
                 return Decision::of(CommandKind::Noop);
             }
@@ -771,6 +825,17 @@ impl Strategy {
 
     /// Notes parts that went in since the last look: the order of the map, learnt
     /// as it is seen; what was not next may be next now.
+    /// Notes where each part first lies this episode (its slot).
+    fn see_slots(&mut self, tasks: &[TaskState]) {
+        for t in tasks {
+            if TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting) {
+                self.slots
+                    .entry(t.part)
+                    .or_insert((t.part_x, t.part_y, t.part_z));
+            }
+        }
+    }
+
     fn see_insertions(&mut self, tasks: &[TaskState]) {
         let new: Vec<u8> = tasks
             .iter()
@@ -813,6 +878,15 @@ impl Strategy {
             Some(spot) => self.go(state, here, spot),
             None => self.let_go(state, here),
         }
+    }
+
+    /// Whether another part waiting to be fetched lies in the column of `here`.
+    fn on_a_waiting_part(state: &SimState, here: Voxel, mine: u8) -> bool {
+        state.tasks().iter().any(|t| {
+            t.part != mine
+                && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+                && (t.part_x, t.part_y) == (here.0, here.1)
+        })
     }
 
     /// Lets go of the part in hand; where another part lies (one voxel holds
@@ -991,6 +1065,56 @@ mod tests {
             z: at.2,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn the_ways_of_a_known_structure_are_believed_free_and_of_a_turned_one_not() {
+        let (w, h) = (32u16, 32u16);
+        let mut wall = vec![0u8; w as usize * h as usize];
+        for y in 4..20 {
+            wall[y * w as usize + 10] = 1;
+        }
+        let mut experience = ExperienceStore::empty();
+        let way = vec![(9, 8, 2), (10, 8, 2), (11, 8, 2)];
+        let whole = PhaseResult {
+            path: way,
+            used_plan: false,
+            kept: 0.0,
+            whole: true,
+        };
+        experience.record(0, (&wall, w, h), 1, Phase::Carry, whole);
+        let map = MapHeader {
+            width: w,
+            height: h,
+            map_seq: 1,
+            ..Default::default()
+        };
+        // The same wall one cell on: the way through it, one cell on, is free.
+        let mut shifted = vec![0u8; wall.len()];
+        for y in 4..20 {
+            shifted[y * w as usize + 11] = 1;
+        }
+        let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience.clone());
+        s.on_map(&map, &shifted, 8, Some(0));
+        let b = s.belief.as_ref().expect("a belief");
+        assert!(
+            b.known_free((11, 8, 2)),
+            "through the wall where the way went"
+        );
+        assert_eq!(
+            b.cost((11, 12, 2)),
+            Some(1 + crate::robot::belief::REMEMBERED_UNKNOWN_PENALTY),
+            "elsewhere in a known wall: a gamble"
+        );
+        // A wall turned across the grid: the class's ways are no facts here.
+        let mut turned = vec![0u8; wall.len()];
+        for x in 4..20 {
+            turned[12 * w as usize + x] = 1;
+        }
+        let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience);
+        s.on_map(&map, &turned, 8, Some(0));
+        let b = s.belief.as_ref().expect("a belief");
+        assert!(!b.known_free((11, 8, 2)) && !b.known_free((10, 8, 2)));
     }
 
     #[test]
