@@ -5,7 +5,7 @@
 //! pid. A test waits on events — a frame ([`Watch`]), a ready or pid file, the
 //! summary — never on a sleep or a log line. After a test, nothing of its prefix
 //! may be left in `/dev/shm` or `/tmp/iceoryx2` but iceoryx2's own
-//! `…global_mgmt` segment.
+//! `…global_mgmt` segment, which the test cell removes when it is dropped.
 
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::frames::*;
@@ -268,6 +268,17 @@ impl Drop for TestCell {
             return;
         }
         let _ = std::fs::remove_dir_all(&self.dir);
+        // iceoryx2 keeps a domain's management segment (its node counter) on
+        // purpose; the prefix is this test's alone and its processes are gone, so
+        // it goes too (else every test run leaves one in /dev/shm).
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if n.starts_with(&self.prefix) && n.ends_with("global_mgmt") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
     }
 }
 
