@@ -21,8 +21,6 @@ pub struct Belief {
     solid: Vec<u32>,
     /// Known free voxels.
     free: Vec<u32>,
-    /// Extra cost of a voxel whose freedom is unknown (see [`Belief::cost`]).
-    unknown_penalty: u32,
 }
 
 impl Belief {
@@ -37,7 +35,6 @@ impl Belief {
             map,
             solid: vec![0; n],
             free: vec![0; n],
-            unknown_penalty: UNKNOWN_PENALTY,
         }
     }
 
@@ -87,9 +84,6 @@ impl Belief {
         if self.in_grid(v.0 as i32, v.1 as i32, v.2 as i32) && !self.known_solid(v) {
             let i = self.index(v.0, v.1);
             self.free[i] |= 1 << v.2;
-            // The structure is known: what experience shows is the way, and
-            // trying where it shows none is a gamble.
-            self.unknown_penalty = REMEMBERED_UNKNOWN_PENALTY;
         }
     }
 
@@ -102,15 +96,13 @@ impl Belief {
         } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
             Some(1)
         } else {
-            Some(1 + self.unknown_penalty)
+            Some(1 + UNKNOWN_PENALTY)
         }
     }
 }
 
 /// Extra cost of a voxel whose freedom is unknown.
 pub const UNKNOWN_PENALTY: u32 = 3;
-/// The same where experience of the structure says where the way is.
-pub const REMEMBERED_UNKNOWN_PENALTY: u32 = 24;
 
 #[cfg(test)]
 mod tests {

@@ -1101,11 +1101,7 @@ mod tests {
             b.known_free((11, 8, 2)),
             "through the wall where the way went"
         );
-        assert_eq!(
-            b.cost((11, 12, 2)),
-            Some(1 + crate::robot::belief::REMEMBERED_UNKNOWN_PENALTY),
-            "elsewhere in a known wall: a gamble"
-        );
+        assert!(!b.known_free((11, 12, 2)), "elsewhere in the wall: unknown");
         // A wall turned across the grid: the class's ways are no facts here.
         let mut turned = vec![0u8; wall.len()];
         for x in 4..20 {
