@@ -26,10 +26,21 @@ fn up_keeping(cell: &TestCell, file: &std::path::Path) -> Summary {
     read_summary(&summary)
 }
 
+/// What robot 2 did on the variant.
+struct OnTheVariant {
+    faults_per_task: f64,
+    /// It followed plans (taught ones, or its own of this episode: a part put
+    /// down and fetched again is fetched the way it went the first time).
+    used: bool,
+    /// Plans it keeps.
+    plans: u64,
+    /// Plans taught on `collab/experience` by another robot.
+    taught_frames: usize,
+}
+
 /// Robot 1 alone solves the base of family 0; then robots 1 and 2 meet its
-/// shifted variant, robot 1 teaching or not. Returns robot 2's faults per task,
-/// whether it followed plans, and how many plans it keeps.
-fn robot_2_on_the_variant(test: &str, teach: bool) -> (f64, bool, u64) {
+/// shifted variant, robot 1 teaching or not.
+fn robot_2_on_the_variant(test: &str, teach: bool) -> OnTheVariant {
     let cell = TestCell::with_cell(test, |c| {
         c.scenario.two_robot_insertions = false;
         c.scenario.families = 1;
@@ -68,18 +79,42 @@ fn robot_2_on_the_variant(test: &str, teach: bool) -> (f64, bool, u64) {
     )
     .map(|t| t.matches("\"successes\"").count() as u64)
     .unwrap_or(0);
+    let taught_frames = cell
+        .recording()
+        .iter()
+        .filter(|r| r.topic.ends_with("collab/experience"))
+        .filter(|r| {
+            let sender = r.frame["header"]["sender"]
+                .as_u64()
+                .or(r.frame["user_header"]["header"]["sender"].as_u64());
+            sender != Some(2)
+        })
+        .count();
     cell.assert_nothing_left();
-    (faults as f64 / mine.len() as f64, used, learnt)
+    OnTheVariant {
+        faults_per_task: faults as f64 / mine.len() as f64,
+        used,
+        plans: learnt,
+        taught_frames,
+    }
 }
 
 #[test]
 fn a_taught_robot_solves_a_class_it_never_saw_with_fewer_faults() {
-    let (taught, used, plans) = robot_2_on_the_variant("taught", true);
-    let (untaught, used_untaught, _) = robot_2_on_the_variant("untaught", false);
-    assert!(used && plans > 0, "the taught robot followed taught plans");
-    assert!(!used_untaught, "the untaught robot had none");
+    let taught = robot_2_on_the_variant("taught", true);
+    let untaught = robot_2_on_the_variant("untaught", false);
     assert!(
-        taught < untaught,
-        "faults per task: taught {taught}, untaught {untaught}"
+        taught.used && taught.plans > 0 && taught.taught_frames > 0,
+        "the taught robot followed taught plans"
+    );
+    assert_eq!(
+        untaught.taught_frames, 0,
+        "the untaught robot was taught none"
+    );
+    assert!(
+        taught.faults_per_task < untaught.faults_per_task,
+        "faults per task: taught {}, untaught {}",
+        taught.faults_per_task,
+        untaught.faults_per_task
     );
 }
