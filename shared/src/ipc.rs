@@ -504,3 +504,20 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>, IpcError> {
             message: format!("{e:?}"),
         })
 }
+
+/// Removes the management segment iceoryx2 keeps for the domain of `prefix` (its
+/// node counter, left on purpose when the last node goes). Only for a prefix that
+/// is one owner's alone (a test's, a soak's) once its processes are gone: else
+/// every such run leaves one in /dev/shm.
+pub fn remove_management_segment(prefix: &str) {
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(prefix) && name.ends_with("global_mgmt") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}

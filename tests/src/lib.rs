@@ -268,17 +268,8 @@ impl Drop for TestCell {
             return;
         }
         let _ = std::fs::remove_dir_all(&self.dir);
-        // iceoryx2 keeps a domain's management segment (its node counter) on
-        // purpose; the prefix is this test's alone and its processes are gone, so
-        // it goes too (else every test run leaves one in /dev/shm).
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                let n = e.file_name().to_string_lossy().into_owned();
-                if n.starts_with(&self.prefix) && n.ends_with("global_mgmt") {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
+        // The prefix is this test's alone and its processes are gone.
+        ipc::remove_management_segment(&self.prefix);
     }
 }
 

@@ -108,18 +108,6 @@ fn entries(dir: &Path, needle: &str) -> usize {
     n
 }
 
-/// iceoryx2 keeps a domain's management segment (its node counter) on purpose;
-/// the soak's prefix is its own and its cell is down, so the segment goes too
-/// (else every soak leaves one in /dev/shm).
-fn remove_management_segment(shm: &Path, prefix: &str) {
-    for e in std::fs::read_dir(shm).into_iter().flatten().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with(prefix) && name.ends_with("global_mgmt") {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-}
-
 fn pin(cores: &[usize]) -> Result<()> {
     if cores.is_empty() {
         return Ok(());
@@ -232,7 +220,8 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         }
     }
     let (shm_after, iox_after) = (entries(shm, &prefix), entries(iox, &prefix));
-    remove_management_segment(shm, &prefix);
+    // The prefix is this soak's alone and its cell is down.
+    ipc::remove_management_segment(&prefix);
     let max_growth = args
         .max_rss_growth
         .unwrap_or(if args.duration >= Duration::from_secs(1800) {

@@ -47,6 +47,14 @@ impl Plan {
         }
     }
 
+    /// A use of the plan: a success if most of it survived repair, else a failure.
+    fn count_use(&mut self, kept: f64) {
+        match kept >= 0.5 {
+            true => self.successes += 1,
+            false => self.failures += 1,
+        }
+    }
+
     /// Successes less failures.
     pub fn standing(&self) -> i64 {
         self.successes as i64 - self.failures as i64
@@ -197,10 +205,7 @@ impl ExperienceStore {
         let stored = entry.plans.iter_mut().find(|(k, _)| *k == (part, phase));
         if !result.whole {
             if let (Some((_, plan)), true) = (stored, result.used_plan) {
-                match result.kept >= 0.5 {
-                    true => plan.successes += 1,
-                    false => plan.failures += 1,
-                }
+                plan.count_use(result.kept);
             }
             return false;
         }
@@ -211,11 +216,7 @@ impl ExperienceStore {
             }
             Some((_, plan)) => {
                 if result.used_plan {
-                    if result.kept >= 0.5 {
-                        plan.successes += 1;
-                    } else {
-                        plan.failures += 1;
-                    }
+                    plan.count_use(result.kept);
                 }
                 let cost = result.path.len().saturating_sub(1) as u32;
                 if plan.standing() < -1 {
