@@ -79,6 +79,44 @@ pub struct ClassExperience {
     /// Parts that needed a second robot holding.
     #[serde(default)]
     pub holders: BTreeSet<u8>,
+    /// What the top view hides of the structure, found voxel by voxel.
+    #[serde(default)]
+    pub hidden: Hidden,
+}
+
+/// Voxels of a class's structure the top view cannot tell, in the prototype's
+/// frame: those found solid, and those found free over a cell the top view shows
+/// taken (an opening under a partition's line, a pocket under a roof). What a
+/// robot met itself wins over what it was taught.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Hidden {
+    pub solid: BTreeSet<Voxel>,
+    pub free: BTreeSet<Voxel>,
+}
+
+impl Hidden {
+    /// `v` was found solid (`true`) or free. Returns whether that is news.
+    pub fn found(&mut self, v: Voxel, solid: bool) -> bool {
+        let (into, out) = match solid {
+            true => (&mut self.solid, &mut self.free),
+            false => (&mut self.free, &mut self.solid),
+        };
+        out.remove(&v);
+        into.insert(v)
+    }
+
+    /// What another agent found, where this one found nothing of its own.
+    /// Returns whether anything was added.
+    pub fn adopt(&mut self, taught: &Hidden) -> bool {
+        let mut any = false;
+        for &v in &taught.solid {
+            any |= !self.free.contains(&v) && self.solid.insert(v);
+        }
+        for &v in &taught.free {
+            any |= !self.solid.contains(&v) && self.free.insert(v);
+        }
+        any
+    }
 }
 
 impl ClassExperience {
@@ -103,6 +141,7 @@ pub struct Knowledge {
     pub procedures: BTreeMap<u8, Procedure>,
     pub order: Vec<u8>,
     pub holders: BTreeSet<u8>,
+    pub hidden: Hidden,
 }
 
 impl ClassExperience {
@@ -112,6 +151,7 @@ impl ClassExperience {
             procedures: self.procedures.clone(),
             order: self.order.clone(),
             holders: self.holders.clone(),
+            hidden: self.hidden.clone(),
         }
     }
 
@@ -250,7 +290,20 @@ impl ExperienceStore {
                 procedures: BTreeMap::new(),
                 order: Vec::new(),
                 holders: BTreeSet::new(),
+                hidden: Hidden::default(),
             })
+    }
+
+    /// Voxel `v` (in the prototype's frame) of a map of `class` was found solid
+    /// (`true`) or free. Returns whether that is news.
+    pub fn learn_hidden(
+        &mut self,
+        class: u32,
+        map: (&[u8], u16, u16),
+        v: Voxel,
+        solid: bool,
+    ) -> bool {
+        self.class_entry(class, map).hidden.found(v, solid)
     }
 
     /// `part` went in by `p` on a map of `class`. Returns whether that is news.
@@ -308,6 +361,7 @@ impl ExperienceStore {
         for &h in &knowledge.holders {
             any |= entry.holders.insert(h);
         }
+        any |= entry.hidden.adopt(&knowledge.hidden);
         any
     }
 
@@ -465,6 +519,26 @@ mod tests {
         );
         assert_eq!(p.cost, 12);
         assert_eq!(s.class(3).map(|c| c.prototype.as_str()), Some("0100"));
+    }
+
+    #[test]
+    fn what_the_top_view_hides_is_learnt_and_what_was_met_wins_over_what_was_taught() {
+        let mut mine = Hidden::default();
+        assert!(mine.found((1, 1, 0), true) && !mine.found((1, 1, 0), true));
+        assert!(mine.found((2, 1, 0), false));
+        assert!(mine.found((1, 1, 0), false), "found free after all");
+        assert!(!mine.solid.contains(&(1, 1, 0)) && mine.free.contains(&(1, 1, 0)));
+        let taught = Hidden {
+            solid: [(1, 1, 0), (5, 5, 5)].into(),
+            free: [(2, 1, 0), (6, 6, 6)].into(),
+        };
+        assert!(mine.adopt(&taught));
+        assert!(!mine.solid.contains(&(1, 1, 0)), "its own finding wins");
+        assert!(mine.solid.contains(&(5, 5, 5)) && mine.free.contains(&(6, 6, 6)));
+        assert!(!mine.adopt(&taught), "nothing new the second time");
+        let mut store = ExperienceStore::empty();
+        assert!(store.learn_hidden(3, (&[0, 1], 2, 1), (1, 0, 2), true));
+        assert!(store.classes[&3].hidden.solid.contains(&(1, 0, 2)));
     }
 
     #[test]

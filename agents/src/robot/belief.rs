@@ -5,7 +5,8 @@
 //! a partition has openings under it, a roof a pocket). What experience holds of
 //! a class (the voxels its ways pass through) is believed free too, until a bump
 //! says otherwise: descriptive knowledge of the structure, the way through a
-//! partition's opening whoever learnt it and from wherever.
+//! partition's opening whoever learnt it and from wherever. Voxels experience
+//! found solid are dear rather than forbidden (the map may differ there).
 
 /// A voxel (x, y, z).
 pub type Voxel = (u16, u16, u16);
@@ -21,6 +22,9 @@ pub struct Belief {
     solid: Vec<u32>,
     /// Known free voxels.
     free: Vec<u32>,
+    /// Voxels experience says are solid (a bump on an earlier map of the class,
+    /// or another robot's): dear, not forbidden, since the map may differ there.
+    remembered_solid: Vec<u32>,
 }
 
 impl Belief {
@@ -35,6 +39,7 @@ impl Belief {
             map,
             solid: vec![0; n],
             free: vec![0; n],
+            remembered_solid: vec![0; n],
         }
     }
 
@@ -87,13 +92,29 @@ impl Belief {
         }
     }
 
+    /// Experience says `v` is solid: avoided unless this episode found it free.
+    pub fn remembered_solid(&mut self, v: Voxel) {
+        if self.in_grid(v.0 as i32, v.1 as i32, v.2 as i32) && !self.known_free(v) {
+            let i = self.index(v.0, v.1);
+            self.remembered_solid[i] |= 1 << v.2;
+        }
+    }
+
+    fn remembered_as_solid(&self, (x, y, z): Voxel) -> bool {
+        self.remembered_solid[self.index(x, y)] & (1 << z) != 0
+    }
+
     /// Cost of entering `v`, `None` if believed solid. A voxel over something the
     /// top view shows, not yet tried, costs more (it may be solid): the robot
     /// prefers what it sees open, and tries the rest when it must.
     pub fn cost(&self, v: Voxel) -> Option<u32> {
         if self.known_solid(v) {
             None
-        } else if self.known_free(v) || !self.obstacle_seen(v.0, v.1) {
+        } else if self.known_free(v) {
+            Some(1)
+        } else if self.remembered_as_solid(v) {
+            Some(1 + REMEMBERED_SOLID_PENALTY)
+        } else if !self.obstacle_seen(v.0, v.1) {
             Some(1)
         } else {
             Some(1 + UNKNOWN_PENALTY)
@@ -103,6 +124,10 @@ impl Belief {
 
 /// Extra cost of a voxel whose freedom is unknown.
 pub const UNKNOWN_PENALTY: u32 = 3;
+
+/// Extra cost of a voxel experience says is solid: a way round of up to this
+/// many moves is taken before it is tried.
+pub const REMEMBERED_SOLID_PENALTY: u32 = 40;
 
 #[cfg(test)]
 mod tests {
@@ -139,6 +164,16 @@ mod tests {
         b.remembered_free((2, 1, 1));
         assert_eq!(b.cost((2, 1, 1)), None, "a bump this episode wins");
         b.remembered_free((9, 9, 9));
+        b.remembered_solid((0, 1, 0));
+        assert_eq!(
+            b.cost((0, 1, 0)),
+            Some(1 + REMEMBERED_SOLID_PENALTY),
+            "remembered solid: dear, not forbidden"
+        );
+        b.visited((0, 1, 0));
+        assert_eq!(b.cost((0, 1, 0)), Some(1), "found free this episode");
+        b.remembered_solid((0, 1, 0));
+        assert_eq!(b.cost((0, 1, 0)), Some(1), "what this episode found wins");
         b.visited((1, 1, 2));
         assert_eq!(
             b.cost((1, 1, 2)),

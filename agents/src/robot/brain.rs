@@ -7,13 +7,14 @@ use super::recognizer::{self, Recognizer};
 use super::society::Society;
 use super::strategy::Strategy;
 use crate::brain::{Brain, Taught, Turn, VisionOut, MAX_TAUGHT_STEPS};
-use crate::learning::experience::{ExperienceStore, Phase, Plan};
+use crate::learning::experience::{ExperienceStore, Knowledge, Phase, Plan};
 use crate::social::teaching::{self, TaughtPlan};
 use anyhow::Result;
 use cell_shared::config::{CellConfig, ClockMode, Role};
 use cell_shared::frames::*;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 
 /// The robot's mind: recognition, strategy with learning and experience, its
 /// social side; its experience folder, when it has one, keeps what it learns.
@@ -34,7 +35,17 @@ pub struct RobotBrain {
     warned_mismatch: bool,
     /// The social state last published, time stamps and motivation aside.
     published: Option<SocialState>,
+    /// The class this robot's network gave each taught prototype (presented
+    /// once: a teacher sends its prototype with every frame).
+    taught_classes: HashMap<Vec<u8>, u32>,
 }
+
+/// A frame to teach: the class, the way (part and phase; none: the class's
+/// knowledge alone), and to whom.
+type Wanted = (u32, Option<(u8, Phase)>, u32);
+
+/// Taught prototypes whose class is remembered (more: the memory starts again).
+const TAUGHT_CLASSES_KEPT: usize = 256;
 
 impl RobotBrain {
     /// Robot `id` of `cell`: with its experience folder, from what it keeps
@@ -77,6 +88,7 @@ impl RobotBrain {
             here: [hx, hy],
             warned_mismatch: false,
             published: None,
+            taught_classes: HashMap::new(),
         })
     }
 
@@ -113,14 +125,34 @@ impl RobotBrain {
                     continue;
                 }
             };
-            let class = match self.recognizer.present(&plan.prototype) {
-                Ok((p, _)) => p.class as u32,
-                Err(e) => {
-                    warn!(robot = self.id, "cannot recognize a taught prototype: {e}");
-                    continue;
+            if plan.this_map {
+                if self
+                    .strategy
+                    .found_by_another(&plan.prototype, &plan.knowledge.hidden)
+                {
+                    self.society.stats.learnt += 1;
                 }
+                continue;
+            }
+            let class = match self.taught_classes.get(&plan.prototype) {
+                Some(&c) => c,
+                None => match self.recognizer.present(&plan.prototype) {
+                    Ok((p, _)) => {
+                        if self.taught_classes.len() >= TAUGHT_CLASSES_KEPT {
+                            self.taught_classes.clear();
+                        }
+                        self.taught_classes
+                            .insert(plan.prototype.clone(), p.class as u32);
+                        p.class as u32
+                    }
+                    Err(e) => {
+                        warn!(robot = self.id, "cannot recognize a taught prototype: {e}");
+                        continue;
+                    }
+                },
             };
             let map = (plan.prototype.as_slice(), plan.width, plan.height);
+            let knowledge_alone = plan.path.is_empty();
             let known = self
                 .strategy
                 .experience_mut()
@@ -140,13 +172,20 @@ impl RobotBrain {
             if filed || known {
                 any = true;
                 self.society.stats.learnt += 1;
-                info!(
-                    robot = self.id,
-                    "learnt a plan from robot {}: part {} {:?}, filed under class {class}",
-                    h.header.sender,
-                    plan.part,
-                    plan.phase
-                );
+                if knowledge_alone {
+                    debug!(
+                        robot = self.id,
+                        "learnt what robot {} knows of class {class}", h.header.sender
+                    );
+                } else {
+                    info!(
+                        robot = self.id,
+                        "learnt a plan from robot {}: part {} {:?}, filed under class {class}",
+                        h.header.sender,
+                        plan.part,
+                        plan.phase
+                    );
+                }
             }
         }
         if any {
@@ -159,40 +198,80 @@ impl RobotBrain {
     fn teach(&mut self) -> Vec<Taught> {
         let learned = self.strategy.take_learned();
         let known_changed = self.strategy.take_known_changed();
+        let hidden_news = self.strategy.take_hidden_news();
         let lacking = self.society.take_lacking();
         if !self.teacher {
             return Vec::new();
         }
-        let mut wanted: Vec<(u32, u8, Phase, u32)> = learned
+        let mut wanted: Vec<Wanted> = learned
             .into_iter()
-            .map(|(c, p, ph)| (c, p, ph, BROADCAST))
+            .map(|(c, p, ph)| (c, Some((p, ph)), BROADCAST))
             .collect();
-        // New procedures, order or holders ride on a plan of the class (any one
-        // does) when no plan of it goes out anyway.
-        if let Some(class) = self.strategy.class().filter(|_| known_changed) {
-            let plan = self
-                .strategy
-                .experience()
-                .class(class)
-                .and_then(|c| c.plans.first());
-            if let (Some(((p, ph), _)), false) = (plan, wanted.iter().any(|w| w.0 == class)) {
-                wanted.push((class, *p, *ph, BROADCAST));
-            }
+        // New procedures, order, holders or hidden voxels ride on a plan of the
+        // class when one goes out anyway (with all the class's knowledge, so a
+        // frame missed is made good), else go out alone (what is new only).
+        let trusted = self.strategy.trusted();
+        let class_news = hidden_news.as_ref().filter(|_| trusted);
+        let mut alone = None;
+        if let Some(class) = self.strategy.class().filter(|c| {
+            (known_changed || class_news.is_some()) && !wanted.iter().any(|w| w.0 == *c)
+        }) {
+            wanted.push((class, None, BROADCAST));
+            alone = class_news.cloned();
+        }
+        let mut out = Vec::new();
+        // A map its class's structure does not lay over: what it showed goes
+        // out for this map alone.
+        if let (Some((width, height, map)), Some(hidden)) =
+            (self.strategy.map(), hidden_news.filter(|_| !trusted))
+        {
+            let plan = TaughtPlan {
+                width,
+                height,
+                prototype: map.to_vec(),
+                part: 0,
+                phase: Phase::Fetch,
+                path: Vec::new(),
+                successes: 0,
+                failures: 0,
+                knowledge: Knowledge {
+                    hidden,
+                    ..Knowledge::default()
+                },
+                this_map: true,
+            };
+            out.push(teaching::encode(&plan, Header::default()));
+            self.society.stats.taught += 1;
         }
         if let Some(class) = self.strategy.class() {
             if let Some(c) = self.strategy.experience().class(class) {
                 for &peer in &lacking {
-                    wanted.extend(c.plans.iter().map(|((p, ph), _)| (class, *p, *ph, peer)));
+                    wanted.extend(
+                        c.plans
+                            .iter()
+                            .map(|((p, ph), _)| (class, Some((*p, *ph)), peer)),
+                    );
                 }
             }
         }
-        let mut out = Vec::new();
-        for (class, part, phase, to) in wanted {
+        for (class, way, to) in wanted {
             let Some(c) = self.strategy.experience().class(class) else {
                 continue;
             };
-            let Some(p) = c.plan(part, phase) else {
-                continue;
+            let mut knowledge = c.knowledge();
+            let (part, phase, path, successes, failures) = match way {
+                None => {
+                    if let Some(news) = &alone {
+                        knowledge.hidden = news.clone();
+                    }
+                    (0, Phase::Fetch, Vec::new(), 0, 0)
+                }
+                Some((part, phase)) => match c.plan(part, phase) {
+                    Some(p) if (2..=MAX_TAUGHT_STEPS).contains(&p.path.len()) => {
+                        (part, phase, p.path.clone(), p.successes, p.failures)
+                    }
+                    _ => continue,
+                },
             };
             let plan = TaughtPlan {
                 width: c.width,
@@ -200,17 +279,16 @@ impl RobotBrain {
                 prototype: c.prototype_cells(),
                 part,
                 phase,
-                path: p.path.clone(),
-                successes: p.successes,
-                failures: p.failures,
-                knowledge: c.knowledge(),
+                path,
+                successes,
+                failures,
+                knowledge,
+                this_map: false,
             };
-            if plan.path.len() >= 2 && plan.path.len() <= MAX_TAUGHT_STEPS {
-                let (mut h, bytes) = teaching::encode(&plan, Header::default());
-                h.to = to;
-                out.push((h, bytes));
-                self.society.stats.taught += 1;
-            }
+            let (mut h, bytes) = teaching::encode(&plan, Header::default());
+            h.to = to;
+            out.push((h, bytes));
+            self.society.stats.taught += 1;
         }
         out
     }

@@ -15,7 +15,7 @@ use super::insertion::{InsertionSearch, Step};
 use super::tracker::{PhaseTracker, TaskReport, TaskStats};
 use crate::learning::align::{best_shift, overlap};
 use crate::learning::engine::{Engine, MOVES};
-use crate::learning::experience::{ExperienceStore, Phase, PhaseResult};
+use crate::learning::experience::{ExperienceStore, Hidden, Phase, PhaseResult};
 use crate::learning::synthesis::synthesize_shortest;
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
@@ -163,6 +163,16 @@ pub struct Strategy {
     /// The last command was help (holding, or on the way to hold): its outcome
     /// is not the task's.
     helping: bool,
+    /// The map is its class's structure (the prototype, shifted, lays over it, or
+    /// it is the class's first map): what experience holds of the structure is
+    /// believed, and what this map shows is filed under the class.
+    trusted: bool,
+    /// What the top view hides found since it was last taught: in the class
+    /// prototype's frame when the map is trusted, else in the map's own.
+    hidden_news: Hidden,
+    /// The map was aligned with its class's prototype (the class had experience
+    /// when the map came, or was taught some since).
+    aligned: bool,
 }
 
 impl Strategy {
@@ -204,6 +214,9 @@ impl Strategy {
             holder_wait: None,
             hold_spot: None,
             helping: false,
+            trusted: false,
+            hidden_news: Hidden::default(),
+            aligned: false,
         }
     }
 
@@ -319,48 +332,137 @@ impl Strategy {
             _ => (0, 0),
         };
         self.engine.set_frame(self.shift);
+        self.hidden_news = Hidden::default();
+        self.aligned = class.is_some_and(|c| self.experience.class(c).is_some());
+        self.trusted = self.lays_over();
         self.remember_ways();
     }
 
-    /// When the map is the class's structure (its prototype, shifted, lays over
-    /// it), the voxels the class's ways pass through are believed free: whichever
-    /// part or robot a way was learnt for, it shows where the structure lets a
-    /// gripper through.
-    fn remember_ways(&mut self) {
-        let (Some(known), Some(b)) = (
-            self.class.and_then(|c| self.experience.class(c)),
-            &mut self.belief,
-        ) else {
-            return;
+    /// Whether the map is its class's structure: the class's prototype, shifted,
+    /// lays over it, or the class has no experience yet (this map will be its
+    /// prototype). A merely similar map (turned, say) is not: its class's ways
+    /// are hints to repair, not facts.
+    fn lays_over(&self) -> bool {
+        let (Some(class), Some(b)) = (self.class, &self.belief) else {
+            return false;
         };
-        if (known.width, known.height) != (b.width, b.height) {
-            return;
-        }
-        let (w, h) = (b.width as usize, b.height as usize);
-        if overlap(&known.prototype_cells(), &self.map_cells, w, h, self.shift) < TRUST_OVERLAP {
-            return; // only similar (turned, say): its ways are hints to repair, not facts
-        }
-        let (dx, dy) = self.shift;
-        for (_, plan) in &known.plans {
-            for &(x, y, z) in &plan.path {
-                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                if nx >= 0 && ny >= 0 {
-                    b.remembered_free((nx as u16, ny as u16, z));
-                }
+        match self.experience.class(class) {
+            None => true,
+            Some(known) => {
+                (known.width, known.height) == (b.width, b.height)
+                    && overlap(
+                        &known.prototype_cells(),
+                        &self.map_cells,
+                        b.width as usize,
+                        b.height as usize,
+                        self.shift,
+                    ) >= TRUST_OVERLAP
             }
         }
     }
 
+    /// When the map is the class's structure, what experience holds of it is
+    /// believed: the voxels the class's ways pass through and those found free
+    /// under what the top view shows are free (whichever part or robot they were
+    /// learnt for, they show where the structure lets a gripper through), those
+    /// found solid are avoided.
+    fn remember_ways(&mut self) {
+        let (Some(known), Some(b), true) = (
+            self.class.and_then(|c| self.experience.class(c)),
+            &mut self.belief,
+            self.trusted,
+        ) else {
+            return;
+        };
+        let (dx, dy) = self.shift;
+        let onto = |&(x, y, z): &Voxel| {
+            let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+            (nx >= 0 && ny >= 0).then_some((nx as u16, ny as u16, z))
+        };
+        let ways = known.plans.iter().flat_map(|(_, plan)| plan.path.iter());
+        for v in ways.chain(&known.hidden.free).filter_map(onto) {
+            b.remembered_free(v);
+        }
+        for v in known.hidden.solid.iter().filter_map(onto) {
+            b.remembered_solid(v);
+        }
+    }
+
+    /// Voxel `v` of this map was found solid (`true`) or free: filed, in the
+    /// prototype's frame, under the class when the map is its structure.
+    fn learn_voxel(&mut self, (x, y, z): Voxel, solid: bool) {
+        if !self.trusted {
+            self.hidden_news.found((x, y, z), solid);
+            return;
+        }
+        let (Some(class), Some(b)) = (self.class, &self.belief) else {
+            return;
+        };
+        let (px, py) = (x as i32 - self.shift.0, y as i32 - self.shift.1);
+        if px < 0 || py < 0 || px >= b.width as i32 || py >= b.height as i32 {
+            return;
+        }
+        let map = (self.map_cells.as_slice(), b.width, b.height);
+        let v = (px as u16, py as u16, z);
+        if self.experience.learn_hidden(class, map, v, solid) {
+            self.dirty = true;
+            self.hidden_news.found(v, solid);
+        }
+    }
+
+    /// What the top view hides found since the last call (`None`: nothing): it
+    /// is taught on the tick it is found, since the other robots search the same
+    /// structure now (teaching it in batches of 4 or 8 voxels cost the team 6 %
+    /// and 18 % more trials). In the class prototype's frame when the map is
+    /// [`Self::trusted`], else in this map's.
+    pub fn take_hidden_news(&mut self) -> Option<Hidden> {
+        let news = std::mem::take(&mut self.hidden_news);
+        (!news.solid.is_empty() || !news.free.is_empty()).then_some(news)
+    }
+
+    /// Whether the map is its class's structure (what it shows is filed under
+    /// the class); otherwise what it shows holds for this map alone.
+    pub fn trusted(&self) -> bool {
+        self.trusted
+    }
+
+    /// This map: width, height, cells.
+    pub fn map(&self) -> Option<(u16, u16, &[u8])> {
+        let b = self.belief.as_ref()?;
+        Some((b.width, b.height, &self.map_cells))
+    }
+
+    /// Another robot found `hidden` on `map`: believed (as experience is) when
+    /// it is this robot's map too. Returns whether it was.
+    pub fn found_by_another(&mut self, map: &[u8], hidden: &Hidden) -> bool {
+        let Some(b) = self
+            .belief
+            .as_mut()
+            .filter(|_| map == self.map_cells.as_slice())
+        else {
+            return false;
+        };
+        for &v in &hidden.free {
+            b.remembered_free(v);
+        }
+        for &v in &hidden.solid {
+            b.remembered_solid(v);
+        }
+        true
+    }
+
     /// Plans were taught for the current class: the map is aligned with the
-    /// class prototype again, and a phase under way without a plan starts over
-    /// with the taught one (its counts go on).
+    /// class prototype again, and a phase under way without a plan follows the
+    /// taught one from here (what it went through so far stays its record, so
+    /// the phase is still filed whole).
     pub fn taught(&mut self) {
         let Some(known) = self.class.and_then(|c| self.experience.class(c)) else {
             return;
         };
         self.needs_holder.extend(known.holders.iter().copied());
         let Some(b) = &self.belief else { return };
-        if (known.width, known.height) == (b.width, b.height) {
+        // The prototype of a class never changes: aligned once, aligned for good.
+        if !self.aligned && (known.width, known.height) == (b.width, b.height) {
             self.shift = best_shift(
                 &known.prototype_cells(),
                 &self.map_cells,
@@ -368,10 +470,25 @@ impl Strategy {
                 b.height as usize,
                 ALIGN_REACH,
             );
+            self.engine.set_frame(self.shift);
+            self.aligned = true;
+            self.trusted = self.lays_over();
         }
         self.remember_ways();
-        if self.tracker.as_ref().is_some_and(|t| t.plan.is_none()) {
-            self.tracker = None;
+        let Some((part, phase)) = self
+            .tracker
+            .as_ref()
+            .filter(|t| t.plan.is_none() && !t.abandoned)
+            .map(|t| (t.part, t.phase))
+        else {
+            return;
+        };
+        if let (Some(plan), Some(t)) = (self.shifted_plan(part, phase), &mut self.tracker) {
+            t.follow(plan);
+            if let (Some((_, stats)), Some(_)) = (&mut self.task, &t.plan) {
+                stats.experience_used = true;
+                stats.plan_steps += t.plan_steps() as u32;
+            }
         }
     }
 
@@ -421,10 +538,15 @@ impl Strategy {
             }
             self.came = answered.and_then(|d| Approach::of_move(d.d));
         }
+        let mut under_what_is_seen = false;
         if let Some(b) = &mut self.belief {
             if fb.x < b.width && fb.y < b.height && fb.z < b.z_levels {
                 b.visited(here);
+                under_what_is_seen = b.obstacle_seen(fb.x, fb.y);
             }
+        }
+        if under_what_is_seen {
+            self.learn_voxel(here, false);
         }
         let held = (fb.holding != NO_PART).then_some(fb.holding);
         match outcome {
@@ -437,12 +559,14 @@ impl Strategy {
                         fb.y as i32 + d.d[1] as i32,
                         fb.z as i32 + d.d[2] as i32,
                     );
-                    if let Some(b) = &mut self.belief {
-                        if matches!(with, Some(CollisionWith::Obstacle))
-                            && b.in_grid(target.0, target.1, target.2)
-                        {
-                            b.bumped((target.0 as u16, target.1 as u16, target.2 as u16));
-                        }
+                    let bumped = self.belief.as_mut().and_then(|b| {
+                        let hit = matches!(with, Some(CollisionWith::Obstacle))
+                            && b.in_grid(target.0, target.1, target.2);
+                        let v = (target.0 as u16, target.1 as u16, target.2 as u16);
+                        hit.then(|| b.bumped(v)).map(|_| v)
+                    });
+                    if let Some(v) = bumped {
+                        self.learn_voxel(v, true);
                     }
                 }
                 if matches!(with, Some(CollisionWith::Robot)) {
@@ -558,27 +682,7 @@ impl Strategy {
             });
             self.task = Some((part, stats));
         }
-        let (dx, dy) = self.shift;
-        let (w, h) = self
-            .belief
-            .as_ref()
-            .map_or((0, 0), |b| (b.width as i32, b.height as i32));
-        // Shifted onto this map; voxels that fall off the grid are dropped (the
-        // engine bridges the gap).
-        let plan = self
-            .class
-            .and_then(|c| self.experience.class(c))
-            .and_then(|c| c.plan(part, phase))
-            .map(|p| {
-                p.path
-                    .iter()
-                    .filter_map(|&(x, y, z)| {
-                        let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                        (nx >= 0 && ny >= 0 && nx < w && ny < h)
-                            .then_some((nx as u16, ny as u16, z))
-                    })
-                    .collect::<Vec<_>>()
-            });
+        let plan = self.shifted_plan(part, phase);
         let mut t = PhaseTracker::new(part, phase, here, plan);
         t.moved(here);
         if let Some((_, stats)) = &mut self.task {
@@ -588,6 +692,26 @@ impl Strategy {
             }
         }
         self.tracker = Some(t);
+    }
+
+    /// The current class's plan of `part` and `phase`, shifted onto this map;
+    /// voxels that fall off the grid are dropped (the engine bridges the gap).
+    fn shifted_plan(&self, part: u8, phase: Phase) -> Option<Vec<Voxel>> {
+        let (dx, dy) = self.shift;
+        let (w, h) = self
+            .belief
+            .as_ref()
+            .map_or((0, 0), |b| (b.width as i32, b.height as i32));
+        let plan = self.experience.class(self.class?)?.plan(part, phase)?;
+        Some(
+            plan.path
+                .iter()
+                .filter_map(|&(x, y, z)| {
+                    let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                    (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((nx as u16, ny as u16, z))
+                })
+                .collect(),
+        )
     }
 
     /// The phase is done: its useful moves become experience of the class.
@@ -1050,6 +1174,7 @@ impl Strategy {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::belief::{REMEMBERED_SOLID_PENALTY, UNKNOWN_PENALTY};
 
     fn collision(seq: u64, at: Voxel) -> ActuatorFeedback {
         ActuatorFeedback {
@@ -1111,6 +1236,68 @@ mod tests {
         s.on_map(&map, &turned, 8, Some(0));
         let b = s.belief.as_ref().expect("a belief");
         assert!(!b.known_free((11, 8, 2)) && !b.known_free((10, 8, 2)));
+    }
+
+    #[test]
+    fn what_a_bump_shows_of_a_structure_is_kept_for_its_class_and_taught_for_a_turned_map() {
+        let (w, h) = (32u16, 32u16);
+        let mut wall = vec![0u8; w as usize * h as usize];
+        for y in 4..20 {
+            wall[y * w as usize + 10] = 1;
+        }
+        let map = |seq| MapHeader {
+            width: w,
+            height: h,
+            map_seq: seq,
+            ..Default::default()
+        };
+        let mut s = Strategy::new(2, (2, 30), 1);
+        s.on_map(&map(1), &wall, 8, Some(0));
+        s.unsent = Some(Decision::step([1, 0, 0]));
+        s.command_sent(5);
+        s.on_feedback(&collision(5, (9, 8, 2)));
+        let news = s.take_hidden_news().expect("news to teach");
+        assert_eq!(news.solid, [(10, 8, 2)].into());
+        assert!(s.take_hidden_news().is_none(), "taught once");
+        let known = s.experience().class(0).expect("the class was begun");
+        assert!(known.hidden.solid.contains(&(10, 8, 2)));
+        // The same wall one cell on: the bumped voxel, one cell on, is avoided.
+        let mut shifted = vec![0u8; wall.len()];
+        for y in 4..20 {
+            shifted[y * w as usize + 11] = 1;
+        }
+        let mut s2 = Strategy::new(3, (2, 30), 1).with_experience(s.experience().clone());
+        s2.on_map(&map(2), &shifted, 8, Some(0));
+        let b = s2.belief.as_ref().expect("a belief");
+        assert_eq!(b.cost((11, 8, 2)), Some(1 + REMEMBERED_SOLID_PENALTY));
+        assert_eq!(b.cost((11, 9, 2)), Some(1 + UNKNOWN_PENALTY));
+        // A turned wall: nothing of the class is believed, and what a bump shows
+        // is this map's alone.
+        let mut turned = vec![0u8; wall.len()];
+        for x in 4..20 {
+            turned[12 * w as usize + x] = 1;
+        }
+        let mut s3 = Strategy::new(3, (2, 30), 1).with_experience(s.experience().clone());
+        s3.on_map(&map(3), &turned, 8, Some(0));
+        assert!(!s3.trusted());
+        s3.unsent = Some(Decision::step([0, 1, 0]));
+        s3.command_sent(7);
+        s3.on_feedback(&collision(7, (8, 11, 0)));
+        let found = s3.take_hidden_news().expect("news");
+        assert!(found.solid.contains(&(8, 12, 0)));
+        let cells = s3.map().expect("a map").2.to_vec();
+        let class = &s3.experience().class(0).expect("the class").hidden;
+        assert!(
+            !class.solid.contains(&(8, 12, 0)),
+            "not filed under the class"
+        );
+        // Another robot on the turned map believes it; one on another map not.
+        let mut s4 = Strategy::new(4, (2, 30), 1);
+        s4.on_map(&map(3), &turned, 8, Some(0));
+        assert!(s4.found_by_another(&cells, &found));
+        let b = s4.belief.as_ref().expect("a belief");
+        assert_eq!(b.cost((8, 12, 0)), Some(1 + REMEMBERED_SOLID_PENALTY));
+        assert!(!s2.found_by_another(&cells, &found));
     }
 
     #[test]

@@ -30,31 +30,48 @@ pub struct PhaseTracker {
 
 impl PhaseTracker {
     pub fn new(part: u8, phase: Phase, here: Voxel, plan: Option<Vec<Voxel>>) -> Self {
-        let plan = plan.filter(|p| p.len() >= 2);
-        // Join the plan where it passes closest (a shifted plan need not start
-        // where the robot stands): no walking back to its first voxel.
-        let dist = |v: &Voxel| {
-            v.0.abs_diff(here.0) as u32 + v.1.abs_diff(here.1) as u32 + v.2.abs_diff(here.2) as u32
-        };
-        let joined = plan
-            .as_ref()
-            .and_then(|p| {
-                let best = p.iter().map(dist).min()?;
-                p.iter().position(|v| dist(v) == best)
-            })
-            .unwrap_or(0);
-        Self {
+        let mut t = Self {
             part,
             phase,
             trajectory: vec![here],
-            plan,
-            at: joined.checked_sub(1),
+            plan: None,
+            at: None,
             kept: 0,
-            joined,
+            joined: 0,
             plan_faults: 0,
             abandoned: false,
             moves_without_progress: 0,
+        };
+        if let Some(plan) = plan {
+            t.follow(plan);
         }
+        t
+    }
+
+    /// Follows `plan` from where the gripper is now (at the start of the phase,
+    /// or a plan taught half-way through it): the trajectory so far is kept, so
+    /// the phase is still recorded whole. Joins the plan where it passes
+    /// closest (a shifted plan need not start where the robot stands): no walking
+    /// back to its first voxel.
+    pub fn follow(&mut self, plan: Vec<Voxel>) {
+        if plan.len() < 2 {
+            return;
+        }
+        let here = *self
+            .trajectory
+            .last()
+            .expect("a trajectory starts with a voxel");
+        let dist = |v: &Voxel| {
+            v.0.abs_diff(here.0) as u32 + v.1.abs_diff(here.1) as u32 + v.2.abs_diff(here.2) as u32
+        };
+        let best = plan.iter().map(dist).min().unwrap_or(0);
+        let joined = plan.iter().position(|v| dist(v) == best).unwrap_or(0);
+        self.plan = Some(plan);
+        self.at = joined.checked_sub(1);
+        self.kept = 0;
+        self.joined = joined;
+        self.plan_faults = 0;
+        self.moves_without_progress = 0;
     }
 
     /// The gripper is at `here` after a move.
@@ -181,6 +198,19 @@ mod tests {
         assert_eq!(t.waypoint(&b), None, "plan done");
         assert_eq!(t.kept, 5, "all but the blocked voxel");
         assert_eq!(t.plan_steps(), 5);
+    }
+
+    #[test]
+    fn a_plan_taught_half_way_is_joined_where_it_passes_and_the_way_so_far_kept() {
+        let b = Belief::new(8, 4, 1, &[0; 32]);
+        let mut t = PhaseTracker::new(0, Phase::Carry, (0, 3, 0), None);
+        t.moved((0, 2, 0));
+        t.moved((1, 2, 0));
+        t.follow((0..8).map(|x| (x, 1, 0)).collect());
+        assert_eq!(t.trajectory, vec![(0, 3, 0), (0, 2, 0), (1, 2, 0)]);
+        assert_eq!(t.joined, 1, "joined beside where the gripper is");
+        assert_eq!(t.waypoint(&b), Some((1, 1, 0)));
+        assert_eq!(t.plan_steps(), 6);
     }
 
     #[test]

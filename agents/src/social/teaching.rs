@@ -1,7 +1,12 @@
 //! A taught plan on `collab/experience`: the class prototype (the map the plan was
 //! learned on, one byte a cell) followed by the plan — part, phase, and its path —
 //! and by what the class's experience holds beside its ways: how each part went
-//! in (turns, side, motion), the order they went in, and which needed a holder.
+//! in (turns, side, motion), the order they went in, which needed a holder, and
+//! the voxels the top view hides that were found solid or free. A frame with no
+//! path (phase 0, no steps) carries the knowledge alone: what a robot finds while
+//! it searches goes out before it has a whole way to teach. Phase 3 with no steps
+//! says the voxels were found on the prototype map itself, a map its class's
+//! structure does not lay over (turned, say): they hold for that map only.
 //! Class numbers are private to each network, so the receiver recognizes the
 //! prototype with its own and files the plan under its own class.
 
@@ -11,7 +16,7 @@ use cell_shared::frames::{
     Approach, ExperienceHeader, Header, Motion, Procedure, BROADCAST, MAX_TASKS,
 };
 
-/// A plan as taught.
+/// A plan as taught (an empty path: the class's knowledge alone).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaughtPlan {
     pub width: u16,
@@ -24,6 +29,9 @@ pub struct TaughtPlan {
     pub failures: u32,
     /// The class's procedures, order and holders.
     pub knowledge: Knowledge,
+    /// The knowledge's voxels were found on `prototype` itself and hold for that
+    /// map only, not for its class (no path then).
+    pub this_map: bool,
 }
 
 /// Why a received plan was refused.
@@ -47,15 +55,25 @@ pub enum TeachError {
 /// The most bytes a plan's knowledge takes: a procedure, a place in the order
 /// and a holder flag for every part of an episode (the publisher's slice is sized
 /// with it).
-pub const MAX_KNOWLEDGE_BYTES: usize = 3 + 6 * MAX_TASKS;
+pub const MAX_KNOWLEDGE_BYTES: usize = 3 + 6 * MAX_TASKS + 2 * (2 + 6 * MAX_TAUGHT_VOXELS);
 
+/// The most voxels of each kind (solid, free) a frame carries; beyond it the
+/// first ones in (x, y, z) order go out.
+pub const MAX_TAUGHT_VOXELS: usize = 1024;
+
+/// Phase byte of a frame without a path.
+const PHASE_NONE: u8 = 0;
 const PHASE_FETCH: u8 = 1;
 const PHASE_CARRY: u8 = 2;
+/// Phase byte of what was found on the prototype map itself.
+const PHASE_MAP: u8 = 3;
 
 pub fn encode(plan: &TaughtPlan, header: Header) -> (ExperienceHeader, Vec<u8>) {
     let mut bytes = plan.prototype.clone();
     bytes.push(plan.part);
     bytes.push(match plan.phase {
+        _ if plan.this_map => PHASE_MAP,
+        _ if plan.path.is_empty() => PHASE_NONE,
         Phase::Fetch => PHASE_FETCH,
         Phase::Carry => PHASE_CARRY,
     });
@@ -99,16 +117,20 @@ pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachE
         return Err(TeachError::Plan("shorter than its head"));
     }
     let phase = match plan[1] {
-        PHASE_FETCH => Phase::Fetch,
+        PHASE_NONE | PHASE_MAP | PHASE_FETCH => Phase::Fetch,
         PHASE_CARRY => Phase::Carry,
         _ => return Err(TeachError::Plan("unknown phase")),
     };
     let steps = u16::from_le_bytes([plan[2], plan[3]]) as usize;
     let path_end = 4 + 6 * steps;
-    if plan.len() < path_end || steps < 2 {
+    let steps_fit = match plan[1] {
+        PHASE_NONE | PHASE_MAP => steps == 0,
+        _ => steps >= 2,
+    };
+    if plan.len() < path_end || !steps_fit {
         return Err(TeachError::Plan("the path length does not match"));
     }
-    let knowledge = decode_knowledge(&plan[path_end..])?;
+    let knowledge = decode_knowledge(&plan[path_end..], h.width, h.height)?;
     let word = |i: usize| u16::from_le_bytes([plan[i], plan[i + 1]]);
     let path: Vec<Voxel> = (0..steps)
         .map(|k| {
@@ -129,6 +151,7 @@ pub fn decode(h: &ExperienceHeader, payload: &[u8]) -> Result<TaughtPlan, TeachE
         successes: h.successes,
         failures: h.failures,
         knowledge,
+        this_map: plan[1] == PHASE_MAP,
     })
 }
 
@@ -145,9 +168,18 @@ fn encode_knowledge(k: &Knowledge, bytes: &mut Vec<u8>) {
         bytes.push(parts.len() as u8);
         bytes.extend_from_slice(parts);
     }
+    for voxels in [&k.hidden.solid, &k.hidden.free] {
+        let n = voxels.len().min(MAX_TAUGHT_VOXELS);
+        bytes.extend_from_slice(&(n as u16).to_le_bytes());
+        for &(x, y, z) in voxels.iter().take(n) {
+            for v in [x, y, z] {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
 }
 
-fn decode_knowledge(mut b: &[u8]) -> Result<Knowledge, TeachError> {
+fn decode_knowledge(mut b: &[u8], width: u16, height: u16) -> Result<Knowledge, TeachError> {
     let short = TeachError::Plan("the knowledge is cut short");
     let mut take = |n: usize| -> Result<&[u8], TeachError> {
         if b.len() < n {
@@ -179,6 +211,22 @@ fn decode_knowledge(mut b: &[u8]) -> Result<Knowledge, TeachError> {
     k.order = take(n)?.to_vec();
     let n = take(1)?[0] as usize;
     k.holders = take(n)?.iter().copied().collect();
+    for solid in [true, false] {
+        let n = take(2)?;
+        let n = u16::from_le_bytes([n[0], n[1]]) as usize;
+        let e = take(6 * n)?;
+        for v in e.chunks_exact(6) {
+            let word = |i: usize| u16::from_le_bytes([v[i], v[i + 1]]);
+            let voxel = (word(0), word(2), word(4));
+            if voxel.0 >= width || voxel.1 >= height {
+                return Err(TeachError::Plan("a voxel lies outside the map"));
+            }
+            match solid {
+                true => k.hidden.solid.insert(voxel),
+                false => k.hidden.free.insert(voxel),
+            };
+        }
+    }
     if !b.is_empty() {
         return Err(TeachError::Plan("bytes after the knowledge"));
     }
@@ -188,6 +236,7 @@ fn decode_knowledge(mut b: &[u8]) -> Result<Knowledge, TeachError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learning::experience::Hidden;
 
     fn plan() -> TaughtPlan {
         TaughtPlan {
@@ -211,7 +260,12 @@ mod tests {
                 .into(),
                 order: vec![1, 2, 0],
                 holders: [0].into(),
+                hidden: Hidden {
+                    solid: [(1, 1, 2), (3, 0, 0)].into(),
+                    free: [(1, 0, 0)].into(),
+                },
             },
+            this_map: false,
         }
     }
 
@@ -226,6 +280,9 @@ mod tests {
             .collect();
         p.knowledge.order = all(MAX_TASKS + 3);
         p.knowledge.holders = all(MAX_TASKS + 3).into_iter().collect();
+        let voxels = |z: u16| (0..MAX_TAUGHT_VOXELS as u16 + 9).map(move |i| (0, 0, i + z));
+        p.knowledge.hidden.solid = voxels(0).collect();
+        p.knowledge.hidden.free = voxels(20_000).collect();
         let (_, bytes) = encode(&p, Header::default());
         let most = p.prototype.len() + 4 + 6 * crate::brain::MAX_TAUGHT_STEPS + MAX_KNOWLEDGE_BYTES;
         assert!(bytes.len() <= most, "{} > {most}", bytes.len());
@@ -236,6 +293,26 @@ mod tests {
         let (h, bytes) = encode(&plan(), Header::new(1, 0, 0, 0));
         assert_eq!(h.cost, 2);
         assert_eq!(decode(&h, &bytes), Ok(plan()));
+    }
+
+    #[test]
+    fn knowledge_alone_round_trips_and_a_pathless_plan_does_not_pass_for_one() {
+        let mut alone = plan();
+        alone.path.clear();
+        alone.phase = Phase::Fetch;
+        let (h, bytes) = encode(&alone, Header::new(1, 0, 0, 0));
+        assert_eq!(bytes[9], PHASE_NONE);
+        assert_eq!(decode(&h, &bytes), Ok(alone.clone()));
+        alone.this_map = true;
+        let (h, bytes) = encode(&alone, Header::new(1, 0, 0, 0));
+        assert_eq!(bytes[9], PHASE_MAP);
+        assert_eq!(decode(&h, &bytes), Ok(alone));
+        let mut bad = bytes.clone();
+        bad[9] = PHASE_CARRY;
+        assert_eq!(
+            decode(&h, &bad),
+            Err(TeachError::Plan("the path length does not match"))
+        );
     }
 
     #[test]
@@ -289,6 +366,14 @@ mod tests {
         assert_eq!(
             decode(&h, &bad),
             Err(TeachError::Plan("an unknown side or motion"))
+        );
+        // The voxels close the knowledge: solid (count, x y z each), then free.
+        let free_x = bytes.len() - 6;
+        let mut bad = bytes.clone();
+        bad[free_x] = 4;
+        assert_eq!(
+            decode(&h, &bad),
+            Err(TeachError::Plan("a voxel lies outside the map"))
         );
         let mut long = bytes.clone();
         long.push(0);
