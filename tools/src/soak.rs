@@ -56,7 +56,18 @@ struct Kill {
     agent: String,
     at_s: f64,
     rejoin_s: Option<f64>,
+    /// The pid killed, and whether the signal was delivered.
+    pid: i32,
+    signalled: bool,
+    /// The first other pid the supervisor gave the agent, if any.
+    new_pid: Option<i32>,
+    /// How often the sim had logged the agent registering, at the kill and last looked.
+    registrations_before: usize,
+    registrations_after: usize,
 }
+
+/// How long a kill's rejoin is still waited for once the soak's time is up.
+const REJOIN_GRACE: Duration = Duration::from_secs(20);
 
 #[derive(Debug, Clone, Serialize)]
 struct Memory {
@@ -150,7 +161,13 @@ pub fn run(args: SoakArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-soak-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = soak(&args, &cell, &dir);
-    let _ = std::fs::remove_dir_all(&dir);
+    // A failed soak keeps its folder (logs, pids, summary) to be looked at.
+    match &result {
+        Ok(r) if r.failures.is_empty() => {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        _ => eprintln!("the soak's folder is kept: {}", dir.display()),
+    }
     let report = result?;
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
@@ -180,7 +197,7 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         .env(ipc::PREFIX_ENV, &prefix)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(dir.join("cellctl-up.stderr"))?)
         .spawn()
         .context("cannot start cellctl up")?;
     let outcome = watch(args, cell, &run_dir, &mut up);
@@ -255,9 +272,15 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
             "{lost_out} samples lost outside the killed agents' streams"
         ));
     }
-    let unjoined = w.kills.iter().filter(|k| k.rejoin_s.is_none()).count();
-    if unjoined > 0 {
-        failures.push(format!("{unjoined} kill(s) not followed by a rejoin"));
+    let unjoined: Vec<&Kill> = w.kills.iter().filter(|k| k.rejoin_s.is_none()).collect();
+    if !unjoined.is_empty() {
+        failures.push(format!(
+            "{} kill(s) not followed by a rejoin",
+            unjoined.len()
+        ));
+    }
+    for k in unjoined {
+        eprintln!("{}", why_no_rejoin(k, &run_dir, s.as_ref()));
     }
     if w.fds_end > w.fds_warm + 8 * w.processes.max(1) {
         failures.push(format!(
@@ -370,10 +393,82 @@ fn print_table(r: &Report) {
 
 /// How often the sim logged agent `id` registering (a rejoin adds one).
 fn registrations(run_dir: &Path, id: u32) -> usize {
-    std::fs::read_to_string(run_dir.join("sim.log"))
-        .unwrap_or_default()
+    let log = std::fs::read(run_dir.join("sim.log")).unwrap_or_default();
+    String::from_utf8_lossy(&log)
         .matches(&format!("agent {id} registered"))
         .count()
+}
+
+/// The last `n` lines of `path` that contain `needle` (all lines: empty needle).
+fn last_lines(path: &Path, needle: &str, n: usize) -> Vec<String> {
+    let text = String::from_utf8_lossy(&std::fs::read(path).unwrap_or_default()).into_owned();
+    let lines: Vec<&str> = text.lines().filter(|l| l.contains(needle)).collect();
+    lines[lines.len().saturating_sub(n)..]
+        .iter()
+        .map(|l| l.to_string())
+        .collect()
+}
+
+/// What is known of a kill the agent did not come back from: the pids, the
+/// registrations the sim logged, what the supervisor and the agent last said.
+fn why_no_rejoin(k: &Kill, run_dir: &Path, summary: Option<&Summary>) -> String {
+    let alive = |pid: i32| Path::new(&format!("/proc/{pid}")).exists();
+    let mut out = format!(
+        "{} killed at {:.1} s: pid {} ({}); new pid {}; the sim logged it registering {} time(s) before the kill, {} at the end",
+        k.agent,
+        k.at_s,
+        k.pid,
+        if k.signalled { "signalled" } else { "the signal failed" },
+        k.new_pid.map_or("never".into(), |p| format!(
+            "{p} ({})",
+            if alive(p) { "alive" } else { "gone" }
+        )),
+        k.registrations_before,
+        k.registrations_after,
+    );
+    if let Some(s) = summary {
+        let died: Vec<String> = s
+            .deaths
+            .iter()
+            .filter(|d| d.contains(&k.agent))
+            .cloned()
+            .collect();
+        out += &format!("\n  deaths in the summary: {died:?}");
+    }
+    let sections = [
+        (
+            "cellctl up",
+            run_dir.join("cellctl-up.log"),
+            k.agent.as_str(),
+        ),
+        ("the agent", run_dir.join(format!("{}.log", k.agent)), ""),
+    ];
+    for (what, path, needle) in sections {
+        out += &format!("\n  {what} ({}):", path.display());
+        for l in last_lines(&path, needle, 25) {
+            out += &format!("\n    {l}");
+        }
+    }
+    out
+}
+
+/// Looks whether the agent of a pending kill is back (another pid, and another
+/// registration in the sim's log): records what it saw; returns whether it is.
+fn rejoined(k: &mut Kill, id: u32, run_dir: &Path, since_start: f64) -> bool {
+    let pid = pids(run_dir)
+        .into_iter()
+        .find(|(n, _)| *n == k.agent)
+        .map(|(_, p)| p)
+        .filter(|&p| p != k.pid);
+    if k.new_pid.is_none() {
+        k.new_pid = pid;
+    }
+    k.registrations_after = registrations(run_dir, id);
+    if pid.is_some() && k.registrations_after > k.registrations_before {
+        k.rejoin_s = Some(since_start - k.at_s);
+        return true;
+    }
+    false
 }
 
 /// What the soak saw while the cell ran.
@@ -435,7 +530,7 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
     // RSS by pid: (name, first sample after its warm-up, last sample).
     let mut rss: BTreeMap<i32, (String, Option<u64>, u64, Instant)> = BTreeMap::new();
     let mut next_kill = args.kill_every.map(|k| t0 + k);
-    let mut pending: Option<(usize, i32, usize)> = None; // kill index, old pid, registrations before
+    let mut pending: Option<(usize, u32)> = None; // kill index, agent id
     let mut last_sample = Instant::now() - Duration::from_secs(1);
     let mut last_rejoin_check = Instant::now();
     while t0.elapsed() < args.duration {
@@ -457,18 +552,11 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
         }
         let now = Instant::now();
         // A pending rejoin is looked for ten times a second (its time to the tenth).
-        if let Some((k, old, before)) =
+        if let Some((k, id)) =
             pending.filter(|_| now.duration_since(last_rejoin_check) >= Duration::from_millis(100))
         {
             last_rejoin_check = now;
-            let agent = &w.kills[k].agent;
-            let id = agents.iter().find(|a| &a.0 == agent).map_or(0, |a| a.1);
-            let new_pid = pids(run_dir)
-                .into_iter()
-                .find(|(n, _)| n == agent)
-                .map(|(_, p)| p);
-            if new_pid.is_some_and(|p| p != old) && registrations(run_dir, id) > before {
-                w.kills[k].rejoin_s = Some(t0.elapsed().as_secs_f64() - w.kills[k].at_s);
+            if rejoined(&mut w.kills[k], id, run_dir, t0.elapsed().as_secs_f64()) {
                 pending = None;
             }
         }
@@ -500,13 +588,18 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
                 if let Some(&(_, pid)) = list.iter().find(|(n, _)| *n == name) {
                     let before = registrations(run_dir, id);
                     // SAFETY: a child of the cellctl up this soak started, by pid.
-                    unsafe { libc::kill(pid, libc::SIGKILL) };
+                    let signalled = unsafe { libc::kill(pid, libc::SIGKILL) } == 0;
                     w.kills.push(Kill {
                         agent: name,
                         at_s: t0.elapsed().as_secs_f64(),
                         rejoin_s: None,
+                        pid,
+                        signalled,
+                        new_pid: None,
+                        registrations_before: before,
+                        registrations_after: before,
                     });
-                    pending = Some((w.kills.len() - 1, pid, before));
+                    pending = Some((w.kills.len() - 1, id));
                 }
                 next_kill = args.kill_every.map(|k| now + k);
             }
@@ -524,6 +617,16 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
             bail!("stopped by a signal");
         }
     }
+    // The last kill's agent gets its time to come back.
+    if let Some((k, id)) = pending {
+        let grace = Instant::now() + REJOIN_GRACE;
+        while !rejoined(&mut w.kills[k], id, run_dir, t0.elapsed().as_secs_f64())
+            && Instant::now() < grace
+            && up.try_wait()?.is_none()
+        {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
     for (_, (name, warm_b, end_b, _)) in rss {
         if let Some(warm_b) = warm_b {
             w.memory.push(Memory {
@@ -535,4 +638,57 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
         }
     }
     Ok(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kill(agent: &str, pid: i32, before: usize) -> Kill {
+        Kill {
+            agent: agent.into(),
+            at_s: 40.0,
+            rejoin_s: None,
+            pid,
+            signalled: true,
+            new_pid: None,
+            registrations_before: before,
+            registrations_after: before,
+        }
+    }
+
+    #[test]
+    fn a_rejoin_needs_another_pid_and_another_registration_and_a_missing_one_is_explained() {
+        let dir = std::env::temp_dir().join(format!("soak-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a test folder");
+        let sim = "INFO agent 2 registered\nINFO agent 12 registered\n";
+        std::fs::write(dir.join("sim.log"), sim).expect("written");
+        std::fs::write(dir.join("pids"), "sim 10\nrobot-2 11\n").expect("written");
+        assert_eq!(registrations(&dir, 2), 1, "agent 12 is not agent 2");
+        let mut k = kill("robot-2", 11, 1);
+        assert!(!rejoined(&mut k, 2, &dir, 41.0), "the same pid");
+        std::fs::write(dir.join("pids"), "sim 10\nrobot-2 2000000000\n").expect("written");
+        assert!(!rejoined(&mut k, 2, &dir, 41.0), "not registered again yet");
+        assert_eq!(k.new_pid, Some(2_000_000_000), "a pid no process has");
+        std::fs::write(
+            dir.join("cellctl-up.log"),
+            "robot-2 (pid 13) was killed\nrobot-3 started\nrobot-2 stays down: 5 restarts\n",
+        )
+        .expect("written");
+        std::fs::write(dir.join("robot-2.log"), "up; registering with the sim\n").expect("written");
+        let why = why_no_rejoin(&k, &dir, None);
+        assert!(why.starts_with(
+            "robot-2 killed at 40.0 s: pid 11 (signalled); new pid 2000000000 (gone)"
+        ));
+        assert!(why.contains("robot-2 stays down") && !why.contains("robot-3 started"));
+        assert!(why.contains("up; registering with the sim"));
+        std::fs::write(
+            dir.join("sim.log"),
+            format!("{sim}INFO agent 2 registered again\n"),
+        )
+        .expect("written");
+        assert!(rejoined(&mut k, 2, &dir, 41.5));
+        assert_eq!(k.rejoin_s, Some(1.5));
+        std::fs::remove_dir_all(&dir).expect("the test folder removed");
+    }
 }
