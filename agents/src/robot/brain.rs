@@ -92,6 +92,11 @@ impl RobotBrain {
         })
     }
 
+    /// Its random choices start again from `seed` (see [`Strategy::reseed`]).
+    pub fn reseed(&mut self, seed: u64) {
+        self.strategy.reseed(seed);
+    }
+
     /// What the robot has learnt so far.
     pub fn experience(&self) -> &ExperienceStore {
         self.strategy.experience()

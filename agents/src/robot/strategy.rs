@@ -180,7 +180,7 @@ impl Strategy {
         Self {
             id,
             home,
-            rng: SplitMix64::new(seed).fork(0x0B07_0000 + id as u64),
+            rng: Self::rng_of(id, seed),
             belief: None,
             map_seq: 0,
             unsent: None,
@@ -218,6 +218,16 @@ impl Strategy {
             hidden_news: Hidden::default(),
             aligned: false,
         }
+    }
+
+    fn rng_of(id: u32, seed: u64) -> SplitMix64 {
+        SplitMix64::new(seed).fork(0x0B07_0000 + id as u64)
+    }
+
+    /// Its random choices (exploration, ways out of a stall) start again from
+    /// `seed`: two robots compared on one task differ then only in what they know.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Self::rng_of(self.id, seed);
     }
 
     /// The social layer's directives for this tick. New advice replaces queued advice.
@@ -1298,6 +1308,16 @@ mod tests {
         let b = s4.belief.as_ref().expect("a belief");
         assert_eq!(b.cost((8, 12, 0)), Some(1 + REMEMBERED_SOLID_PENALTY));
         assert!(!s2.found_by_another(&cells, &found));
+    }
+
+    #[test]
+    fn reseeded_robots_make_the_same_random_choices() {
+        let (mut a, mut b) = (Strategy::new(2, (2, 30), 1), Strategy::new(2, (2, 30), 99));
+        assert_ne!(a.rng.next_u64(), b.rng.next_u64());
+        a.reseed(5);
+        b.reseed(5);
+        let draws = |s: &mut Strategy| (0..8).map(|_| s.rng.next_u64()).collect::<Vec<_>>();
+        assert_eq!(draws(&mut a), draws(&mut b));
     }
 
     #[test]

@@ -131,8 +131,13 @@ fn first_part_pair(
     kind: &'static str,
     name: String,
 ) -> Result<Pair> {
-    let (with, _) = run_episode(cell, &mut experienced.clone(), ep, 1)?;
-    let (without, _) = run_episode(cell, &mut fresh(cell)?, ep, 1)?;
+    // The same random choices for both: they differ only in what they know.
+    let seed = cell.seed ^ (ep.index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    let (mut with_robot, mut without_robot) = (experienced.clone(), fresh(cell)?);
+    with_robot.reseed(seed);
+    without_robot.reseed(seed);
+    let (with, _) = run_episode(cell, &mut with_robot, ep, 1)?;
+    let (without, _) = run_episode(cell, &mut without_robot, ep, 1)?;
     let (Some(w), Some(wo)) = (with, without) else {
         bail!("{name}: the first part never went in within {BENCH_TICKS} ticks");
     };
