@@ -339,9 +339,13 @@ impl Brain for RobotBrain {
             .on_map(h, cells, self.z_levels, Some(p.class as u32));
         let (class, shift) = self.strategy.anchoring();
         if let Some(c) = class.filter(|c| self.strategy.experience().class(*c).is_some()) {
+            let of = match c == p.class as u32 {
+                true => String::new(),
+                false => format!(" (its structure lays over class {}'s map)", p.class),
+            };
             info!(
                 robot = self.id,
-                "experience of class {c} applies; map aligned by {shift:?}"
+                "experience of class {c} applies{of}; map aligned by {shift:?}"
             );
         }
         Ok(Some(VisionOut {

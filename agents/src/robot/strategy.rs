@@ -313,6 +313,13 @@ impl Strategy {
         if let Some(c) = self.class {
             self.engines.insert(c, old);
         }
+        // A class the network has just made (or one with no experience) may be a
+        // known structure moved further than the network recognizes: the
+        // experience of the class whose prototype lays over the map is used.
+        let class = match class.filter(|c| self.experience.class(*c).is_none()) {
+            Some(_) => self.laid_over(header, cells).or(class),
+            None => class,
+        };
         self.engine = class
             .and_then(|c| self.engines.remove(&c))
             .unwrap_or_default();
@@ -346,6 +353,24 @@ impl Strategy {
         self.aligned = class.is_some_and(|c| self.experience.class(c).is_some());
         self.trusted = self.lays_over();
         self.remember_ways();
+    }
+
+    /// The class with experience whose prototype, at its shift of best overlap,
+    /// lays over `cells` (overlap ≥ [`TRUST_OVERLAP`]), the best one if several.
+    fn laid_over(&self, header: &MapHeader, cells: &[u8]) -> Option<u32> {
+        let (w, h) = (header.width as usize, header.height as usize);
+        self.experience
+            .classes
+            .iter()
+            .filter(|(_, c)| (c.width, c.height) == (header.width, header.height))
+            .map(|(&k, c)| {
+                let proto = c.prototype_cells();
+                let shift = best_shift(&proto, cells, w, h, ALIGN_REACH);
+                (k, overlap(&proto, cells, w, h, shift))
+            })
+            .filter(|&(_, o)| o >= TRUST_OVERLAP)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k)
     }
 
     /// Whether the map is its class's structure: the class's prototype, shifted,
@@ -1308,6 +1333,39 @@ mod tests {
         let b = s4.belief.as_ref().expect("a belief");
         assert_eq!(b.cost((8, 12, 0)), Some(1 + REMEMBERED_SOLID_PENALTY));
         assert!(!s2.found_by_another(&cells, &found));
+    }
+
+    #[test]
+    fn a_new_class_takes_the_experience_of_a_structure_that_lays_over_it() {
+        let (w, h) = (32u16, 32u16);
+        let wall_at = |x: usize| {
+            let mut m = vec![0u8; w as usize * h as usize];
+            for y in 4..20 {
+                m[y * w as usize + x] = 1;
+            }
+            m
+        };
+        let mut experience = ExperienceStore::empty();
+        experience.learn_hidden(0, (&wall_at(10), w, h), (10, 8, 2), true);
+        let map = MapHeader {
+            width: w,
+            height: h,
+            map_seq: 1,
+            ..Default::default()
+        };
+        let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience.clone());
+        s.on_map(&map, &wall_at(12), 8, Some(5));
+        assert_eq!(s.anchoring(), (Some(0), (2, 0)), "moved by two: class 0's");
+        assert!(s.trusted());
+        let b = s.belief.as_ref().expect("a belief");
+        assert_eq!(b.cost((12, 8, 2)), Some(1 + REMEMBERED_SOLID_PENALTY));
+        let mut turned = vec![0u8; w as usize * h as usize];
+        for x in 4..20 {
+            turned[12 * w as usize + x] = 1;
+        }
+        let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience);
+        s.on_map(&map, &turned, 8, Some(5));
+        assert_eq!(s.anchoring().0, Some(5), "nothing lays over a turned wall");
     }
 
     #[test]
