@@ -53,6 +53,8 @@ pub struct AgentLoop {
     stamps: Stamps,
     clock: Box<dyn Clock>,
     registered: bool,
+    /// The sim's tick when it last answered our registration.
+    registered_tick: u64,
     register_tries: u32,
     /// Tick of the last state answered.
     last_acted: Option<u64>,
@@ -87,6 +89,7 @@ impl AgentLoop {
             stamps: Stamps::new(id),
             clock,
             registered: false,
+            registered_tick: 0,
             register_tries: 0,
             last_acted: None,
             latest: None,
@@ -243,6 +246,7 @@ impl AgentLoop {
                 if !self.registered {
                     info!(agent = self.id, "registered with the sim");
                     self.registered = true;
+                    self.registered_tick = f.header.tick;
                     self.last_acted = None;
                 }
             }
@@ -304,7 +308,18 @@ impl AgentLoop {
             return;
         }
         if state.robot(self.id).is_some_and(|r| r.registered == 0) {
-            // The state predates our registration; the sim sends a fresh one.
+            if tick > self.registered_tick {
+                // Dropped since (silent past the sim's stall timeout), and the
+                // sim's one notice lost among everyone's feedback: the state says
+                // so, and waiting for a fresh one would wait for ever.
+                warn!(
+                    agent = self.id,
+                    "the sim's state of tick {tick} no longer counts this agent; registering again"
+                );
+                self.registered = false;
+                self.register();
+            }
+            // Else the state predates our registration; the sim sends a fresh one.
             return;
         }
         let now = if self.lockstep {
@@ -336,5 +351,66 @@ impl AgentLoop {
             tick,
         );
         brain.on_command_sent(seq);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brain::Turn;
+    use cell_shared::clock::ManualClock;
+
+    struct Idle;
+    impl Brain for Idle {
+        fn on_feedback(&mut self, _: &ActuatorFeedback) {}
+        fn on_tick(&mut self, _: &SimState, _: Vec<Collab>, _: Vec<Taught>, _: u64) -> Turn {
+            Turn::default()
+        }
+    }
+
+    fn state(tick: u64, seq: u64, registered: u8) -> SimState {
+        let mut s = SimState {
+            header: Header::new(SIM_SENDER, seq, tick, 0),
+            phase: SimPhase::Running as u8,
+            lockstep: 1,
+            robot_count: 1,
+            ..Default::default()
+        };
+        s.robots[0].id = 1;
+        s.robots[0].registered = registered;
+        s
+    }
+
+    fn registers(out: &[Outgoing]) -> bool {
+        out.iter()
+            .any(|o| matches!(o, Outgoing::Cmd(c) if c.kind == CommandKind::Register as u8))
+    }
+
+    #[test]
+    fn an_agent_the_sim_dropped_registers_again_though_the_notice_was_lost() {
+        let mut brain = Idle;
+        let mut l = AgentLoop::new(1, true, Box::new(ManualClock::default()));
+        assert!(registers(&l.take()));
+        let answer = ActuatorFeedback {
+            header: Header::new(SIM_SENDER, 0, 4, 0),
+            robot: 1,
+            cmd_sender: 1,
+            cmd_kind: CommandKind::Register as u8,
+            outcome: Outcome::Registered as u8,
+            ..Default::default()
+        };
+        l.feedback(answer, &mut brain);
+        // A state of the tick it registered in, from before: wait for the next.
+        l.state(state(4, 1, 0));
+        l.end_batch(&mut brain).expect("a turn");
+        assert!(l.take().is_empty() && l.registered());
+        l.state(state(5, 2, 1));
+        l.end_batch(&mut brain).expect("a turn");
+        assert!(!l.take().is_empty(), "it answers tick 5");
+        // Dropped at tick 9; the NotRegistered notice never came.
+        l.state(state(9, 3, 0));
+        l.end_batch(&mut brain).expect("a turn");
+        assert!(registers(&l.take()), "registers again at once");
+        assert!(!l.registered());
     }
 }

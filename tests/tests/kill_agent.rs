@@ -3,6 +3,7 @@
 //! is left in shared memory. A hung agent is found by its silence, killed and
 //! started again.
 
+use cell_shared::frames::SimPhase;
 use cell_tests::*;
 use std::process::Stdio;
 use std::time::Duration;
@@ -149,5 +150,47 @@ fn killing_the_supervisor_takes_every_child_with_it() {
     );
     // What the killed processes left in shared memory goes with the next look.
     let _ = cell.cellctl(&["down", &cell.name]);
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn an_agent_the_sim_dropped_while_it_stood_still_registers_again_and_the_run_finishes() {
+    // The sim drops a robot silent for 1.5 s; the supervisor would wait a minute.
+    let cell = TestCell::with_cell("dropped", |c| {
+        c.clock.mode = cell_shared::config::ClockMode::Lockstep;
+        c.clock.stall_timeout_ms = 1500;
+        c.supervision.health_timeout_ms = 60_000;
+    });
+    let mut watch = cell.watch();
+    let mut up = cell.spawn_up(&["--episodes", "3"]);
+    watch.first_episode();
+    let victim = cell.pid_of("robot-3");
+    // SAFETY: robot-3 is a child of the cellctl up this test started.
+    unsafe { libc::kill(victim, libc::SIGSTOP) };
+    // Dropped, and the cell goes on long enough for the sim's one notice to be
+    // overwritten in robot 3's feedback buffer by the others' feedback.
+    let dropped = watch
+        .state(Duration::from_secs(60), |s| {
+            let running = s.phase() == Some(SimPhase::Running);
+            s.phase() == Some(SimPhase::Finished)
+                || running && s.robot(3).is_some_and(|r| r.registered == 0)
+        })
+        .filter(|s| s.phase() == Some(SimPhase::Running))
+        .expect("the sim drops the robot that stands still, while the run goes on");
+    let on = watch.state(Duration::from_secs(60), |s| {
+        s.header.tick > dropped.header.tick + 200 || s.phase() == Some(SimPhase::Finished)
+    });
+    // SAFETY: as above.
+    unsafe { libc::kill(victim, libc::SIGCONT) };
+    assert!(on.is_some(), "the others went on without it");
+    let rejoined = watch.registrations(3, 2, Duration::from_secs(60));
+    drop(watch);
+    let status = up.wait(Duration::from_secs(240));
+    let err = up.stderr_text();
+    assert!(rejoined, "robot 3 registers again: {err}");
+    assert!(status.success(), "the run finished: {err}");
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    assert!(s.deaths.is_empty(), "no agent was killed: {s:?}");
     cell.assert_nothing_left();
 }
