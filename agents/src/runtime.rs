@@ -181,7 +181,7 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let mut agent = AgentLoop::new(id, lockstep, Box::new(MonotonicClock));
     ports.send(agent.take())?;
     let mut failure = None;
-    let result = waitset.wait_and_process(|att| {
+    let result = ipc::run_waitset(&waitset, |att| {
         let r = if att.has_event_from(&g_timer) {
             agent.timer(brain);
             Ok(())

@@ -111,7 +111,7 @@ pub fn run(
     ports.send(core.take())?;
     let mut last_sweep = Instant::now();
     let mut failure: Option<anyhow::Error> = None;
-    let result = waitset.wait_and_process(|id| {
+    let result = ipc::run_waitset(&waitset, |id| {
         let step = if id.has_event_from(&cmd_guard) {
             take_commands(&cmd, &mut core)
         } else if id.has_event_from(&timer) {
@@ -127,7 +127,13 @@ pub fn run(
                     Err(e) => warn!("cannot list nodes: {e}"),
                 }
             }
-            ports.update_connections().map(|()| core.timer())
+            // Commands are taken on the timer too: a notifier killed half-way
+            // through its notification can leave the listener without a wake-up,
+            // and commands must not wait for ever for the next one.
+            ports
+                .update_connections()
+                .and_then(|()| take_commands(&cmd, &mut core))
+                .map(|()| core.timer())
         } else {
             Ok(())
         };

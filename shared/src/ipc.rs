@@ -10,6 +10,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::waitset::{WaitSetRunError, WaitSetRunResult};
 
 /// The iceoryx2 service flavour of the cell (inter-process, single-threaded ports).
 pub type Ipc = iceoryx2::service::ipc::Service;
@@ -503,6 +504,26 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>, IpcError> {
             service: "wait set".into(),
             message: format!("{e:?}"),
         })
+}
+
+/// Runs `waitset` with `callback` until the callback stops it or SIGINT or
+/// SIGTERM arrives. A stopped and continued process (SIGSTOP or Ctrl-Z, then
+/// SIGCONT; a debugger) has its wait interrupted too, which iceoryx2 reports as
+/// an interrupt: then it waits again, and a real SIGINT is told at once, since
+/// the WaitSet looks for a termination request before it waits.
+pub fn run_waitset<F>(
+    waitset: &WaitSet<ipc::Service>,
+    mut callback: F,
+) -> Result<WaitSetRunResult, WaitSetRunError>
+where
+    F: FnMut(WaitSetAttachmentId<ipc::Service>) -> CallbackProgression,
+{
+    loop {
+        match waitset.wait_and_process(&mut callback)? {
+            WaitSetRunResult::Interrupt => continue,
+            other => return Ok(other),
+        }
+    }
 }
 
 /// Removes the management segment iceoryx2 keeps for the domain of `prefix` (its

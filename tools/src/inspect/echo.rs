@@ -140,7 +140,7 @@ pub fn run(args: EchoArgs) -> Result<u8> {
             .attach_interval(Duration::from_millis(100))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let mut out = std::io::stdout().lock();
-        let result = waitset.wait_and_process(|id| {
+        let result = cell_shared::ipc::run_waitset(&waitset, |id| {
             if id.has_event_from(&guard) || id.has_event_from(&tick) {
                 let r = tap.drain(&mut |frame| {
                     if args.count.is_some_and(|c| printed >= c)

@@ -111,7 +111,7 @@ pub fn run(args: HzArgs) -> Result<u8> {
     let mut meter = Meter::default();
     let mut done = 0u64;
     let mut failure = None;
-    let result = waitset.wait_and_process(|id| {
+    let result = cell_shared::ipc::run_waitset(&waitset, |id| {
         if id.has_event_from(&guard) || id.has_event_from(&tick) {
             // Frames from before we attached (a topic's history) are not this window's.
             let r = tap.drain(&mut |f| {

@@ -579,7 +579,7 @@ pub fn record(
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let all_found = channels.len() == Topic::ALL.len();
         let started = Instant::now();
-        let result = waitset.wait_and_process(|id| {
+        let result = cell_shared::ipc::run_waitset(&waitset, |id| {
             for (c, g) in channels.iter().zip(&guards) {
                 if id.has_event_from(g) || id.has_event_from(&tick) {
                     if let Err(e) = take(c) {

@@ -319,7 +319,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         started: Instant::now(),
     };
     let mut failure = None;
-    let result = waitset.wait_and_process(|id| {
+    let result = ipc::run_waitset(&waitset, |id| {
         let r = if id.has_event_from(&g_state) {
             sup.on_state(&inlets)
         } else if id.has_event_from(&g_metrics) {
