@@ -127,10 +127,7 @@ fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
         .arg(&summary)
         .arg(&file)
         .env(cell_shared::paths::STATE_DIR_ENV, dir.join("state"))
-        .env(
-            cell_shared::ipc::PREFIX_ENV,
-            format!("bsoc{}_", std::process::id()),
-        )
+        .env(cell_shared::ipc::PREFIX_ENV, bench_prefix())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
@@ -202,11 +199,18 @@ struct Report {
     ratios: serde_json::Map<String, serde_json::Value>,
 }
 
+/// The iceoryx2 prefix of every cell this bench runs.
+fn bench_prefix() -> String {
+    format!("bsoc{}_", std::process::id())
+}
+
 pub fn run(args: SocialBenchArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = measure(&args, &dir);
     let _ = std::fs::remove_dir_all(&dir);
+    // The prefix is this bench's alone and every cell of it is down.
+    cell_shared::ipc::remove_management_segment(&bench_prefix());
     let report = result?;
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
