@@ -145,13 +145,14 @@ pub struct Knowledge {
 }
 
 impl ClassExperience {
-    /// Procedures, order and holders.
-    pub fn knowledge(&self) -> Knowledge {
+    /// Procedures, order and holders, with `hidden` (or, `None`, every voxel
+    /// the class's structure is known by).
+    pub fn knowledge(&self, hidden: Option<&Hidden>) -> Knowledge {
         Knowledge {
             procedures: self.procedures.clone(),
             order: self.order.clone(),
             holders: self.holders.clone(),
-            hidden: self.hidden.clone(),
+            hidden: hidden.unwrap_or(&self.hidden).clone(),
         }
     }
 

@@ -100,6 +100,20 @@ impl Belief {
         }
     }
 
+    /// What experience (or another robot) says: `free` voxels, then `solid` ones.
+    pub fn remember(
+        &mut self,
+        free: impl IntoIterator<Item = Voxel>,
+        solid: impl IntoIterator<Item = Voxel>,
+    ) {
+        for v in free {
+            self.remembered_free(v);
+        }
+        for v in solid {
+            self.remembered_solid(v);
+        }
+    }
+
     fn remembered_as_solid(&self, (x, y, z): Voxel) -> bool {
         self.remembered_solid[self.index(x, y)] & (1 << z) != 0
     }

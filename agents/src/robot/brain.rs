@@ -263,14 +263,10 @@ impl RobotBrain {
             let Some(c) = self.strategy.experience().class(class) else {
                 continue;
             };
-            let mut knowledge = c.knowledge();
+            // Alone, what is new of the hidden structure; with a plan, all of it.
+            let knowledge = c.knowledge(alone.as_ref().filter(|_| way.is_none()));
             let (part, phase, path, successes, failures) = match way {
-                None => {
-                    if let Some(news) = &alone {
-                        knowledge.hidden = news.clone();
-                    }
-                    (0, Phase::Fetch, Vec::new(), 0, 0)
-                }
+                None => (0, Phase::Fetch, Vec::new(), 0, 0),
                 Some((part, phase)) => match c.plan(part, phase) {
                     Some(p) if (2..=MAX_TAUGHT_STEPS).contains(&p.path.len()) => {
                         (part, phase, p.path.clone(), p.successes, p.failures)

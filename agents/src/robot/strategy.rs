@@ -415,12 +415,10 @@ impl Strategy {
             (nx >= 0 && ny >= 0).then_some((nx as u16, ny as u16, z))
         };
         let ways = known.plans.iter().flat_map(|(_, plan)| plan.path.iter());
-        for v in ways.chain(&known.hidden.free).filter_map(onto) {
-            b.remembered_free(v);
-        }
-        for v in known.hidden.solid.iter().filter_map(onto) {
-            b.remembered_solid(v);
-        }
+        b.remember(
+            ways.chain(&known.hidden.free).filter_map(onto),
+            known.hidden.solid.iter().filter_map(onto),
+        );
     }
 
     /// Voxel `v` of this map was found solid (`true`) or free: filed, in the
@@ -477,12 +475,7 @@ impl Strategy {
         else {
             return false;
         };
-        for &v in &hidden.free {
-            b.remembered_free(v);
-        }
-        for &v in &hidden.solid {
-            b.remembered_solid(v);
-        }
+        b.remember(hidden.free.iter().copied(), hidden.solid.iter().copied());
         true
     }
 
@@ -1227,13 +1220,28 @@ mod tests {
         }
     }
 
+    /// A 32×32 map with a wall along column `x` (rows 4 to 19).
+    fn wall_at(x: usize) -> Vec<u8> {
+        let mut m = vec![0u8; 32 * 32];
+        for y in 4..20 {
+            m[y * 32 + x] = 1;
+        }
+        m
+    }
+
+    /// The same wall turned across the grid (row 12, columns 4 to 19).
+    fn turned_wall() -> Vec<u8> {
+        let mut m = vec![0u8; 32 * 32];
+        for x in 4..20 {
+            m[12 * 32 + x] = 1;
+        }
+        m
+    }
+
     #[test]
     fn the_ways_of_a_known_structure_are_believed_free_and_of_a_turned_one_not() {
         let (w, h) = (32u16, 32u16);
-        let mut wall = vec![0u8; w as usize * h as usize];
-        for y in 4..20 {
-            wall[y * w as usize + 10] = 1;
-        }
+        let wall = wall_at(10);
         let mut experience = ExperienceStore::empty();
         let way = vec![(9, 8, 2), (10, 8, 2), (11, 8, 2)];
         let whole = PhaseResult {
@@ -1250,10 +1258,7 @@ mod tests {
             ..Default::default()
         };
         // The same wall one cell on: the way through it, one cell on, is free.
-        let mut shifted = vec![0u8; wall.len()];
-        for y in 4..20 {
-            shifted[y * w as usize + 11] = 1;
-        }
+        let shifted = wall_at(11);
         let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience.clone());
         s.on_map(&map, &shifted, 8, Some(0));
         let b = s.belief.as_ref().expect("a belief");
@@ -1263,10 +1268,7 @@ mod tests {
         );
         assert!(!b.known_free((11, 12, 2)), "elsewhere in the wall: unknown");
         // A wall turned across the grid: the class's ways are no facts here.
-        let mut turned = vec![0u8; wall.len()];
-        for x in 4..20 {
-            turned[12 * w as usize + x] = 1;
-        }
+        let turned = turned_wall();
         let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience);
         s.on_map(&map, &turned, 8, Some(0));
         let b = s.belief.as_ref().expect("a belief");
@@ -1276,10 +1278,7 @@ mod tests {
     #[test]
     fn what_a_bump_shows_of_a_structure_is_kept_for_its_class_and_taught_for_a_turned_map() {
         let (w, h) = (32u16, 32u16);
-        let mut wall = vec![0u8; w as usize * h as usize];
-        for y in 4..20 {
-            wall[y * w as usize + 10] = 1;
-        }
+        let wall = wall_at(10);
         let map = |seq| MapHeader {
             width: w,
             height: h,
@@ -1297,10 +1296,7 @@ mod tests {
         let known = s.experience().class(0).expect("the class was begun");
         assert!(known.hidden.solid.contains(&(10, 8, 2)));
         // The same wall one cell on: the bumped voxel, one cell on, is avoided.
-        let mut shifted = vec![0u8; wall.len()];
-        for y in 4..20 {
-            shifted[y * w as usize + 11] = 1;
-        }
+        let shifted = wall_at(11);
         let mut s2 = Strategy::new(3, (2, 30), 1).with_experience(s.experience().clone());
         s2.on_map(&map(2), &shifted, 8, Some(0));
         let b = s2.belief.as_ref().expect("a belief");
@@ -1308,10 +1304,7 @@ mod tests {
         assert_eq!(b.cost((11, 9, 2)), Some(1 + UNKNOWN_PENALTY));
         // A turned wall: nothing of the class is believed, and what a bump shows
         // is this map's alone.
-        let mut turned = vec![0u8; wall.len()];
-        for x in 4..20 {
-            turned[12 * w as usize + x] = 1;
-        }
+        let turned = turned_wall();
         let mut s3 = Strategy::new(3, (2, 30), 1).with_experience(s.experience().clone());
         s3.on_map(&map(3), &turned, 8, Some(0));
         assert!(!s3.trusted());
@@ -1338,13 +1331,6 @@ mod tests {
     #[test]
     fn a_new_class_takes_the_experience_of_a_structure_that_lays_over_it() {
         let (w, h) = (32u16, 32u16);
-        let wall_at = |x: usize| {
-            let mut m = vec![0u8; w as usize * h as usize];
-            for y in 4..20 {
-                m[y * w as usize + x] = 1;
-            }
-            m
-        };
         let mut experience = ExperienceStore::empty();
         experience.learn_hidden(0, (&wall_at(10), w, h), (10, 8, 2), true);
         let map = MapHeader {
@@ -1359,10 +1345,7 @@ mod tests {
         assert!(s.trusted());
         let b = s.belief.as_ref().expect("a belief");
         assert_eq!(b.cost((12, 8, 2)), Some(1 + REMEMBERED_SOLID_PENALTY));
-        let mut turned = vec![0u8; w as usize * h as usize];
-        for x in 4..20 {
-            turned[12 * w as usize + x] = 1;
-        }
+        let turned = turned_wall();
         let mut s = Strategy::new(2, (2, 30), 1).with_experience(experience);
         s.on_map(&map, &turned, 8, Some(5));
         assert_eq!(s.anchoring().0, Some(5), "nothing lays over a turned wall");
