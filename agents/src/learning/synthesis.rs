@@ -5,7 +5,7 @@
 //! in (all known to be free) replaces detours it made between them.
 
 use crate::robot::belief::Voxel;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet, VecDeque};
 
 /// The trajectory without loops: a simple path from its first voxel to its last,
 /// each voxel one move from the next.
@@ -32,11 +32,42 @@ pub fn synthesize(trajectory: &[Voxel]) -> Vec<Voxel> {
 /// voxels of the trajectory (breadth first, moves in a fixed order): loops,
 /// dead ends and detours gone, nothing untried added.
 pub fn synthesize_shortest(trajectory: &[Voxel]) -> Vec<Voxel> {
-    use std::collections::{HashSet, VecDeque};
     let (Some(&start), Some(&goal)) = (trajectory.first(), trajectory.last()) else {
         return Vec::new();
     };
     let known: HashSet<Voxel> = trajectory.iter().copied().collect();
+    shortest_within(start, goal, |v| known.contains(&v)).unwrap_or_else(|| synthesize(trajectory))
+}
+
+/// A stored way onto this map, shortened: from `here`, the shortest path to the
+/// voxel before the way's last that uses only the way's voxels and those `open`
+/// says are free for certain (what the top view shows empty, what this episode
+/// found free), then the way's last move, so the way still comes into its goal
+/// from the side it did (a part goes in from one side). A detour the robot made
+/// when it learnt the way, between voxels it could see open, is not walked
+/// again. The way as it was when nothing shorter connects.
+pub fn shortcut(way: &[Voxel], here: Voxel, open: impl Fn(Voxel) -> bool) -> Vec<Voxel> {
+    let [.., before, goal] = *way else {
+        return way.to_vec();
+    };
+    let on_way: HashSet<Voxel> = way[..way.len() - 1].iter().copied().collect();
+    let allowed = |v: Voxel| v != goal && (on_way.contains(&v) || open(v));
+    match shortest_within(here, before, allowed) {
+        Some(mut path) if path.len() < way.len() => {
+            path.push(goal);
+            path
+        }
+        _ => way.to_vec(),
+    }
+}
+
+/// Breadth first from `start` to `goal` through voxels `allowed` (moves in a
+/// fixed order); `None` when `goal` cannot be reached.
+fn shortest_within(
+    start: Voxel,
+    goal: Voxel,
+    allowed: impl Fn(Voxel) -> bool,
+) -> Option<Vec<Voxel>> {
     let mut came: HashMap<Voxel, Voxel> = HashMap::new();
     let mut queue = VecDeque::from([start]);
     came.insert(start, start);
@@ -45,29 +76,31 @@ pub fn synthesize_shortest(trajectory: &[Voxel]) -> Vec<Voxel> {
             break;
         }
         for m in super::engine::MOVES {
-            let d = (m[0] as i32, m[1] as i32, m[2] as i32);
-            let n = (v.0 as i32 + d.0, v.1 as i32 + d.1, v.2 as i32 + d.2);
+            let n = (
+                v.0 as i32 + m[0] as i32,
+                v.1 as i32 + m[1] as i32,
+                v.2 as i32 + m[2] as i32,
+            );
             if n.0 < 0 || n.1 < 0 || n.2 < 0 {
                 continue;
             }
             let n = (n.0 as u16, n.1 as u16, n.2 as u16);
-            if known.contains(&n) && !came.contains_key(&n) {
+            if !came.contains_key(&n) && allowed(n) {
                 came.insert(n, v);
                 queue.push_back(n);
             }
         }
     }
-    if !came.contains_key(&goal) {
-        return synthesize(trajectory);
-    }
-    let mut path = vec![goal];
-    let mut v = goal;
-    while v != start {
-        v = came[&v];
-        path.push(v);
-    }
-    path.reverse();
-    path
+    came.contains_key(&goal).then(|| {
+        let mut path = vec![goal];
+        let mut v = goal;
+        while v != start {
+            v = came[&v];
+            path.push(v);
+        }
+        path.reverse();
+        path
+    })
 }
 
 /// Whether every step of `path` is one unit move.
@@ -121,6 +154,40 @@ mod tests {
             "no voxel twice: loop removal keeps it"
         );
         assert_eq!(synthesize_shortest(&t), vec![(0, 0, 0), (1, 0, 0)]);
+    }
+
+    #[test]
+    fn a_way_is_shortened_through_what_is_seen_open_and_keeps_its_last_move() {
+        // Learnt as a detour two levels up and over a floor seen open (levels 0
+        // and 1): walked low, but still into the goal from above.
+        let way = [
+            (0, 0, 0),
+            (0, 0, 1),
+            (0, 0, 2),
+            (1, 0, 2),
+            (2, 0, 2),
+            (3, 0, 2),
+            (4, 0, 2),
+            (4, 0, 1),
+            (4, 0, 0),
+        ];
+        let open = |v: Voxel| v.0 <= 4 && v.1 == 0 && v.2 <= 1;
+        let s = shortcut(&way, (0, 0, 0), open);
+        assert!(is_walkable(&s), "{s:?}");
+        assert_eq!(s.len(), 7, "two moves saved: {s:?}");
+        assert_eq!(s.first(), Some(&(0, 0, 0)));
+        assert_eq!(
+            &s[s.len() - 2..],
+            &[(4, 0, 1), (4, 0, 0)],
+            "the last move is the way's"
+        );
+        // Nothing seen open: the way as it was.
+        assert_eq!(shortcut(&way, (0, 0, 0), |_| false), way.to_vec());
+        // From elsewhere, joined through what is open.
+        let joined = shortcut(&way, (2, 0, 0), open);
+        assert_eq!(joined.first(), Some(&(2, 0, 0)));
+        assert_eq!(joined.len(), 5, "{joined:?}");
+        assert!(is_walkable(&joined));
     }
 
     #[test]

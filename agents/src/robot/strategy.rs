@@ -16,7 +16,7 @@ use super::tracker::{PhaseTracker, TaskReport, TaskStats};
 use crate::learning::align::{best_shift, overlap};
 use crate::learning::engine::{Engine, MOVES};
 use crate::learning::experience::{ExperienceStore, Hidden, Phase, PhaseResult};
-use crate::learning::synthesis::synthesize_shortest;
+use crate::learning::synthesis::{shortcut, synthesize_shortest};
 use cell_shared::frames::*;
 use cell_shared::rng::SplitMix64;
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -173,6 +173,8 @@ pub struct Strategy {
     /// The map was aligned with its class's prototype (the class had experience
     /// when the map came, or was taught some since).
     aligned: bool,
+    /// The fixture's own voxel (a way never passes through it).
+    fixture: Option<Voxel>,
 }
 
 impl Strategy {
@@ -217,6 +219,7 @@ impl Strategy {
             trusted: false,
             hidden_news: Hidden::default(),
             aligned: false,
+            fixture: None,
         }
     }
 
@@ -511,7 +514,12 @@ impl Strategy {
         else {
             return;
         };
-        if let (Some(plan), Some(t)) = (self.shifted_plan(part, phase), &mut self.tracker) {
+        let here = self
+            .tracker
+            .as_ref()
+            .and_then(|t| t.trajectory.last().copied());
+        let plan = here.and_then(|here| self.shifted_plan(part, phase, here));
+        if let (Some(plan), Some(t)) = (plan, &mut self.tracker) {
             t.follow(plan);
             if let (Some((_, stats)), Some(_)) = (&mut self.task, &t.plan) {
                 stats.experience_used = true;
@@ -710,7 +718,7 @@ impl Strategy {
             });
             self.task = Some((part, stats));
         }
-        let plan = self.shifted_plan(part, phase);
+        let plan = self.shifted_plan(part, phase, here);
         let mut t = PhaseTracker::new(part, phase, here, plan);
         t.moved(here);
         if let Some((_, stats)) = &mut self.task {
@@ -722,24 +730,31 @@ impl Strategy {
         self.tracker = Some(t);
     }
 
-    /// The current class's plan of `part` and `phase`, shifted onto this map;
-    /// voxels that fall off the grid are dropped (the engine bridges the gap).
-    fn shifted_plan(&self, part: u8, phase: Phase) -> Option<Vec<Voxel>> {
+    /// The current class's plan of `part` and `phase`, shifted onto this map
+    /// (voxels that fall off the grid are dropped: the engine bridges the gap)
+    /// and shortened from `here` through what this map shows open for certain.
+    fn shifted_plan(&self, part: u8, phase: Phase, here: Voxel) -> Option<Vec<Voxel>> {
         let (dx, dy) = self.shift;
         let (w, h) = self
             .belief
             .as_ref()
             .map_or((0, 0), |b| (b.width as i32, b.height as i32));
         let plan = self.experience.class(self.class?)?.plan(part, phase)?;
-        Some(
-            plan.path
-                .iter()
-                .filter_map(|&(x, y, z)| {
-                    let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                    (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((nx as u16, ny as u16, z))
-                })
-                .collect(),
-        )
+        let shifted: Vec<Voxel> = plan
+            .path
+            .iter()
+            .filter_map(|&(x, y, z)| {
+                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((nx as u16, ny as u16, z))
+            })
+            .collect();
+        let belief = self.belief.as_ref()?;
+        let open = |v: Voxel| {
+            Some(v) != self.fixture
+                && belief.in_grid(v.0 as i32, v.1 as i32, v.2 as i32)
+                && belief.cost(v) == Some(1)
+        };
+        Some(shortcut(&shifted, here, open))
     }
 
     /// The phase is done: its useful moves become experience of the class.
@@ -832,6 +847,7 @@ impl Strategy {
         let here = (me.x, me.y, me.z);
         let fixture = (state.fixture_x, state.fixture_y);
         let insertion = (fixture.0, fixture.1, 1);
+        self.fixture = Some((fixture.0, fixture.1, 0));
         if self.dodge {
             self.dodge = false;
             if self.rng.chance(0.5) {

@@ -145,9 +145,15 @@ fn first_part_pair(
         "{name}: with {} actions {} faults, without {} actions {} faults",
         w.actions, w.faults, wo.actions, wo.faults
     );
+    let optimum = ep
+        .optimal
+        .get(qlearning::first_part(&ep.world))
+        .copied()
+        .unwrap_or(0);
     Ok(Pair {
         structure: name,
         kind,
+        optimum,
         with_actions: w.actions,
         with_faults: w.faults,
         without_actions: wo.actions,
@@ -159,6 +165,8 @@ fn first_part_pair(
 struct Pair {
     structure: String,
     kind: &'static str,
+    /// The sim's optimum for the first part.
+    optimum: u32,
     with_actions: u32,
     with_faults: u32,
     without_actions: u32,
