@@ -288,8 +288,11 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
     let (w, h, z) = (cell.grid.width, cell.grid.height, cell.grid.z_levels);
     place_slots(&mut layout, w, h, keep);
     // Partitions, their openings and roofs are what the hidden world is about:
-    // never dropped. An opening a turn left sealed is carved wider instead.
+    // never dropped. An opening a turn left sealed is carved wider instead, and a
+    // roofed pocket whose part cannot be reached (another pocket's walls stand
+    // in front of its open side) is opened on another side.
     let mut widen = 0;
+    let mut turned = vec![0u8; layout.slots.len()];
     loop {
         let mut s = layout.rasterize_widened(w, h, z, widen);
         for y in 0..h {
@@ -309,14 +312,46 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
             widen += 1;
             continue;
         }
-        // Only open-world pockets are left in the way: open them up.
-        match layout
+        // Only pockets are left in the way: open-world ones are opened up.
+        if let Some(slot) = layout
             .slots
             .iter_mut()
             .find(|s| s.pocket.is_some() && s.roofed.is_none())
         {
-            Some(slot) => slot.pocket = None,
-            None => return s,
+            slot.pocket = None;
+            continue;
+        }
+        let Some(i) = unreachable_slot(&s, keep).and_then(|i| {
+            let at = (s.slots[i].x as i32, s.slots[i].y as i32);
+            layout.slots.iter().position(|sl| (sl.x, sl.y) == at)
+        }) else {
+            // Every part is reached; what is not is a home or the insertion
+            // point, which nothing here walls in.
+            return s;
+        };
+        match layout.slots.get_mut(i) {
+            Some(slot) if turned[i] < 3 && slot.pocket.is_some() => {
+                slot.pocket = slot.pocket.map(|side| side.turned(1));
+                turned[i] += 1;
+            }
+            // Turned every way (or not a pocket): what walls it in is a pocket
+            // beside it; the first roofed pocket not yet turned every way is.
+            _ => match (0..layout.slots.len())
+                .find(|&k| turned[k] < 3 && layout.slots[k].pocket.is_some())
+            {
+                Some(k) => {
+                    layout.slots[k].pocket = layout.slots[k].pocket.map(|side| side.turned(1));
+                    turned[k] += 1;
+                }
+                // The last resort: a part no way reaches measures nothing.
+                None => match layout.slots.iter_mut().find(|s| s.pocket.is_some()) {
+                    Some(slot) => {
+                        slot.pocket = None;
+                        slot.roofed = None;
+                    }
+                    None => return s,
+                },
+            },
         }
     }
 }

@@ -226,6 +226,33 @@ mod world_tests {
     }
 
     #[test]
+    fn with_a_pocket_for_every_part_every_part_of_seeds_1_to_10_is_reached() {
+        // Pockets side by side can wall each other in (seed 7 had two back to
+        // back, one opening into the other's cover): the finishing step opens one
+        // on another side rather than leave a part no way reaches.
+        for seed in 1..=10 {
+            let mut cell = hidden(seed);
+            cell.scenario.pockets = cell.scenario.tasks_per_episode;
+            let keep = KeepOut::from_config(&cell);
+            let planner = EpisodePlanner::new(&cell, None);
+            for e in 0..planner.episode_count() {
+                let ep = planner.episode(e);
+                let s = &ep.world.structure;
+                assert!(
+                    all_reachable(s, &keep) && ep.optimal.iter().all(|&o| o > 0),
+                    "seed {seed} episode {e}: {:?}\n{}",
+                    ep.optimal,
+                    s.render()
+                );
+                assert_eq!(
+                    s.features.roofs.len(),
+                    s.slots.iter().filter(|sl| sl.pocket).count()
+                );
+            }
+        }
+    }
+
+    #[test]
     fn every_variant_of_seeds_1_to_5_keeps_its_partition_opening_and_roofs() {
         for seed in 1..=5 {
             let cell = hidden(seed);
