@@ -103,6 +103,8 @@ pub struct Fixture {
     hold_deadline: u64,
     heartbeat_every: u64,
     help_wait: u64,
+    /// Whether it tells carriers how a part goes in (`social.fixture_advice`).
+    advises: bool,
     episode: u32,
     excited: Option<u32>,
     inhibited: BTreeMap<u32, u64>,
@@ -181,6 +183,7 @@ impl Fixture {
             hold_deadline: cell.social.stall_ticks as u64,
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             help_wait: cell.social.help_wait as u64,
+            advises: cell.social.fixture_advice,
             episode: u32::MAX,
             excited: None,
             inhibited: BTreeMap::new(),
@@ -370,7 +373,7 @@ impl Fixture {
             self.told = Some((sensor.carrier, sensor.part));
             if let Some(p) = self
                 .known(sensor.part)
-                .filter(|_| sensor.part == sensor.next_part)
+                .filter(|_| self.advises && sensor.part == sensor.next_part)
             {
                 let (task, m) = help(sensor.part, Help::Insert(p));
                 self.say(Self::msg(sensor.carrier, task, m), out);
@@ -396,7 +399,7 @@ impl Fixture {
                 if let Some(t) = attempt {
                     c.felt(t, kind);
                 }
-                c.best(attempt).map(Help::Insert)
+                c.best(attempt).map(Help::Insert).filter(|_| self.advises)
             }
         };
         if let Some(h) = advice {

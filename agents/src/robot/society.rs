@@ -240,7 +240,12 @@ impl Society {
             stopped: self.motivation.stopped(),
             advice: self.advice.take(),
             fixture_agent: self.fixture_agent.is_some(),
-            help_wait: self.config.help_wait,
+            // Without the fixture's advice there is nothing to wait for.
+            help_wait: if self.config.fixture_advice {
+                self.config.help_wait
+            } else {
+                0
+            },
         }
     }
 
@@ -308,11 +313,15 @@ impl Society {
                 self.criticize(from, f.task, price, part, state, here, strategy)
             }
             Message::RequestHelp(help) => self.on_help_request(f, help, state, here),
-            Message::Excite { drive, strength } => self.motivation.excite(drive, strength as f64),
-            Message::Inhibit { drive, strength } => self.motivation.inhibit(drive, strength as f64),
+            Message::Excite { drive, strength } if self.config.excitation => {
+                self.motivation.excite(drive, strength as f64)
+            }
+            Message::Inhibit { drive, strength } if self.config.excitation => {
+                self.motivation.inhibit(drive, strength as f64)
+            }
             Message::Evaluation { verdict, score } => {
                 self.stats.score = score;
-                if verdict != Verdict::Neutral {
+                if verdict != Verdict::Neutral && self.config.arbitration {
                     if let Some(class) = strategy.class() {
                         strategy
                             .experience_mut()
@@ -410,10 +419,11 @@ impl Society {
         here: [u16; 2],
         strategy: &Strategy,
     ) {
-        let opponent = self
-            .org
-            .permissions(self.me)
-            .is_some_and(|p| p.roles.contains(&Role::Opponent));
+        let opponent = self.config.criticism
+            && self
+                .org
+                .permissions(self.me)
+                .is_some_and(|p| p.roles.contains(&Role::Opponent));
         let Some(plan) = strategy.plan_cost(part) else {
             return;
         };
@@ -726,6 +736,25 @@ mod tests {
         s.tasks[0].status = TaskStatus::Waiting as u8;
         let d = society.on_tick(&s, vec![], 4, &mut strategy);
         assert_eq!(d.hold_for, None, "a hold for a part nobody carries ends");
+    }
+
+    #[test]
+    fn with_excitation_switched_off_an_inhibition_stops_nothing() {
+        for on in [true, false] {
+            let mut cell = CellConfig::default_cell();
+            cell.social.excitation = on;
+            let mut society = Society::new(&cell, 2, 0, true);
+            let mut strategy = Strategy::new(2, (2, 30), 1);
+            let inhibit = from_fixture(
+                Message::Inhibit {
+                    drive: Drive::Persist,
+                    strength: 1.0,
+                },
+                task_id(0, 0),
+            );
+            let d = society.on_tick(&holding_state(2), vec![inhibit], 2, &mut strategy);
+            assert_eq!(d.stopped, on, "excitation {on}");
+        }
     }
 
     #[test]

@@ -96,7 +96,10 @@ impl Organization {
             .agents
             .iter()
             .map(|a| {
-                let p = Permissions::of(&a.roles, |r| cell.social.rule(r));
+                let mut p = Permissions::of(&a.roles, |r| cell.social.rule(r));
+                if !cell.social.range_rule {
+                    p.range = None;
+                }
                 (a.id, (a.kind, p, a.groups.clone()))
             })
             .collect();
@@ -330,6 +333,18 @@ mod tests {
             org.may_send(2, CollabKind::Propose, Addressing::One, Some(6)),
             Err(Suppressed::Range)
         );
+    }
+
+    #[test]
+    fn with_the_range_rule_switched_off_range_decides_nothing() {
+        let org = Organization::new(&cell(
+            "[social]\nrange_rule = false\n[social.rules.follower]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\", \"broadcast\"]\nrange = 5\n",
+        ));
+        let help = frame(9, Message::RequestHelp(Help::Hold), BROADCAST, [28, 16]);
+        assert!(org.admit(&help, 2, [20, 0]).is_ok());
+        assert!(org
+            .may_send(2, CollabKind::Propose, Addressing::One, Some(6))
+            .is_ok());
     }
 
     #[test]

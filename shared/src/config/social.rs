@@ -79,6 +79,21 @@ pub struct SocialConfig {
     pub help_wait: u32,
     /// Whether teachers share the plans they learn.
     pub teaching: bool,
+    /// Whether an opponent that lost a task to a dearer bid says so (proposes
+    /// its plan as the alternative).
+    pub criticism: bool,
+    /// Whether the leader's verdicts on finished tasks move the standing of the
+    /// plans they judge.
+    pub arbitration: bool,
+    /// Whether excitatory and inhibitory messages move the drives (off: every
+    /// drive rests at its baseline).
+    pub excitation: bool,
+    /// Whether the fixture tells carriers how a part goes in (off: each robot
+    /// finds it by its own procedure).
+    pub fixture_advice: bool,
+    /// Whether the rules' ranges decide who hears a message (off: every message
+    /// reaches whoever its kind and addressing allow, however far).
+    pub range_rule: bool,
     pub motivation: MotivationConfig,
     /// Rules by role name; a role not named keeps its default rule.
     pub rules: BTreeMap<String, RuleConfig>,
@@ -108,6 +123,11 @@ impl Default for SocialConfig {
             stall_ticks: 200,
             help_wait: 6,
             teaching: true,
+            criticism: true,
+            arbitration: true,
+            excitation: true,
+            fixture_advice: true,
+            range_rule: true,
             motivation: MotivationConfig::default(),
             rules: BTreeMap::new(),
         }

@@ -1,6 +1,7 @@
 //! `cellctl bench …`: benchmarks that print ratios against a baseline run in the
 //! same process.
 
+mod ablation;
 pub mod afs;
 pub mod learning;
 pub mod record;

@@ -31,6 +31,10 @@ pub struct SocialBenchArgs {
     /// Real-time tick rate of the throughput runs.
     #[arg(long, default_value_t = 100.0)]
     pub rate_hz: f64,
+    /// Instead of teaching and throughput: the teaching cell with the whole
+    /// organization and with each of its mechanisms switched off in turn.
+    #[arg(long)]
+    pub ablate: bool,
 }
 
 /// Tasks an episode of the throughput runs.
@@ -95,21 +99,40 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
 
 /// What one run of `cellctl up` gave.
 #[derive(Debug, Clone, Serialize)]
-struct Run {
-    robots: usize,
-    mode: String,
-    tasks_done: u64,
-    tasks_total: u64,
-    ticks: u64,
-    running_seconds: f64,
-    trials: u64,
-    collab_messages: u64,
-    lost: u64,
+pub(super) struct Run {
+    pub robots: usize,
+    pub mode: String,
+    pub tasks_done: u64,
+    pub tasks_total: u64,
+    pub ticks: u64,
+    pub running_seconds: f64,
+    pub trials: u64,
+    /// Actions and faults of the tasks done (their records).
+    pub actions: u64,
+    pub faults: u64,
+    pub collab_messages: u64,
+    pub lost: u64,
+}
+
+/// The teaching comparison's cell: 4 robots (all teachers when `teach`), a
+/// feeder and a fixture, six similar episodes of family 0 (base, shift, shift,
+/// reshape, shift, rotate), 6 tasks each, two-robot insertions on.
+pub(super) fn teaching_cell(seed: u64, teach: bool) -> CellConfig {
+    let mut cell = team(4, seed, teach);
+    cell.social.teaching = teach;
+    cell.scenario.families = 1;
+    cell.scenario.unrelated = 0;
+    cell.scenario.tasks_per_episode = 6;
+    // Room for robots from nothing to finish (a run cut short measures nothing).
+    cell.scenario.max_ticks_per_episode = 20_000;
+    use SequenceStep::*;
+    cell.scenario.sequence = vec![Base, Shift, Shift, Reshape, Shift, Rotate];
+    cell
 }
 
 /// Runs `cellctl up --fresh` on `cell` in `dir` (its own state folder, one
 /// iceoryx2 prefix for the bench) and reads its summary and the recorder's account.
-fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
+pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
     let file = dir.join("cell.toml");
     std::fs::write(&file, cell.to_toml())?;
     let summary = dir.join("summary.json");
@@ -164,6 +187,11 @@ fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
             })
     };
     let u = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+    let records = |key: &str| {
+        s["task_records"]
+            .as_array()
+            .map_or(0, |r| r.iter().map(|t| u(&t[key])).sum())
+    };
     Ok(Run {
         robots: cell.robots().count(),
         mode: format!("{:?}", cell.clock.mode).to_lowercase(),
@@ -171,9 +199,9 @@ fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<Run> {
         tasks_total: u(&s["tasks_total"]),
         ticks: u(&s["ticks"]),
         running_seconds: s["running_seconds"].as_f64().unwrap_or(0.0),
-        trials: s["task_records"]
-            .as_array()
-            .map_or(0, |r| r.iter().map(|t| u(&t["trials"])).sum()),
+        trials: records("trials"),
+        actions: records("actions"),
+        faults: records("faults"),
         collab_messages: received("collab") + received("collab/experience"),
         lost: u(&record["lost"]),
     })
@@ -207,7 +235,11 @@ fn bench_prefix() -> String {
 pub fn run(args: SocialBenchArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let result = measure(&args, &dir);
+    let result = if args.ablate {
+        super::ablation::measure(args.seeds, &dir).and_then(|r| Ok(serde_json::to_value(r)?))
+    } else {
+        measure(&args, &dir).and_then(|r| Ok(serde_json::to_value(r)?))
+    };
     let _ = std::fs::remove_dir_all(&dir);
     // The prefix is this bench's alone and every cell of it is down.
     cell_shared::ipc::remove_management_segment(&bench_prefix());
@@ -230,16 +262,7 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
     for seed in 1..=args.seeds {
         let mut trials = [0u64; 2];
         for (k, teach) in [true, false].into_iter().enumerate() {
-            let mut cell = team(4, seed, teach);
-            cell.social.teaching = teach;
-            cell.scenario.families = 1;
-            cell.scenario.unrelated = 0;
-            cell.scenario.tasks_per_episode = 6;
-            // Room for robots from nothing to finish (a run cut short measures
-            // nothing).
-            cell.scenario.max_ticks_per_episode = 20_000;
-            use SequenceStep::*;
-            cell.scenario.sequence = vec![Base, Shift, Shift, Reshape, Shift, Rotate];
+            let cell = teaching_cell(seed, teach);
             let n = cell.scenario.sequence_len();
             let r = run_cell(&cell, dir, n)?;
             if r.tasks_done < r.tasks_total {

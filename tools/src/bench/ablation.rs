@@ -1,0 +1,200 @@
+//! `cellctl bench social --ablate`: the teaching cell (4 robots, a feeder and a
+//! fixture, six similar episodes of the hidden world) with the whole organization
+//! and with each of its mechanisms switched off in turn (`[social]` switches), on
+//! the same seeds. A mechanism that changes no figure by more than the whole
+//! organization's own spread over the seeds is not shown to do anything.
+
+use super::social::{run_cell, teaching_cell, Run};
+use anyhow::Result;
+use cell_shared::config::CellConfig;
+use serde::Serialize;
+use std::path::Path;
+
+/// A row: its name and what it switches off.
+struct Variant {
+    name: &'static str,
+    off: fn(&mut CellConfig),
+}
+
+const VARIANTS: [Variant; 7] = [
+    Variant {
+        name: "whole organization",
+        off: |_| {},
+    },
+    Variant {
+        name: "no teaching",
+        off: |c| c.social.teaching = false,
+    },
+    Variant {
+        name: "no criticism",
+        off: |c| c.social.criticism = false,
+    },
+    Variant {
+        name: "no arbitration",
+        off: |c| c.social.arbitration = false,
+    },
+    Variant {
+        name: "no excitation",
+        off: |c| c.social.excitation = false,
+    },
+    Variant {
+        name: "no fixture advice",
+        off: |c| c.social.fixture_advice = false,
+    },
+    Variant {
+        name: "no range rule",
+        off: |c| c.social.range_rule = false,
+    },
+];
+
+/// The figures of one run, or of a row's runs together.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Figures {
+    pub tasks_per_1000_ticks: f64,
+    pub actions_per_task: f64,
+    pub faults_per_task: f64,
+    pub messages_per_task: f64,
+}
+
+impl Figures {
+    fn of(runs: &[&Run]) -> Self {
+        let sum = |f: &dyn Fn(&Run) -> u64| runs.iter().map(|r| f(r)).sum::<u64>() as f64;
+        let tasks = sum(&|r| r.tasks_done).max(1.0);
+        Self {
+            tasks_per_1000_ticks: tasks * 1000.0 / sum(&|r| r.ticks).max(1.0),
+            actions_per_task: sum(&|r| r.actions) / tasks,
+            faults_per_task: sum(&|r| r.faults) / tasks,
+            messages_per_task: sum(&|r| r.collab_messages) / tasks,
+        }
+    }
+
+    fn values(&self) -> [f64; 4] {
+        [
+            self.tasks_per_1000_ticks,
+            self.actions_per_task,
+            self.faults_per_task,
+            self.messages_per_task,
+        ]
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct Row {
+    pub name: &'static str,
+    /// Over every seed's run together.
+    pub figures: Figures,
+    pub per_seed: Vec<Figures>,
+    pub tasks_done: u64,
+    pub tasks_total: u64,
+    pub trials: u64,
+    /// Figures minus the whole organization's.
+    pub difference: [f64; 4],
+    /// Whether the difference of tasks per 1000 ticks, actions or faults per
+    /// task exceeds the whole organization's spread (max − min) over the seeds.
+    pub beyond_spread: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub seeds: u64,
+    /// The whole organization's spread over the seeds, per figure.
+    pub spread: [f64; 4],
+    pub ablation: Vec<Row>,
+    pub ratios: serde_json::Map<String, serde_json::Value>,
+}
+
+pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
+    println!("ablation: the teaching cell (4 robots, feeder, fixture), seeds 1..={seeds}");
+    let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
+    for v in &VARIANTS {
+        let mut runs = Vec::new();
+        for seed in 1..=seeds {
+            let mut cell = teaching_cell(seed, true);
+            (v.off)(&mut cell);
+            let n = cell.scenario.sequence_len();
+            let r = run_cell(&cell, dir, n)?;
+            eprintln!(
+                "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults",
+                v.name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
+            );
+            runs.push(r);
+        }
+        rows.push((v.name, runs));
+    }
+    let full_seeds: Vec<[f64; 4]> = rows[0]
+        .1
+        .iter()
+        .map(|r| Figures::of(&[r]).values())
+        .collect();
+    let spread: [f64; 4] = std::array::from_fn(|k| {
+        let v = full_seeds.iter().map(|f| f[k]);
+        v.clone().fold(f64::MIN, f64::max) - v.fold(f64::MAX, f64::min)
+    });
+    let full = Figures::of(&rows[0].1.iter().collect::<Vec<_>>()).values();
+    let mut ablation = Vec::new();
+    println!(
+        "{:<20} {:>12} {:>13} {:>12} {:>11}  {:>5}",
+        "", "tasks/1000t", "actions/task", "faults/task", "msg/task", "done"
+    );
+    for (name, runs) in &rows {
+        let figures = Figures::of(&runs.iter().collect::<Vec<_>>());
+        let f = figures.values();
+        let difference: [f64; 4] = std::array::from_fn(|k| f[k] - full[k]);
+        // Messages do not count: switching a sender off changes them by itself.
+        let beyond_spread = (0..3).any(|k| difference[k].abs() > spread[k]);
+        let (done, total) = runs
+            .iter()
+            .fold((0, 0), |a, r| (a.0 + r.tasks_done, a.1 + r.tasks_total));
+        println!(
+            "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total}{}",
+            cell_of(f[0], difference[0], *name == rows[0].0, 2),
+            cell_of(f[1], difference[1], *name == rows[0].0, 1),
+            cell_of(f[2], difference[2], *name == rows[0].0, 1),
+            cell_of(f[3], difference[3], *name == rows[0].0, 1),
+            if *name != rows[0].0 && !beyond_spread {
+                "  (within the spread)"
+            } else {
+                ""
+            }
+        );
+        ablation.push(Row {
+            name,
+            figures,
+            per_seed: runs.iter().map(|r| Figures::of(&[r])).collect(),
+            tasks_done: done,
+            tasks_total: total,
+            trials: runs.iter().map(|r| r.trials).sum(),
+            difference,
+            beyond_spread,
+        });
+    }
+    println!(
+        "spread of the whole organization over the seeds: {:.2} tasks/1000t, {:.1} actions, {:.1} faults a task",
+        spread[0], spread[1], spread[2]
+    );
+    let trials = |name: &str| {
+        ablation
+            .iter()
+            .find(|r| r.name == name)
+            .map_or(0, |r| r.trials)
+    };
+    let teaching = trials("no teaching") as f64 / trials("whole organization").max(1) as f64;
+    println!("teaching_trials = {teaching:.2} (no teaching ÷ whole organization, trials)");
+    let mut ratios = serde_json::Map::new();
+    ratios.insert("teaching_trials".into(), serde_json::json!(teaching));
+    Ok(Report {
+        seeds,
+        spread,
+        ablation,
+        ratios,
+    })
+}
+
+/// A figure, and for a row other than the first its difference in brackets.
+fn cell_of(value: f64, difference: f64, first: bool, decimals: usize) -> String {
+    if first {
+        format!("{value:.decimals$}")
+    } else {
+        format!("{value:.decimals$} ({difference:+.decimals$})")
+    }
+}
