@@ -2,7 +2,9 @@
 //! a recording of a running cell (robots, feeder, fixture, recorder), and the
 //! redundancy of the contract net and the election under SIGKILL.
 
-use cell_shared::config::{CellConfig, ClockMode, RestartPolicy, Role, RuleConfig};
+use cell_shared::config::{
+    CellConfig, ClockMode, OrganizationForm, RestartPolicy, Role, RuleConfig,
+};
 use cell_shared::frames::*;
 use cell_tests::*;
 use std::process::Stdio;
@@ -267,6 +269,39 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     assert!(
         last.dropped[DropReason::OutOfRange as usize] > 0,
         "robot 3 counted what it dropped: {last:?}"
+    );
+}
+
+#[test]
+fn the_flat_team_does_every_task_with_no_leader_and_no_contract_net() {
+    let _one = one_at_a_time();
+    let (s, rec, _cell) = run("flat", "2", |c| {
+        c.social.organization = OrganizationForm::Flat;
+    });
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let collab = messages(&rec);
+    assert!(
+        !collab
+            .iter()
+            .any(|(_, m)| matches!(m, Message::CallForProposals | Message::Evaluation { .. })),
+        "nobody called for proposals or judged"
+    );
+    for f in frames::<SocialState>(&rec, "agent/social") {
+        assert_eq!(f.leading, 0, "agent {} led", f.header.sender);
+    }
+    let inserted_by: std::collections::BTreeSet<u32> = frames::<SimState>(&rec, "sim/state")
+        .iter()
+        .flat_map(|st| {
+            st.tasks()
+                .iter()
+                .filter(|t| status(t) == Some(TaskStatus::Inserted))
+                .map(|t| t.by)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(
+        inserted_by.len() > 1,
+        "the robots shared the parts: {inserted_by:?}"
     );
 }
 

@@ -296,4 +296,22 @@ mod tests {
         assert_eq!(h.record.metrics.len() as u32, s.tasks_total);
         assert!(h.record.collab > 0, "the organization talked");
     }
+
+    #[test]
+    fn the_flat_team_does_every_task_without_a_leader() {
+        let mut cell = CellConfig::default_cell();
+        cell.social.organization = cell_shared::config::OrganizationForm::Flat;
+        cell.scenario.episodes = Some(2);
+        let mut h = Harness::new(&cell).expect("harness");
+        h.run(100_000).expect("runs");
+        let s = h.record.last_state.expect("a state");
+        assert_eq!(s.phase(), Some(SimPhase::Finished));
+        assert_eq!(s.tasks_done_total, s.tasks_total);
+        let robots: std::collections::BTreeSet<u32> =
+            h.record.metrics.iter().map(|m| m.header.sender).collect();
+        assert!(
+            robots.len() > 1,
+            "more than one robot took parts: {robots:?}"
+        );
+    }
 }

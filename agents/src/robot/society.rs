@@ -11,7 +11,7 @@ use crate::social::contract_net::{Allocator, Out};
 use crate::social::liveness::Liveness;
 use crate::social::motivation::Motivation;
 use crate::social::rules::{distance, Organization};
-use cell_shared::config::{AgentKind, CellConfig, Role, SocialConfig};
+use cell_shared::config::{AgentKind, CellConfig, OrganizationForm, Role, SocialConfig};
 use cell_shared::frames::*;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -158,9 +158,13 @@ impl Society {
             self.receive(&f, state, here, now, strategy);
         }
         self.motivation.decay();
-        self.leader = self.liveness.leader(&self.org.leader_capable, now);
-        if self.leading() {
-            self.lead(state, here, tick, strategy);
+        if self.config.organization == OrganizationForm::Flat {
+            self.claim(state, here, now);
+        } else {
+            self.leader = self.liveness.leader(&self.org.leader_capable, now);
+            if self.leading() {
+                self.lead(state, here, tick, strategy);
+            }
         }
         // Tasks done or taken by another leave the list.
         let status = |t: u32| {
@@ -201,6 +205,61 @@ impl Society {
         }
         self.fill_stats(strategy);
         self.directives()
+    }
+
+    /// The flat organization's allocation: a part a live peer with a lower id
+    /// also works on is left to it (both took it before they heard of each
+    /// other); with nothing in hand, the part the fixture takes next when no
+    /// live peer works on it, else the nearest waiting part (delivered, when
+    /// there is a feeder) that none does. A part taken but still lying where it
+    /// is gives way to the fixture's next part nobody has taken (without a
+    /// leader to award it, every robot could otherwise hold a later part while
+    /// the next one waits).
+    fn claim(&mut self, state: &SimState, here: [u16; 2], now: u64) {
+        let live_claims: BTreeMap<u32, u32> = self
+            .peer_tasks
+            .iter()
+            .filter(|(&p, _)| self.liveness.alive(p, now))
+            .map(|(&p, &t)| (p, t))
+            .collect();
+        let me = self.me;
+        let waiting = |t: u32| {
+            let (ep, part) = task_parts(t);
+            ep == state.episode
+                && state.tasks().iter().any(|s| {
+                    s.part == part && TaskStatus::from_code(s.status) == Some(TaskStatus::Waiting)
+                })
+        };
+        let taken: BTreeSet<u32> = live_claims.values().copied().collect();
+        let delivered = |t: u32| !self.feeder || self.delivered.contains(&t);
+        let next = self
+            .fixture_next
+            .filter(|&t| waiting(t) && delivered(t) && !taken.contains(&t));
+        self.awarded.retain(|&t| {
+            let contested = live_claims.iter().any(|(&p, &pt)| pt == t && p < me);
+            let yields = next.is_some_and(|n| n != t);
+            !(waiting(t) && (contested || yields))
+        });
+        if !self.awarded.is_empty() || self.hold.is_some() {
+            return;
+        }
+        if let Some(n) = next {
+            self.awarded.push(n);
+            return;
+        }
+        let nearest = state
+            .tasks()
+            .iter()
+            .map(|t| (t, task_id(state.episode, t.part)))
+            .filter(|&(t, id)| {
+                TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+                    && delivered(id)
+                    && !taken.contains(&id)
+            })
+            .min_by_key(|&(t, _)| (distance(here, [t.part_x, t.part_y]), t.part));
+        if let Some((_, id)) = nearest {
+            self.awarded.push(id);
+        }
     }
 
     /// Peers that said they lack plans since the last call.
@@ -571,8 +630,9 @@ impl Society {
         if let Some(part) = strategy.current_part() {
             let task = task_id(self.episode, part);
             self.awarded.retain(|&t| t != task);
-            let m = Collab::carrying(self.leader.unwrap_or(0), task, Message::Failure);
-            self.send(m, here, None);
+            if let Some(leader) = self.leader {
+                self.send(Collab::carrying(leader, task, Message::Failure), here, None);
+            }
         }
     }
 
@@ -586,7 +646,7 @@ impl Society {
             faults: report.stats.faults,
             experience_used: report.stats.experience_used,
         };
-        let m = Collab::carrying(self.leader.unwrap_or(0), task, done);
+        let leader = self.leader;
         if self.leading() {
             // Its own report goes straight to its arbitration.
             self.allocator.done(task);
@@ -600,7 +660,10 @@ impl Society {
                     .judge(class, report.part, verdict == Verdict::Reinforce);
             }
         }
-        self.send(m, here, None);
+        // The flat organization has no leader to hear of it.
+        if let Some(leader) = leader {
+            self.send(Collab::carrying(leader, task, done), here, None);
+        }
     }
 }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
-pub use social::{Addressing, MotivationConfig, RuleConfig, SocialConfig};
+pub use social::{Addressing, MotivationConfig, OrganizationForm, RuleConfig, SocialConfig};
 pub use supervision::{RestartPolicy, SupervisionConfig};
 pub use validate::ConfigError;
 

@@ -19,6 +19,18 @@ pub enum Addressing {
     One,
 }
 
+/// How the robots are organized.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OrganizationForm {
+    /// A leader runs the contract net and the arbitration.
+    #[default]
+    Hierarchy,
+    /// No leader: every robot with nothing in hand takes the nearest waiting
+    /// part no live peer says it works on; holders answer the fixture as ever.
+    Flat,
+}
+
 /// The communication rule of one role.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -77,6 +89,8 @@ pub struct SocialConfig {
     /// Ticks a jammed robot waits for the fixture's advice before it tries its own
     /// procedure.
     pub help_wait: u32,
+    /// `hierarchy` (a leader) or `flat` (none).
+    pub organization: OrganizationForm,
     /// Whether teachers share the plans they learn.
     pub teaching: bool,
     /// Whether an opponent that lost a task to a dearer bid says so (proposes
@@ -122,6 +136,7 @@ impl Default for SocialConfig {
             heartbeat_deadline_ms: 3000,
             stall_ticks: 200,
             help_wait: 6,
+            organization: OrganizationForm::Hierarchy,
             teaching: true,
             criticism: true,
             arbitration: true,

@@ -1,12 +1,13 @@
 //! `cellctl bench social --ablate`: the teaching cell (4 robots, a feeder and a
 //! fixture, six similar episodes of the hidden world) with the whole organization
-//! and with each of its mechanisms switched off in turn (`[social]` switches), on
-//! the same seeds. A mechanism that changes no figure by more than the whole
-//! organization's own spread over the seeds is not shown to do anything.
+//! and with each of its mechanisms switched off in turn (`[social]` switches), and
+//! as a flat team (no leader), on the same seeds. A mechanism that changes no
+//! figure by more than the whole organization's own spread over the seeds is not
+//! shown to do anything.
 
 use super::social::{run_cell, teaching_cell, Run};
 use anyhow::Result;
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, OrganizationForm};
 use serde::Serialize;
 use std::path::Path;
 
@@ -16,7 +17,7 @@ struct Variant {
     off: fn(&mut CellConfig),
 }
 
-const VARIANTS: [Variant; 7] = [
+const VARIANTS: [Variant; 8] = [
     Variant {
         name: "whole organization",
         off: |_| {},
@@ -44,6 +45,10 @@ const VARIANTS: [Variant; 7] = [
     Variant {
         name: "no range rule",
         off: |c| c.social.range_rule = false,
+    },
+    Variant {
+        name: "flat organization",
+        off: |c| c.social.organization = OrganizationForm::Flat,
     },
 ];
 
@@ -180,8 +185,17 @@ pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
     };
     let teaching = trials("no teaching") as f64 / trials("whole organization").max(1) as f64;
     println!("teaching_trials = {teaching:.2} (no teaching ÷ whole organization, trials)");
+    let figures = |name: &str| ablation.iter().find(|r| r.name == name).map(|r| r.figures);
     let mut ratios = serde_json::Map::new();
     ratios.insert("teaching_trials".into(), serde_json::json!(teaching));
+    if let (Some(full), Some(flat)) = (figures("whole organization"), figures("flat organization"))
+    {
+        let tasks = full.tasks_per_1000_ticks / flat.tasks_per_1000_ticks.max(f64::MIN_POSITIVE);
+        let faults = flat.faults_per_task / full.faults_per_task.max(f64::MIN_POSITIVE);
+        println!("org_vs_flat_tasks = {tasks:.2} (target >= 1.3), org_vs_flat_faults = {faults:.2} (target >= 2; either will do)");
+        ratios.insert("org_vs_flat_tasks".into(), serde_json::json!(tasks));
+        ratios.insert("org_vs_flat_faults".into(), serde_json::json!(faults));
+    }
     Ok(Report {
         seeds,
         spread,
