@@ -329,28 +329,24 @@ pub fn finish(mut layout: Layout, cell: &CellConfig, keep: &KeepOut) -> Structur
             // point, which nothing here walls in.
             return s;
         };
-        match layout.slots.get_mut(i) {
-            Some(slot) if turned[i] < 3 && slot.pocket.is_some() => {
-                slot.pocket = slot.pocket.map(|side| side.turned(1));
-                turned[i] += 1;
+        // Its own pocket turned first; turned every way (or not a pocket), what
+        // walls it in is a pocket beside it: the first not yet turned every way.
+        let turnable = |k: usize| turned[k] < 3 && layout.slots[k].pocket.is_some();
+        match std::iter::once(i)
+            .chain(0..layout.slots.len())
+            .find(|&k| turnable(k))
+        {
+            Some(k) => {
+                layout.slots[k].pocket = layout.slots[k].pocket.map(|side| side.turned(1));
+                turned[k] += 1;
             }
-            // Turned every way (or not a pocket): what walls it in is a pocket
-            // beside it; the first roofed pocket not yet turned every way is.
-            _ => match (0..layout.slots.len())
-                .find(|&k| turned[k] < 3 && layout.slots[k].pocket.is_some())
-            {
-                Some(k) => {
-                    layout.slots[k].pocket = layout.slots[k].pocket.map(|side| side.turned(1));
-                    turned[k] += 1;
+            // The last resort: a part no way reaches measures nothing.
+            None => match layout.slots.iter_mut().find(|s| s.pocket.is_some()) {
+                Some(slot) => {
+                    slot.pocket = None;
+                    slot.roofed = None;
                 }
-                // The last resort: a part no way reaches measures nothing.
-                None => match layout.slots.iter_mut().find(|s| s.pocket.is_some()) {
-                    Some(slot) => {
-                        slot.pocket = None;
-                        slot.roofed = None;
-                    }
-                    None => return s,
-                },
+                None => return s,
             },
         }
     }

@@ -284,15 +284,21 @@ impl<'a> Harness<'a> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_default_cell_does_every_task_in_one_process() {
-        let mut cell = CellConfig::default_cell();
+    /// `cell`, two episodes, run to their end in one process: every task done.
+    fn every_task_of_two_episodes(mut cell: CellConfig) -> Harness<'static> {
         cell.scenario.episodes = Some(2);
         let mut h = Harness::new(&cell).expect("harness");
         h.run(100_000).expect("runs");
         let s = h.record.last_state.expect("a state");
         assert_eq!(s.phase(), Some(SimPhase::Finished));
         assert_eq!(s.tasks_done_total, s.tasks_total);
+        h
+    }
+
+    #[test]
+    fn the_default_cell_does_every_task_in_one_process() {
+        let h = every_task_of_two_episodes(CellConfig::default_cell());
+        let s = h.record.last_state.expect("a state");
         assert_eq!(h.record.metrics.len() as u32, s.tasks_total);
         assert!(h.record.collab > 0, "the organization talked");
     }
@@ -301,12 +307,7 @@ mod tests {
     fn the_flat_team_does_every_task_without_a_leader() {
         let mut cell = CellConfig::default_cell();
         cell.social.organization = cell_shared::config::OrganizationForm::Flat;
-        cell.scenario.episodes = Some(2);
-        let mut h = Harness::new(&cell).expect("harness");
-        h.run(100_000).expect("runs");
-        let s = h.record.last_state.expect("a state");
-        assert_eq!(s.phase(), Some(SimPhase::Finished));
-        assert_eq!(s.tasks_done_total, s.tasks_total);
+        let h = every_task_of_two_episodes(cell);
         let robots: std::collections::BTreeSet<u32> =
             h.record.metrics.iter().map(|m| m.header.sender).collect();
         assert!(

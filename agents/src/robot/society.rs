@@ -251,11 +251,7 @@ impl Society {
             .tasks()
             .iter()
             .map(|t| (t, task_id(state.episode, t.part)))
-            .filter(|&(t, id)| {
-                TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
-                    && delivered(id)
-                    && !taken.contains(&id)
-            })
+            .filter(|&(_, id)| waiting(id) && delivered(id) && !taken.contains(&id))
             .min_by_key(|&(t, _)| (distance(here, [t.part_x, t.part_y]), t.part));
         if let Some((_, id)) = nearest {
             self.awarded.push(id);
@@ -646,7 +642,6 @@ impl Society {
             faults: report.stats.faults,
             experience_used: report.stats.experience_used,
         };
-        let leader = self.leader;
         if self.leading() {
             // Its own report goes straight to its arbitration.
             self.allocator.done(task);
@@ -661,7 +656,7 @@ impl Society {
             }
         }
         // The flat organization has no leader to hear of it.
-        if let Some(leader) = leader {
+        if let Some(leader) = self.leader {
             self.send(Collab::carrying(leader, task, done), here, None);
         }
     }

@@ -735,10 +735,8 @@ impl Strategy {
     /// and shortened from `here` through what this map shows open for certain.
     fn shifted_plan(&self, part: u8, phase: Phase, here: Voxel) -> Option<Vec<Voxel>> {
         let (dx, dy) = self.shift;
-        let (w, h) = self
-            .belief
-            .as_ref()
-            .map_or((0, 0), |b| (b.width as i32, b.height as i32));
+        let belief = self.belief.as_ref()?;
+        let (w, h) = (belief.width as i32, belief.height as i32);
         let plan = self.experience.class(self.class?)?.plan(part, phase)?;
         let shifted: Vec<Voxel> = plan
             .path
@@ -748,7 +746,6 @@ impl Strategy {
                 (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((nx as u16, ny as u16, z))
             })
             .collect();
-        let belief = self.belief.as_ref()?;
         let open = |v: Voxel| {
             Some(v) != self.fixture
                 && belief.in_grid(v.0 as i32, v.1 as i32, v.2 as i32)

@@ -11,45 +11,21 @@ use cell_shared::config::{CellConfig, OrganizationForm};
 use serde::Serialize;
 use std::path::Path;
 
-/// A row: its name and what it switches off.
-struct Variant {
-    name: &'static str,
-    off: fn(&mut CellConfig),
-}
+/// What a row switches off in the cell.
+type SwitchOff = fn(&mut CellConfig);
 
-const VARIANTS: [Variant; 8] = [
-    Variant {
-        name: "whole organization",
-        off: |_| {},
-    },
-    Variant {
-        name: "no teaching",
-        off: |c| c.social.teaching = false,
-    },
-    Variant {
-        name: "no criticism",
-        off: |c| c.social.criticism = false,
-    },
-    Variant {
-        name: "no arbitration",
-        off: |c| c.social.arbitration = false,
-    },
-    Variant {
-        name: "no excitation",
-        off: |c| c.social.excitation = false,
-    },
-    Variant {
-        name: "no fixture advice",
-        off: |c| c.social.fixture_advice = false,
-    },
-    Variant {
-        name: "no range rule",
-        off: |c| c.social.range_rule = false,
-    },
-    Variant {
-        name: "flat organization",
-        off: |c| c.social.organization = OrganizationForm::Flat,
-    },
+/// The rows: each a name and what it switches off (the first, nothing).
+const VARIANTS: [(&str, SwitchOff); 8] = [
+    ("whole organization", |_| {}),
+    ("no teaching", |c| c.social.teaching = false),
+    ("no criticism", |c| c.social.criticism = false),
+    ("no arbitration", |c| c.social.arbitration = false),
+    ("no excitation", |c| c.social.excitation = false),
+    ("no fixture advice", |c| c.social.fixture_advice = false),
+    ("no range rule", |c| c.social.range_rule = false),
+    ("flat organization", |c| {
+        c.social.organization = OrganizationForm::Flat
+    }),
 ];
 
 /// The figures of one run, or of a row's runs together.
@@ -111,20 +87,20 @@ pub struct Report {
 pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
     println!("ablation: the teaching cell (4 robots, feeder, fixture), seeds 1..={seeds}");
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
-    for v in &VARIANTS {
+    for (name, off) in VARIANTS {
         let mut runs = Vec::new();
         for seed in 1..=seeds {
             let mut cell = teaching_cell(seed, true);
-            (v.off)(&mut cell);
+            off(&mut cell);
             let n = cell.scenario.sequence_len();
             let r = run_cell(&cell, dir, n)?;
             eprintln!(
                 "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults",
-                v.name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
+                name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
             );
             runs.push(r);
         }
-        rows.push((v.name, runs));
+        rows.push((name, runs));
     }
     let full_seeds: Vec<[f64; 4]> = rows[0]
         .1
@@ -141,7 +117,8 @@ pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
         "{:<20} {:>12} {:>13} {:>12} {:>11}  {:>5}",
         "", "tasks/1000t", "actions/task", "faults/task", "msg/task", "done"
     );
-    for (name, runs) in &rows {
+    for (i, (name, runs)) in rows.iter().enumerate() {
+        let first = i == 0;
         let figures = Figures::of(&runs.iter().collect::<Vec<_>>());
         let f = figures.values();
         let difference: [f64; 4] = std::array::from_fn(|k| f[k] - full[k]);
@@ -152,11 +129,11 @@ pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
             .fold((0, 0), |a, r| (a.0 + r.tasks_done, a.1 + r.tasks_total));
         println!(
             "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total}{}",
-            cell_of(f[0], difference[0], *name == rows[0].0, 2),
-            cell_of(f[1], difference[1], *name == rows[0].0, 1),
-            cell_of(f[2], difference[2], *name == rows[0].0, 1),
-            cell_of(f[3], difference[3], *name == rows[0].0, 1),
-            if *name != rows[0].0 && !beyond_spread {
+            cell_of(f[0], difference[0], first, 2),
+            cell_of(f[1], difference[1], first, 1),
+            cell_of(f[2], difference[2], first, 1),
+            cell_of(f[3], difference[3], first, 1),
+            if !first && !beyond_spread {
                 "  (within the spread)"
             } else {
                 ""
@@ -177,19 +154,14 @@ pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
         "spread of the whole organization over the seeds: {:.2} tasks/1000t, {:.1} actions, {:.1} faults a task",
         spread[0], spread[1], spread[2]
     );
-    let trials = |name: &str| {
-        ablation
-            .iter()
-            .find(|r| r.name == name)
-            .map_or(0, |r| r.trials)
-    };
+    let row = |name: &str| ablation.iter().find(|r| r.name == name);
+    let trials = |name: &str| row(name).map_or(0, |r| r.trials);
     let teaching = trials("no teaching") as f64 / trials("whole organization").max(1) as f64;
     println!("teaching_trials = {teaching:.2} (no teaching ÷ whole organization, trials)");
-    let figures = |name: &str| ablation.iter().find(|r| r.name == name).map(|r| r.figures);
     let mut ratios = serde_json::Map::new();
     ratios.insert("teaching_trials".into(), serde_json::json!(teaching));
-    if let (Some(full), Some(flat)) = (figures("whole organization"), figures("flat organization"))
-    {
+    if let (Some(full), Some(flat)) = (row("whole organization"), row("flat organization")) {
+        let (full, flat) = (full.figures, flat.figures);
         let tasks = full.tasks_per_1000_ticks / flat.tasks_per_1000_ticks.max(f64::MIN_POSITIVE);
         let faults = flat.faults_per_task / full.faults_per_task.max(f64::MIN_POSITIVE);
         println!("org_vs_flat_tasks = {tasks:.2} (target >= 1.3), org_vs_flat_faults = {faults:.2} (target >= 2; either will do)");
