@@ -69,6 +69,9 @@ pub struct AgentLoop {
     lockstep: bool,
     started_ns: u64,
     out: Vec<Outgoing>,
+    /// Wake-ups while the cell ran, and ticks answered (sent with every command).
+    wakeups: u32,
+    turns: u32,
 }
 
 impl std::fmt::Debug for AgentLoop {
@@ -101,6 +104,8 @@ impl AgentLoop {
             lockstep,
             started_ns,
             out: Vec::new(),
+            wakeups: 0,
+            turns: 0,
         };
         l.register();
         l
@@ -123,6 +128,7 @@ impl AgentLoop {
             kind,
         );
         (c.dx, c.dy, c.dz, c.arg) = (d[0], d[1], d[2], arg);
+        (c.wakeups, c.turns) = (self.wakeups, self.turns);
         self.out.push(Outgoing::Cmd(c));
         c.header.seq
     }
@@ -136,6 +142,16 @@ impl AgentLoop {
             );
         }
         self.send_cmd(CommandKind::Register, [0; 3], 0, 0);
+    }
+
+    /// The process woke up (for `wakeups_per_tick`; counted while the cell runs).
+    pub fn woke(&mut self) {
+        if self
+            .latest
+            .is_some_and(|s| s.phase() == Some(SimPhase::Running))
+        {
+            self.wakeups = self.wakeups.wrapping_add(1);
+        }
     }
 
     /// Leaving on purpose: the sim does not wait for it any more.
@@ -331,6 +347,7 @@ impl AgentLoop {
         let taught = self.taught.due(tick);
         let turn = brain.on_tick(&state, due, taught, now);
         self.last_acted = Some(tick);
+        self.turns = self.turns.wrapping_add(1);
         // Collaboration first: a peer acting on tick t+1 must have it in hand.
         for mut c in turn.collab {
             c.header = self.stamps.collab.next(tick, self.clock.as_ref());

@@ -32,16 +32,39 @@ struct Ports {
 }
 
 impl Ports {
+    /// Publishes everything, then wakes each topic's readers once (a reader
+    /// woken finds the whole batch).
     fn send(&self, out: Vec<Outgoing>) -> Result<()> {
+        let mut sent = [false; 6];
         for o in out {
-            match o {
-                Outgoing::Cmd(c) => self.cmd.send(c)?,
-                Outgoing::Collab(c) => self.collab.send(c)?,
-                Outgoing::Teach(h, payload) => self.experience.send(h, &payload)?,
-                Outgoing::Social(s) => self.social.send(s)?,
-                Outgoing::Metrics(m) => self.metrics.send(m)?,
-                Outgoing::Vision(h, shadow) => self.vision.send(h, &shadow)?,
-            }
+            let topic = match o {
+                Outgoing::Collab(c) => self.collab.publish(c).map(|()| 0)?,
+                Outgoing::Teach(h, payload) => self.experience.publish(h, &payload).map(|()| 1)?,
+                Outgoing::Social(s) => self.social.publish(s).map(|()| 2)?,
+                Outgoing::Metrics(m) => self.metrics.publish(m).map(|()| 3)?,
+                Outgoing::Vision(h, shadow) => self.vision.publish(h, &shadow).map(|()| 4)?,
+                Outgoing::Cmd(c) => self.cmd.publish(c).map(|()| 5)?,
+            };
+            sent[topic] = true;
+        }
+        // The command last: the sim, woken by it, goes on to the next tick.
+        if sent[0] {
+            self.collab.notify()?;
+        }
+        if sent[1] {
+            self.experience.notify()?;
+        }
+        if sent[2] {
+            self.social.notify()?;
+        }
+        if sent[3] {
+            self.metrics.notify()?;
+        }
+        if sent[4] {
+            self.vision.notify()?;
+        }
+        if sent[5] {
+            self.cmd.notify()?;
         }
         Ok(())
     }
@@ -92,16 +115,12 @@ impl Inlets {
     /// when the state is — taken after it, none of it can be missed by a hair
     /// and come a turn late.
     fn drain(&self, agent: &mut AgentLoop, brain: &mut dyn Brain) -> Result<()> {
+        // Only the state's listener wakes the agent (see `run`).
         self.state.clear_events()?;
-        self.map.clear_events()?;
-        self.feedback.clear_events()?;
-        self.collab.clear_events()?;
-        self.experience.clear_events()?;
         while let Some(s) = self.state.receive()? {
             agent.state(*s.payload());
         }
         if let Some(sensor) = &self.sensor {
-            sensor.clear_events()?;
             while let Some(s) = sensor.receive()? {
                 agent.sensor(*s.payload(), brain);
             }
@@ -157,22 +176,15 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     };
     let reader = Reader::agent(cell.agent(id).map_or(AgentKind::Robot, |a| a.kind));
     let inlets = Inlets::open(&node, &services, reader)?;
+    // One wake-up a tick: everything of a tick an agent reads (the sensor,
+    // feedback, a new map, the peers' collaboration frames and plans, sent
+    // before the commands that let the sim go on) is published before the state
+    // that ends it, so the state's event alone wakes the agent; the other
+    // listeners exist (for a late reader's sake) but are never waited on.
     let waitset = ipc::waitset()?;
-    let attach = |l| {
-        waitset
-            .attach_notification(l)
-            .map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"))
-    };
-    let mut guards = vec![
-        attach(&inlets.state.listener)?,
-        attach(&inlets.feedback.listener)?,
-        attach(&inlets.map.listener)?,
-        attach(&inlets.collab.listener)?,
-        attach(&inlets.experience.listener)?,
-    ];
-    if let Some(sensor) = &inlets.sensor {
-        guards.push(attach(&sensor.listener)?);
-    }
+    let g_state = waitset
+        .attach_notification(&inlets.state.listener)
+        .map_err(|e| anyhow::anyhow!("cannot attach a listener: {e:?}"))?;
     let g_timer = waitset
         .attach_interval(REGISTER_RETRY)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
@@ -183,9 +195,12 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let mut failure = None;
     let result = ipc::run_waitset(&waitset, |att| {
         let r = if att.has_event_from(&g_timer) {
+            // Now and then the rest too: an answer that came with no state (a
+            // registration refused, say) must not wait for one.
             agent.timer(brain);
-            Ok(())
-        } else if guards.iter().any(|g| att.has_event_from(g)) {
+            inlets.drain(&mut agent, brain)
+        } else if att.has_event_from(&g_state) {
+            agent.woke();
             inlets.drain(&mut agent, brain)
         } else {
             Ok(())

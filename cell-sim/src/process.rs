@@ -31,15 +31,17 @@ struct Ports {
 }
 
 impl Ports {
-    /// Sends what the core emitted, in order.
+    /// Sends what the core emitted, in order, then wakes each topic's readers
+    /// once: the state's last, so an agent woken by it finds the rest of its tick.
     fn send(&mut self, out: Vec<Emit>) -> Result<()> {
+        let mut sent = [false; 5];
         for e in out {
             match e {
-                Emit::Feedback(f) => self.feedback.send(f)?,
-                Emit::Sensor(s) => self.sensor.send(s)?,
-                Emit::State(s) => self.state.send(s)?,
-                Emit::Map(h, cells) => self.map.send(h, &cells)?,
-                Emit::Truth(t) => self.truth.send(t)?,
+                Emit::Feedback(f) => sent[0] |= self.feedback.publish(f).map(|()| true)?,
+                Emit::Sensor(s) => sent[1] |= self.sensor.publish(s).map(|()| true)?,
+                Emit::Map(h, cells) => sent[2] |= self.map.publish(h, &cells).map(|()| true)?,
+                Emit::Truth(t) => sent[3] |= self.truth.publish(t).map(|()| true)?,
+                Emit::State(s) => sent[4] |= self.state.publish(s).map(|()| true)?,
                 Emit::Digest {
                     episode,
                     tick,
@@ -51,6 +53,21 @@ impl Ports {
                     let _ = self.digests.flush();
                 }
             }
+        }
+        if sent[0] {
+            self.feedback.notify()?;
+        }
+        if sent[1] {
+            self.sensor.notify()?;
+        }
+        if sent[2] {
+            self.map.notify()?;
+        }
+        if sent[3] {
+            self.truth.notify()?;
+        }
+        if sent[4] {
+            self.state.notify()?;
         }
         Ok(())
     }

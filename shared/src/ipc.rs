@@ -154,6 +154,13 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
 
     /// Sends `value` and wakes the listeners.
     pub fn send(&self, value: T) -> Result<(), IpcError> {
+        self.publish(value)?;
+        self.notify()
+    }
+
+    /// Sends `value` without waking anyone (a batch is followed by one
+    /// [`Outlet::notify`]).
+    pub fn publish(&self, value: T) -> Result<(), IpcError> {
         let sample = self
             .publisher
             .loan_uninit()
@@ -161,8 +168,8 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
         sample
             .write_payload(value)
             .send()
-            .map_err(|e| transfer_err(&self.service, e))?;
-        self.notify()
+            .map(|_| ())
+            .map_err(|e| transfer_err(&self.service, e))
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {
@@ -223,6 +230,12 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
 
     /// Sends `payload` with `header` and wakes the listeners.
     pub fn send(&self, header: H, payload: &[u8]) -> Result<(), IpcError> {
+        self.publish(header, payload)?;
+        self.notify()
+    }
+
+    /// Sends `payload` with `header` without waking anyone.
+    pub fn publish(&self, header: H, payload: &[u8]) -> Result<(), IpcError> {
         let mut sample = self
             .publisher
             .loan_slice_uninit(payload.len())
@@ -231,8 +244,8 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
         sample
             .write_from_slice(payload)
             .send()
-            .map_err(|e| transfer_err(&self.service, e))?;
-        self.notify()
+            .map(|_| ())
+            .map_err(|e| transfer_err(&self.service, e))
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {

@@ -2,6 +2,7 @@
 //! the topic registry, service names and QoS (in one place), the cell
 //! file, ipc helpers, errors and the clock.
 
+pub mod atomic_file;
 pub mod clock;
 pub mod config;
 pub mod frames;

@@ -72,6 +72,32 @@ fn stat_seconds(pid: i32) -> Option<f64> {
     Some((utime + stime) / ticks.max(1.0))
 }
 
+/// Jiffies of all CPUs together from the first line of `/proc/stat`: (idle,
+/// total); idle counts `idle` and `iowait`.
+pub fn cpu_jiffies() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    parse_cpu_line(stat.lines().next()?)
+}
+
+fn parse_cpu_line(line: &str) -> Option<(u64, u64)> {
+    let mut fields = line.split_whitespace();
+    (fields.next()? == "cpu").then_some(())?;
+    let v: Vec<u64> = fields.map(|f| f.parse().ok()).collect::<Option<_>>()?;
+    // user nice system idle iowait irq softirq steal [guest guest_nice]: guest
+    // time is counted in user already.
+    let total: u64 = v.iter().take(8).sum();
+    let idle = v.get(3)? + v.get(4).copied().unwrap_or(0);
+    Some((idle, total))
+}
+
+/// The share of CPU time (in %) all CPUs were idle between two readings of
+/// [`cpu_jiffies`].
+pub fn idle_percent(before: (u64, u64), after: (u64, u64)) -> Option<f64> {
+    let total = after.1.checked_sub(before.1).filter(|&t| t > 0)?;
+    let idle = after.0.checked_sub(before.0)?;
+    Some(idle as f64 * 100.0 / total as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,5 +111,14 @@ mod tests {
         assert!(rss_bytes(me).is_some_and(|b| b > 0));
         assert!(open_fds(me).is_some_and(|n| n >= 3));
         assert!(!alive(i32::MAX - 1));
+    }
+
+    #[test]
+    fn the_cpu_line_gives_idle_with_iowait_and_the_total_without_guest_time() {
+        let l = "cpu  100 5 50 800 20 3 2 10 7 0";
+        assert_eq!(parse_cpu_line(l), Some((820, 990)));
+        assert_eq!(parse_cpu_line("cpu0 1 2 3 4"), None);
+        assert_eq!(idle_percent((820, 990), (870, 1090)), Some(50.0));
+        assert_eq!(idle_percent((820, 990), (820, 990)), None);
     }
 }

@@ -71,6 +71,14 @@ pub struct Summary {
     pub ticks: u64,
     /// Sim time from the first running tick to the last state seen.
     pub running_seconds: f64,
+    /// Share of the machine's CPU time (all cores) idle from the first running
+    /// state to the end of the run, from `/proc/stat`.
+    #[serde(default)]
+    pub cpu_idle_percent: Option<f64>,
+    /// Agent wake-ups ÷ agent-ticks (what the loop costs: 1 is one wake-up an
+    /// agent a tick), from the counts the agents' commands carry.
+    #[serde(default)]
+    pub wakeups_per_tick: Option<f64>,
     /// Commands the sim ignored (unknown sender, other contract version).
     pub frames_ignored: u32,
     pub agents: BTreeMap<String, AgentSummary>,
@@ -105,6 +113,8 @@ impl Summary {
                 faults: 0,
                 ticks: 0,
                 running_seconds: 0.0,
+                cpu_idle_percent: None,
+                wakeups_per_tick: None,
                 frames_ignored: 0,
                 agents: BTreeMap::new(),
                 deaths,
@@ -144,6 +154,8 @@ impl Summary {
             faults: s.faults_total,
             ticks: s.header.tick,
             running_seconds: 0.0,
+            cpu_idle_percent: None,
+            wakeups_per_tick: None,
             frames_ignored: s.frames_ignored,
             agents,
             deaths,

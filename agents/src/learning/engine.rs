@@ -16,8 +16,9 @@
 
 use crate::robot::belief::{Belief, Voxel};
 use cell_shared::rng::SplitMix64;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::BinaryHeap;
 
 /// Voxels expanded by the lookahead before each move.
 pub const LOOKAHEAD: usize = 96;
@@ -105,9 +106,10 @@ impl Engine {
     /// expanded voxels are raised to their cost to the frontier plus the
     /// frontier's value (Dijkstra backwards from the frontier).
     fn look_ahead(&mut self, belief: &Belief, here: Voxel, goal: Voxel, blocked: &[Voxel]) {
-        let mut g: HashMap<Voxel, u32> = HashMap::from([(here, 0)]);
+        let mut g: HashMap<Voxel, u32> = HashMap::default();
+        g.insert(here, 0);
         let mut open = BinaryHeap::from([Reverse((self.value(here), here))]);
-        let mut closed: HashSet<Voxel> = HashSet::new();
+        let mut closed: HashSet<Voxel> = HashSet::default();
         while let Some(Reverse((_, s))) = open.pop() {
             if closed.contains(&s) {
                 continue;

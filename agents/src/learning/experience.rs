@@ -449,22 +449,16 @@ impl ExperienceStore {
             .map(|(&k, _)| k)
     }
 
+    /// The store as its file holds it.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("the store always serializes")
+    }
+
     /// Writes the store atomically (temporary file, sync, rename).
     pub fn save(&self, dir: &Path) -> Result<(), StoreError> {
         let path = dir.join(EXPERIENCE_FILE);
-        let tmp = dir.join(format!(".{EXPERIENCE_FILE}.tmp-{}", std::process::id()));
-        let text = serde_json::to_string(self).expect("the store always serializes");
-        let result = (|| {
-            use std::io::Write;
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(text.as_bytes())?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, &path)
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result.map_err(|cause| StoreError { path, cause })
+        cell_shared::atomic_file::write_atomically(&path, self.to_json().as_bytes())
+            .map_err(|cause| StoreError { path, cause })
     }
 }
 

@@ -10,4 +10,5 @@
 pub mod align;
 pub mod engine;
 pub mod experience;
+pub mod saver;
 pub mod synthesis;

@@ -9,7 +9,6 @@
 
 use super::network::AfsNetwork;
 use cell_shared::config::AfsParams;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"CELLAFS\0";
@@ -194,35 +193,10 @@ pub fn load(path: &Path) -> Result<AfsNetwork, ModelError> {
 
 /// Writes a model file atomically: a crash leaves either the old file or the new.
 pub fn save(net: &AfsNetwork, path: &Path) -> Result<(), ModelError> {
-    let io = |cause| ModelError::Io {
+    cell_shared::atomic_file::write_atomically(path, &encode(net)).map_err(|cause| ModelError::Io {
         path: path.to_path_buf(),
         cause,
-    };
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "model".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&encode(net))?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)?;
-        // The rename itself is durable once the folder is synced.
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+    })
 }
 
 #[cfg(test)]

@@ -7,7 +7,8 @@ use super::recognizer::{self, Recognizer};
 use super::society::Society;
 use super::strategy::Strategy;
 use crate::brain::{Brain, Taught, Turn, VisionOut, MAX_TAUGHT_STEPS};
-use crate::learning::experience::{ExperienceStore, Knowledge, Phase, Plan};
+use crate::learning::experience::{ExperienceStore, Knowledge, Phase, Plan, EXPERIENCE_FILE};
+use crate::learning::saver::Saver;
 use crate::social::teaching::{self, TaughtPlan};
 use anyhow::Result;
 use cell_shared::config::{CellConfig, ClockMode, Role};
@@ -29,7 +30,7 @@ pub struct RobotBrain {
     heartbeat_every: u64,
     recognizer: Recognizer,
     /// Where experience is saved (none: kept in memory, as the tools' harness does).
-    agent_dir: Option<PathBuf>,
+    folder: Option<Folder>,
     /// Where the gripper is (from the latest feedback or state).
     here: [u16; 2],
     warned_mismatch: bool,
@@ -38,6 +39,38 @@ pub struct RobotBrain {
     /// The class this robot's network gave each taught prototype (presented
     /// once: a teacher sends its prototype with every frame).
     taught_classes: HashMap<Vec<u8>, u32>,
+}
+
+/// Least time between two saves off the tick (what a kill loses at most, short
+/// of a task's record, which is saved at once).
+const SAVE_EVERY: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// The robot's experience folder and the writer that saves into it.
+#[derive(Debug)]
+struct Folder {
+    dir: PathBuf,
+    /// None: saved in the tick (no thread could be started).
+    saver: Option<Saver>,
+}
+
+impl Folder {
+    fn new(dir: &Path) -> Self {
+        let saver = Saver::new("experience-writer", SAVE_EVERY);
+        if let Err(e) = &saver {
+            warn!("no writer thread ({e}): experience is saved in the tick");
+        }
+        Self {
+            dir: dir.to_path_buf(),
+            saver: saver.ok(),
+        }
+    }
+}
+
+impl Clone for Folder {
+    /// A copy of the mind writes with a writer of its own.
+    fn clone(&self) -> Self {
+        Self::new(&self.dir)
+    }
 }
 
 /// A frame to teach: the class, the way (part and phase; none: the class's
@@ -83,7 +116,7 @@ impl RobotBrain {
             society: Society::new(cell, id, 0, lockstep),
             teacher: cell.social.teaching && agent.roles.contains(&Role::Teacher),
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
-            agent_dir: agent_dir.map(Path::to_path_buf),
+            folder: agent_dir.map(Folder::new),
             recognizer,
             here: [hx, hy],
             warned_mismatch: false,
@@ -102,12 +135,47 @@ impl RobotBrain {
         self.strategy.experience()
     }
 
-    fn save(&mut self) {
-        let Some(dir) = &self.agent_dir else { return };
-        if self.strategy.take_dirty() {
-            if let Err(e) = self.strategy.experience().save(dir) {
-                warn!(robot = self.id, "cannot save experience: {e}");
+    /// Saves what changed off the tick (when the writer is free; else later).
+    fn save_later(&mut self) {
+        let Some(f) = &mut self.folder else { return };
+        if !self.strategy.dirty() {
+            return;
+        }
+        let path = f.dir.join(EXPERIENCE_FILE);
+        let experience = self.strategy.experience();
+        let handed = match &mut f.saver {
+            Some(saver) => saver.save_later(&path, || experience.to_json().into_bytes()),
+            None => {
+                if let Err(e) = experience.save(&f.dir) {
+                    warn!(robot = self.id, "cannot save experience: {e}");
+                }
+                true
             }
+        };
+        if handed {
+            self.strategy.take_dirty();
+        }
+    }
+
+    /// Saves what changed, on disk before this returns (a task's record: a kill
+    /// right after the task must not lose it).
+    fn save_now(&mut self) {
+        let Some(f) = &mut self.folder else { return };
+        if !self.strategy.take_dirty() {
+            return;
+        }
+        let path = f.dir.join(EXPERIENCE_FILE);
+        let json = self.strategy.experience().to_json();
+        let result = match &mut f.saver {
+            Some(saver) => saver.save_now(&path, json.as_bytes()),
+            None => cell_shared::atomic_file::write_atomically(&path, json.as_bytes()),
+        };
+        if let Err(e) = result {
+            warn!(
+                robot = self.id,
+                "cannot save experience to {}: {e}",
+                path.display()
+            );
         }
     }
 
@@ -311,9 +379,16 @@ impl RobotBrain {
     }
 }
 
+impl Drop for RobotBrain {
+    /// What changed since the last write is not left behind on the way out.
+    fn drop(&mut self) {
+        self.save_now();
+    }
+}
+
 impl Brain for RobotBrain {
     fn on_map(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<VisionOut>> {
-        self.save();
+        self.save_now();
         let (p, xs) = match self.recognizer.present(cells) {
             Ok(r) => r,
             Err(e) => {
@@ -407,7 +482,11 @@ impl Brain for RobotBrain {
                 plan_kept: s.plan_kept,
             });
         }
-        self.save();
+        if out.is_empty() {
+            self.save_later();
+        } else {
+            self.save_now();
+        }
         out
     }
 
@@ -429,7 +508,7 @@ impl Brain for RobotBrain {
         }
         let d = self.strategy.decide(state);
         let teach = self.teach();
-        self.save();
+        self.save_later();
         Turn {
             kind: Some(d.kind),
             d: d.d,

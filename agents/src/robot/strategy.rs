@@ -292,6 +292,11 @@ impl Strategy {
         &self.experience
     }
 
+    /// Whether the experience changed since it was last taken.
+    pub fn dirty(&self) -> bool {
+        self.dirty
+    }
+
     /// Whether the experience changed since the last call (then save it).
     pub fn take_dirty(&mut self) -> bool {
         std::mem::take(&mut self.dirty)

@@ -69,6 +69,11 @@ pub struct ActuatorCmd {
     /// Quarter turns for `Rotate`, wiggle flag for `Insert`.
     pub arg: i8,
     pub _pad: [u8; 3],
+    /// The sender's wake-ups while the cell ran, since it started (for
+    /// `wakeups_per_tick`: what the loop costs, not what it decides).
+    pub wakeups: u32,
+    /// Ticks the sender answered since it started.
+    pub turns: u32,
 }
 
 impl ActuatorCmd {

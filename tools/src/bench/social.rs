@@ -35,6 +35,12 @@ pub struct SocialBenchArgs {
     /// organization and with each of its mechanisms switched off in turn.
     #[arg(long)]
     pub ablate: bool,
+    /// Only the throughput runs (no teaching comparison).
+    #[arg(long, conflicts_with = "ablate")]
+    pub throughput_only: bool,
+    /// Team sizes of the throughput runs.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+    pub robots: Vec<usize>,
 }
 
 /// Tasks an episode of the throughput runs.
@@ -112,6 +118,8 @@ pub(super) struct Run {
     pub faults: u64,
     pub collab_messages: u64,
     pub lost: u64,
+    /// The machine's CPU idle while the cell ran (all cores, `/proc/stat`).
+    pub cpu_idle_percent: Option<f64>,
 }
 
 /// The teaching comparison's cell: 4 robots (all teachers when `teach`), a
@@ -204,6 +212,7 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
         faults: records("faults"),
         collab_messages: received("collab") + received("collab/experience"),
         lost: u(&record["lost"]),
+        cpu_idle_percent: s["cpu_idle_percent"].as_f64(),
     })
 }
 
@@ -214,6 +223,7 @@ struct Throughput {
     tasks_per_1000_ticks: f64,
     messages_per_task: f64,
     agent_steps_per_s: Option<f64>,
+    cpu_idle_during_run_percent: Option<f64>,
     tasks_done: u64,
     tasks_total: u64,
 }
@@ -252,14 +262,17 @@ pub fn run(args: SocialBenchArgs) -> Result<u8> {
 }
 
 fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
-    println!("teaching: 4 robots, similar episodes, from empty experience");
-    println!(
-        "{:>6} {:>10} {:>10} {:>7}",
-        "seed", "teaching", "isolated", "ratio"
-    );
     let mut teaching = Vec::new();
     let mut ratios_by_seed = Vec::new();
-    for seed in 1..=args.seeds {
+    let seeds = if args.throughput_only { 0 } else { args.seeds };
+    if seeds > 0 {
+        println!("teaching: 4 robots, similar episodes, from empty experience");
+        println!(
+            "{:>6} {:>10} {:>10} {:>7}",
+            "seed", "teaching", "isolated", "ratio"
+        );
+    }
+    for seed in 1..=seeds {
         let mut trials = [0u64; 2];
         for (k, teach) in [true, false].into_iter().enumerate() {
             let cell = teaching_cell(seed, teach);
@@ -285,11 +298,11 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
         args.episodes, args.rate_hz
     );
     println!(
-        "{:>6} {:>9} {:>12} {:>10} {:>14} {:>7}",
-        "robots", "mode", "tasks/1000t", "msg/task", "agent-steps/s", "done"
+        "{:>6} {:>9} {:>12} {:>10} {:>14} {:>7} {:>7}",
+        "robots", "mode", "tasks/1000t", "msg/task", "agent-steps/s", "idle %", "done"
     );
     let mut throughput = Vec::new();
-    for robots in [1, 2, 4, 8] {
+    for &robots in &args.robots {
         for mode in [ClockMode::Lockstep, ClockMode::Realtime] {
             let mut cell = team(robots, 7, false);
             cell.scenario.two_robot_insertions = false;
@@ -306,31 +319,38 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
                 messages_per_task: r.collab_messages as f64 / r.tasks_done.max(1) as f64,
                 agent_steps_per_s: (mode == ClockMode::Lockstep && r.running_seconds > 0.0)
                     .then(|| r.ticks as f64 * agents / r.running_seconds),
+                cpu_idle_during_run_percent: (mode == ClockMode::Lockstep)
+                    .then_some(r.cpu_idle_percent)
+                    .flatten(),
                 tasks_done: r.tasks_done,
                 tasks_total: r.tasks_total,
             };
             println!(
-                "{:>6} {:>9} {:>12.2} {:>10.1} {:>14} {:>3}/{}",
+                "{:>6} {:>9} {:>12.2} {:>10.1} {:>14} {:>7} {:>3}/{}",
                 robots,
                 t.mode,
                 t.tasks_per_1000_ticks,
                 t.messages_per_task,
                 t.agent_steps_per_s
                     .map_or("-".into(), |v| format!("{v:.0}")),
+                t.cpu_idle_during_run_percent
+                    .map_or("-".into(), |v| format!("{v:.1}")),
                 t.tasks_done,
                 t.tasks_total
             );
             throughput.push(t);
         }
     }
-    let ratio = i_total as f64 / t_total.max(1) as f64;
     let mut ratios = serde_json::Map::new();
-    ratios.insert("teaching_trials".into(), serde_json::json!(ratio));
-    ratios.insert(
-        "teaching_trials_median_seed".into(),
-        serde_json::json!(median(ratios_by_seed)),
-    );
-    println!("\nteaching_trials = {ratio:.2} (isolated {i_total} ÷ teaching {t_total} trials; target >= 2)");
+    if seeds > 0 {
+        let ratio = i_total as f64 / t_total.max(1) as f64;
+        ratios.insert("teaching_trials".into(), serde_json::json!(ratio));
+        ratios.insert(
+            "teaching_trials_median_seed".into(),
+            serde_json::json!(median(ratios_by_seed)),
+        );
+        println!("\nteaching_trials = {ratio:.2} (isolated {i_total} ÷ teaching {t_total} trials; target >= 2)");
+    }
     Ok(Report {
         teaching,
         teaching_trials_total: t_total,

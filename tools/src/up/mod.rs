@@ -8,8 +8,8 @@ mod group;
 pub mod policy;
 mod progress;
 
-use crate::children;
 use crate::summary::{Recording, Summary};
+use crate::{children, procfs};
 use anyhow::{bail, Context, Result};
 use cell_shared::config::{AgentKind, CellConfig};
 use cell_shared::frames::{ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, TaskMetrics};
@@ -312,6 +312,8 @@ pub fn run(args: UpArgs) -> Result<u8> {
         lost: 0,
         latest: None,
         running_ns: None,
+        cpu_running: None,
+        wakeups: WakeupTally::new(cell.agents.len()),
         task_metrics: Vec::new(),
         optimal: BTreeMap::new(),
         deaths: Vec::new(),
@@ -387,6 +389,41 @@ pub fn run(args: UpArgs) -> Result<u8> {
     })
 }
 
+/// The agents' wake-ups and turns, from the counts their commands carry; an
+/// agent started again counts from 0, and what it counted before is kept.
+#[derive(Debug)]
+struct WakeupTally {
+    /// Per agent: (wake-ups, turns) of earlier runs, and the latest counts.
+    agents: Vec<((u64, u64), (u32, u32))>,
+}
+
+impl WakeupTally {
+    fn new(agents: usize) -> Self {
+        Self {
+            agents: vec![((0, 0), (0, 0)); agents],
+        }
+    }
+
+    fn seen(&mut self, agent: usize, wakeups: u32, turns: u32) {
+        let Some((before, latest)) = self.agents.get_mut(agent) else {
+            return;
+        };
+        if turns < latest.1 {
+            before.0 += latest.0 as u64;
+            before.1 += latest.1 as u64;
+        }
+        *latest = (wakeups, turns);
+    }
+
+    /// Wake-ups ÷ turns over every agent (none before any turn).
+    fn per_tick(&self) -> Option<f64> {
+        let (w, t) = self.agents.iter().fold((0u64, 0u64), |(w, t), (b, l)| {
+            (w + b.0 + l.0 as u64, t + b.1 + l.1 as u64)
+        });
+        (t > 0).then(|| w as f64 / t as f64)
+    }
+}
+
 /// The supervisor's subscriptions.
 struct Inlets {
     state: Inlet<SimState>,
@@ -412,6 +449,10 @@ struct Supervisor<'a> {
     latest: Option<SimState>,
     /// Sim time stamps (ns) of the first running state and of the latest state.
     running_ns: Option<(u64, u64)>,
+    /// `/proc/stat` jiffies (idle, total) at the first running state and when
+    /// the run ends.
+    cpu_running: Option<((u64, u64), Option<(u64, u64)>)>,
+    wakeups: WakeupTally,
     task_metrics: Vec<TaskMetrics>,
     /// Optimal action counts by episode (from sim/truth).
     optimal: BTreeMap<u32, Vec<u32>>,
@@ -429,6 +470,9 @@ impl Supervisor<'_> {
     /// stopped in order.
     fn finish(&mut self, inlets: &Inlets) {
         let _ = self.on_state(inlets);
+        if let Some((_, end)) = &mut self.cpu_running {
+            *end = procfs::cpu_jiffies();
+        }
         // Before the agents go (their samples leave with them): the report of the
         // last task may still be on its way.
         let done = self.latest.map_or(0, |s| s.tasks_done_total as usize);
@@ -452,6 +496,10 @@ impl Supervisor<'_> {
         summary.running_seconds = self
             .running_ns
             .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
+        summary.wakeups_per_tick = self.wakeups.per_tick();
+        summary.cpu_idle_percent = self
+            .cpu_running
+            .and_then(|(start, end)| procfs::idle_percent(start, end?));
         summary.recording = Recording::read(&run_dir.join("record.json"));
         summary
     }
@@ -483,7 +531,10 @@ impl Supervisor<'_> {
                 let stamp = s.header.stamp_ns;
                 self.running_ns = match self.running_ns {
                     Some((first, _)) => Some((first, stamp)),
-                    None if s.phase() == Some(SimPhase::Running) => Some((stamp, stamp)),
+                    None if s.phase() == Some(SimPhase::Running) => {
+                        self.cpu_running = procfs::cpu_jiffies().map(|j| (j, None));
+                        Some((stamp, stamp))
+                    }
                     None => None,
                 };
                 self.latest = Some(*s.payload());
@@ -513,6 +564,7 @@ impl Supervisor<'_> {
             let Some(i) = self.agent_ids.iter().position(|&id| id == c.header.sender) else {
                 continue;
             };
+            self.wakeups.seen(i, c.wakeups, c.turns);
             match CommandKind::from_code(c.kind) {
                 // A registration is stamped tick 0 but is no turn.
                 Some(CommandKind::Register) => self.policy.command(i, Seen::Register),
@@ -633,4 +685,27 @@ pub fn check_name(name: &str) -> Result<()> {
         bail!("{name:?} is not a cell name");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::WakeupTally;
+
+    #[test]
+    fn wakeups_per_tick_keeps_what_an_agent_counted_before_it_was_started_again() {
+        let mut t = WakeupTally::new(2);
+        assert_eq!(t.per_tick(), None);
+        t.seen(0, 10, 10);
+        t.seen(1, 30, 10);
+        assert_eq!(t.per_tick(), Some(2.0));
+        // Agent 1 restarted: counts from nothing again.
+        t.seen(1, 2, 2);
+        assert_eq!(t.per_tick(), Some(42.0 / 22.0));
+        t.seen(5, 1, 1);
+        assert_eq!(
+            t.per_tick(),
+            Some(42.0 / 22.0),
+            "an unknown agent is no one"
+        );
+    }
 }
