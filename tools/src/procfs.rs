@@ -72,14 +72,17 @@ fn stat_seconds(pid: i32) -> Option<f64> {
     Some((utime + stime) / ticks.max(1.0))
 }
 
+/// CPU time in jiffies: (idle, total).
+pub type Jiffies = (u64, u64);
+
 /// Jiffies of all CPUs together from the first line of `/proc/stat`: (idle,
 /// total); idle counts `idle` and `iowait`.
-pub fn cpu_jiffies() -> Option<(u64, u64)> {
+pub fn cpu_jiffies() -> Option<Jiffies> {
     let stat = std::fs::read_to_string("/proc/stat").ok()?;
     parse_cpu_line(stat.lines().next()?)
 }
 
-fn parse_cpu_line(line: &str) -> Option<(u64, u64)> {
+fn parse_cpu_line(line: &str) -> Option<Jiffies> {
     let mut fields = line.split_whitespace();
     (fields.next()? == "cpu").then_some(())?;
     let v: Vec<u64> = fields.map(|f| f.parse().ok()).collect::<Option<_>>()?;
@@ -92,7 +95,7 @@ fn parse_cpu_line(line: &str) -> Option<(u64, u64)> {
 
 /// The share of CPU time (in %) all CPUs were idle between two readings of
 /// [`cpu_jiffies`].
-pub fn idle_percent(before: (u64, u64), after: (u64, u64)) -> Option<f64> {
+pub fn idle_percent(before: Jiffies, after: Jiffies) -> Option<f64> {
     let total = after.1.checked_sub(before.1).filter(|&t| t > 0)?;
     let idle = after.0.checked_sub(before.0)?;
     Some(idle as f64 * 100.0 / total as f64)

@@ -451,7 +451,7 @@ struct Supervisor<'a> {
     running_ns: Option<(u64, u64)>,
     /// `/proc/stat` jiffies (idle, total) at the first running state and when
     /// the run ends.
-    cpu_running: Option<((u64, u64), Option<(u64, u64)>)>,
+    cpu_running: Option<(procfs::Jiffies, Option<procfs::Jiffies>)>,
     wakeups: WakeupTally,
     task_metrics: Vec<TaskMetrics>,
     /// Optimal action counts by episode (from sim/truth).
