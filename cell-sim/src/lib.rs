@@ -10,6 +10,7 @@ pub mod intake;
 pub mod layout;
 pub mod optimal;
 pub mod process;
+pub mod recorder_wait;
 pub mod requirement;
 pub mod scenario_file;
 pub mod sim_core;

@@ -23,6 +23,11 @@ struct Args {
     /// can leave it half removed).
     #[arg(long)]
     supervised: bool,
+    /// In lockstep, do not start a tick before the recorder has taken the last
+    /// one (`record/taken`): the recording is whole. A recorder silent past the
+    /// stall timeout is not waited for until it speaks again.
+    #[arg(long)]
+    await_recorder: bool,
 }
 
 fn main() -> ExitCode {
@@ -59,7 +64,11 @@ fn main() -> ExitCode {
         },
         None => None,
     };
-    match cell_sim::process::run(cell, structure, &run_dir, !args.supervised).context("cell-sim") {
+    let options = cell_sim::process::Options {
+        clean_dead: !args.supervised,
+        await_recorder: args.await_recorder,
+    };
+    match cell_sim::process::run(cell, structure, &run_dir, options).context("cell-sim") {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");

@@ -82,14 +82,23 @@ impl Ports {
     }
 }
 
-/// Runs the sim until SIGINT or SIGTERM. With `clean_dead` it also removes what
-/// dead nodes of the cell left (when no supervisor does).
+/// How the sim process runs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options {
+    /// Remove what dead nodes of the cell left (when no supervisor does).
+    pub clean_dead: bool,
+    /// In lockstep, wait for the recorder to take each tick.
+    pub await_recorder: bool,
+}
+
+/// Runs the sim until SIGINT or SIGTERM.
 pub fn run(
     cell: CellConfig,
     file_structure: Option<Structure>,
     run_dir: &Path,
-    clean_dead: bool,
+    options: Options,
 ) -> Result<()> {
+    let clean_dead = options.clean_dead;
     let config = ipc::iox_config()?;
     let node = ipc::create_node(&config, &cell.name, "sim")?;
     let services = CellServices::new(&cell);
@@ -116,6 +125,19 @@ pub fn run(
     let cmd_guard = waitset
         .attach_notification(&cmd.listener)
         .map_err(|e| anyhow::anyhow!("cannot attach to actuator/cmd: {e:?}"))?;
+    // The recorder's account of what it took (read only when it takes part).
+    let taken: Option<Inlet<RecordTaken>> = match options.await_recorder {
+        true => Some(Inlet::open(&node, &services)?),
+        false => None,
+    };
+    let taken_guard = match &taken {
+        Some(t) => Some(
+            waitset
+                .attach_notification(&t.listener)
+                .map_err(|e| anyhow::anyhow!("cannot attach to record/taken: {e:?}"))?,
+        ),
+        None => None,
+    };
     let period = match cell.clock.mode {
         ClockMode::Lockstep => HOUSEKEEPING,
         ClockMode::Realtime => Duration::from_secs_f64(1.0 / cell.clock.rate_hz),
@@ -125,12 +147,17 @@ pub fn run(
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
     let prefix = cell_prefix(&cell.name);
     let mut core = SimCore::new(cell, file_structure, Box::new(MonotonicClock));
+    if options.await_recorder {
+        core = core.awaiting_recorder();
+    }
     ports.send(core.take())?;
     let mut last_sweep = Instant::now();
     let mut failure: Option<anyhow::Error> = None;
     let result = ipc::run_waitset(&waitset, |id| {
         let step = if id.has_event_from(&cmd_guard) {
             take_commands(&cmd, &mut core)
+        } else if taken_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
+            taken.as_ref().map_or(Ok(()), |t| take_taken(t, &mut core))
         } else if id.has_event_from(&timer) {
             if last_sweep.elapsed() >= DEAD_NODE_SWEEP {
                 last_sweep = Instant::now();
@@ -150,6 +177,7 @@ pub fn run(
             ports
                 .update_connections()
                 .and_then(|()| take_commands(&cmd, &mut core))
+                .and_then(|()| taken.as_ref().map_or(Ok(()), |t| take_taken(t, &mut core)))
                 .map(|()| core.timer())
         } else {
             Ok(())
@@ -177,6 +205,22 @@ pub fn run(
         }
         Err(e) => Err(anyhow::anyhow!("waiting for commands failed: {e:?}")),
     }
+}
+
+/// The recorder's latest account, into the core; then the tick may advance.
+fn take_taken(inlet: &Inlet<RecordTaken>, core: &mut SimCore) -> Result<()> {
+    inlet.clear_events()?;
+    let mut latest = None;
+    while let Some(sample) = inlet.receive()? {
+        let t = *sample.payload();
+        if t.header.is_current() && t.header.sender == RECORDER_SENDER {
+            latest = Some(t.header.tick);
+        }
+    }
+    if let Some(tick) = latest {
+        core.recorder_took(tick);
+    }
+    Ok(())
 }
 
 /// Every command waiting, into the core; then the tick may advance.

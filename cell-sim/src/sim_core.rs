@@ -7,6 +7,7 @@ use crate::actuator::{self, Effect};
 use crate::episode::{Episode, EpisodePlanner};
 use crate::intake::{self, Ignored, Intake};
 use crate::optimal::Voxel;
+use crate::recorder_wait::RecorderWait;
 use crate::structure::Structure;
 use crate::tick_gate::TickGate;
 use crate::world::World;
@@ -58,6 +59,8 @@ pub struct SimCore {
     /// Every agent takes part in the tick: robots, feeder and fixture.
     expected: Vec<u32>,
     gate: TickGate,
+    /// Lockstep with the recorder taking part (see [`SimCore::awaiting_recorder`]).
+    recorder: Option<RecorderWait>,
     /// The iceoryx2 node each agent registered from: its death drops the agent.
     nodes: BTreeMap<u32, u128>,
     /// Sweeps in a row that did not see an agent's node (a live node whose details
@@ -115,6 +118,7 @@ impl SimCore {
             expected: cell.agents.iter().map(|a| a.id).collect(),
             available_at: Vec::new(),
             gate: TickGate::default(),
+            recorder: None,
             nodes: BTreeMap::new(),
             unseen: BTreeMap::new(),
             world,
@@ -135,6 +139,28 @@ impl SimCore {
         info!(cell = %core.cell.name, mode = ?core.cell.clock.mode, episodes = core.planner.episode_count(), "sim up; waiting for {} agents", core.expected.len());
         core.publish_state();
         core
+    }
+
+    /// In lockstep, the next tick also waits for the recorder to have taken the
+    /// current one ([`SimCore::recorder_took`]).
+    pub fn awaiting_recorder(mut self) -> Self {
+        if self.lockstep() {
+            self.recorder = Some(RecorderWait::default());
+        }
+        self
+    }
+
+    /// The recorder took every frame up to the state of `tick`; the tick may
+    /// advance (as after commands).
+    pub fn recorder_took(&mut self, tick: u64) {
+        if let Some(r) = &mut self.recorder {
+            r.took(tick);
+            self.commands_taken();
+        }
+    }
+
+    fn recorder_ready(&self) -> bool {
+        self.recorder.as_ref().is_none_or(|r| r.ready(self.tick))
     }
 
     /// Plays only the planner's episodes `episodes` (a harness runs one variant).
@@ -248,7 +274,11 @@ impl SimCore {
     /// After a batch of commands: in lockstep the tick advances once every
     /// registered agent's command is in.
     pub fn commands_taken(&mut self) {
-        if self.phase == SimPhase::Running && self.lockstep() && self.gate.ready() {
+        if self.phase == SimPhase::Running
+            && self.lockstep()
+            && self.gate.ready()
+            && self.recorder_ready()
+        {
             self.step();
         }
     }
@@ -320,11 +350,17 @@ impl SimCore {
                         self.drop_agent(id);
                     }
                     self.last_progress = self.clock.now_ns();
-                    if self.gate.ready() {
+                    if self.gate.ready() && self.recorder_ready() {
                         self.step();
                     } else {
                         self.publish_state();
                     }
+                } else if stalled && !self.recorder_ready() {
+                    let (tick, waited) = (self.tick, self.elapsed_ms(self.last_progress));
+                    if let Some(r) = &mut self.recorder {
+                        r.give_up(tick, waited);
+                    }
+                    self.commands_taken();
                 }
             }
             SimPhase::Running => self.step(),

@@ -61,7 +61,7 @@ impl Sizing {
     /// Publishers of a topic: its owners plus room for tools (replay, fault fixtures).
     pub fn publishers(&self, topic: Topic) -> usize {
         let owners = match topic.spec().owners {
-            Owners::Sim => 1,
+            Owners::Sim | Owners::Recorder => 1,
             Owners::Agents => self.agents,
         };
         owners + self.inspectors

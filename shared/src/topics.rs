@@ -42,6 +42,8 @@ pub enum Shape {
 pub enum Owners {
     Sim,
     Agents,
+    /// The recorder `cellctl up` starts.
+    Recorder,
 }
 
 /// Who may read a topic: what an agent may know is what it can open.
@@ -157,6 +159,8 @@ topics! {
     AgentMetrics = "agent/metrics", fixed TaskMetrics, Agents, history false, read by All;
     /// Every agent's social state (roles, leader, motivation, counts).
     AgentSocial = "agent/social", fixed SocialState, Agents, history false, read by All;
+    /// How far the recorder got: in lockstep the sim waits for it (a whole recording).
+    RecordTaken = "record/taken", fixed RecordTaken, Recorder, history false, read by All;
 }
 
 impl Reader {

@@ -4,7 +4,7 @@
 //! which agent the OS starts (and stops) first, and how often one asks again
 //! before the sim is up, is the machine's, not the run's (so are the publishers' sequence
 //! numbers, which count those asks; so are the social states agents repeat while
-//! no episode runs).
+//! no episode runs, and the wake-ups a command counts, which include the timer's).
 
 use cell_shared::frames::{CommandKind, SimPhase};
 use cell_tests::*;
@@ -21,6 +21,7 @@ fn timeless(mut v: Value) -> Value {
             m.remove("stamp_ns");
             m.remove("seq");
             m.remove("cmd_seq");
+            m.remove("wakeups");
             for x in m.values_mut() {
                 *x = timeless(x.take());
             }

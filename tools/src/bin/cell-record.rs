@@ -33,6 +33,11 @@ struct Args {
     /// Write the exit summary (JSON) here too.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// In a lockstep cell (with --cell), take part in the tick: say on
+    /// `record/taken` how far the recording got, so a sim run with
+    /// --await-recorder waits for it and the recording is whole.
+    #[arg(long, requires = "cell")]
+    take_part: bool,
 }
 
 fn main() -> ExitCode {
@@ -55,6 +60,7 @@ fn main() -> ExitCode {
         ready: args.ready.clone(),
         split_bytes: args.split_mb.map(|mb| mb * 1_000_000),
         split_after: args.split_after,
+        take_part: args.take_part,
     };
     match cell_tools::record::record(&opts, &args.out, || false) {
         Ok(s) => {

@@ -139,6 +139,7 @@ fn check(cell_file: Option<PathBuf>, agents: bool, print: bool, name: bool) -> a
         name: None,
         quiet: true,
         no_record: true,
+        record_best_effort: false,
     };
     let cell: CellConfig = up::effective_cell(&args)?;
     if name {

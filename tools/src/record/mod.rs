@@ -61,7 +61,7 @@ mod tests {
 
 use crate::inspect::tap::{self, Tap};
 use anyhow::{Context, Result};
-use cell_shared::frames::{map_proto, MapHeader};
+use cell_shared::frames::{map_proto, HeaderStamper, MapHeader, RecordTaken, RECORDER_SENDER};
 use cell_shared::ipc::SliceInlet;
 use cell_shared::services::CellServices;
 use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
@@ -419,6 +419,9 @@ pub struct RecordOptions {
     pub split_bytes: Option<u64>,
     /// Start a new file after this long.
     pub split_after: Option<Duration>,
+    /// Take part in a lockstep cell's tick: say on `record/taken` how far the
+    /// recording got (a sim run with `--await-recorder` waits for it).
+    pub take_part: bool,
 }
 
 /// Records the cell into `out` until SIGINT or SIGTERM (or `until` returns true).
@@ -453,6 +456,20 @@ pub fn record(
     let mut messages = 0u64;
     let mut failure: Option<anyhow::Error> = None;
     let mut stop = false;
+    // Taking part: the tick of the latest state taken, and what was said of it.
+    let latest_state = std::cell::Cell::new(None::<u64>);
+    let lockstep = opts
+        .cell
+        .as_ref()
+        .is_some_and(|c| c.clock.mode == cell_shared::config::ClockMode::Lockstep);
+    let taken_out = match opts.take_part && lockstep {
+        true => Some(cell_shared::ipc::Outlet::<RecordTaken>::open(
+            &node, &services,
+        )?),
+        false => None,
+    };
+    let mut taken_stamp = HeaderStamper::new(RECORDER_SENDER);
+    let mut said: Option<u64> = None;
     // Every sample waiting on channel `c`: its header into the gap count, its
     // bytes into the file. Maps go as protobuf (and as a grid when their cells
     // change); the rest as JSON text, without a JSON tree between.
@@ -465,6 +482,9 @@ pub fn record(
                        data: Vec<u8>,
                        grid: Option<(u16, String)>| {
             gaps.saw(&name, h.sender, port, h.seq);
+            if c.topic == Topic::SimState {
+                latest_state.set(Some(h.tick));
+            }
             let header = mcap::records::MessageHeader {
                 channel_id,
                 sequence: h.seq as u32,
@@ -585,6 +605,25 @@ pub fn record(
                     if let Err(e) = take(c) {
                         failure.get_or_insert(e);
                     }
+                }
+            }
+            // A new state taken: everything sent before it is waiting too (in
+            // lockstep nothing of the next tick can be), so take it all and
+            // say so; the sim goes on to the next tick then.
+            if let Some(out) = &taken_out {
+                if let Some(t) = latest_state.get().filter(|&t| said != Some(t)) {
+                    for c in &channels {
+                        if let Err(e) = take(c) {
+                            failure.get_or_insert(e);
+                        }
+                    }
+                    let frame = RecordTaken {
+                        header: taken_stamp.next(t, &cell_shared::clock::MonotonicClock),
+                    };
+                    if let Err(e) = out.send(frame) {
+                        failure.get_or_insert(e.into());
+                    }
+                    said = Some(t);
                 }
             }
             if failure.is_some() || until() {

@@ -60,6 +60,10 @@ pub struct UpArgs {
     /// Do not start the recorder (by default `cell-record` writes run/record.mcap).
     #[arg(long)]
     pub no_record: bool,
+    /// In lockstep, let the cell run ahead of the recorder (it counts what it
+    /// loses) instead of waiting for it every tick (a whole recording).
+    #[arg(long, conflicts_with = "no_record")]
+    pub record_best_effort: bool,
 }
 
 /// How often the supervisor looks at its children and their health.
@@ -194,14 +198,18 @@ impl RunFolder {
 }
 
 /// Starts the recorder (first, so that it creates the services and misses
-/// nothing), the sim and every agent; returns the sim's pid.
+/// nothing), the sim and every agent; returns the sim's pid. With
+/// `whole_recording` the recorder takes part in the tick (in lockstep the sim
+/// waits for it).
 fn start_children(
     group: &mut ChildGroup,
     cell: &CellConfig,
     bins: Binaries,
     run: &RunFolder,
+    whole_recording: bool,
 ) -> Result<i32> {
     let (paths, run_dir) = (&run.paths, &run.run_dir);
+    let take_part = whole_recording && bins.recorder.is_some();
     if let Some(program) = bins.recorder {
         let ready = run_dir.join("record.ready");
         let spec = Spec {
@@ -216,7 +224,10 @@ fn start_children(
                 run_dir.join("record.json").display().to_string(),
                 "--ready".into(),
                 ready.display().to_string(),
-            ],
+            ]
+            .into_iter()
+            .chain(take_part.then(|| "--take-part".to_string()))
+            .collect(),
             log: paths.log_file("recorder"),
         };
         group.start_recorder(&spec, &ready, Duration::from_secs(15))?;
@@ -224,7 +235,11 @@ fn start_children(
     let sim_pid = group.start_sim(&Spec {
         name: "sim".into(),
         program: bins.sim,
-        args: run.child_args(&["--supervised".to_string()]),
+        args: run.child_args(
+            &std::iter::once("--supervised".to_string())
+                .chain(take_part.then(|| "--await-recorder".to_string()))
+                .collect::<Vec<_>>(),
+        ),
         log: paths.log_file("sim"),
     })?;
     let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
@@ -286,7 +301,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
 
     let mut group = ChildGroup::new(&config, cell_prefix(&cell.name), &run.run_dir);
-    let sim_pid = start_children(&mut group, &cell, bins, &run)?;
+    let sim_pid = start_children(&mut group, &cell, bins, &run, !args.record_best_effort)?;
     say(
         &args,
         &format!(
