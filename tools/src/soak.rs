@@ -6,8 +6,12 @@
 //! (time to rejoin, p50 and max); every process's resident memory from the end
 //! of warm-up (the first tenth) to the end; open file descriptors and entries in
 //! `/dev/shm` and `/tmp/iceoryx2` before and after; collaboration latency p99 in
-//! the second and the last tenth. It exits non-zero when a count-based check fails
-//! or memory grows more than `--max-rss-growth`.
+//! the second and the last tenth, and its drift: the median of the per-minute
+//! p99s of the second half against that of the first (warm-up aside; one
+//! minute's p99 moves with whatever else the machine does, a median of them
+//! with what grows). It exits non-zero when a count-based check fails, memory
+//! grows more than `--max-rss-growth`, or (30 minutes or more) the latency
+//! drifts more than 20 %.
 
 use crate::duration::parse_duration;
 use crate::record::RecordSummary;
@@ -97,6 +101,9 @@ struct Report {
     iceoryx2_after: usize,
     collab_p99_us_second_tenth: Option<f64>,
     collab_p99_us_last_tenth: Option<f64>,
+    /// Medians of the per-minute p99s, first and second half after warm-up.
+    collab_p99_us_minute_median_first_half: Option<f64>,
+    collab_p99_us_minute_median_second_half: Option<f64>,
     collab_drift_percent: Option<f64>,
     failures: Vec<String>,
 }
@@ -150,6 +157,27 @@ fn percentile(mut v: Vec<f64>, p: f64) -> Option<f64> {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     Some(v[((v.len() - 1) as f64 * p).round() as usize])
+}
+
+/// Samples of a minute below which its p99 is not taken.
+const MINUTE_SAMPLES: usize = 20;
+
+/// The median of the p99s of each whole minute of `latency` ((time s, value))
+/// in `[from, to)`; minutes with fewer than [`MINUTE_SAMPLES`] samples are left out.
+fn minute_p99_median(latency: &[(f64, f64)], from: f64, to: f64) -> Option<f64> {
+    let mut minutes: std::collections::BTreeMap<u64, Vec<f64>> = Default::default();
+    for &(t, l) in latency.iter().filter(|(t, _)| *t >= from && *t < to) {
+        minutes
+            .entry(((t - from) / 60.0) as u64)
+            .or_default()
+            .push(l);
+    }
+    let p99s: Vec<f64> = minutes
+        .into_values()
+        .filter(|v| v.len() >= MINUTE_SAMPLES)
+        .filter_map(|v| percentile(v, 0.99))
+        .collect();
+    percentile(p99s, 0.5)
 }
 
 pub fn run(args: SoakArgs) -> Result<u8> {
@@ -259,7 +287,13 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         percentile(in_tenth(1.0), 0.99),
         percentile(in_tenth(9.0), 0.99),
     );
-    let drift = match (p_second, p_last) {
+    let end = args.duration.as_secs_f64();
+    let middle = tenth + (end - tenth) / 2.0;
+    let (m_first, m_second) = (
+        minute_p99_median(&w.latency, tenth, middle),
+        minute_p99_median(&w.latency, middle, end + 1.0),
+    );
+    let drift = match (m_first, m_second) {
         (Some(a), Some(b)) if a > 0.0 => Some((b - a) / a * 100.0),
         _ => None,
     };
@@ -303,7 +337,7 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
     }
     if args.duration >= Duration::from_secs(1800) && drift.is_some_and(|d| d > 20.0) {
         failures.push(format!(
-            "collaboration latency p99 drifted {:.0} %",
+            "collaboration latency drifted {:.0} % (median per-minute p99, second half against first)",
             drift.unwrap_or(0.0)
         ));
     }
@@ -330,6 +364,8 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         iceoryx2_after: iox_after,
         collab_p99_us_second_tenth: p_second,
         collab_p99_us_last_tenth: p_last,
+        collab_p99_us_minute_median_first_half: m_first,
+        collab_p99_us_minute_median_second_half: m_second,
         collab_drift_percent: drift,
         failures,
     };
@@ -380,6 +416,12 @@ fn print_table(r: &Report) {
         "| collab latency p99, second / last tenth | {} / {} |",
         opt(r.collab_p99_us_second_tenth, " µs"),
         opt(r.collab_p99_us_last_tenth, " µs")
+    );
+    println!(
+        "| collab latency, median per-minute p99, first / second half | {} / {} (drift {}) |",
+        opt(r.collab_p99_us_minute_median_first_half, " µs"),
+        opt(r.collab_p99_us_minute_median_second_half, " µs"),
+        opt(r.collab_drift_percent, " %")
     );
     if r.failures.is_empty() {
         println!("\nsoak passed");
@@ -655,6 +697,21 @@ mod tests {
             registrations_before: before,
             registrations_after: before,
         }
+    }
+
+    #[test]
+    fn the_drift_statistic_is_a_median_of_minute_p99s_that_one_noisy_minute_does_not_move() {
+        // Three minutes of 100 samples at 100 µs, one of them with a burst at 900.
+        let mut lat: Vec<(f64, f64)> = (0..300).map(|i| (i as f64 * 0.6, 100.0)).collect();
+        for l in lat.iter_mut().skip(100).take(10) {
+            l.1 = 900.0;
+        }
+        assert_eq!(minute_p99_median(&lat, 0.0, 180.0), Some(100.0));
+        // What grows moves it: every minute slower.
+        let grown: Vec<(f64, f64)> = lat.iter().map(|&(t, _)| (t, 100.0 + t)).collect();
+        assert!(minute_p99_median(&grown, 0.0, 180.0).is_some_and(|m| m > 150.0));
+        // A minute with too few samples is no minute.
+        assert_eq!(minute_p99_median(&lat[..5], 0.0, 180.0), None);
     }
 
     #[test]

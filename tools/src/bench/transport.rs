@@ -53,12 +53,24 @@ pub struct TransportArgs {
     /// Only these sizes in bytes (comma-separated; default 64, 65536, 1048576).
     #[arg(long, value_delimiter = ',')]
     pub sizes: Vec<usize>,
+    /// Where sender and receiver run (comma-separated). Placements other than
+    /// `free` are measured at the smallest and the largest size only.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "free,apart,same"
+    )]
+    pub placements: Vec<Placement>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
-    /// iceoryx2, the receiver blocks on the companion event.
+    /// iceoryx2, the receiver blocks in a WaitSet on the companion event (the
+    /// wait every agent of the cell uses).
+    IoxWaitset,
+    /// iceoryx2, the receiver blocks in the listener's own timed wait.
     IoxEvent,
     /// iceoryx2, the receiver spins on receive.
     IoxPoll,
@@ -78,12 +90,61 @@ pub struct PeerArgs {
     pub cell: String,
     #[arg(long)]
     pub socket: Option<PathBuf>,
+    /// Run on this CPU only.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+}
+
+/// Where the two processes of a measurement run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// Wherever the scheduler puts them.
+    Free,
+    /// Sender on CPU 0, receiver on CPU 1: every wake-up crosses CPUs.
+    Apart,
+    /// Both on CPU 0: the receiver is woken on the sender's CPU.
+    Same,
+}
+
+impl Placement {
+    fn cpus(self) -> (Option<usize>, Option<usize>) {
+        match self {
+            Placement::Free => (None, None),
+            Placement::Apart => (Some(0), Some(1)),
+            Placement::Same => (Some(0), Some(0)),
+        }
+    }
+}
+
+/// Keeps the calling thread on `cpu` (`None`: on every CPU there is).
+fn pin(cpu: Option<usize>) -> Result<()> {
+    // SAFETY: a zeroed cpu_set_t is an empty set; CPU_SET writes within it.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    // The machine's CPUs, not this thread's (a pinned thread sees one).
+    // SAFETY: sysconf only reads a system constant.
+    let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
+    match cpu {
+        Some(c) if c >= cpus => bail!("CPU {c} does not exist ({cpus} CPUs)"),
+        Some(c) => unsafe { libc::CPU_SET(c, &mut set) },
+        None => (0..cpus).for_each(|c| unsafe { libc::CPU_SET(c, &mut set) }),
+    }
+    // SAFETY: pid 0 is the calling thread; the set is a valid cpu_set_t.
+    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
+    if rc != 0 {
+        bail!(
+            "cannot pin to CPU {cpu:?}: {}",
+            std::io::Error::last_os_error()
+        );
+    }
+    Ok(())
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
     pub transport: &'static str,
     pub wake: &'static str,
+    pub placement: Placement,
     pub bytes: usize,
     /// Medians over the repetitions of each repetition's p50 and p99.
     pub p50_us: f64,
@@ -148,6 +209,7 @@ fn spawn_peer(
     samples: usize,
     cell: &str,
     socket: Option<&std::path::Path>,
+    cpu: Option<usize>,
 ) -> Result<std::process::Child> {
     let exe = std::env::current_exe()?;
     let mut cmd = Command::new(exe);
@@ -161,8 +223,10 @@ fn spawn_peer(
         "--cell",
         cell,
     ])
+    .args(cpu.map(|c| format!("--cpu={c}")))
     .arg("--mode")
     .arg(match mode {
+        Mode::IoxWaitset => "iox-waitset",
         Mode::IoxEvent => "iox-event",
         Mode::IoxPoll => "iox-poll",
         Mode::Uds => "uds",
@@ -212,6 +276,7 @@ fn run_iox(
     samples: usize,
     rep: usize,
     gap: Duration,
+    cpu: Option<usize>,
 ) -> Result<Vec<u64>> {
     let cell = format!("bench-{}-{rep}", std::process::id());
     let side = IoxSide::new(&cell, "sender")?;
@@ -221,7 +286,7 @@ fn run_iox(
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let peer = Peer(Some(spawn_peer(mode, bytes, samples, &cell, None)?));
+    let peer = Peer(Some(spawn_peer(mode, bytes, samples, &cell, None, cpu)?));
     wait_ack(&ack_listener)?; // the receiver is ready
     let warmup = samples / 10;
     for i in 0..warmup + samples {
@@ -245,7 +310,7 @@ fn run_iox(
             map_seq: i as u64,
         };
         sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
-        if mode == Mode::IoxEvent {
+        if mode != Mode::IoxPoll {
             out.notify()?;
         }
         wait_ack(&ack_listener)?;
@@ -254,14 +319,21 @@ fn run_iox(
 }
 
 /// One repetition over a Unix domain socket.
-fn run_uds(bytes: usize, samples: usize, rep: usize, gap: Duration) -> Result<Vec<u64>> {
+fn run_uds(
+    bytes: usize,
+    samples: usize,
+    rep: usize,
+    gap: Duration,
+    cpu: Option<usize>,
+) -> Result<Vec<u64>> {
     let dir = std::env::temp_dir().join(format!("cell-bench-{}-{rep}", std::process::id()));
     cell_shared::paths::create_private_dir(&dir)?;
     let path = dir.join("sock");
     let _ = std::fs::remove_file(&path);
     let listener =
         UnixListener::bind(&path).with_context(|| format!("cannot bind {}", path.display()))?;
-    let peer = spawn_peer(Mode::Uds, bytes, samples, "uds", Some(&path)).map(|c| Peer(Some(c)));
+    let peer =
+        spawn_peer(Mode::Uds, bytes, samples, "uds", Some(&path), cpu).map(|c| Peer(Some(c)));
     let accepted = peer.and_then(|peer| {
         listener.set_nonblocking(true)?;
         let deadline = Instant::now() + ACK_TIMEOUT;
@@ -338,6 +410,9 @@ fn read_header(buf: &[u8]) -> Header {
 /// The receiving process: measures each frame's latency, acknowledges it, and
 /// prints the latencies (ns) as JSON at the end.
 pub fn peer(args: PeerArgs) -> Result<u8> {
+    if args.cpu.is_some() {
+        pin(args.cpu)?;
+    }
     let warmup = args.samples / 10;
     let total = warmup + args.samples;
     let mut latencies = Vec::with_capacity(args.samples);
@@ -359,7 +434,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                 stream.write_all(&[1])?;
             }
         }
-        Mode::IoxEvent | Mode::IoxPoll => {
+        Mode::IoxWaitset | Mode::IoxEvent | Mode::IoxPoll => {
             let side = IoxSide::new(&args.cell, "receiver")?;
             let inlet = SliceInlet::<MapHeader>::open(&side.node, &side.services)?;
             let ack = side.ack_event()?;
@@ -370,17 +445,35 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
             ack_notifier
                 .notify()
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let waitset = ipc::waitset()?;
+            let _guard = waitset
+                .attach_notification(&inlet.listener)
+                .map_err(|e| anyhow::anyhow!("cannot attach: {e:?}"))?;
             let mut got = 0;
             let mut last_frame = Instant::now();
             while got < total {
                 if last_frame.elapsed() > ACK_TIMEOUT {
                     bail!("no frame from the sender for {ACK_TIMEOUT:?}: giving up");
                 }
-                if args.mode == Mode::IoxEvent {
-                    inlet
-                        .listener
-                        .timed_wait(|_| {}, ACK_TIMEOUT)
-                        .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
+                match args.mode {
+                    Mode::IoxEvent => {
+                        inlet
+                            .listener
+                            .timed_wait(|_| {}, ACK_TIMEOUT)
+                            .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
+                    }
+                    Mode::IoxWaitset => {
+                        // As an agent waits: the WaitSet wakes, the listener is
+                        // cleared, the samples taken.
+                        waitset
+                            .wait_and_process_once_with_timeout(
+                                |_| CallbackProgression::Continue,
+                                ACK_TIMEOUT,
+                            )
+                            .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
+                        inlet.clear_events()?;
+                    }
+                    Mode::IoxPoll | Mode::Uds => {}
                 }
                 while let Some(s) = inlet.receive()? {
                     let h = s.user_header().header;
@@ -412,25 +505,44 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
     sorted[i] as f64
 }
 
-fn measure(mode: Mode, bytes: usize, samples: usize, reps: usize, gap: Duration) -> Result<Row> {
+fn measure(
+    mode: Mode,
+    placement: Placement,
+    bytes: usize,
+    samples: usize,
+    reps: usize,
+    gap: Duration,
+) -> Result<Row> {
     let (mut p50s, mut p99s) = (Vec::new(), Vec::new());
+    let (sender, receiver) = placement.cpus();
+    pin(sender)?;
     for rep in 0..reps {
-        let mut lat = match mode {
-            Mode::Uds => run_uds(bytes, samples, rep, gap)?,
-            _ => run_iox(mode, bytes, samples, rep, gap)?,
+        let lat = match mode {
+            Mode::Uds => run_uds(bytes, samples, rep, gap, receiver),
+            _ => run_iox(mode, bytes, samples, rep, gap, receiver),
+        };
+        let mut lat = match lat {
+            Ok(l) => l,
+            Err(e) => {
+                pin(None)?;
+                return Err(e);
+            }
         };
         lat.sort_unstable();
         p50s.push(percentile(&lat, 0.50) / 1000.0);
         p99s.push(percentile(&lat, 0.99) / 1000.0);
     }
+    pin(None)?;
     let (transport, wake) = match mode {
-        Mode::IoxEvent => ("iceoryx2", "event"),
+        Mode::IoxWaitset => ("iceoryx2", "waitset"),
+        Mode::IoxEvent => ("iceoryx2", "listener"),
         Mode::IoxPoll => ("iceoryx2", "busy-poll"),
         Mode::Uds => ("uds", "blocking-read"),
     };
     Ok(Row {
         transport,
         wake,
+        placement,
         bytes,
         p50_us: median(p50s),
         p99_us: median(p99s),
@@ -464,47 +576,79 @@ pub fn run(args: TransportArgs) -> Result<u8> {
         } else {
             args.samples
         };
-        for mode in [Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
-            let row = measure(mode, bytes, samples, args.reps, gap)?;
-            eprintln!(
-                "{:>9} {:>13} {:>8} B   p50 {:>9.2} us   p99 {:>9.2} us",
-                row.transport, row.wake, row.bytes, row.p50_us, row.p99_us
-            );
-            rows.push(row);
+        for &placement in &args.placements {
+            let ends = [sizes.iter().min(), sizes.iter().max()];
+            if placement != Placement::Free && !ends.contains(&Some(&bytes)) {
+                continue;
+            }
+            for mode in [Mode::IoxWaitset, Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
+                let row = measure(mode, placement, bytes, samples, args.reps, gap)?;
+                eprintln!(
+                    "{:>9} {:>13} {:>6?} {:>8} B   p50 {:>9.2} us   p99 {:>9.2} us",
+                    row.transport, row.wake, row.placement, row.bytes, row.p50_us, row.p99_us
+                );
+                rows.push(row);
+            }
         }
     }
-    let p50 = |t: &str, w: &str, b: usize| {
+    let p50_at = |t: &str, w: &str, b: usize, at: Placement| {
         rows.iter()
-            .find(|r| r.transport == t && r.wake == w && r.bytes == b)
+            .find(|r| r.transport == t && r.wake == w && r.bytes == b && r.placement == at)
             .map_or(f64::NAN, |r| r.p50_us)
     };
+    let p50 = |t: &str, w: &str, b: usize| p50_at(t, w, b, Placement::Free);
     let mib = 1 << 20;
     let mut ratios = serde_json::Map::new();
-    let r1 = p50("uds", "blocking-read", mib) / p50("iceoryx2", "event", mib);
-    let r2 = p50("iceoryx2", "event", mib) / p50("iceoryx2", "event", 64);
+    // "iceoryx2" is the wait the agents use: a WaitSet.
+    let r1 = p50("uds", "blocking-read", mib) / p50("iceoryx2", "waitset", mib);
+    let r2 = p50("iceoryx2", "waitset", mib) / p50("iceoryx2", "waitset", 64);
     let r3 = p50("uds", "blocking-read", mib) / p50("iceoryx2", "busy-poll", mib);
-    let r4 = p50("uds", "blocking-read", 64) / p50("iceoryx2", "event", 64);
+    let r4 = p50("uds", "blocking-read", 64) / p50("iceoryx2", "waitset", 64);
     ratios.insert("iox_vs_uds_1MiB".into(), serde_json::json!(r1));
     ratios.insert("iox_1MiB_vs_64B".into(), serde_json::json!(r2));
     ratios.insert("iox_poll_vs_uds_1MiB".into(), serde_json::json!(r3));
     ratios.insert("iox_vs_uds_64B".into(), serde_json::json!(r4));
+    for (at, name) in [(Placement::Apart, "apart"), (Placement::Same, "same")] {
+        for (bytes, size) in [(64, "64B"), (mib, "1MiB")] {
+            let r = p50_at("uds", "blocking-read", bytes, at)
+                / p50_at("iceoryx2", "waitset", bytes, at);
+            if r.is_finite() {
+                ratios.insert(format!("iox_vs_uds_{size}_{name}"), serde_json::json!(r));
+            }
+        }
+    }
     let idle = if args.idle_seconds > 0 {
         Some(idle_cpu(Duration::from_secs(args.idle_seconds))?)
     } else {
         None
     };
     println!();
-    println!("| transport | wake | bytes | p50 µs | p99 µs |");
-    println!("|---|---|---:|---:|---:|");
+    println!("| transport | wake | placement | bytes | p50 µs | p99 µs |");
+    println!("|---|---|---|---:|---:|---:|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {:.2} | {:.2} |",
-            r.transport, r.wake, r.bytes, r.p50_us, r.p99_us
+            "| {} | {} | {:?} | {} | {:.2} | {:.2} |",
+            r.transport, r.wake, r.placement, r.bytes, r.p50_us, r.p99_us
         );
     }
     println!();
-    println!("iox_vs_uds_1MiB  = {r1:.1}   (UDS p50 / iceoryx2 event p50 at 1 MiB; target >= 30)");
-    println!("iox_1MiB_vs_64B  = {r2:.2}   (iceoryx2 event p50 1 MiB / 64 B; target <= 2)");
+    println!(
+        "iox_vs_uds_64B   = {r4:.2}   (UDS p50 / iceoryx2 waitset p50 at 64 B; target >= 0.5)"
+    );
+    println!(
+        "iox_vs_uds_1MiB  = {r1:.1}   (UDS p50 / iceoryx2 waitset p50 at 1 MiB; target >= 30)"
+    );
+    println!("iox_1MiB_vs_64B  = {r2:.2}   (iceoryx2 waitset p50 1 MiB / 64 B; target <= 2)");
+    for key in [
+        "iox_vs_uds_64B_apart",
+        "iox_vs_uds_1MiB_apart",
+        "iox_vs_uds_64B_same",
+        "iox_vs_uds_1MiB_same",
+    ] {
+        if let Some(v) = ratios.get(key).and_then(|v| v.as_f64()) {
+            println!("{key} = {v:.2}   (sender and receiver pinned: apart, a wake-up across CPUs; same, on one)");
+        }
+    }
     if let Some(cpu) = idle {
         println!("idle_cpu_percent = {cpu:.3}   (all processes of the idle default cell, % of one core over {} s; target < 2)", args.idle_seconds);
     }

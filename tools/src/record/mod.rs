@@ -586,13 +586,19 @@ pub fn record(
                 .with_context(|| format!("cannot write {}", ready.display()))?;
         }
         let waitset = cell_shared::ipc::waitset()?;
+        // Taking part, the state's event alone wakes the recorder: all else of
+        // a tick is sent before the next tick's state (or found at the end).
         let mut guards = Vec::new();
         for c in &channels {
-            guards.push(
+            if taken_out.is_some() && c.topic != Topic::SimState {
+                guards.push(None);
+                continue;
+            }
+            guards.push(Some(
                 waitset
                     .attach_notification(c.source.listener())
                     .map_err(|e| anyhow::anyhow!("{e:?}"))?,
-            );
+            ));
         }
         let tick = waitset
             .attach_interval(DISCOVERY)
@@ -600,8 +606,12 @@ pub fn record(
         let all_found = channels.len() == Topic::ALL.len();
         let started = Instant::now();
         let result = cell_shared::ipc::run_waitset(&waitset, |id| {
+            let state_woke = channels.iter().zip(&guards).any(|(c, g)| {
+                c.topic == Topic::SimState && g.as_ref().is_some_and(|g| id.has_event_from(g))
+            });
             for (c, g) in channels.iter().zip(&guards) {
-                if id.has_event_from(g) || id.has_event_from(&tick) {
+                let woke = g.as_ref().is_some_and(|g| id.has_event_from(g));
+                if woke || id.has_event_from(&tick) || (taken_out.is_some() && state_woke) {
                     if let Err(e) = take(c) {
                         failure.get_or_insert(e);
                     }
@@ -612,7 +622,8 @@ pub fn record(
             // say so; the sim goes on to the next tick then.
             if let Some(out) = &taken_out {
                 if let Some(t) = latest_state.get().filter(|&t| said != Some(t)) {
-                    for c in &channels {
+                    let took_all = state_woke || id.has_event_from(&tick);
+                    for c in channels.iter().filter(|_| !took_all) {
                         if let Err(e) = take(c) {
                             failure.get_or_insert(e);
                         }
