@@ -16,7 +16,7 @@
 
 use crate::robot::belief::{Belief, Voxel};
 use cell_shared::rng::SplitMix64;
-use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use rustc_hash::FxHashMap as HashMap;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -48,6 +48,82 @@ pub struct Engine {
     /// The current map's shift onto the frame the values are kept in.
     frame: (i32, i32),
     values: HashMap<Key, HashMap<Key, u32>>,
+    /// The lookahead's working memory, kept between steps (not what is learnt).
+    scratch: Scratch,
+}
+
+/// Per-voxel marks of one lookahead over the belief's grid: a mark counts only
+/// when it carries the current round's stamp, so a round starts without
+/// clearing anything.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    round: u32,
+    dims: (usize, usize, usize),
+    /// Round, cost from the start (A*), marks and cost to the frontier.
+    g: Vec<(u32, u32)>,
+    closed_in: Vec<u32>,
+    h: Vec<(u32, u32)>,
+    /// Voxels given a cost this round, in order, and those expanded.
+    seen: Vec<Voxel>,
+    closed: Vec<Voxel>,
+}
+
+impl Scratch {
+    fn begin(&mut self, belief: &Belief) {
+        let dims = (
+            belief.width as usize,
+            belief.height as usize,
+            belief.z_levels as usize,
+        );
+        let n = dims.0 * dims.1 * dims.2;
+        if dims != self.dims || self.g.len() != n || self.round == u32::MAX {
+            self.dims = dims;
+            self.g = vec![(0, 0); n];
+            self.closed_in = vec![0; n];
+            self.h = vec![(0, 0); n];
+            self.round = 0;
+        }
+        self.round += 1;
+        self.seen.clear();
+        self.closed.clear();
+    }
+
+    fn index(&self, (x, y, z): Voxel) -> usize {
+        (z as usize * self.dims.1 + y as usize) * self.dims.0 + x as usize
+    }
+
+    fn g(&self, v: Voxel) -> Option<u32> {
+        let (r, g) = self.g[self.index(v)];
+        (r == self.round).then_some(g)
+    }
+
+    fn set_g(&mut self, v: Voxel, g: u32) {
+        let i = self.index(v);
+        if self.g[i].0 != self.round {
+            self.seen.push(v);
+        }
+        self.g[i] = (self.round, g);
+    }
+
+    fn is_closed(&self, v: Voxel) -> bool {
+        self.closed_in[self.index(v)] == self.round
+    }
+
+    fn close(&mut self, v: Voxel) {
+        let i = self.index(v);
+        self.closed_in[i] = self.round;
+        self.closed.push(v);
+    }
+
+    fn h(&self, v: Voxel) -> Option<u32> {
+        let (r, h) = self.h[self.index(v)];
+        (r == self.round).then_some(h)
+    }
+
+    fn set_h(&mut self, v: Voxel, h: u32) {
+        let i = self.index(v);
+        self.h[i] = (self.round, h);
+    }
 }
 
 fn distance(a: Voxel, b: Voxel) -> u32 {
@@ -106,57 +182,79 @@ impl Engine {
     /// expanded voxels are raised to their cost to the frontier plus the
     /// frontier's value (Dijkstra backwards from the frontier).
     fn look_ahead(&mut self, belief: &Belief, here: Voxel, goal: Voxel, blocked: &[Voxel]) {
-        let mut g: HashMap<Voxel, u32> = HashMap::default();
-        g.insert(here, 0);
-        let mut open = BinaryHeap::from([Reverse((self.value(here), here))]);
-        let mut closed: HashSet<Voxel> = HashSet::default();
-        while let Some(Reverse((_, s))) = open.pop() {
-            if closed.contains(&s) {
+        let mut s = std::mem::take(&mut self.scratch);
+        s.begin(belief);
+        let table = self.table();
+        let value = |v: Voxel| self.value_in(table, v, goal);
+        s.set_g(here, 0);
+        let mut open = BinaryHeap::from([Reverse((value(here), here))]);
+        while let Some(Reverse((_, v))) = open.pop() {
+            if s.is_closed(v) {
                 continue;
             }
-            if s == goal || closed.len() >= LOOKAHEAD {
+            if v == goal || s.closed.len() >= LOOKAHEAD {
                 break;
             }
-            closed.insert(s);
-            let gs = g[&s];
-            for n in neighbours(belief, s) {
+            s.close(v);
+            let gs = s.g(v).unwrap_or(u32::MAX);
+            for n in neighbours(belief, v) {
                 let Some(c) = Self::enter(belief, n, goal, blocked) else {
                     continue;
                 };
                 let ng = gs.saturating_add(c);
-                if g.get(&n).is_none_or(|&old| ng < old) {
-                    g.insert(n, ng);
-                    open.push(Reverse((ng.saturating_add(self.value(n)), n)));
+                if s.g(n).is_none_or(|old| ng < old) {
+                    s.set_g(n, ng);
+                    open.push(Reverse((ng.saturating_add(value(n)), n)));
                 }
             }
         }
         // Backwards from the frontier (seen, not expanded) into the expanded voxels.
-        let mut h: HashMap<Voxel, u32> = closed.iter().map(|&s| (s, u32::MAX)).collect();
-        let mut queue: BinaryHeap<Reverse<(u32, Voxel)>> = g
-            .keys()
-            .filter(|v| !closed.contains(v))
-            .map(|&v| Reverse((self.value(v), v)))
+        for i in 0..s.closed.len() {
+            let c = s.closed[i];
+            s.set_h(c, u32::MAX);
+        }
+        let mut queue: BinaryHeap<Reverse<(u32, Voxel)>> = s
+            .seen
+            .iter()
+            .filter(|&&v| !s.is_closed(v))
+            .map(|&v| Reverse((value(v), v)))
             .collect();
         while let Some(Reverse((hv, v))) = queue.pop() {
-            if h.get(&v).is_some_and(|&known| hv > known) {
+            if s.h(v).is_some_and(|known| hv > known) {
                 continue;
             }
             let Some(c) = Self::enter(belief, v, goal, blocked) else {
                 continue;
             };
-            for p in neighbours(belief, v).filter(|p| closed.contains(p)) {
+            for p in neighbours(belief, v) {
+                if !s.is_closed(p) {
+                    continue;
+                }
                 let through = c.saturating_add(hv);
-                if through < h[&p] {
-                    h.insert(p, through);
+                if through < s.h(p).unwrap_or(u32::MAX) {
+                    s.set_h(p, through);
                     queue.push(Reverse((through, p)));
                 }
             }
         }
-        for (s, hv) in h {
-            // Values only rise; a voxel that reaches no frontier is a dead end.
-            let v = self.value(s).max(hv.min(DEAD_END));
-            self.set(s, v);
+        // Values only rise; a voxel that reaches no frontier is a dead end.
+        let raised: Vec<(Voxel, u32)> = s
+            .closed
+            .iter()
+            .map(|&c| (c, value(c).max(s.h(c).unwrap_or(u32::MAX).min(DEAD_END))))
+            .collect();
+        for (c, v) in raised {
+            self.set(c, v);
         }
+        self.scratch = s;
+    }
+
+    /// The value of `v` in `table` (the goal's), else the distance to `goal`.
+    fn value_in(&self, table: Option<&HashMap<Key, u32>>, v: Voxel, goal: Voxel) -> u32 {
+        table
+            .and_then(|t| t.get(&self.key(v)))
+            .copied()
+            .unwrap_or_else(|| distance(v, goal))
     }
 
     /// The value of `v`: learned, or the optimistic distance to the goal.
