@@ -197,6 +197,7 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
         let r = if att.has_event_from(&g_timer) {
             // Now and then the rest too: an answer that came with no state (a
             // registration refused, say) must not wait for one.
+            agent.woke();
             agent.timer(brain);
             inlets.drain(&mut agent, brain)
         } else if att.has_event_from(&g_state) {

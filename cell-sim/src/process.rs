@@ -214,11 +214,11 @@ fn take_taken(inlet: &Inlet<RecordTaken>, core: &mut SimCore) -> Result<()> {
     while let Some(sample) = inlet.receive()? {
         let t = *sample.payload();
         if t.header.is_current() && t.header.sender == RECORDER_SENDER {
-            latest = Some(t.header.tick);
+            latest = Some(t.state_seq);
         }
     }
-    if let Some(tick) = latest {
-        core.recorder_took(tick);
+    if let Some(seq) = latest {
+        core.recorder_took(seq);
     }
     Ok(())
 }

@@ -1,31 +1,33 @@
 //! Lockstep with the recorder as a participant: the next tick waits until the
-//! recorder has taken the current one (its state and everything sent before
-//! it), so a lockstep recording holds every frame by construction. A recorder
-//! silent past the stall timeout is waited for no more, until it speaks again.
+//! recorder has taken the latest state (by its sequence number: states of one
+//! tick are published more than once, at registrations and episode starts) and
+//! everything sent before it, so a lockstep recording holds every frame by
+//! construction. A recorder silent past the stall timeout is waited for no
+//! more, until it speaks again.
 
 use tracing::{info, warn};
 
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RecorderWait {
-    /// The tick of the latest state the recorder says it took.
+    /// The sequence number of the latest state the recorder says it took.
     taken: Option<u64>,
     /// Given up on (silent past the stall timeout).
     absent: bool,
 }
 
 impl RecorderWait {
-    /// The recorder took every frame up to the state of `tick`.
-    pub fn took(&mut self, tick: u64) {
+    /// The recorder took every frame up to the state of sequence number `seq`.
+    pub fn took(&mut self, seq: u64) {
         if self.absent {
-            info!("the recorder takes part again (it took tick {tick})");
+            info!("the recorder takes part again (it took state {seq})");
             self.absent = false;
         }
-        self.taken = Some(tick);
+        self.taken = Some(seq);
     }
 
-    /// Whether the tick after `tick` may start.
-    pub fn ready(&self, tick: u64) -> bool {
-        self.absent || self.taken.is_some_and(|t| t >= tick)
+    /// Whether the next tick may start, the latest state being number `seq`.
+    pub fn ready(&self, seq: u64) -> bool {
+        self.absent || self.taken.is_some_and(|t| t >= seq)
     }
 
     /// The recorder said nothing of `tick` for `waited_ms`: go on without it.
@@ -44,7 +46,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_next_tick_waits_for_the_recorder_until_it_is_given_up() {
+    fn the_next_tick_waits_for_the_recorder_to_take_the_latest_state_until_it_is_given_up() {
         let mut w = RecorderWait::default();
         assert!(!w.ready(0), "nothing taken yet");
         w.took(0);

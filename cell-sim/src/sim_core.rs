@@ -61,6 +61,8 @@ pub struct SimCore {
     gate: TickGate,
     /// Lockstep with the recorder taking part (see [`SimCore::awaiting_recorder`]).
     recorder: Option<RecorderWait>,
+    /// Sequence number of the latest state published.
+    last_state_seq: u64,
     /// The iceoryx2 node each agent registered from: its death drops the agent.
     nodes: BTreeMap<u32, u128>,
     /// Sweeps in a row that did not see an agent's node (a live node whose details
@@ -119,6 +121,7 @@ impl SimCore {
             available_at: Vec::new(),
             gate: TickGate::default(),
             recorder: None,
+            last_state_seq: 0,
             nodes: BTreeMap::new(),
             unseen: BTreeMap::new(),
             world,
@@ -150,17 +153,19 @@ impl SimCore {
         self
     }
 
-    /// The recorder took every frame up to the state of `tick`; the tick may
-    /// advance (as after commands).
-    pub fn recorder_took(&mut self, tick: u64) {
+    /// The recorder took every frame up to this sim's state of sequence number
+    /// `state_seq`; the tick may advance (as after commands).
+    pub fn recorder_took(&mut self, state_seq: u64) {
         if let Some(r) = &mut self.recorder {
-            r.took(tick);
+            r.took(state_seq);
             self.commands_taken();
         }
     }
 
     fn recorder_ready(&self) -> bool {
-        self.recorder.as_ref().is_none_or(|r| r.ready(self.tick))
+        self.recorder
+            .as_ref()
+            .is_none_or(|r| r.ready(self.last_state_seq))
     }
 
     /// Plays only the planner's episodes `episodes` (a harness runs one variant).
@@ -390,6 +395,7 @@ impl SimCore {
     /// wait for it (it registers again when it comes back).
     pub fn nodes_seen(&mut self, nodes: &[NodeInfo]) {
         let registered: Vec<u32> = self.gate.registered().collect();
+        let mut dropped = false;
         for id in registered {
             let Some(&node) = self.nodes.get(&id) else {
                 continue;
@@ -402,9 +408,15 @@ impl SimCore {
                 self.unseen.remove(&id);
                 warn!("agent {id} is gone (its node is dead): dropped from the tick");
                 self.drop_agent(id);
+                dropped = true;
             }
         }
+        let tick = self.tick;
         self.commands_taken();
+        if dropped && self.tick == tick {
+            // The notices go with a state: agents wake on states only.
+            self.publish_state();
+        }
     }
 
     fn start_episode(&mut self, index: u32) {
@@ -552,6 +564,7 @@ impl SimCore {
         };
         state.faults_total = self.world.robots.iter().map(|r| r.faults).sum();
         state.digest = self.world.digest(self.tick);
+        self.last_state_seq = state.header.seq;
         self.out.push(Emit::State(state));
     }
 

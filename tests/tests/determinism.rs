@@ -4,7 +4,8 @@
 //! which agent the OS starts (and stops) first, and how often one asks again
 //! before the sim is up, is the machine's, not the run's (so are the publishers' sequence
 //! numbers, which count those asks; so are the social states agents repeat while
-//! no episode runs, and the wake-ups a command counts, which include the timer's).
+//! no episode runs, the wake-ups a command counts, which include the timer's, and
+//! the recorder's account of how far it got).
 
 use cell_shared::frames::{CommandKind, SimPhase};
 use cell_tests::*;
@@ -51,7 +52,10 @@ fn streams(cell: &TestCell) -> Streams {
             || (r.topic == "actuator/feedback" && hello(&f["cmd_kind"]))
             || (r.topic == "sim/state" && f["phase"] == waiting)
             // Repeated on the agent's own clock while no episode runs.
-            || (r.topic == "agent/social" && f["idle"] == 1);
+            || (r.topic == "agent/social" && f["idle"] == 1)
+            // How far the recorder got: which of the waiting phase's states it
+            // saw one by one is the machine's.
+            || r.topic == "record/taken";
         if handshake {
             continue;
         }

@@ -51,7 +51,10 @@ fn a_lockstep_recording_of_the_default_cell_beside_load_loses_nothing() {
     drop(load);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     assert_eq!(s.episodes, s.episodes_total, "every episode: {s:?}");
-    let rec = s.recording.expect("the recorder's account");
+    // One wake-up an agent a tick (the timer's aside), busy machine or not.
+    let wakeups = s.wakeups_per_tick.expect("the agents' wake-ups");
+    assert!((0.9..=1.5).contains(&wakeups), "wake-ups a tick: {wakeups}");
+    let rec = s.recording.clone().expect("the recorder's account");
     assert_eq!(rec.lost, 0, "a lockstep recording is whole: {rec:?}");
     // It took part: the sim heard how far it got, tick after tick.
     let recorded = cell.recording();

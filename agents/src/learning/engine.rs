@@ -182,6 +182,10 @@ impl Engine {
     /// expanded voxels are raised to their cost to the frontier plus the
     /// frontier's value (Dijkstra backwards from the frontier).
     fn look_ahead(&mut self, belief: &Belief, here: Voxel, goal: Voxel, blocked: &[Voxel]) {
+        if !belief.in_grid(here.0 as i32, here.1 as i32, here.2 as i32) {
+            // Nothing to expand from (a state that does not fit the map).
+            return;
+        }
         let mut s = std::mem::take(&mut self.scratch);
         s.begin(belief);
         let table = self.table();

@@ -19,7 +19,8 @@ use tracing::{debug, info, warn};
 
 /// The robot's mind: recognition, strategy with learning and experience, its
 /// social side; its experience folder, when it has one, keeps what it learns.
-/// A clone is a copy of its mind (a harness runs the same robot twice).
+/// A clone is a copy of its mind (a harness runs the same robot twice), which
+/// keeps what it learns in memory.
 #[derive(Debug, Clone)]
 pub struct RobotBrain {
     id: u32,
@@ -30,7 +31,7 @@ pub struct RobotBrain {
     heartbeat_every: u64,
     recognizer: Recognizer,
     /// Where experience is saved (none: kept in memory, as the tools' harness does).
-    folder: Option<Folder>,
+    folder: FolderSlot,
     /// Where the gripper is (from the latest feedback or state).
     here: [u16; 2],
     warned_mismatch: bool,
@@ -66,10 +67,15 @@ impl Folder {
     }
 }
 
-impl Clone for Folder {
-    /// A copy of the mind writes with a writer of its own.
+/// The folder of a robot, if it has one.
+#[derive(Debug)]
+struct FolderSlot(Option<Folder>);
+
+impl Clone for FolderSlot {
+    /// A copy of the mind keeps what it learns in memory: two writers of one
+    /// file would overwrite each other.
     fn clone(&self) -> Self {
-        Self::new(&self.dir)
+        Self(None)
     }
 }
 
@@ -116,7 +122,7 @@ impl RobotBrain {
             society: Society::new(cell, id, 0, lockstep),
             teacher: cell.social.teaching && agent.roles.contains(&Role::Teacher),
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
-            folder: agent_dir.map(Folder::new),
+            folder: FolderSlot(agent_dir.map(Folder::new)),
             recognizer,
             here: [hx, hy],
             warned_mismatch: false,
@@ -137,7 +143,7 @@ impl RobotBrain {
 
     /// Saves what changed off the tick (when the writer is free; else later).
     fn save_later(&mut self) {
-        let Some(f) = &mut self.folder else { return };
+        let Some(f) = &mut self.folder.0 else { return };
         if !self.strategy.dirty() {
             return;
         }
@@ -160,7 +166,7 @@ impl RobotBrain {
     /// Saves what changed, on disk before this returns (a task's record: a kill
     /// right after the task must not lose it).
     fn save_now(&mut self) {
-        let Some(f) = &mut self.folder else { return };
+        let Some(f) = &mut self.folder.0 else { return };
         if !self.strategy.take_dirty() {
             return;
         }

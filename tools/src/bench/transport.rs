@@ -108,36 +108,36 @@ pub enum Placement {
 }
 
 impl Placement {
-    fn cpus(self) -> (Option<usize>, Option<usize>) {
+    /// (sender CPU, receiver CPU) among the CPUs this process may use; `None`
+    /// when the placement cannot be made (one CPU allowed, for `apart`).
+    fn cpus(self, allowed: &[usize]) -> Option<(Option<usize>, Option<usize>)> {
         match self {
-            Placement::Free => (None, None),
-            Placement::Apart => (Some(0), Some(1)),
-            Placement::Same => (Some(0), Some(0)),
+            Placement::Free => Some((None, None)),
+            Placement::Apart => Some((Some(*allowed.first()?), Some(*allowed.get(1)?))),
+            Placement::Same => Some((Some(*allowed.first()?), Some(*allowed.first()?))),
         }
     }
 }
 
-/// Keeps the calling thread on `cpu` (`None`: on every CPU there is).
-fn pin(cpu: Option<usize>) -> Result<()> {
-    // SAFETY: a zeroed cpu_set_t is an empty set; CPU_SET writes within it.
-    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    // The machine's CPUs, not this thread's (a pinned thread sees one).
-    // SAFETY: sysconf only reads a system constant.
-    let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
-    match cpu {
-        Some(c) if c >= cpus => bail!("CPU {c} does not exist ({cpus} CPUs)"),
-        Some(c) => unsafe { libc::CPU_SET(c, &mut set) },
-        None => (0..cpus).for_each(|c| unsafe { libc::CPU_SET(c, &mut set) }),
+/// The CPUs the calling thread may run on.
+fn allowed_cpus() -> Result<Vec<usize>> {
+    let set = rustix::thread::sched_getaffinity(None).context("cannot read the CPUs allowed")?;
+    Ok((0..rustix::thread::CpuSet::MAX_CPU)
+        .filter(|&c| set.is_set(c))
+        .collect())
+}
+
+/// Keeps the calling thread on `cpus`.
+fn pin(cpus: &[usize]) -> Result<()> {
+    let mut set = rustix::thread::CpuSet::new();
+    for &c in cpus {
+        if c >= rustix::thread::CpuSet::MAX_CPU {
+            bail!("no CPU {c}");
+        }
+        set.set(c);
     }
-    // SAFETY: pid 0 is the calling thread; the set is a valid cpu_set_t.
-    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
-    if rc != 0 {
-        bail!(
-            "cannot pin to CPU {cpu:?}: {}",
-            std::io::Error::last_os_error()
-        );
-    }
-    Ok(())
+    rustix::thread::sched_setaffinity(None, &set)
+        .with_context(|| format!("cannot run on CPUs {cpus:?}"))
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -410,8 +410,8 @@ fn read_header(buf: &[u8]) -> Header {
 /// The receiving process: measures each frame's latency, acknowledges it, and
 /// prints the latencies (ns) as JSON at the end.
 pub fn peer(args: PeerArgs) -> Result<u8> {
-    if args.cpu.is_some() {
-        pin(args.cpu)?;
+    if let Some(c) = args.cpu {
+        pin(&[c])?;
     }
     let warmup = args.samples / 10;
     let total = warmup + args.samples;
@@ -505,41 +505,45 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
     sorted[i] as f64
 }
 
+/// One row; `None` when the placement cannot be made on the CPUs `allowed`.
 fn measure(
     mode: Mode,
     placement: Placement,
+    allowed: &[usize],
     bytes: usize,
     samples: usize,
     reps: usize,
     gap: Duration,
-) -> Result<Row> {
+) -> Result<Option<Row>> {
+    let Some((sender, receiver)) = placement.cpus(allowed) else {
+        return Ok(None);
+    };
     let (mut p50s, mut p99s) = (Vec::new(), Vec::new());
-    let (sender, receiver) = placement.cpus();
-    pin(sender)?;
-    for rep in 0..reps {
-        let lat = match mode {
-            Mode::Uds => run_uds(bytes, samples, rep, gap, receiver),
-            _ => run_iox(mode, bytes, samples, rep, gap, receiver),
-        };
-        let mut lat = match lat {
-            Ok(l) => l,
-            Err(e) => {
-                pin(None)?;
-                return Err(e);
-            }
-        };
-        lat.sort_unstable();
-        p50s.push(percentile(&lat, 0.50) / 1000.0);
-        p99s.push(percentile(&lat, 0.99) / 1000.0);
+    if let Some(c) = sender {
+        pin(&[c])?;
     }
-    pin(None)?;
+    let result = (|| -> Result<()> {
+        for rep in 0..reps {
+            let mut lat = match mode {
+                Mode::Uds => run_uds(bytes, samples, rep, gap, receiver)?,
+                _ => run_iox(mode, bytes, samples, rep, gap, receiver)?,
+            };
+            lat.sort_unstable();
+            p50s.push(percentile(&lat, 0.50) / 1000.0);
+            p99s.push(percentile(&lat, 0.99) / 1000.0);
+        }
+        Ok(())
+    })();
+    // Back on every CPU this process was given.
+    pin(allowed)?;
+    result?;
     let (transport, wake) = match mode {
         Mode::IoxWaitset => ("iceoryx2", "waitset"),
         Mode::IoxEvent => ("iceoryx2", "listener"),
         Mode::IoxPoll => ("iceoryx2", "busy-poll"),
         Mode::Uds => ("uds", "blocking-read"),
     };
-    Ok(Row {
+    Ok(Some(Row {
         transport,
         wake,
         placement,
@@ -548,7 +552,7 @@ fn measure(
         p99_us: median(p99s),
         reps,
         samples,
-    })
+    }))
 }
 
 #[derive(Debug, Serialize)]
@@ -569,6 +573,7 @@ pub fn run(args: TransportArgs) -> Result<u8> {
         args.sizes.clone()
     };
     let gap = Duration::from_micros(args.gap_us);
+    let allowed = allowed_cpus()?;
     for &bytes in &sizes {
         // Fewer frames of a mebibyte: the copies, not the count, are what is measured.
         let samples = if bytes >= 1 << 20 {
@@ -582,7 +587,11 @@ pub fn run(args: TransportArgs) -> Result<u8> {
                 continue;
             }
             for mode in [Mode::IoxWaitset, Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
-                let row = measure(mode, placement, bytes, samples, args.reps, gap)?;
+                let Some(row) = measure(mode, placement, &allowed, bytes, samples, args.reps, gap)?
+                else {
+                    eprintln!("{placement:?}: needs two CPUs this process may use; skipped");
+                    continue;
+                };
                 eprintln!(
                     "{:>9} {:>13} {:>6?} {:>8} B   p50 {:>9.2} us   p99 {:>9.2} us",
                     row.transport, row.wake, row.placement, row.bytes, row.p50_us, row.p99_us

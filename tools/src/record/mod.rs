@@ -456,8 +456,9 @@ pub fn record(
     let mut messages = 0u64;
     let mut failure: Option<anyhow::Error> = None;
     let mut stop = false;
-    // Taking part: the tick of the latest state taken, and what was said of it.
-    let latest_state = std::cell::Cell::new(None::<u64>);
+    // Taking part: the latest state of the sim taken (sequence number, tick),
+    // and the sequence number said last.
+    let latest_state = std::cell::Cell::new(None::<(u64, u64)>);
     let lockstep = opts
         .cell
         .as_ref()
@@ -482,8 +483,8 @@ pub fn record(
                        data: Vec<u8>,
                        grid: Option<(u16, String)>| {
             gaps.saw(&name, h.sender, port, h.seq);
-            if c.topic == Topic::SimState {
-                latest_state.set(Some(h.tick));
+            if c.topic == Topic::SimState && h.sender == cell_shared::frames::SIM_SENDER {
+                latest_state.set(Some((h.seq, h.tick)));
             }
             let header = mcap::records::MessageHeader {
                 channel_id,
@@ -600,6 +601,10 @@ pub fn record(
                     .map_err(|e| anyhow::anyhow!("{e:?}"))?,
             ));
         }
+        // The state first: whatever was sent before it is then in hand when
+        // the other channels are taken after it.
+        let mut order: Vec<usize> = (0..channels.len()).collect();
+        order.sort_by_key(|&i| channels[i].topic != Topic::SimState);
         let tick = waitset
             .attach_interval(DISCOVERY)
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
@@ -609,7 +614,8 @@ pub fn record(
             let state_woke = channels.iter().zip(&guards).any(|(c, g)| {
                 c.topic == Topic::SimState && g.as_ref().is_some_and(|g| id.has_event_from(g))
             });
-            for (c, g) in channels.iter().zip(&guards) {
+            for &i in &order {
+                let (c, g) = (&channels[i], &guards[i]);
                 let woke = g.as_ref().is_some_and(|g| id.has_event_from(g));
                 if woke || id.has_event_from(&tick) || (taken_out.is_some() && state_woke) {
                     if let Err(e) = take(c) {
@@ -617,24 +623,26 @@ pub fn record(
                     }
                 }
             }
-            // A new state taken: everything sent before it is waiting too (in
-            // lockstep nothing of the next tick can be), so take it all and
-            // say so; the sim goes on to the next tick then.
+            // A new state taken: everything sent before it was waiting too (the
+            // state is taken first, then the rest), so it is all in; say so, and
+            // the sim goes on to the next tick.
             if let Some(out) = &taken_out {
-                if let Some(t) = latest_state.get().filter(|&t| said != Some(t)) {
-                    let took_all = state_woke || id.has_event_from(&tick);
-                    for c in channels.iter().filter(|_| !took_all) {
-                        if let Err(e) = take(c) {
-                            failure.get_or_insert(e);
+                if let Some((seq, t)) = latest_state.get().filter(|&(seq, _)| said != Some(seq)) {
+                    if !state_woke && !id.has_event_from(&tick) {
+                        for &i in &order {
+                            if let Err(e) = take(&channels[i]) {
+                                failure.get_or_insert(e);
+                            }
                         }
                     }
                     let frame = RecordTaken {
                         header: taken_stamp.next(t, &cell_shared::clock::MonotonicClock),
+                        state_seq: seq,
                     };
                     if let Err(e) = out.send(frame) {
                         failure.get_or_insert(e.into());
                     }
-                    said = Some(t);
+                    said = Some(seq);
                 }
             }
             if failure.is_some() || until() {
