@@ -35,37 +35,23 @@ impl Ports {
     /// Publishes everything, then wakes each topic's readers once (a reader
     /// woken finds the whole batch).
     fn send(&self, out: Vec<Outgoing>) -> Result<()> {
-        let mut sent = [false; 6];
         for o in out {
-            let topic = match o {
-                Outgoing::Collab(c) => self.collab.publish(c).map(|()| 0)?,
-                Outgoing::Teach(h, payload) => self.experience.publish(h, &payload).map(|()| 1)?,
-                Outgoing::Social(s) => self.social.publish(s).map(|()| 2)?,
-                Outgoing::Metrics(m) => self.metrics.publish(m).map(|()| 3)?,
-                Outgoing::Vision(h, shadow) => self.vision.publish(h, &shadow).map(|()| 4)?,
-                Outgoing::Cmd(c) => self.cmd.publish(c).map(|()| 5)?,
-            };
-            sent[topic] = true;
+            match o {
+                Outgoing::Cmd(c) => self.cmd.publish(c)?,
+                Outgoing::Collab(c) => self.collab.publish(c)?,
+                Outgoing::Teach(h, payload) => self.experience.publish(h, &payload)?,
+                Outgoing::Social(s) => self.social.publish(s)?,
+                Outgoing::Metrics(m) => self.metrics.publish(m)?,
+                Outgoing::Vision(h, shadow) => self.vision.publish(h, &shadow)?,
+            }
         }
         // The command last: the sim, woken by it, goes on to the next tick.
-        if sent[0] {
-            self.collab.notify()?;
-        }
-        if sent[1] {
-            self.experience.notify()?;
-        }
-        if sent[2] {
-            self.social.notify()?;
-        }
-        if sent[3] {
-            self.metrics.notify()?;
-        }
-        if sent[4] {
-            self.vision.notify()?;
-        }
-        if sent[5] {
-            self.cmd.notify()?;
-        }
+        self.collab.wake()?;
+        self.experience.wake()?;
+        self.social.wake()?;
+        self.metrics.wake()?;
+        self.vision.wake()?;
+        self.cmd.wake()?;
         Ok(())
     }
 }

@@ -34,14 +34,13 @@ impl Ports {
     /// Sends what the core emitted, in order, then wakes each topic's readers
     /// once: the state's last, so an agent woken by it finds the rest of its tick.
     fn send(&mut self, out: Vec<Emit>) -> Result<()> {
-        let mut sent = [false; 5];
         for e in out {
             match e {
-                Emit::Feedback(f) => sent[0] |= self.feedback.publish(f).map(|()| true)?,
-                Emit::Sensor(s) => sent[1] |= self.sensor.publish(s).map(|()| true)?,
-                Emit::Map(h, cells) => sent[2] |= self.map.publish(h, &cells).map(|()| true)?,
-                Emit::Truth(t) => sent[3] |= self.truth.publish(t).map(|()| true)?,
-                Emit::State(s) => sent[4] |= self.state.publish(s).map(|()| true)?,
+                Emit::Feedback(f) => self.feedback.publish(f)?,
+                Emit::Sensor(s) => self.sensor.publish(s)?,
+                Emit::Map(h, cells) => self.map.publish(h, &cells)?,
+                Emit::Truth(t) => self.truth.publish(t)?,
+                Emit::State(s) => self.state.publish(s)?,
                 Emit::Digest {
                     episode,
                     tick,
@@ -54,21 +53,11 @@ impl Ports {
                 }
             }
         }
-        if sent[0] {
-            self.feedback.notify()?;
-        }
-        if sent[1] {
-            self.sensor.notify()?;
-        }
-        if sent[2] {
-            self.map.notify()?;
-        }
-        if sent[3] {
-            self.truth.notify()?;
-        }
-        if sent[4] {
-            self.state.notify()?;
-        }
+        self.feedback.wake()?;
+        self.sensor.wake()?;
+        self.map.wake()?;
+        self.truth.wake()?;
+        self.state.wake()?;
         Ok(())
     }
 

@@ -121,6 +121,8 @@ pub struct Outlet<T: ZeroCopySend + core::fmt::Debug + 'static> {
     pub service: String,
     pub publisher: Publisher<ipc::Service, T, ()>,
     pub notifier: Notifier<ipc::Service>,
+    /// Published since the last notification (see [`Outlet::wake`]).
+    unnotified: core::cell::Cell<bool>,
 }
 
 impl<T: ZeroCopySend + core::fmt::Debug + 'static> core::fmt::Debug for Outlet<T> {
@@ -149,6 +151,7 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
             service: name,
             publisher,
             notifier,
+            unnotified: core::cell::Cell::new(false),
         })
     }
 
@@ -159,7 +162,7 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
     }
 
     /// Sends `value` without waking anyone (a batch is followed by one
-    /// [`Outlet::notify`]).
+    /// [`Outlet::wake`]).
     pub fn publish(&self, value: T) -> Result<(), IpcError> {
         let sample = self
             .publisher
@@ -168,15 +171,25 @@ impl<T: ZeroCopySend + core::fmt::Debug + 'static> Outlet<T> {
         sample
             .write_payload(value)
             .send()
-            .map(|_| ())
-            .map_err(|e| transfer_err(&self.service, e))
+            .map_err(|e| transfer_err(&self.service, e))?;
+        self.unnotified.set(true);
+        Ok(())
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {
+        self.unnotified.set(false);
         self.notifier
             .notify()
             .map(|_| ())
             .map_err(|e| transfer_err(&self.service, e))
+    }
+
+    /// Notifies once if anything was published since the last notification.
+    pub fn wake(&self) -> Result<(), IpcError> {
+        match self.unnotified.get() {
+            true => self.notify(),
+            false => Ok(()),
+        }
     }
 
     /// Delivers history to subscribers that joined since the last send.
@@ -193,6 +206,8 @@ pub struct SliceOutlet<H: ZeroCopySend + core::fmt::Debug + Default + 'static> {
     pub service: String,
     pub publisher: Publisher<ipc::Service, [u8], H>,
     pub notifier: Notifier<ipc::Service>,
+    /// Published since the last notification (see [`SliceOutlet::wake`]).
+    unnotified: core::cell::Cell<bool>,
 }
 
 impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> core::fmt::Debug for SliceOutlet<H> {
@@ -225,6 +240,7 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
             service: name,
             publisher,
             notifier,
+            unnotified: core::cell::Cell::new(false),
         })
     }
 
@@ -244,15 +260,25 @@ impl<H: ZeroCopySend + core::fmt::Debug + Default + 'static> SliceOutlet<H> {
         sample
             .write_from_slice(payload)
             .send()
-            .map(|_| ())
-            .map_err(|e| transfer_err(&self.service, e))
+            .map_err(|e| transfer_err(&self.service, e))?;
+        self.unnotified.set(true);
+        Ok(())
     }
 
     pub fn notify(&self) -> Result<(), IpcError> {
+        self.unnotified.set(false);
         self.notifier
             .notify()
             .map(|_| ())
             .map_err(|e| transfer_err(&self.service, e))
+    }
+
+    /// Notifies once if anything was published since the last notification.
+    pub fn wake(&self) -> Result<(), IpcError> {
+        match self.unnotified.get() {
+            true => self.notify(),
+            false => Ok(()),
+        }
     }
 
     pub fn update_connections(&self) -> Result<(), IpcError> {

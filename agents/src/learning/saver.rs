@@ -4,6 +4,7 @@
 //! the disk allows, not once a tick). Where a write must be on disk before the
 //! agent goes on (a task's record, which a kill right after it must not lose),
 //! [`Saver::save_now`] waits for the write in flight and writes in the caller.
+//! Without a writer (no thread could be started) every write is the caller's.
 
 use crossbeam_channel::{bounded, Receiver, Sender};
 use std::path::{Path, PathBuf};
@@ -33,7 +34,7 @@ pub struct Saver {
 impl Saver {
     /// A saver with its writer thread named `name`, handing over at most one
     /// write each `every`.
-    pub fn new(name: &str, every: Duration) -> std::io::Result<Self> {
+    pub fn new(name: &str, every: Duration) -> Self {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (done_tx, done) = bounded::<()>(1);
         let thread = std::thread::Builder::new()
@@ -49,15 +50,22 @@ impl Saver {
                         return;
                     }
                 }
-            })?;
-        Ok(Self {
-            jobs: Some(jobs),
+            });
+        let thread = match thread {
+            Ok(t) => Some(t),
+            Err(e) => {
+                warn!("no writer thread ({e}): files are written in the caller");
+                None
+            }
+        };
+        Self {
+            jobs: thread.as_ref().map(|_| jobs),
             done,
             in_flight: false,
-            thread: Some(thread),
+            thread,
             every,
             last: None,
-        })
+        }
     }
 
     /// Whether a write is still under way.
@@ -80,19 +88,21 @@ impl Saver {
             path: path.to_path_buf(),
             bytes: make(),
         };
-        match self.jobs.as_ref().map(|j| j.send(job)) {
-            Some(Ok(())) => {
-                self.in_flight = true;
-                true
-            }
-            // The writer is gone (it cannot be, short of a panic): write here.
-            Some(Err(e)) => {
-                let job = e.into_inner();
-                let _ = cell_shared::atomic_file::write_atomically(&job.path, &job.bytes);
-                true
-            }
-            None => false,
+        let unsent = match &self.jobs {
+            Some(jobs) => match jobs.send(job) {
+                Ok(()) => {
+                    self.in_flight = true;
+                    return true;
+                }
+                // The writer is gone (it cannot be, short of a panic).
+                Err(e) => e.into_inner(),
+            },
+            None => job,
+        };
+        if let Err(e) = cell_shared::atomic_file::write_atomically(&unsent.path, &unsent.bytes) {
+            warn!("cannot write {}: {e}", unsent.path.display());
         }
+        true
     }
 
     /// Waits for the write under way, then writes `bytes` to `path` here: on
@@ -130,7 +140,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("cell-saver-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("a folder");
         let path = dir.join("e.json");
-        let mut s = Saver::new("saver-test", Duration::ZERO).expect("a thread");
+        let mut s = Saver::new("saver-test", Duration::ZERO);
         assert!(s.save_later(&path, || b"one".to_vec()));
         // Busy until the first is written: the second is not even made.
         let mut made = false;
@@ -158,7 +168,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("cell-saver-every-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("a folder");
         let path = dir.join("e.json");
-        let mut s = Saver::new("saver-test", Duration::from_secs(3600)).expect("a thread");
+        let mut s = Saver::new("saver-test", Duration::from_secs(3600));
         assert!(s.save_later(&path, || b"one".to_vec()));
         s.wait();
         assert!(!s.save_later(&path, || b"two".to_vec()), "too soon");

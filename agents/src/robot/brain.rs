@@ -50,19 +50,14 @@ const SAVE_EVERY: std::time::Duration = std::time::Duration::from_millis(500);
 #[derive(Debug)]
 struct Folder {
     dir: PathBuf,
-    /// None: saved in the tick (no thread could be started).
-    saver: Option<Saver>,
+    saver: Saver,
 }
 
 impl Folder {
     fn new(dir: &Path) -> Self {
-        let saver = Saver::new("experience-writer", SAVE_EVERY);
-        if let Err(e) = &saver {
-            warn!("no writer thread ({e}): experience is saved in the tick");
-        }
         Self {
             dir: dir.to_path_buf(),
-            saver: saver.ok(),
+            saver: Saver::new("experience-writer", SAVE_EVERY),
         }
     }
 }
@@ -147,18 +142,11 @@ impl RobotBrain {
         if !self.strategy.dirty() {
             return;
         }
-        let path = f.dir.join(EXPERIENCE_FILE);
         let experience = self.strategy.experience();
-        let handed = match &mut f.saver {
-            Some(saver) => saver.save_later(&path, || experience.to_json().into_bytes()),
-            None => {
-                if let Err(e) = experience.save(&f.dir) {
-                    warn!(robot = self.id, "cannot save experience: {e}");
-                }
-                true
-            }
-        };
-        if handed {
+        let path = f.dir.join(EXPERIENCE_FILE);
+        if f.saver
+            .save_later(&path, || experience.to_json().into_bytes())
+        {
             self.strategy.take_dirty();
         }
     }
@@ -172,11 +160,7 @@ impl RobotBrain {
         }
         let path = f.dir.join(EXPERIENCE_FILE);
         let json = self.strategy.experience().to_json();
-        let result = match &mut f.saver {
-            Some(saver) => saver.save_now(&path, json.as_bytes()),
-            None => cell_shared::atomic_file::write_atomically(&path, json.as_bytes()),
-        };
-        if let Err(e) = result {
+        if let Err(e) = f.saver.save_now(&path, json.as_bytes()) {
             warn!(
                 robot = self.id,
                 "cannot save experience to {}: {e}",

@@ -71,7 +71,7 @@ pub enum Mode {
     /// wait every agent of the cell uses).
     IoxWaitset,
     /// iceoryx2, the receiver blocks in the listener's own timed wait.
-    IoxEvent,
+    IoxListener,
     /// iceoryx2, the receiver spins on receive.
     IoxPoll,
     /// A Unix domain stream socket.
@@ -101,9 +101,10 @@ pub struct PeerArgs {
 pub enum Placement {
     /// Wherever the scheduler puts them.
     Free,
-    /// Sender on CPU 0, receiver on CPU 1: every wake-up crosses CPUs.
+    /// Sender on the first CPU this process may use, receiver on the second:
+    /// every wake-up crosses CPUs.
     Apart,
-    /// Both on CPU 0: the receiver is woken on the sender's CPU.
+    /// Both on the first: the receiver is woken on the sender's CPU.
     Same,
 }
 
@@ -227,7 +228,7 @@ fn spawn_peer(
     .arg("--mode")
     .arg(match mode {
         Mode::IoxWaitset => "iox-waitset",
-        Mode::IoxEvent => "iox-event",
+        Mode::IoxListener => "iox-listener",
         Mode::IoxPoll => "iox-poll",
         Mode::Uds => "uds",
     })
@@ -434,7 +435,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                 stream.write_all(&[1])?;
             }
         }
-        Mode::IoxWaitset | Mode::IoxEvent | Mode::IoxPoll => {
+        Mode::IoxWaitset | Mode::IoxListener | Mode::IoxPoll => {
             let side = IoxSide::new(&args.cell, "receiver")?;
             let inlet = SliceInlet::<MapHeader>::open(&side.node, &side.services)?;
             let ack = side.ack_event()?;
@@ -456,7 +457,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                     bail!("no frame from the sender for {ACK_TIMEOUT:?}: giving up");
                 }
                 match args.mode {
-                    Mode::IoxEvent => {
+                    Mode::IoxListener => {
                         inlet
                             .listener
                             .timed_wait(|_| {}, ACK_TIMEOUT)
@@ -539,7 +540,7 @@ fn measure(
     result?;
     let (transport, wake) = match mode {
         Mode::IoxWaitset => ("iceoryx2", "waitset"),
-        Mode::IoxEvent => ("iceoryx2", "listener"),
+        Mode::IoxListener => ("iceoryx2", "listener"),
         Mode::IoxPoll => ("iceoryx2", "busy-poll"),
         Mode::Uds => ("uds", "blocking-read"),
     };
@@ -586,7 +587,12 @@ pub fn run(args: TransportArgs) -> Result<u8> {
             if placement != Placement::Free && !ends.contains(&Some(&bytes)) {
                 continue;
             }
-            for mode in [Mode::IoxWaitset, Mode::IoxEvent, Mode::IoxPoll, Mode::Uds] {
+            for mode in [
+                Mode::IoxWaitset,
+                Mode::IoxListener,
+                Mode::IoxPoll,
+                Mode::Uds,
+            ] {
                 let Some(row) = measure(mode, placement, &allowed, bytes, samples, args.reps, gap)?
                 else {
                     eprintln!("{placement:?}: needs two CPUs this process may use; skipped");

@@ -611,14 +611,13 @@ pub fn record(
         let all_found = channels.len() == Topic::ALL.len();
         let started = Instant::now();
         let result = cell_shared::ipc::run_waitset(&waitset, |id| {
-            let state_woke = channels.iter().zip(&guards).any(|(c, g)| {
-                c.topic == Topic::SimState && g.as_ref().is_some_and(|g| id.has_event_from(g))
-            });
+            // Taking part, only the state's event (or the timer) wakes the
+            // recorder: every wake-up takes everything.
+            let all = taken_out.is_some() || id.has_event_from(&tick);
             for &i in &order {
-                let (c, g) = (&channels[i], &guards[i]);
-                let woke = g.as_ref().is_some_and(|g| id.has_event_from(g));
-                if woke || id.has_event_from(&tick) || (taken_out.is_some() && state_woke) {
-                    if let Err(e) = take(c) {
+                let woke = guards[i].as_ref().is_some_and(|g| id.has_event_from(g));
+                if all || woke {
+                    if let Err(e) = take(&channels[i]) {
                         failure.get_or_insert(e);
                     }
                 }
@@ -628,13 +627,6 @@ pub fn record(
             // the sim goes on to the next tick.
             if let Some(out) = &taken_out {
                 if let Some((seq, t)) = latest_state.get().filter(|&(seq, _)| said != Some(seq)) {
-                    if !state_woke && !id.has_event_from(&tick) {
-                        for &i in &order {
-                            if let Err(e) = take(&channels[i]) {
-                                failure.get_or_insert(e);
-                            }
-                        }
-                    }
                     let frame = RecordTaken {
                         header: taken_stamp.next(t, &cell_shared::clock::MonotonicClock),
                         state_seq: seq,
