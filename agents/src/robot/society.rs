@@ -561,8 +561,10 @@ impl Society {
             .collect();
         let actions: BTreeMap<u32, u32> =
             state.robots().iter().map(|r| (r.id, r.actions)).collect();
+        let next = self.fixture_next;
         self.allocator.tick(
             tick,
+            next,
             |id| registered.contains(&id),
             |id| actions.get(&id).copied(),
             &mut out,

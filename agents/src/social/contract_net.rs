@@ -122,7 +122,8 @@ impl Allocator {
         let Some(Stage::Awarded { to, cost: won, .. }) = self.tasks.get(&task).cloned() else {
             return;
         };
-        if from == to || !(cost.is_finite() && cost < won) {
+        // One task at a time: a busy opponent's alternative waits for its hands.
+        if from == to || !(cost.is_finite() && cost < won) || self.load(from) > 0 {
             return;
         }
         out.push(Out::Cancel { task, to });
@@ -191,16 +192,21 @@ impl Allocator {
         self.tasks.clear();
     }
 
-    /// A tick passes: windows close and awards are made; winners that died or
-    /// stalled (their action count unchanged for the stall time) lose their task.
+    /// A tick passes: windows close and awards are made, the fixture's `next`
+    /// task first, each to a bidder with no task in hand (the next task to any);
+    /// winners that died or stalled (their action count unchanged for the stall
+    /// time) lose their task.
     pub fn tick(
         &mut self,
         now: u64,
+        next: Option<u32>,
         alive: impl Fn(u32) -> bool,
         actions: impl Fn(u32) -> Option<u32>,
         out: &mut Vec<Out>,
     ) {
-        let tasks: Vec<u32> = self.tasks.keys().copied().collect();
+        // The fixture's next task is awarded first.
+        let mut tasks: Vec<u32> = self.tasks.keys().copied().collect();
+        tasks.sort_by_key(|&t| Some(t) != next);
         for task in tasks {
             match self.tasks.get(&task).cloned() {
                 Some(Stage::Announced { at, bids }) if now >= at + self.bid_window => {
@@ -209,13 +215,20 @@ impl Allocator {
                         .filter(|(id, _)| alive(*id))
                         .map(|(id, c)| (id, c + self.load_cost * self.load(id) as f64))
                         .collect();
+                    if live.is_empty() {
+                        // Nobody bid: ask again.
+                        self.announce(task, now, out);
+                        continue;
+                    }
+                    // One task a robot at a time, but for the fixture's next (a
+                    // robot holding parts not yet due would leave it waiting).
                     let best = live
                         .iter()
                         .copied()
+                        .filter(|&(id, _)| Some(task) == next || self.load(id) == 0)
                         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
                     let Some((to, cost)) = best else {
-                        // Nobody bid: ask again.
-                        self.announce(task, now, out);
+                        // Every bidder is busy: the bids wait for one to be free.
                         continue;
                     };
                     out.push(Out::Accept { task, to, cost });
@@ -284,9 +297,9 @@ mod tests {
         a.bid(7, 2, 12.0);
         a.bid(7, 1, 20.0);
         out.clear();
-        a.tick(1, |_| true, |_| Some(0), &mut out);
+        a.tick(1, None, |_| true, |_| Some(0), &mut out);
         assert!(out.is_empty(), "the window is still open");
-        a.tick(2, |_| true, |_| Some(0), &mut out);
+        a.tick(2, None, |_| true, |_| Some(0), &mut out);
         assert_eq!(
             out[0],
             Out::Accept {
@@ -310,20 +323,20 @@ mod tests {
         let mut out = Vec::new();
         a.open(1, 0, &mut out);
         a.bid(1, 2, 5.0);
-        a.tick(1, |_| true, |_| Some(0), &mut out);
+        a.tick(1, None, |_| true, |_| Some(0), &mut out);
         out.clear();
-        a.tick(2, |id| id != 2, |_| Some(0), &mut out);
+        a.tick(2, None, |id| id != 2, |_| Some(0), &mut out);
         assert_eq!(out, vec![Out::CallForProposals { task: 1 }], "dead winner");
         a.bid(1, 3, 5.0);
-        a.tick(3, |_| true, |_| Some(0), &mut out);
+        a.tick(3, None, |_| true, |_| Some(0), &mut out);
         out.clear();
         a.failed(1, 3, 4, &mut out);
         assert_eq!(out, vec![Out::CallForProposals { task: 1 }], "failure");
         a.bid(1, 3, 5.0);
-        a.tick(5, |_| true, |_| Some(0), &mut out);
+        a.tick(5, None, |_| true, |_| Some(0), &mut out);
         out.clear();
         for t in 6..20 {
-            a.tick(t, |_| true, |_| Some(0), &mut out);
+            a.tick(t, None, |_| true, |_| Some(0), &mut out);
         }
         assert_eq!(
             out[..2],
@@ -351,8 +364,57 @@ mod tests {
             a.bid(task, 1, 10.0);
             a.bid(task, 2, 30.0);
         }
-        a.tick(1, |_| true, |_| None, &mut out);
+        a.tick(1, None, |_| true, |_| None, &mut out);
         assert_eq!((a.winner(1), a.winner(2)), (Some(1), Some(2)));
+    }
+
+    #[test]
+    fn a_busy_robot_gets_the_fixtures_next_task_alone_and_other_bids_wait_for_a_free_one() {
+        let mut a = Allocator::new(1, 100, 40.0);
+        let mut out = Vec::new();
+        a.open(1, 0, &mut out);
+        a.bid(1, 1, 10.0);
+        a.tick(1, None, |_| true, |_| None, &mut out);
+        assert_eq!(a.winner(1), Some(1));
+        // Robot 1 is busy: task 2 waits for it (nobody else bid), task 3, the
+        // fixture's next, goes to it all the same, and first.
+        for task in [2, 3] {
+            a.open(task, 1, &mut out);
+            a.bid(task, 1, 5.0);
+        }
+        out.clear();
+        a.tick(2, Some(3), |_| true, |_| None, &mut out);
+        assert_eq!(
+            out[0],
+            Out::Accept {
+                task: 3,
+                to: 1,
+                cost: 45.0
+            },
+            "next first, with its load"
+        );
+        assert_eq!((a.winner(2), a.winner(3)), (None, Some(1)));
+        assert!(
+            !out.contains(&Out::CallForProposals { task: 2 }),
+            "its bids wait"
+        );
+        a.done(1);
+        a.done(3);
+        a.tick(3, None, |_| true, |_| None, &mut out);
+        assert_eq!(a.winner(2), Some(1), "free again: the waiting bid wins");
+        out.clear();
+        a.alternative(2, 4, 1.0, 4, &mut out);
+        assert_eq!(
+            a.winner(2),
+            Some(4),
+            "a free opponent's cheaper plan takes over"
+        );
+        a.open(5, 4, &mut out);
+        a.bid(5, 1, 50.0);
+        a.tick(5, None, |_| true, |_| None, &mut out);
+        out.clear();
+        a.alternative(5, 4, 1.0, 6, &mut out);
+        assert!(out.is_empty(), "a busy one's does not");
     }
 
     #[test]
@@ -361,10 +423,10 @@ mod tests {
         let mut out = Vec::new();
         a.open(4, 0, &mut out);
         out.clear();
-        a.tick(1, |_| true, |_| None, &mut out);
+        a.tick(1, None, |_| true, |_| None, &mut out);
         assert_eq!(out, vec![Out::CallForProposals { task: 4 }]);
         a.bid(4, 1, 30.0);
-        a.tick(2, |_| true, |_| None, &mut out);
+        a.tick(2, None, |_| true, |_| None, &mut out);
         out.clear();
         a.alternative(4, 5, 40.0, 3, &mut out);
         assert!(out.is_empty(), "not cheaper");
