@@ -251,7 +251,7 @@ impl Fixture {
                 .as_mut()
                 .filter(|c| c.task == f.task && c.holder.is_none())
             {
-                if let Message::Propose { cost, .. } = message {
+                if let Message::OfferHelp { cost } = message {
                     call.offers.insert(f.header.sender, cost);
                 }
             }

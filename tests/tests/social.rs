@@ -118,7 +118,7 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
             .unwrap_or_else(|| panic!("no holder accepted for task {task}"));
         assert!(
             collab.iter().any(|(c, m)| from(c) == holder
-                && matches!(m, Message::Propose { .. })
+                && matches!(m, Message::OfferHelp { .. })
                 && c.task == task
                 && c.to == FIXTURE),
             "the holder {holder} answered the request for task {task}"
@@ -137,6 +137,52 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
         held += 1;
     }
     assert_eq!(held, 3, "one two-robot insertion an episode");
+
+    // Roles differ: only a helper offers to hold. Robot 1 (leader, teacher)
+    // heard every request for help and never answered one; the helpers did.
+    let helpers: Vec<u32> = cell
+        .config()
+        .robots()
+        .filter(|a| a.roles.contains(&Role::Helper))
+        .map(|a| a.id)
+        .collect();
+    assert!(!helpers.contains(&1), "robot 1 is no helper: {helpers:?}");
+    let offers: Vec<u32> = collab
+        .iter()
+        .filter(|(_, m)| matches!(m, Message::OfferHelp { .. }))
+        .map(|(c, _)| from(c))
+        .collect();
+    assert!(!offers.is_empty(), "helpers offered to hold");
+    assert!(
+        offers.iter().all(|id| helpers.contains(id)),
+        "only helpers offer: {offers:?} (helpers {helpers:?})"
+    );
+    let hold_calls: std::collections::BTreeSet<u32> = collab
+        .iter()
+        .filter(|(c, m)| from(c) == FIXTURE && *m == Message::RequestHelp(Help::Hold))
+        .map(|(c, _)| c.task)
+        .collect();
+    assert!(
+        !collab.iter().any(|(c, m)| from(c) == 1
+            && c.to == FIXTURE
+            && hold_calls.contains(&c.task)
+            && matches!(m, Message::OfferHelp { .. } | Message::Refuse)),
+        "robot 1 never answered a request for help"
+    );
+    let heard = &s.social["agent-1"].heard_from;
+    assert!(
+        heard.get("agent-9").is_some_and(|&n| n > 0),
+        "robot 1 heard the fixture: {heard:?}"
+    );
+    let held_by_helpers: u32 = helpers
+        .iter()
+        .map(|id| s.social[&format!("agent-{id}")].helped)
+        .sum();
+    assert!(
+        held_by_helpers >= 1,
+        "the summary counts the holds: {:?}",
+        s.social
+    );
 
     // A jam ends after the fixture's advice is accepted: for every misfit, the
     // fixture advised the carrier, which accepted, and the part went in after.
@@ -229,13 +275,20 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
 fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     let _one = one_at_a_time();
     // Robot 3 is only a helper, and helpers listen 3 cells far: it is far from
-    // the fixture.
+    // the fixture. Robot 1 helps too, so that a part robot 2 carries has a
+    // holder in range.
     let (s, rec, _cell) = run("range", "2", |c| {
         c.agents
             .iter_mut()
             .find(|a| a.id == 3)
             .expect("robot 3")
             .roles = vec![Role::Helper];
+        c.agents
+            .iter_mut()
+            .find(|a| a.id == 1)
+            .expect("robot 1")
+            .roles
+            .push(Role::Helper);
         c.social.rules.insert(
             Role::Helper.name().into(),
             RuleConfig {

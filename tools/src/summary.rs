@@ -3,7 +3,7 @@
 
 use crate::record::RecordSummary;
 use crate::up::policy::EndReason;
-use cell_shared::frames::{SimPhase, SimState, TaskMetrics, NO_CLASS};
+use cell_shared::frames::{SimPhase, SimState, SocialState, TaskMetrics, HEARD_SLOTS, NO_CLASS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -14,6 +14,50 @@ pub struct AgentSummary {
     pub faults: u32,
     pub tasks_done: u32,
     pub rejected: u32,
+}
+
+/// What an agent's social layer did, from its last `agent/social` (its counts
+/// start again when it is started again).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct SocialSummary {
+    pub sent: u32,
+    pub received: u32,
+    /// Frames received and acted on, by sender (`agent-ID`).
+    pub heard_from: BTreeMap<String, u32>,
+    pub dropped: u32,
+    pub helped: u32,
+    /// Distributed criticism as an opponent: alternatives proposed, accepted,
+    /// and the actions they were expected to save.
+    pub criticized: u32,
+    pub criticism_won: u32,
+    pub criticism_saved: f64,
+}
+
+impl SocialSummary {
+    pub fn of(s: &SocialState) -> Self {
+        Self {
+            sent: s.sent,
+            received: s.received,
+            heard_from: (1..HEARD_SLOTS)
+                .filter(|&i| s.heard[i] > 0)
+                .map(|i| (format!("agent-{i}"), s.heard[i]))
+                .collect(),
+            dropped: s.dropped_total(),
+            helped: s.helped,
+            criticized: s.criticized,
+            criticism_won: s.criticism_won,
+            criticism_saved: s.criticism_saved as f64,
+        }
+    }
+}
+
+/// Distributed criticism over the cell: alternatives proposed, accepted, and the
+/// actions they were expected to save against the awards they replaced.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct CriticismSummary {
+    pub proposed: u32,
+    pub accepted: u32,
+    pub actions_saved: f64,
 }
 
 /// One finished task: the robot's metrics joined with the sim's ground truth.
@@ -94,6 +138,11 @@ pub struct Summary {
     pub task_records: Vec<TaskRecord>,
     /// The recorder's account, when it ran.
     pub recording: Option<Recording>,
+    /// Each agent's social layer (`agent-ID`), from its last `agent/social`.
+    #[serde(default)]
+    pub social: BTreeMap<String, SocialSummary>,
+    #[serde(default)]
+    pub criticism: CriticismSummary,
 }
 
 impl Summary {
@@ -123,6 +172,8 @@ impl Summary {
                 state_digest: String::new(),
                 task_records: Vec::new(),
                 recording: None,
+                social: BTreeMap::new(),
+                criticism: CriticismSummary::default(),
             };
         };
         let episodes = match s.phase() {
@@ -164,7 +215,23 @@ impl Summary {
             state_digest: format!("{:016x}", s.digest),
             task_records: Vec::new(),
             recording: None,
+            social: BTreeMap::new(),
+            criticism: CriticismSummary::default(),
         }
+    }
+
+    /// Each agent's last social state, and the criticism they add up to.
+    pub fn set_social(&mut self, latest: &BTreeMap<u32, SocialState>) {
+        self.social = latest
+            .iter()
+            .map(|(id, s)| (format!("agent-{id}"), SocialSummary::of(s)))
+            .collect();
+        let all = self.social.values();
+        self.criticism = CriticismSummary {
+            proposed: all.clone().map(|s| s.criticized).sum(),
+            accepted: all.clone().map(|s| s.criticism_won).sum(),
+            actions_saved: all.map(|s| s.criticism_saved).sum(),
+        };
     }
 
     /// Joins the robots' task metrics with the optimum of each task.

@@ -11,7 +11,7 @@ use crate::social::contract_net::{Allocator, Out};
 use crate::social::liveness::Liveness;
 use crate::social::motivation::Motivation;
 use crate::social::rules::{distance, Organization};
-use cell_shared::config::{AgentKind, CellConfig, OrganizationForm, Role, SocialConfig};
+use cell_shared::config::{AgentKind, CellConfig, OrganizationForm, SocialConfig};
 use cell_shared::frames::*;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -56,6 +56,13 @@ pub struct Society {
     pub outbox: Vec<Collab>,
     /// Peers that said they have no plan for their map (for a teacher).
     lacking: BTreeSet<u32>,
+    /// Tasks this episode it criticized: the winning price and its alternative.
+    criticisms: BTreeMap<u32, (f32, f32)>,
+    /// Parts in, over the run, in the last state seen.
+    tasks_done_seen: u32,
+    /// The class of each task it reported done and the leader has not judged
+    /// yet (the verdict is filed there).
+    done_class: BTreeMap<u32, u32>,
     pub stats: SocialState,
     last_heartbeat: Option<u64>,
 }
@@ -97,6 +104,9 @@ impl Society {
             faults_on_task: 0,
             outbox: Vec::new(),
             lacking: BTreeSet::new(),
+            criticisms: BTreeMap::new(),
+            tasks_done_seen: 0,
+            done_class: BTreeMap::new(),
             stats,
             last_heartbeat: None,
             config: cell.social.clone(),
@@ -106,6 +116,13 @@ impl Society {
 
     pub fn leading(&self) -> bool {
         self.leader == Some(self.me)
+    }
+
+    /// Whether this robot's rules let it send `kind` at all (its roles).
+    fn may(&self, kind: CollabKind) -> bool {
+        self.org
+            .permissions(self.me)
+            .is_some_and(|p| p.send.contains(&kind))
     }
 
     /// Queues a message if this robot's rules allow it; counts it otherwise.
@@ -134,10 +151,14 @@ impl Society {
         if state.episode != self.episode {
             self.episode = state.episode;
             self.awarded.clear();
-            self.hold = None;
             self.advice = None;
             self.hold_called.clear();
             self.allocator.clear();
+            self.criticisms.clear();
+            // Verdicts of the episode before still come; older ones never will.
+            let episode = state.episode;
+            self.done_class
+                .retain(|&t, _| task_parts(t).0 + 1 >= episode);
             self.faults_on_task = 0;
             // Parts already lying in their slots were delivered before this robot
             // saw the episode (it was started again, say): their announcement went
@@ -157,6 +178,14 @@ impl Society {
         for f in due {
             self.receive(&f, state, here, now, strategy);
         }
+        // A hold of the last episode ends with it: its part went in last (the
+        // episode ended with it, so no word of it comes) when the count of parts
+        // in grew, else the episode ran out.
+        if let Some((t, _)) = self.hold.filter(|(t, _)| task_parts(*t).0 != state.episode) {
+            let went_in = state.tasks_done_total > self.tasks_done_seen;
+            self.end_hold(t, went_in);
+        }
+        self.tasks_done_seen = state.tasks_done_total;
         self.motivation.decay();
         if self.config.organization == OrganizationForm::Flat {
             self.claim(state, here, now);
@@ -184,10 +213,13 @@ impl Society {
         // A hold ends when the part is in, and also when nobody carries it any
         // more (its carrier died or left): holding then only keeps this robot
         // from the work, perhaps from the very part, re-announced to it.
-        if self.hold.is_some_and(|(t, _)| {
-            status(t).is_none_or(|(s, by)| s != Some(TaskStatus::Carried) || by == me_id)
-        }) {
-            self.hold = None;
+        if let Some((t, _)) = self.hold {
+            let now = status(t);
+            if now.is_some_and(|(s, _)| s == Some(TaskStatus::Inserted)) {
+                self.end_hold(t, true);
+            } else if now.is_none_or(|(s, by)| s != Some(TaskStatus::Carried) || by == me_id) {
+                self.hold = None;
+            }
         }
         if self
             .last_heartbeat
@@ -358,6 +390,10 @@ impl Society {
                 self.motivation.excite(Drive::Help, 1.0);
             }
             Message::Accept { .. } if this_episode && !self.awarded.contains(&f.task) => {
+                if let Some((price, alternative)) = self.criticisms.remove(&f.task) {
+                    self.stats.criticism_won += 1;
+                    self.stats.criticism_saved += (price - alternative).max(0.0);
+                }
                 self.awarded.push(f.task);
             }
             Message::Reject { cancel: true, .. } if from_fixture => self.end_hold(f.task, false),
@@ -376,24 +412,24 @@ impl Society {
             }
             Message::Evaluation { verdict, score } => {
                 self.stats.score = score;
-                if verdict != Verdict::Neutral && self.config.arbitration {
-                    if let Some(class) = strategy.class() {
-                        strategy
-                            .experience_mut()
-                            .judge(class, part, verdict == Verdict::Reinforce);
-                    }
+                // Filed under the class of the task's own map (the robot may be
+                // on another map by now); a task it has no record of is not judged.
+                let class = self.done_class.remove(&f.task);
+                if let (Some(class), false, true) =
+                    (class, verdict == Verdict::Neutral, self.config.arbitration)
+                {
+                    strategy
+                        .experience_mut()
+                        .judge(class, part, verdict == Verdict::Reinforce);
                 }
             }
-            Message::Propose {
-                cost,
-                alternative: true,
-            } if self.leading() => {
+            Message::Criticize { cost } if self.leading() => {
                 let mut out = Vec::new();
                 self.allocator
                     .alternative(f.task, from, cost as f64, state.header.tick, &mut out);
                 self.emit(out, here);
             }
-            Message::Propose { cost, .. } if self.leading() => {
+            Message::Propose { cost } if self.leading() => {
                 self.allocator.bid(f.task, from, cost as f64);
             }
             Message::InformDone {
@@ -452,10 +488,7 @@ impl Society {
         }
         let leader = self.leader.unwrap_or(0);
         let m = match cost {
-            Some(c) => Message::Propose {
-                cost: c as f32,
-                alternative: false,
-            },
+            Some(c) => Message::Propose { cost: c as f32 },
             None => Message::Refuse,
         };
         self.send(Collab::carrying(leader, task, m), here, None);
@@ -474,28 +507,29 @@ impl Society {
         here: [u16; 2],
         strategy: &Strategy,
     ) {
+        // Free hands only: the leader gives a busy robot no second task.
         let opponent = self.config.criticism
-            && self
-                .org
-                .permissions(self.me)
-                .is_some_and(|p| p.roles.contains(&Role::Opponent));
-        let Some(plan) = strategy.plan_cost(part) else {
+            && self.may(CollabKind::Criticize)
+            && self.awarded.is_empty()
+            && strategy.current_part().is_none();
+        if !opponent || strategy.plan_cost(part).is_none() {
             return;
-        };
+        }
         let waiting = state.tasks().iter().any(|t| {
             t.part == part && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
         });
-        let Some(mine) = self.cost(part, state, here, strategy) else {
+        // The alternative in the bids' own unit: what this robot would bid now.
+        let Some(alternative) = self.cost(part, state, here, strategy) else {
             return;
         };
-        // The alternative's cost: the plan's moves, on the same scale as bids.
-        let alternative = (plan as f64).min(mine);
-        if opponent && waiting && alternative < price as f64 {
-            let m = Message::Propose {
+        if waiting && alternative < price as f64 {
+            let m = Message::Criticize {
                 cost: alternative as f32,
-                alternative: true,
             };
-            self.send(Collab::carrying(leader, task, m), here, None);
+            if self.send(Collab::carrying(leader, task, m), here, None) {
+                self.stats.criticized += 1;
+                self.criticisms.insert(task, (price, alternative as f32));
+            }
         }
     }
 
@@ -506,11 +540,14 @@ impl Society {
         match help {
             Help::Hold => {
                 self.hold_called.insert(f.task);
+                // Only a helper's rules let it offer; the others stay silent.
+                if !self.may(CollabKind::OfferHelp) {
+                    return;
+                }
                 let can = !carrying && self.motivation.willing() && self.hold.is_none();
                 let m = if can {
-                    Message::Propose {
+                    Message::OfferHelp {
                         cost: distance(here, [state.fixture_x, state.fixture_y]) as f32,
-                        alternative: false,
                     }
                 } else {
                     Message::Refuse
@@ -639,6 +676,9 @@ impl Society {
         self.faults_on_task = 0;
         let task = task_id(report.episode, report.part);
         self.awarded.retain(|&t| t != task);
+        if let (Some(class), false) = (report.class, self.leading()) {
+            self.done_class.insert(task, class);
+        }
         let done = Message::InformDone {
             actions: report.stats.actions as f32,
             faults: report.stats.faults,
@@ -651,7 +691,8 @@ impl Society {
                 self.arbiter
                     .done(self.me, report.stats.faults, report.stats.experience_used);
             self.stats.score = self.arbiter.score(self.me) as f32;
-            if let (Some(class), false) = (report.class, verdict == Verdict::Neutral) {
+            let judged = verdict != Verdict::Neutral && self.config.arbitration;
+            if let (Some(class), true) = (report.class, judged) {
                 strategy
                     .experience_mut()
                     .judge(class, report.part, verdict == Verdict::Reinforce);
@@ -855,6 +896,75 @@ mod tests {
                 .any(|c| c.kind() == Some(CollabKind::CallForProposals) && c.task == task_id(0, 0)),
             "{:?}",
             society.outbox
+        );
+    }
+
+    #[test]
+    fn a_verdict_lands_on_the_class_of_the_tasks_own_map_and_moves_its_standing() {
+        use crate::learning::experience::{Phase, PhaseResult};
+        use crate::robot::tracker::{TaskReport, TaskStats};
+        let cell = CellConfig::default_cell();
+        let mut society = Society::new(&cell, 2, 0, true);
+        let mut strategy = Strategy::new(2, (2, 30), 1);
+        let map = vec![0u8; 16];
+        for class in [5, 7] {
+            let way = PhaseResult {
+                path: vec![(0, 0, 0), (1, 0, 0), (2, 0, 0)],
+                used_plan: false,
+                kept: 1.0,
+                whole: true,
+            };
+            strategy
+                .experience_mut()
+                .record(class, (&map, 4, 4), 0, Phase::Fetch, way);
+        }
+        // Robot 1 leads; robot 2 did part 0 on a map of class 5, then its map
+        // changed (class 7 now, or none): the verdict is still class 5's.
+        let mut s = holding_state(10);
+        s.tasks[0].status = TaskStatus::Inserted as u8;
+        society.on_tick(&s, vec![], 10, &mut strategy);
+        let report = TaskReport {
+            episode: 0,
+            part: 0,
+            class: Some(5),
+            stats: TaskStats {
+                experience_used: true,
+                ..Default::default()
+            },
+        };
+        society.on_done(&report, [2, 30], &mut strategy);
+        let standing = |st: &Strategy, class| {
+            st.experience()
+                .class(class)
+                .and_then(|c| c.plan(0, Phase::Fetch))
+                .map(|p| p.standing())
+        };
+        let before = standing(&strategy, 5).expect("a plan");
+        assert_eq!(standing(&strategy, 7), Some(before));
+        for k in 0..3 {
+            let mut verdict = Collab::carrying(
+                2,
+                task_id(0, 0),
+                Message::Evaluation {
+                    verdict: Verdict::Penalize,
+                    score: 0.0,
+                },
+            );
+            verdict.header = Header::new(1, k, 11 + k, 0);
+            if k > 0 {
+                society.on_done(&report, [2, 30], &mut strategy);
+            }
+            society.on_tick(&holding_state(11 + k), vec![verdict], 11 + k, &mut strategy);
+        }
+        assert_eq!(
+            standing(&strategy, 5),
+            Some(before - 3),
+            "every verdict moved class 5's plan"
+        );
+        assert_eq!(
+            standing(&strategy, 7),
+            Some(before),
+            "class 7's is untouched"
         );
     }
 

@@ -1,7 +1,8 @@
 //! The arbitration function: scores each agent's behaviour (tasks done, faults,
 //! failures, help given and received) and the system's progress, and judges the
 //! experience a finished task used — kept when it did at least as well as the
-//! team's median, penalized when it did far worse.
+//! team's median, penalized when it did worse, so every verdict moves a plan's
+//! standing.
 
 use cell_shared::frames::Verdict;
 use std::collections::BTreeMap;
@@ -43,10 +44,8 @@ impl Arbiter {
             Verdict::Neutral
         } else if faults <= median {
             Verdict::Reinforce
-        } else if faults > median.saturating_mul(2).saturating_add(2) {
-            Verdict::Penalize
         } else {
-            Verdict::Neutral
+            Verdict::Penalize
         }
     }
 
@@ -95,7 +94,11 @@ mod tests {
         a.done(2, 2, false);
         assert_eq!(a.done(1, 1, true), Verdict::Reinforce);
         assert_eq!(a.done(3, 20, true), Verdict::Penalize);
-        assert_eq!(a.done(3, 5, true), Verdict::Neutral, "worse, not far worse");
+        assert_eq!(
+            a.done(3, 5, true),
+            Verdict::Penalize,
+            "worse: every verdict moves"
+        );
         a.helped(2, 1);
         assert!(a.score(2) > a.score(3));
         assert_eq!(Arbiter::progress(1, 4), 0.25);

@@ -193,7 +193,8 @@ impl Allocator {
     }
 
     /// A tick passes: windows close and awards are made, the fixture's `next`
-    /// task first, each to a bidder with no task in hand (the next task to any);
+    /// task first, each to a bidder with no task in hand (the next task, or any
+    /// task while no next is known, to any);
     /// winners that died or stalled (their action count unchanged for the stall
     /// time) lose their task.
     pub fn tick(
@@ -222,10 +223,13 @@ impl Allocator {
                     }
                     // One task a robot at a time, but for the fixture's next (a
                     // robot holding parts not yet due would leave it waiting).
+                    // With no next known (no coordinator says the order), a
+                    // robot may need a second part to go on with while the
+                    // first is not due: any bidder.
                     let best = live
                         .iter()
                         .copied()
-                        .filter(|&(id, _)| Some(task) == next || self.load(id) == 0)
+                        .filter(|&(id, _)| next.is_none_or(|n| n == task) || self.load(id) == 0)
                         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
                     let Some((to, cost)) = best else {
                         // Every bidder is busy: the bids wait for one to be free.
@@ -415,6 +419,11 @@ mod tests {
         out.clear();
         a.alternative(5, 4, 1.0, 6, &mut out);
         assert!(out.is_empty(), "a busy one's does not");
+        // With no next known (no coordinator), a busy robot may take another.
+        a.open(6, 6, &mut out);
+        a.bid(6, 4, 3.0);
+        a.tick(7, None, |_| true, |_| None, &mut out);
+        assert_eq!(a.winner(6), Some(4));
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! counts what it drops by reason.
 
 use cell_shared::config::{Addressing, AgentKind, CellConfig, Role, RuleConfig};
-use cell_shared::frames::{Collab, CollabKind, DropReason, Message, SocialState, BROADCAST};
+use cell_shared::frames::{
+    heard_slot, Collab, CollabKind, DropReason, Message, SocialState, BROADCAST,
+};
 use std::collections::BTreeMap;
 
 /// What one agent may do: the union of its roles' rules.
@@ -206,6 +208,7 @@ impl Organization {
         match self.admit(frame, me, here) {
             Ok(m) => {
                 stats.received += 1;
+                stats.heard[heard_slot(frame.header.sender)] += 1;
                 Some(m)
             }
             Err(why) => {
@@ -270,7 +273,7 @@ mod tests {
 
     fn cell(extra: &str) -> CellConfig {
         let text = format!(
-            "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [0, 0]\n\
+            "[scenario]\ntwo_robot_insertions = false\n[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [0, 0]\n\
              [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\"]\nhome = [20, 0]\n\
              [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\n{extra}"
         );
@@ -285,10 +288,7 @@ mod tests {
         c
     }
 
-    const BID: Message = Message::Propose {
-        cost: 1.0,
-        alternative: false,
-    };
+    const BID: Message = Message::Propose { cost: 1.0 };
 
     #[test]
     fn a_follower_may_answer_but_not_call_for_proposals() {

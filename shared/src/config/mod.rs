@@ -1,6 +1,7 @@
 //! The cell file (TOML): what a cell is made of. Unknown keys are errors; a missing
 //! key takes its default, and the default cell is embedded.
 
+mod key_line;
 mod recognition;
 mod social;
 mod supervision;
@@ -290,7 +291,9 @@ impl CellConfig {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
-        config.validate().map_err(|e| e.with_origin(origin))?;
+        config
+            .validate()
+            .map_err(|e| e.with_origin(origin).at_line_in(text))?;
         Ok(config)
     }
 

@@ -93,8 +93,8 @@ pub struct SocialConfig {
     pub organization: OrganizationForm,
     /// Whether teachers share the plans they learn.
     pub teaching: bool,
-    /// Whether an opponent that lost a task to a dearer bid says so (proposes
-    /// its plan as the alternative).
+    /// Whether an opponent that lost a task to a dearer bid says so (criticizes,
+    /// with its plan as the alternative).
     pub criticism: bool,
     /// Whether the leader's verdicts on finished tasks move the standing of the
     /// plans they judge.
@@ -183,12 +183,24 @@ impl Role {
     pub fn default_rule(self) -> RuleConfig {
         use Addressing::*;
         use CollabKind::*;
-        let replies = [Propose, Refuse, Accept, InformDone, Failure, Heartbeat];
+        let replies = vec![Propose, Refuse, Accept, InformDone, Failure, Heartbeat];
+        let with = |k: CollabKind| [replies.clone(), vec![k]].concat();
+        // What tells the robots' roles apart is what they may answer: a helper
+        // offers to hold, an opponent criticizes an award, a follower only bids
+        // on what the leader calls. A leader awards; it neither volunteers nor
+        // criticizes its own awards.
         let (initiate, send, to): (bool, Vec<CollabKind>, Vec<Addressing>) = match self {
-            Role::Leader => (true, CollabKind::ALL.to_vec(), vec![Broadcast, Group, One]),
-            Role::Follower | Role::Helper | Role::Opponent => {
-                (false, replies.to_vec(), vec![Broadcast, One])
-            }
+            Role::Leader => (
+                true,
+                CollabKind::ALL
+                    .into_iter()
+                    .filter(|k| !matches!(k, OfferHelp | Criticize))
+                    .collect(),
+                vec![Broadcast, Group, One],
+            ),
+            Role::Follower => (false, replies, vec![Broadcast, One]),
+            Role::Helper => (false, with(OfferHelp), vec![Broadcast, One]),
+            Role::Opponent => (false, with(Criticize), vec![Broadcast, One]),
             Role::Teacher => (
                 true,
                 vec![ShareExperience, Excite, Heartbeat],

@@ -178,3 +178,36 @@ fn no_corruption_of_a_cell_file_makes_the_parser_panic() {
     }
     assert!(refused > 100, "most corruptions are refused ({refused})");
 }
+
+#[test]
+fn two_robot_insertions_need_a_helper_and_the_error_names_the_roles_line() {
+    let robot = |id: u32, roles: &str| {
+        format!("[[agents]]\nkind = \"robot\"\nid = {id}\nroles = [{roles}]\n")
+    };
+    let text = format!(
+        "[scenario]\ntwo_robot_insertions = true\n{}{}",
+        robot(1, "\"leader\", \"teacher\""),
+        robot(2, "\"follower\", \"opponent\"")
+    );
+    let e = refused(&text);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, line: Some(6), .. } if key == "agents[0].roles"),
+        "{e:?}"
+    );
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("bad.toml:6: key `agents[0].roles`") && shown.contains("helper"),
+        "{shown}"
+    );
+    let with_helper = format!(
+        "[scenario]\ntwo_robot_insertions = true\n{}{}",
+        robot(1, "\"leader\""),
+        robot(2, "\"follower\", \"helper\"")
+    );
+    CellConfig::from_toml_str(&with_helper, "t").expect("a helper holds");
+    // A helper's rules without `offer_help` are no helper.
+    let muted = format!(
+        "{with_helper}[social.rules.helper]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\"]\n"
+    );
+    refused(&muted);
+}

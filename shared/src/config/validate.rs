@@ -1,7 +1,7 @@
 //! Checks of a cell file beyond its syntax: every error names the key.
 
 use super::{AgentKind, CellConfig, ClockMode, Role};
-use crate::frames::{MAX_MAP_SIDE, MAX_ROBOTS, MAX_TASKS};
+use crate::frames::{CollabKind, MAX_MAP_SIDE, MAX_ROBOTS, MAX_TASKS};
 use std::collections::HashSet;
 
 /// Why a cell file was refused.
@@ -13,20 +13,43 @@ pub enum ConfigError {
     /// The TOML is malformed, a key is unknown or a value has the wrong type.
     #[error("{origin}: {message}")]
     Parse { origin: String, message: String },
-    /// A value is out of range or inconsistent with another.
-    #[error("{origin}: key `{key}`: {reason}")]
+    /// A value is out of range or inconsistent with another (`line`: where the
+    /// key, or the nearest table holding it, is written, when it is).
+    #[error("{origin}{}: key `{key}`: {reason}", .line.map(|l| format!(":{l}")).unwrap_or_default())]
     Invalid {
         origin: String,
         key: String,
         reason: String,
+        line: Option<usize>,
     },
 }
 
 impl ConfigError {
     pub(super) fn with_origin(self, origin: &str) -> Self {
         match self {
-            ConfigError::Invalid { key, reason, .. } => ConfigError::Invalid {
+            ConfigError::Invalid {
+                key, reason, line, ..
+            } => ConfigError::Invalid {
                 origin: origin.to_string(),
+                key,
+                reason,
+                line,
+            },
+            other => other,
+        }
+    }
+
+    /// The error with the line of its key in the file's `text`.
+    pub(super) fn at_line_in(self, text: &str) -> Self {
+        match self {
+            ConfigError::Invalid {
+                origin,
+                key,
+                reason,
+                ..
+            } => ConfigError::Invalid {
+                line: super::key_line::line_of(text, &key),
+                origin,
                 key,
                 reason,
             },
@@ -40,6 +63,7 @@ fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
         origin: String::new(),
         key: key.into(),
         reason: reason.into(),
+        line: None,
     }
 }
 
@@ -204,6 +228,25 @@ impl CellConfig {
             return Err(invalid(
                 "scenario.two_robot_insertions",
                 "needs at least two robots (one holds while the other inserts)",
+            ));
+        }
+        // Only a robot whose rules let it offer help holds a part.
+        let helps = |a: &&super::AgentConfig| {
+            a.roles
+                .iter()
+                .any(|&r| self.social.rule(r).send.contains(&CollabKind::OfferHelp))
+        };
+        if self.scenario.two_robot_insertions && !self.robots().any(|a| helps(&a)) {
+            let first = self
+                .agents
+                .iter()
+                .position(|a| a.kind == AgentKind::Robot)
+                .unwrap_or(0);
+            return Err(invalid(
+                format!("agents[{first}].roles"),
+                "no robot's roles let it offer help (`offer_help`: the helper's), yet \
+                 scenario.two_robot_insertions needs a holder: give a robot the \
+                 \"helper\" role, or turn two-robot insertions off",
             ));
         }
         Ok(())

@@ -27,10 +27,15 @@ pub enum CollabKind {
     ShareExperience = 11,
     Evaluation = 12,
     Heartbeat = 13,
+    /// A helper's offer to hold, answering a request for help (its value: the way
+    /// to the fixture).
+    OfferHelp = 14,
+    /// An opponent's cheaper plan for a task it lost (distributed criticism).
+    Criticize = 15,
 }
 
 impl CollabKind {
-    pub const ALL: [CollabKind; 13] = {
+    pub const ALL: [CollabKind; 15] = {
         use CollabKind::*;
         [
             CallForProposals,
@@ -46,6 +51,8 @@ impl CollabKind {
             ShareExperience,
             Evaluation,
             Heartbeat,
+            OfferHelp,
+            Criticize,
         ]
     };
 
@@ -65,6 +72,8 @@ impl CollabKind {
             11 => ShareExperience,
             12 => Evaluation,
             13 => Heartbeat,
+            14 => OfferHelp,
+            15 => Criticize,
             _ => return None,
         })
     }
@@ -128,9 +137,6 @@ pub fn task_parts(task: u32) -> (u32, u8) {
     (task >> 8, (task & 0xFF) as u8)
 }
 
-/// Payload byte 0 of a `propose`: an opponent's cheaper alternative for a task
-/// it lost (not a bid).
-pub(super) const PROPOSE_ALTERNATIVE: u8 = 1;
 /// Payload byte 0 of a `reject`: an earlier accept is withdrawn (an award taken
 /// back by the leader, a hold called off by the fixture).
 pub(super) const REJECT_CANCEL: u8 = 2;

@@ -23,12 +23,9 @@ pub enum Help {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Message {
     CallForProposals,
-    /// A bid at `cost`; with `alternative`, an opponent's cheaper plan for a task
-    /// it lost (distributed criticism). Also an offer to hold (cost: the way to
-    /// the fixture).
+    /// A bid at `cost` (expected actions).
     Propose {
         cost: f32,
-        alternative: bool,
     },
     Refuse,
     /// An award at `price`; a holder accepted; advice accepted (price 0).
@@ -74,6 +71,15 @@ pub enum Message {
         roles: u8,
         lacks_plans: bool,
     },
+    /// A helper offers to hold (`cost`: its way to the fixture).
+    OfferHelp {
+        cost: f32,
+    },
+    /// An opponent's cheaper plan for a task it lost, at `cost` (expected
+    /// actions, the bids' unit).
+    Criticize {
+        cost: f32,
+    },
 }
 
 /// Why a frame does not decode.
@@ -107,11 +113,7 @@ pub enum Malformed {
 fn used_bytes(kind: CollabKind) -> usize {
     match kind {
         CollabKind::RequestHelp => 4,
-        CollabKind::Propose
-        | CollabKind::Reject
-        | CollabKind::Excite
-        | CollabKind::Inhibit
-        | CollabKind::Evaluation => 1,
+        CollabKind::Reject | CollabKind::Excite | CollabKind::Inhibit | CollabKind::Evaluation => 1,
         CollabKind::InformDone => 5,
         CollabKind::Heartbeat => 6,
         _ => 0,
@@ -200,6 +202,8 @@ impl Message {
             Message::ShareExperience => CollabKind::ShareExperience,
             Message::Evaluation { .. } => CollabKind::Evaluation,
             Message::Heartbeat { .. } => CollabKind::Heartbeat,
+            Message::OfferHelp { .. } => CollabKind::OfferHelp,
+            Message::Criticize { .. } => CollabKind::Criticize,
         }
     }
 
@@ -211,10 +215,9 @@ impl Message {
             | Message::Refuse
             | Message::Failure
             | Message::ShareExperience => 0.0,
-            Message::Propose { cost, alternative } => {
-                p[0] = if alternative { PROPOSE_ALTERNATIVE } else { 0 };
-                cost
-            }
+            Message::Propose { cost }
+            | Message::OfferHelp { cost }
+            | Message::Criticize { cost } => cost,
             Message::Accept { price } => price,
             Message::Reject { price, cancel } => {
                 p[0] = if cancel { REJECT_CANCEL } else { 0 };
@@ -309,7 +312,12 @@ impl Collab {
             }
             CollabKind::Propose => Message::Propose {
                 cost: at_least_zero("cost", v)?,
-                alternative: flag(p, 0, PROPOSE_ALTERNATIVE, "proposal")?,
+            },
+            CollabKind::OfferHelp => Message::OfferHelp {
+                cost: at_least_zero("cost", v)?,
+            },
+            CollabKind::Criticize => Message::Criticize {
+                cost: at_least_zero("cost", v)?,
             },
             CollabKind::Accept => Message::Accept {
                 price: at_least_zero("price", v)?,

@@ -89,7 +89,28 @@ pub struct SocialState {
     pub announced: u32,
     pub awarded: u32,
     pub reannounced: u32,
+    /// Frames received and acted on, by sender id (ids from [`HEARD_SLOTS`] on
+    /// in slot 0, which no agent has).
+    pub heard: [u32; HEARD_SLOTS],
+    /// Distributed criticism, as an opponent: alternatives proposed, those the
+    /// leader accepted, and the actions they were expected to save against the
+    /// awards they replaced (the winning price less the alternative's).
+    pub criticized: u32,
+    pub criticism_won: u32,
+    pub criticism_saved: f32,
     pub _pad2: u32,
+}
+
+/// Slots in [`SocialState::heard`].
+pub const HEARD_SLOTS: usize = 32;
+
+/// The slot of sender `id` in [`SocialState::heard`].
+pub fn heard_slot(id: u32) -> usize {
+    if (id as usize) < HEARD_SLOTS {
+        id as usize
+    } else {
+        0
+    }
 }
 
 impl SocialState {

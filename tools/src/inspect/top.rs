@@ -43,6 +43,10 @@ pub struct Row {
     pub persist: Option<f32>,
     pub class: Option<i32>,
     pub faults: u32,
+    /// Collaboration frames it heard (received and acted on), and from whom
+    /// (sender id → frames), from `agent/social`.
+    pub heard: u32,
+    pub heard_from: BTreeMap<u32, u32>,
     /// Frames it published per second (commands, for a robot; state, for the sim).
     pub msgs_per_s: f64,
     pub cpu_percent: f64,
@@ -156,6 +160,11 @@ impl Watcher {
                 if let Some(s) = self.social.get(&id) {
                     row.help = Some(s.help);
                     row.persist = Some(s.persist);
+                    row.heard = s.received;
+                    row.heard_from = (1..HEARD_SLOTS)
+                        .filter(|&i| s.heard[i] > 0)
+                        .map(|i| (i as u32, s.heard[i]))
+                        .collect();
                     if row.task == "idle" && s.task != NO_TASK {
                         let (ep, part) = task_parts(s.task);
                         row.task = format!("part {part} (episode {ep})");
@@ -319,8 +328,19 @@ fn tui(
             );
             terminal.draw(|f| {
                 let header = TRow::new([
-                    "process", "pid", "roles", "state", "task", "help", "persist", "class",
-                    "faults", "msg/s", "cpu %", "rss MB",
+                    "process",
+                    "pid",
+                    "roles",
+                    "state",
+                    "task",
+                    "help",
+                    "persist",
+                    "class",
+                    "faults",
+                    "heard (from id:frames)",
+                    "msg/s",
+                    "cpu %",
+                    "rss MB",
                 ]);
                 let body: Vec<TRow> = rows
                     .iter()
@@ -339,6 +359,7 @@ fn tui(
                             r.persist.map_or("-".into(), |v| format!("{v:.2}")),
                             r.class.map_or("-".into(), |c| c.to_string()),
                             r.faults.to_string(),
+                            heard_text(r),
                             format!("{:.0}", r.msgs_per_s),
                             format!("{:.1}", r.cpu_percent),
                             format!("{:.1}", r.rss_mb),
@@ -355,6 +376,7 @@ fn tui(
                     Constraint::Length(7),
                     Constraint::Length(6),
                     Constraint::Length(7),
+                    Constraint::Length(30),
                     Constraint::Length(7),
                     Constraint::Length(7),
                     Constraint::Length(7),
@@ -383,6 +405,19 @@ fn tui(
     })();
     ratatui::restore();
     result.map(|_| 0)
+}
+
+/// What a row heard, for the table: the total, then each sender's share.
+fn heard_text(r: &Row) -> String {
+    if r.heard == 0 {
+        return "-".into();
+    }
+    let from: Vec<String> = r
+        .heard_from
+        .iter()
+        .map(|(id, n)| format!("{id}:{n}"))
+        .collect();
+    format!("{} ({})", r.heard, from.join(" "))
 }
 
 #[cfg(test)]

@@ -12,7 +12,9 @@ use crate::summary::{Recording, Summary};
 use crate::{children, procfs};
 use anyhow::{bail, Context, Result};
 use cell_shared::config::{AgentKind, CellConfig};
-use cell_shared::frames::{ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, TaskMetrics};
+use cell_shared::frames::{
+    ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, SocialState, TaskMetrics,
+};
 use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
@@ -281,6 +283,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         state: Inlet::open(&node, &services)?,
         metrics: Inlet::open(&node, &services)?,
         truth: Inlet::open(&node, &services)?,
+        social: Inlet::open(&node, &services)?,
         // Every agent's command of a tick, for their health.
         cmd: Inlet::open_with_buffer(
             &node,
@@ -330,6 +333,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         cpu_running: None,
         wakeups: WakeupTally::new(cell.agents.len()),
         task_metrics: Vec::new(),
+        social: BTreeMap::new(),
         optimal: BTreeMap::new(),
         deaths: Vec::new(),
         ended: None,
@@ -444,6 +448,7 @@ struct Inlets {
     state: Inlet<SimState>,
     metrics: Inlet<TaskMetrics>,
     truth: Inlet<SimTruth>,
+    social: Inlet<SocialState>,
     cmd: Inlet<ActuatorCmd>,
 }
 
@@ -469,6 +474,8 @@ struct Supervisor<'a> {
     cpu_running: Option<(procfs::Jiffies, Option<procfs::Jiffies>)>,
     wakeups: WakeupTally,
     task_metrics: Vec<TaskMetrics>,
+    /// Each agent's latest social state.
+    social: BTreeMap<u32, SocialState>,
     /// Optimal action counts by episode (from sim/truth).
     optimal: BTreeMap<u32, Vec<u32>>,
     deaths: Vec<String>,
@@ -508,6 +515,7 @@ impl Supervisor<'_> {
             Summary::from_state(cell, self.latest.as_ref(), self.deaths.clone(), ended);
         summary.restarts = self.restarts.clone();
         summary.set_tasks(&self.task_metrics, &self.optimal);
+        summary.set_social(&self.social);
         summary.running_seconds = self
             .running_ns
             .map_or(0.0, |(first, last)| last.saturating_sub(first) as f64 / 1e9);
@@ -531,6 +539,12 @@ impl Supervisor<'_> {
         while let Some(m) = inlets.metrics.receive()? {
             if m.header.is_current() {
                 self.task_metrics.push(*m.payload());
+            }
+        }
+        // No event of its own: its samples wait in the buffer for the next look.
+        while let Some(s) = inlets.social.receive()? {
+            if s.header.is_current() {
+                self.social.insert(s.header.sender, *s.payload());
             }
         }
         Ok(())

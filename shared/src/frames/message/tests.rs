@@ -33,8 +33,9 @@ fn message() -> impl Strategy<Value = Message> {
     let strength = 1e-3f32..10.0;
     prop_oneof![
         Just(Message::CallForProposals),
-        (amount.clone(), any::<bool>())
-            .prop_map(|(cost, alternative)| Message::Propose { cost, alternative }),
+        amount.clone().prop_map(|cost| Message::Propose { cost }),
+        amount.clone().prop_map(|cost| Message::OfferHelp { cost }),
+        amount.clone().prop_map(|cost| Message::Criticize { cost }),
         Just(Message::Refuse),
         amount.clone().prop_map(|price| Message::Accept { price }),
         (amount.clone(), any::<bool>())
@@ -116,14 +117,7 @@ fn malformed_frames_are_refused_with_their_reason() {
                 value: -1.0,
             },
         ),
-        (
-            frame(Propose, 1.0, &[(0, 7)]),
-            Malformed::Code {
-                at: 0,
-                what: "proposal",
-                code: 7,
-            },
-        ),
+        (frame(Propose, 1.0, &[(0, 7)]), Malformed::Unused(0)),
         (
             frame(Reject, 1.0, &[(0, 1)]),
             Malformed::Code {
