@@ -12,4 +12,5 @@ pub mod logging;
 pub mod paths;
 pub mod rng;
 pub mod services;
+pub mod signals;
 pub mod topics;

@@ -1,8 +1,7 @@
 //! An exclusive lock on a folder (a cell's, an agent's experience), so that two
 //! processes (of two cells, or a stray second copy) never share one. Held for the
 //! process's life.
-use std::fs::File;
-use std::os::fd::AsRawFd;
+use std::fs::{File, TryLockError};
 use std::path::{Path, PathBuf};
 
 /// Why the folder could not be locked.
@@ -17,6 +16,12 @@ pub enum LockError {
     /// Another process holds it.
     #[error("{path} is locked by another process: is another copy of this agent (or another cell with the same state folder) running?")]
     Held { path: PathBuf },
+    /// Locking failed for another reason (the file system does not lock, say).
+    #[error("cannot lock {path}: {cause}")]
+    Lock {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
 }
 
 /// A held lock; released when dropped (or when the process dies).
@@ -36,11 +41,10 @@ impl FolderLock {
             path: path.clone(),
             cause,
         })?;
-        // SAFETY: flock on a file descriptor we own; no memory is touched.
-        let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
-        if rc != 0 {
-            return Err(LockError::Held { path });
+        match file.try_lock() {
+            Ok(()) => Ok(Self { _file: file }),
+            Err(TryLockError::WouldBlock) => Err(LockError::Held { path }),
+            Err(TryLockError::Error(cause)) => Err(LockError::Lock { path, cause }),
         }
-        Ok(Self { _file: file })
     }
 }

@@ -74,10 +74,7 @@ impl CellPaths {
 /// memory) readable and writable by the owner only: the cell's state, logs and
 /// recordings are nobody else's. Every binary of the cell calls it first.
 pub fn private_umask() {
-    // SAFETY: umask only sets this process's file mode creation mask.
-    unsafe {
-        libc::umask(0o077);
-    }
+    rustix::process::umask(rustix::fs::Mode::from_raw_mode(0o077));
 }
 
 pub fn create_private_dir(dir: &Path) -> std::io::Result<()> {

@@ -4,6 +4,7 @@
 //! by pid.
 
 use anyhow::{bail, Context, Result};
+use cell_shared::signals::Signal;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -83,14 +84,14 @@ impl ChildProc {
             .stderr(log_file)
             .env(cell_shared::logging::STDERR_IS_LOG_ENV, "1")
             .process_group(group.unwrap_or(0));
-        // SAFETY: prctl is async-signal-safe; it only sets this child's parent-death
-        // signal so the child gets SIGTERM if the supervisor dies, even by SIGKILL.
+        // SAFETY: the hook runs in the child between fork and exec; it makes one
+        // system call (prctl, async-signal-safe, no allocation) that only sets this
+        // child's parent-death signal, so the child gets SIGTERM if the supervisor
+        // dies, even by SIGKILL.
         unsafe {
             cmd.pre_exec(|| {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
+                rustix::process::set_parent_process_death_signal(Some(Signal::TERM))
+                    .map_err(std::io::Error::from)
             });
         }
         let child = cmd
@@ -124,13 +125,13 @@ impl ChildProc {
 
     /// SIGKILL, for a child that is hung (it would not heed SIGTERM).
     pub fn kill(&self) {
-        self.signal(libc::SIGKILL);
+        self.signal(Signal::KILL);
     }
 
-    fn signal(&self, sig: i32) {
+    fn signal(&self, sig: Signal) {
         if self.running() {
-            // SAFETY: kill on the pid of our own child, which we have not reaped.
-            unsafe { libc::kill(self.pid, sig) };
+            // Our own child, not reaped yet: the pid is still its.
+            let _ = cell_shared::signals::send(self.pid, sig);
         }
     }
 }
@@ -140,7 +141,7 @@ impl ChildProc {
 /// that had to be killed.
 pub fn stop(children: &mut [&mut ChildProc], grace: Duration) -> Vec<String> {
     for c in children.iter() {
-        c.signal(libc::SIGTERM);
+        c.signal(Signal::TERM);
     }
     let deadline = Instant::now() + grace;
     while Instant::now() < deadline
@@ -154,7 +155,7 @@ pub fn stop(children: &mut [&mut ChildProc], grace: Duration) -> Vec<String> {
     let mut killed = Vec::new();
     for c in children.iter_mut() {
         if c.running() {
-            c.signal(libc::SIGKILL);
+            c.signal(Signal::KILL);
             let _ = c.child.wait().map(|s| c.exit = Some(s));
             killed.push(c.name.clone());
         }

@@ -36,8 +36,8 @@ fn wait_gone(pids: &[i32], timeout: Duration) -> bool {
 }
 
 fn terminate(pid: i32) {
-    // SAFETY: kill sends a signal; the pid was checked to be one of the cell's.
-    unsafe { libc::kill(pid, libc::SIGTERM) };
+    // The pid was checked to be one of the cell's; one already gone is no error.
+    let _ = cell_shared::signals::send(pid, cell_shared::signals::Signal::TERM);
 }
 
 /// Runs `cellctl down`; returns the exit code.

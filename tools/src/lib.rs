@@ -13,6 +13,7 @@ pub mod plot;
 pub mod procfs;
 pub mod record;
 pub mod soak;
+pub mod stats;
 pub mod summary;
 pub mod up;
 pub mod world_arg;

@@ -208,9 +208,9 @@ pub fn learning_curve(
             .map(|i| {
                 let lo = i.saturating_sub(2);
                 let hi = (i + 3).min(points.len());
-                let mut w: Vec<f64> = points[lo..hi].iter().map(|p| p.1).collect();
-                w.sort_by(|a, b| a.total_cmp(b));
-                (i as f64, w[w.len() / 2].min(top))
+                let w: Vec<f64> = points[lo..hi].iter().map(|p| p.1).collect();
+                let m = crate::stats::median(&w).unwrap_or(0.0);
+                (i as f64, m.min(top))
             })
             .collect();
         chart

@@ -67,8 +67,7 @@ fn stat_seconds(pid: i32) -> Option<f64> {
     // After the command: state is field 3; utime and stime are fields 14 and 15.
     let utime: f64 = fields.get(11)?.parse().ok()?;
     let stime: f64 = fields.get(12)?.parse().ok()?;
-    // SAFETY: sysconf only reads a system constant.
-    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    let ticks = rustix::param::clock_ticks_per_second() as f64;
     Some((utime + stime) / ticks.max(1.0))
 }
 

@@ -130,20 +130,16 @@ fn pin(cores: &[usize]) -> Result<()> {
     if cores.is_empty() {
         return Ok(());
     }
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET and
-    // sched_setaffinity only touch it and this process.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for &c in cores {
-            libc::CPU_SET(c, &mut set);
+    // The calling thread, before it starts the cell: every child inherits it.
+    let mut set = rustix::thread::CpuSet::new();
+    for &c in cores {
+        if c >= rustix::thread::CpuSet::MAX_CPU {
+            bail!("cannot pin to cores {cores:?}: there is no core {c}");
         }
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            bail!(
-                "cannot pin to cores {cores:?}: {}",
-                std::io::Error::last_os_error()
-            );
-        }
+        set.set(c);
     }
+    rustix::thread::sched_setaffinity(None, &set)
+        .with_context(|| format!("cannot pin to cores {cores:?}"))?;
     Ok(())
 }
 
@@ -151,12 +147,8 @@ fn pids(run_dir: &Path) -> Vec<(String, i32)> {
     crate::up::read_pids(run_dir)
 }
 
-fn percentile(mut v: Vec<f64>, p: f64) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    Some(v[((v.len() - 1) as f64 * p).round() as usize])
+fn percentile(v: Vec<f64>, p: f64) -> Option<f64> {
+    crate::stats::quantile(&v, p)
 }
 
 /// Samples of a minute below which its p99 is not taken.
@@ -229,8 +221,8 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         .spawn()
         .context("cannot start cellctl up")?;
     let outcome = watch(args, cell, &run_dir, &mut up);
-    // SAFETY: SIGTERM to the cellctl up this soak started.
-    unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+    // SIGTERM to the cellctl up this soak started.
+    let _ = cell_shared::signals::send(up.id() as i32, cell_shared::signals::Signal::TERM);
     let deadline = Instant::now() + Duration::from_secs(60);
     while up.try_wait()?.is_none() {
         if Instant::now() > deadline {
@@ -629,8 +621,9 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
                 let (name, id) = agents[rng.below(agents.len())].clone();
                 if let Some(&(_, pid)) = list.iter().find(|(n, _)| *n == name) {
                     let before = registrations(run_dir, id);
-                    // SAFETY: a child of the cellctl up this soak started, by pid.
-                    let signalled = unsafe { libc::kill(pid, libc::SIGKILL) } == 0;
+                    // A child of the cellctl up this soak started, by pid.
+                    let signalled =
+                        cell_shared::signals::send(pid, cell_shared::signals::Signal::KILL).is_ok();
                     w.kills.push(Kill {
                         agent: name,
                         at_s: t0.elapsed().as_secs_f64(),

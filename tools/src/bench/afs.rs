@@ -68,10 +68,9 @@ fn median_time(reps: usize, min: Duration, mut f: impl FnMut()) -> Duration {
             f();
             n += 1;
         }
-        times.push(t0.elapsed() / n);
+        times.push((t0.elapsed() / n).as_secs_f64());
     }
-    times.sort();
-    times[times.len() / 2]
+    Duration::from_secs_f64(crate::stats::median(&times).unwrap_or(0.0))
 }
 
 pub fn run(args: AfsBenchArgs) -> Result<u8> {

@@ -146,8 +146,8 @@ impl Bench {
         }
         let secs = t0.elapsed().as_secs_f64();
         std::thread::sleep(Duration::from_millis(500));
-        // SAFETY: SIGINT to the recorder this bench started.
-        unsafe { libc::kill(rec.id() as i32, libc::SIGINT) };
+        // SIGINT to the recorder this bench started.
+        let _ = cell_shared::signals::send(rec.id() as i32, cell_shared::signals::Signal::INT);
         let _ = rec.wait();
         drop(outlet);
         drop(node);

@@ -170,8 +170,9 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
             break s;
         }
         if Instant::now() > deadline {
-            // SAFETY: our own child, by pid.
-            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            // Our own child, by pid.
+            let _ =
+                cell_shared::signals::send(child.id() as i32, cell_shared::signals::Signal::TERM);
             let _ = child.wait();
             bail!("a cell of the bench ran past 600 s");
         }

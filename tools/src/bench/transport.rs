@@ -292,16 +292,12 @@ fn run_iox(
     let warmup = samples / 10;
     for i in 0..warmup + samples {
         spin(gap);
+        let fill = (i % 251) as u8;
         let mut sample = out
             .publisher
             .loan_slice_uninit(bytes)
-            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
-        let fill = (i % 251) as u8;
-        for b in sample.payload_mut().iter_mut() {
-            b.write(fill);
-        }
-        // SAFETY: every byte of the payload was written just above.
-        let mut sample = unsafe { sample.assume_init() };
+            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?
+            .write_from_fn(|_| fill);
         let measured = i >= warmup;
         *sample.user_header_mut() = MapHeader {
             header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
@@ -499,11 +495,8 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
 }
 
 fn percentile(sorted: &[u64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i] as f64
+    let v: Vec<f64> = sorted.iter().map(|&x| x as f64).collect();
+    crate::stats::quantile_of_sorted(&v, p).unwrap_or(f64::NAN)
 }
 
 /// One row; `None` when the placement cannot be made on the CPUs `allowed`.
@@ -746,8 +739,8 @@ fn idle_cpu(window: Duration) -> Result<f64> {
         let used = cpu(&pids) - before;
         Ok(100.0 * used / t0.elapsed().as_secs_f64())
     })();
-    // SAFETY: SIGTERM to the cellctl up we started; it stops its children.
-    unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+    // SIGTERM to the cellctl up we started; it stops its children.
+    let _ = cell_shared::signals::send(up.id() as i32, cell_shared::signals::Signal::TERM);
     let _ = up.wait();
     let _ = std::fs::remove_dir_all(&state);
     result
