@@ -352,6 +352,23 @@ impl RobotBrain {
         out
     }
 
+    /// After the initiation trained the network again: experience, the engines'
+    /// values and verdicts still to come follow the classes' prototypes to
+    /// their new classes; taught prototypes are recognized again.
+    fn refile(&mut self) {
+        let recognizer = &self.recognizer;
+        let moved = self.strategy.refile(|proto| recognizer.classify(proto));
+        self.society.refile(&moved);
+        self.taught_classes.clear();
+        info!(
+            robot = self.id,
+            "recognition trained again: experience of {} classes filed under {:?}",
+            moved.len(),
+            moved
+        );
+        self.save_now();
+    }
+
     /// The social state, when it changed (or on a heartbeat tick).
     fn social_update(&mut self, tick: u64) -> Option<SocialState> {
         let s = self.society.stats;
@@ -379,8 +396,13 @@ impl Drop for RobotBrain {
 impl Brain for RobotBrain {
     fn on_map(&mut self, h: &MapHeader, cells: &[u8]) -> Result<Option<VisionOut>> {
         self.save_now();
-        let (p, xs) = match self.recognizer.present(cells) {
-            Ok(r) => r,
+        let (p, xs) = match self.recognizer.present_seen(cells) {
+            Ok((p, xs, retrained)) => {
+                if retrained {
+                    self.refile();
+                }
+                (p, xs)
+            }
             Err(e) => {
                 warn!(robot = self.id, "cannot recognize map {}: {e}", h.map_seq);
                 self.strategy.on_map(h, cells, self.z_levels, None);

@@ -118,6 +118,15 @@ impl Society {
         self.leader == Some(self.me)
     }
 
+    /// The robot's classes were filed again (old → new): verdicts still to come
+    /// go to the new ones.
+    pub fn refile(&mut self, moved: &BTreeMap<u32, u32>) {
+        self.done_class = std::mem::take(&mut self.done_class)
+            .into_iter()
+            .filter_map(|(t, c)| moved.get(&c).map(|&k| (t, k)))
+            .collect();
+    }
+
     /// Whether this robot's rules let it send `kind` at all (its roles).
     fn may(&self, kind: CollabKind) -> bool {
         self.org

@@ -79,6 +79,9 @@ impl Decision {
     }
 }
 
+/// Keys from here up hold experience refiled after an initiation that no new
+/// class took (see [`Strategy::refile`]).
+const REFILED_BASE: u32 = u32::MAX - 1_000_000;
 /// Ticks without progress after which the robot tries a random move.
 const STALL_TICKS: u32 = 12;
 /// Commands remembered for their feedback (answers come within a few ticks).
@@ -265,6 +268,40 @@ impl Strategy {
     pub fn plan_cost(&self, part: u8) -> Option<u32> {
         let c = self.experience.class(self.class?)?;
         Some(c.plan(part, Phase::Fetch)?.cost + c.plan(part, Phase::Carry)?.cost)
+    }
+
+    /// The network was trained again (the live cell's initiation): every class of
+    /// experience is filed under the class `class_of` its prototype now has, and
+    /// what is kept per class (the engines' values, the current class, plans still
+    /// to teach) follows. A prototype no class takes, or whose new class another
+    /// prototype took first, keeps its experience under a key of its own from
+    /// the top of the range, where it is still found by overlap. Returns the
+    /// old → new keys.
+    pub fn refile(&mut self, class_of: impl Fn(&[u8]) -> Option<u32>) -> BTreeMap<u32, u32> {
+        let old = std::mem::take(&mut self.experience.classes);
+        let mut moved = BTreeMap::new();
+        let mut own = u32::MAX;
+        for (c, known) in old {
+            let k = class_of(&known.prototype_cells())
+                .filter(|k| !self.experience.classes.contains_key(k) && *k < REFILED_BASE)
+                .unwrap_or_else(|| {
+                    own -= 1;
+                    own
+                });
+            moved.insert(c, k);
+            self.experience.classes.insert(k, known);
+        }
+        self.engines = std::mem::take(&mut self.engines)
+            .into_iter()
+            .filter_map(|(c, e)| moved.get(&c).map(|&k| (k, e)))
+            .collect();
+        self.class = self.class.and_then(|c| moved.get(&c).copied());
+        self.learned = std::mem::take(&mut self.learned)
+            .into_iter()
+            .filter_map(|(c, p, ph)| moved.get(&c).map(|&k| (k, p, ph)))
+            .collect();
+        self.dirty = true;
+        moved
     }
 
     /// Plans stored or improved since the last call: (class, part, phase).
