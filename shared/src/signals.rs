@@ -7,7 +7,10 @@ pub use rustix::process::Signal;
 /// a group, or every process) is refused rather than sent to.
 pub fn send(pid: i32, sig: Signal) -> std::io::Result<()> {
     // (Pid::from_raw asserts a pid is not negative: checked first.)
-    let one = (pid > 0).then(|| rustix::process::Pid::from_raw(pid)).flatten();
+    let one = match pid > 0 {
+        true => rustix::process::Pid::from_raw(pid),
+        false => None,
+    };
     let Some(pid) = one else {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidInput,

@@ -143,6 +143,18 @@ fn pin(cores: &[usize]) -> Result<()> {
     Ok(())
 }
 
+/// The soak's progress: drawn in place on a terminal, nothing in a log
+/// (indicatif hides a bar whose stderr is not a terminal).
+fn progress_bar(duration: Duration) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(duration.as_secs());
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("soak [{bar:30}] {pos:>4}/{len} s | {msg}")
+    {
+        bar.set_style(style.progress_chars("#> "));
+    }
+    bar
+}
+
 fn pids(run_dir: &Path) -> Vec<(String, i32)> {
     crate::up::read_pids(run_dir)
 }
@@ -233,7 +245,6 @@ fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
         std::thread::sleep(Duration::from_millis(50));
     }
     let mut w = outcome?;
-    eprintln!();
     let s: Option<Summary> = std::fs::read(&summary)
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok());
@@ -540,6 +551,7 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
         std::thread::sleep(Duration::from_millis(100));
     };
     let t0 = Instant::now();
+    let progress = progress_bar(args.duration);
     let warm = args.duration / 10;
     let agents: Vec<(String, u32)> = cell
         .agents
@@ -639,14 +651,8 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
                 next_kill = args.kill_every.map(|k| now + k);
             }
             let done = w.kills.iter().filter(|k| k.rejoin_s.is_some()).count();
-            let frac = t0.elapsed().as_secs_f64() / args.duration.as_secs_f64();
-            let bar = "#".repeat((frac * 30.0) as usize);
-            eprint!(
-                "\rsoak [{bar:<30}] {:>4.0}/{:.0} s | kills {} rejoined {done}   ",
-                t0.elapsed().as_secs_f64(),
-                args.duration.as_secs_f64(),
-                w.kills.len()
-            );
+            progress.set_position(t0.elapsed().as_secs());
+            progress.set_message(format!("kills {} rejoined {done}", w.kills.len()));
         }
         if node.wait(Duration::ZERO).is_err() {
             bail!("stopped by a signal");
@@ -672,6 +678,7 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
             });
         }
     }
+    progress.finish_and_clear();
     Ok(w)
 }
 
