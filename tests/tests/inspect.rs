@@ -199,6 +199,14 @@ fn ls_echo_and_hz_on_a_running_cell() {
         r1["rss_mb"].as_f64().unwrap_or(0.0) > 0.0 && r1["pid"].as_i64().is_some(),
         "{r1}"
     );
+    // What robot 1 heard, and from whom (agent/social's count by sender).
+    let from = r1["heard_from"].as_object().expect("heard_from");
+    let by_sender: u64 = from.values().filter_map(|v| v.as_u64()).sum();
+    assert!(
+        r1["heard"].as_u64().unwrap_or(0) > 0 && by_sender == r1["heard"].as_u64().unwrap_or(0),
+        "every frame robot 1 heard is counted by its sender: {r1}"
+    );
+    assert!(!from.contains_key("1"), "not from itself: {r1}");
     assert!(rows.iter().any(|r| r["name"] == "sim"));
 
     let (code, _, err) = cell.cellctl(&["echo", "nope/x", "--cell", &name]);
