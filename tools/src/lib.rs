@@ -1,6 +1,7 @@
 //! `cell-tools`: what `cellctl` does, apart from its command line. Launching and
 //! supervising a cell, stopping it, soaking it, and the benchmarks.
 
+pub mod affinity;
 pub mod afs;
 pub mod afs_eval;
 pub mod bench;

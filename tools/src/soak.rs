@@ -126,23 +126,6 @@ fn entries(dir: &Path, needle: &str) -> usize {
     n
 }
 
-fn pin(cores: &[usize]) -> Result<()> {
-    if cores.is_empty() {
-        return Ok(());
-    }
-    // The calling thread, before it starts the cell: every child inherits it.
-    let mut set = rustix::thread::CpuSet::new();
-    for &c in cores {
-        if c >= rustix::thread::CpuSet::MAX_CPU {
-            bail!("cannot pin to cores {cores:?}: there is no core {c}");
-        }
-        set.set(c);
-    }
-    rustix::thread::sched_setaffinity(None, &set)
-        .with_context(|| format!("cannot pin to cores {cores:?}"))?;
-    Ok(())
-}
-
 /// The soak's progress: drawn in place on a terminal, nothing in a log
 /// (indicatif hides a bar whose stderr is not a terminal).
 fn progress_bar(duration: Duration) -> indicatif::ProgressBar {
@@ -209,7 +192,9 @@ pub fn run(args: SoakArgs) -> Result<u8> {
 }
 
 fn soak(args: &SoakArgs, cell: &CellConfig, dir: &Path) -> Result<Report> {
-    pin(&args.cores)?;
+    if !args.cores.is_empty() {
+        crate::affinity::pin(&args.cores)?;
+    }
     let prefix = format!("soak{}_", std::process::id());
     // This process talks to the cell too (collab latency): same prefix.
     std::env::set_var(ipc::PREFIX_ENV, &prefix);

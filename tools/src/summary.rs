@@ -3,7 +3,7 @@
 
 use crate::record::RecordSummary;
 use crate::up::policy::EndReason;
-use cell_shared::frames::{SimPhase, SimState, SocialState, TaskMetrics, HEARD_SLOTS, NO_CLASS};
+use cell_shared::frames::{SimPhase, SimState, SocialState, TaskMetrics, NO_CLASS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -38,9 +38,9 @@ impl SocialSummary {
         Self {
             sent: s.sent,
             received: s.received,
-            heard_from: (1..HEARD_SLOTS)
-                .filter(|&i| s.heard[i] > 0)
-                .map(|i| (format!("agent-{i}"), s.heard[i]))
+            heard_from: s
+                .heard_by_sender()
+                .map(|(id, n)| (format!("agent-{id}"), n))
                 .collect(),
             dropped: s.dropped_total(),
             helped: s.helped,

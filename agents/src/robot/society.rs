@@ -127,6 +127,24 @@ impl Society {
             .collect();
     }
 
+    /// A verdict on the plans of `part` moves their standing in `class` (the
+    /// class of the task's own map), with arbitration on.
+    fn file_verdict(
+        &self,
+        strategy: &mut Strategy,
+        class: Option<u32>,
+        part: u8,
+        verdict: Verdict,
+    ) {
+        if let (Some(class), false, true) =
+            (class, verdict == Verdict::Neutral, self.config.arbitration)
+        {
+            strategy
+                .experience_mut()
+                .judge(class, part, verdict == Verdict::Reinforce);
+        }
+    }
+
     /// Whether this robot's rules let it send `kind` at all (its roles).
     fn may(&self, kind: CollabKind) -> bool {
         self.org
@@ -424,13 +442,7 @@ impl Society {
                 // Filed under the class of the task's own map (the robot may be
                 // on another map by now); a task it has no record of is not judged.
                 let class = self.done_class.remove(&f.task);
-                if let (Some(class), false, true) =
-                    (class, verdict == Verdict::Neutral, self.config.arbitration)
-                {
-                    strategy
-                        .experience_mut()
-                        .judge(class, part, verdict == Verdict::Reinforce);
-                }
+                self.file_verdict(strategy, class, part, verdict);
             }
             Message::Criticize { cost } if self.leading() => {
                 let mut out = Vec::new();
@@ -700,12 +712,7 @@ impl Society {
                 self.arbiter
                     .done(self.me, report.stats.faults, report.stats.experience_used);
             self.stats.score = self.arbiter.score(self.me) as f32;
-            let judged = verdict != Verdict::Neutral && self.config.arbitration;
-            if let (Some(class), true) = (report.class, judged) {
-                strategy
-                    .experience_mut()
-                    .judge(class, report.part, verdict == Verdict::Reinforce);
-            }
+            self.file_verdict(strategy, report.class, report.part, verdict);
         }
         // The flat organization has no leader to hear of it.
         if let Some(leader) = self.leader {

@@ -117,4 +117,11 @@ impl SocialState {
     pub fn dropped_total(&self) -> u32 {
         self.dropped.iter().sum()
     }
+
+    /// Frames heard, by sender id (the senders it heard anything from).
+    pub fn heard_by_sender(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        (1..HEARD_SLOTS)
+            .filter(|&i| self.heard[i] > 0)
+            .map(|i| (i as u32, self.heard[i]))
+    }
 }

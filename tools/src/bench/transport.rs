@@ -120,27 +120,6 @@ impl Placement {
     }
 }
 
-/// The CPUs the calling thread may run on.
-fn allowed_cpus() -> Result<Vec<usize>> {
-    let set = rustix::thread::sched_getaffinity(None).context("cannot read the CPUs allowed")?;
-    Ok((0..rustix::thread::CpuSet::MAX_CPU)
-        .filter(|&c| set.is_set(c))
-        .collect())
-}
-
-/// Keeps the calling thread on `cpus`.
-fn pin(cpus: &[usize]) -> Result<()> {
-    let mut set = rustix::thread::CpuSet::new();
-    for &c in cpus {
-        if c >= rustix::thread::CpuSet::MAX_CPU {
-            bail!("no CPU {c}");
-        }
-        set.set(c);
-    }
-    rustix::thread::sched_setaffinity(None, &set)
-        .with_context(|| format!("cannot run on CPUs {cpus:?}"))
-}
-
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
     pub transport: &'static str,
@@ -408,7 +387,7 @@ fn read_header(buf: &[u8]) -> Header {
 /// prints the latencies (ns) as JSON at the end.
 pub fn peer(args: PeerArgs) -> Result<u8> {
     if let Some(c) = args.cpu {
-        pin(&[c])?;
+        crate::affinity::pin(&[c])?;
     }
     let warmup = args.samples / 10;
     let total = warmup + args.samples;
@@ -514,7 +493,7 @@ fn measure(
     };
     let (mut p50s, mut p99s) = (Vec::new(), Vec::new());
     if let Some(c) = sender {
-        pin(&[c])?;
+        crate::affinity::pin(&[c])?;
     }
     let result = (|| -> Result<()> {
         for rep in 0..reps {
@@ -529,7 +508,7 @@ fn measure(
         Ok(())
     })();
     // Back on every CPU this process was given.
-    pin(allowed)?;
+    crate::affinity::pin(allowed)?;
     result?;
     let (transport, wake) = match mode {
         Mode::IoxWaitset => ("iceoryx2", "waitset"),
@@ -567,7 +546,7 @@ pub fn run(args: TransportArgs) -> Result<u8> {
         args.sizes.clone()
     };
     let gap = Duration::from_micros(args.gap_us);
-    let allowed = allowed_cpus()?;
+    let allowed = crate::affinity::allowed_cpus()?;
     for &bytes in &sizes {
         // Fewer frames of a mebibyte: the copies, not the count, are what is measured.
         let samples = if bytes >= 1 << 20 {

@@ -161,10 +161,7 @@ impl Watcher {
                     row.help = Some(s.help);
                     row.persist = Some(s.persist);
                     row.heard = s.received;
-                    row.heard_from = (1..HEARD_SLOTS)
-                        .filter(|&i| s.heard[i] > 0)
-                        .map(|i| (i as u32, s.heard[i]))
-                        .collect();
+                    row.heard_from = s.heard_by_sender().collect();
                     if row.task == "idle" && s.task != NO_TASK {
                         let (ep, part) = task_parts(s.task);
                         row.task = format!("part {part} (episode {ep})");
