@@ -326,7 +326,7 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
 }
 
 #[test]
-fn the_flat_team_does_every_task_with_no_leader_and_no_contract_net() {
+fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
     let _one = one_at_a_time();
     let (s, rec, _cell) = run("flat", "2", |c| {
         c.social.organization = OrganizationForm::Flat;
@@ -339,8 +339,18 @@ fn the_flat_team_does_every_task_with_no_leader_and_no_contract_net() {
             .any(|(_, m)| matches!(m, Message::CallForProposals | Message::Evaluation { .. })),
         "nobody called for proposals or judged"
     );
+    // No roles: robot 1, the default cell's teacher, teaches nothing here.
+    let taught = rec
+        .iter()
+        .filter(|r| r.topic.ends_with("collab/experience"))
+        .count();
+    assert_eq!(taught, 0, "nobody taught");
+    let peer = Role::Follower.bit() | Role::Helper.bit();
     for f in frames::<SocialState>(&rec, "agent/social") {
         assert_eq!(f.leading, 0, "agent {} led", f.header.sender);
+        if (1..=3).contains(&f.header.sender) {
+            assert_eq!(f.roles, peer, "robot {} is a peer", f.header.sender);
+        }
     }
     let inserted_by: std::collections::BTreeSet<u32> = frames::<SimState>(&rec, "sim/state")
         .iter()

@@ -315,4 +315,13 @@ mod tests {
             "more than one robot took parts: {robots:?}"
         );
     }
+
+    #[test]
+    fn a_team_without_a_leader_keeping_its_roles_does_every_task() {
+        let mut cell = CellConfig::default_cell();
+        cell.social.organization = cell_shared::config::OrganizationForm::Leaderless;
+        let h = every_task_of_two_episodes(cell);
+        let s = h.record.last_state.expect("a state");
+        assert_eq!(h.record.metrics.len() as u32, s.tasks_total);
+    }
 }

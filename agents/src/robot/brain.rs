@@ -115,7 +115,7 @@ impl RobotBrain {
             z_levels: cell.grid.z_levels,
             strategy: Strategy::new(id, (hx, hy), cell.seed).with_experience(experience),
             society: Society::new(cell, id, 0, lockstep),
-            teacher: cell.social.teaching && agent.roles.contains(&Role::Teacher),
+            teacher: cell.social.teaching && cell.roles_of(agent).contains(&Role::Teacher),
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             folder: FolderSlot(agent_dir.map(Folder::new)),
             recognizer,

@@ -11,7 +11,7 @@ use crate::social::contract_net::{Allocator, Out};
 use crate::social::liveness::Liveness;
 use crate::social::motivation::Motivation;
 use crate::social::rules::{distance, Organization};
-use cell_shared::config::{AgentKind, CellConfig, OrganizationForm, SocialConfig};
+use cell_shared::config::{AgentKind, CellConfig, SocialConfig};
 use cell_shared::frames::*;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -214,7 +214,7 @@ impl Society {
         }
         self.tasks_done_seen = state.tasks_done_total;
         self.motivation.decay();
-        if self.config.organization == OrganizationForm::Flat {
+        if !self.config.organization.has_leader() {
             self.claim(state, here, now);
         } else {
             self.leader = self.liveness.leader(&self.org.leader_capable, now);
@@ -266,7 +266,7 @@ impl Society {
         self.directives()
     }
 
-    /// The flat organization's allocation: a part a live peer with a lower id
+    /// The allocation of an organization without a leader: a part a live peer with a lower id
     /// also works on is left to it (both took it before they heard of each
     /// other); with nothing in hand, the part the fixture takes next when no
     /// live peer works on it, else the nearest waiting part (delivered, when
@@ -714,7 +714,7 @@ impl Society {
             self.stats.score = self.arbiter.score(self.me) as f32;
             self.file_verdict(strategy, report.class, report.part, verdict);
         }
-        // The flat organization has no leader to hear of it.
+        // An organization without a leader has nobody to hear of it.
         if let Some(leader) = self.leader {
             self.send(Collab::carrying(leader, task, done), here, None);
         }

@@ -98,7 +98,7 @@ impl Organization {
             .agents
             .iter()
             .map(|a| {
-                let mut p = Permissions::of(&a.roles, |r| cell.social.rule(r));
+                let mut p = Permissions::of(&cell.roles_of(a), |r| cell.social.rule(r));
                 if !cell.social.range_rule {
                     p.range = None;
                 }
@@ -364,6 +364,34 @@ mod tests {
         let mut nan = frame(1, BID, 2, [0, 0]);
         nan.value = f32::NAN;
         assert_eq!(org.admit(&nan, 2, [0, 0]), Err(DropReason::Malformed));
+    }
+
+    #[test]
+    fn in_a_flat_team_every_robot_is_a_peer_that_holds_and_none_calls_or_teaches() {
+        let org = Organization::new(&cell("[social]\norganization = \"flat\"\n"));
+        use Addressing::*;
+        for robot in [1, 2] {
+            assert_eq!(
+                org.may_send(robot, CollabKind::OfferHelp, One, None),
+                Ok(())
+            );
+            for kind in [CollabKind::CallForProposals, CollabKind::ShareExperience] {
+                assert_eq!(
+                    org.may_send(robot, kind, Broadcast, None),
+                    Err(Suppressed::Kind)
+                );
+            }
+        }
+        assert!(org.leader_capable.is_empty());
+        // The fixture still coordinates.
+        assert_eq!(
+            org.may_send(9, CollabKind::RequestHelp, Broadcast, None),
+            Ok(())
+        );
+        // With the roles switch off, the follower may criticize and offer too.
+        let org = Organization::new(&cell("[social]\nroles = false\n"));
+        assert_eq!(org.may_send(2, CollabKind::Criticize, One, None), Ok(()));
+        assert_eq!(org.leader_capable, [1]);
     }
 
     #[test]

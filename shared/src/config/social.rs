@@ -26,9 +26,21 @@ pub enum OrganizationForm {
     /// A leader runs the contract net and the arbitration.
     #[default]
     Hierarchy,
-    /// No leader: every robot with nothing in hand takes the nearest waiting
-    /// part no live peer says it works on; holders answer the fixture as ever.
+    /// No leader and no roles: every robot is a peer that answers and holds
+    /// (follower and helper), none leads, teaches or criticizes; with nothing in
+    /// hand it takes the fixture's next part, else the nearest waiting part no
+    /// live peer says it works on, and any free robot offers to hold.
     Flat,
+    /// No leader, every robot keeping its other roles (teachers teach, helpers
+    /// hold, opponents have no award to criticize): parts are taken as in `flat`.
+    Leaderless,
+}
+
+impl OrganizationForm {
+    /// Whether a leader runs the contract net and the arbitration.
+    pub fn has_leader(self) -> bool {
+        self == OrganizationForm::Hierarchy
+    }
 }
 
 /// The communication rule of one role.
@@ -89,8 +101,12 @@ pub struct SocialConfig {
     /// Ticks a jammed robot waits for the fixture's advice before it tries its own
     /// procedure.
     pub help_wait: u32,
-    /// `hierarchy` (a leader) or `flat` (none).
+    /// `hierarchy` (a leader), `flat` (no leader, no roles) or `leaderless`
+    /// (no leader, roles kept).
     pub organization: OrganizationForm,
+    /// Whether robots act in the roles the cell file gives them (off: every robot
+    /// has every robot role's rule, leading aside, which stays as the file says).
+    pub roles: bool,
     /// Whether teachers share the plans they learn.
     pub teaching: bool,
     /// Whether an opponent that lost a task to a dearer bid says so (criticizes,
@@ -137,6 +153,7 @@ impl Default for SocialConfig {
             stall_ticks: 200,
             help_wait: 6,
             organization: OrganizationForm::Hierarchy,
+            roles: true,
             teaching: true,
             criticism: true,
             arbitration: true,
@@ -264,13 +281,35 @@ impl SocialConfig {
     }
 }
 
+/// The roles of a robot with the roles switch off: every robot role.
+const EVERY_ROBOT_ROLE: [Role; 4] = [Role::Follower, Role::Helper, Role::Teacher, Role::Opponent];
+
 impl CellConfig {
+    /// The roles an agent acts in: the cell file's, as the organization form and
+    /// the roles switch leave them (they change a robot's roles only).
+    pub fn roles_of(&self, agent: &super::AgentConfig) -> Vec<Role> {
+        if agent.kind != AgentKind::Robot {
+            return agent.roles.clone();
+        }
+        let leads = agent.roles.contains(&Role::Leader);
+        let mut roles = match (self.social.organization, self.social.roles) {
+            (OrganizationForm::Flat, _) => vec![Role::Follower, Role::Helper],
+            (_, false) => EVERY_ROBOT_ROLE.to_vec(),
+            (_, true) => agent.roles.clone(),
+        };
+        roles.retain(|&r| r != Role::Leader);
+        if leads && self.social.organization.has_leader() {
+            roles.insert(0, Role::Leader);
+        }
+        roles
+    }
+
     /// Agents that may lead, lowest id first: the leader is the first of them alive.
     pub fn leader_capable(&self) -> Vec<u32> {
         let mut ids: Vec<u32> = self
             .agents
             .iter()
-            .filter(|a| a.kind == AgentKind::Robot && a.roles.contains(&Role::Leader))
+            .filter(|a| a.kind == AgentKind::Robot && self.roles_of(a).contains(&Role::Leader))
             .map(|a| a.id)
             .collect();
         ids.sort_unstable();

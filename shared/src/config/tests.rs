@@ -210,4 +210,46 @@ fn two_robot_insertions_need_a_helper_and_the_error_names_the_roles_line() {
         "{with_helper}[social.rules.helper]\ninitiate = false\nsend = [\"propose\"]\nto = [\"one\"]\n"
     );
     refused(&muted);
+    // In a flat team, or with the roles switch off, every robot may hold.
+    for switch in ["organization = \"flat\"", "roles = false"] {
+        let peers = text.replacen("[[agents]]", &format!("[social]\n{switch}\n[[agents]]"), 1);
+        CellConfig::from_toml_str(&peers, "t").unwrap_or_else(|e| panic!("{switch}: {e}"));
+    }
+}
+
+#[test]
+fn the_organization_form_and_the_roles_switch_decide_the_roles_robots_act_in() {
+    use super::{OrganizationForm, Role};
+    let text = "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\", \"teacher\"]\n\
+                [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\n\
+                [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\n";
+    let mut cell = CellConfig::from_toml_str(text, "t").expect("valid");
+    let roles =
+        |c: &CellConfig| -> Vec<Vec<Role>> { c.agents.iter().map(|a| c.roles_of(a)).collect() };
+    assert_eq!(roles(&cell)[0], [Role::Leader, Role::Teacher]);
+    assert_eq!(cell.leader_capable(), [1]);
+    cell.social.roles = false;
+    let all = [Role::Follower, Role::Helper, Role::Teacher, Role::Opponent];
+    assert_eq!(roles(&cell)[0], [&[Role::Leader][..], &all].concat());
+    assert_eq!(roles(&cell)[1], all, "leading stays as the file says");
+    assert_eq!(cell.leader_capable(), [1]);
+    cell.social.roles = true;
+    cell.social.organization = OrganizationForm::Leaderless;
+    assert_eq!(roles(&cell)[0], [Role::Teacher], "no leader, the rest kept");
+    assert!(cell.leader_capable().is_empty());
+    cell.social.organization = OrganizationForm::Flat;
+    assert_eq!(roles(&cell)[0], [Role::Follower, Role::Helper], "peers");
+    assert_eq!(roles(&cell)[1], [Role::Follower, Role::Helper]);
+    assert_eq!(
+        roles(&cell)[2],
+        [Role::Coordinator],
+        "the fixture keeps its role"
+    );
+    // Without a leader no robot needs to be able to lead.
+    let flat = "[social]\norganization = \"flat\"\n[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"follower\"]\n\
+                [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\"]\n";
+    CellConfig::from_toml_str(flat, "t").expect("a flat team needs no leader");
+    assert!(refused(&flat.replace("organization = \"flat\"\n", ""))
+        .to_string()
+        .contains("leader"));
 }

@@ -140,7 +140,7 @@ impl CellConfig {
     /// roles only, ranges that are distances.
     fn validate_social(&self) -> Result<(), ConfigError> {
         let s = &self.social;
-        if self.leader_capable().is_empty() {
+        if s.organization.has_leader() && self.leader_capable().is_empty() {
             return Err(invalid(
                 "agents",
                 "no robot may lead: give at least one robot the role \"leader\"",
@@ -232,7 +232,7 @@ impl CellConfig {
         }
         // Only a robot whose rules let it offer help holds a part.
         let helps = |a: &&super::AgentConfig| {
-            a.roles
+            self.roles_of(a)
                 .iter()
                 .any(|&r| self.social.rule(r).send.contains(&CollabKind::OfferHelp))
         };

@@ -15,7 +15,7 @@ use std::path::Path;
 type SwitchOff = fn(&mut CellConfig);
 
 /// The rows: each a name and what it switches off (the first, nothing).
-const VARIANTS: [(&str, SwitchOff); 8] = [
+const VARIANTS: [(&str, SwitchOff); 10] = [
     ("whole organization", |_| {}),
     ("no teaching", |c| c.social.teaching = false),
     ("no criticism", |c| c.social.criticism = false),
@@ -23,6 +23,10 @@ const VARIANTS: [(&str, SwitchOff); 8] = [
     ("no excitation", |c| c.social.excitation = false),
     ("no fixture advice", |c| c.social.fixture_advice = false),
     ("no range rule", |c| c.social.range_rule = false),
+    ("no roles", |c| c.social.roles = false),
+    ("no leader", |c| {
+        c.social.organization = OrganizationForm::Leaderless
+    }),
     ("flat organization", |c| {
         c.social.organization = OrganizationForm::Flat
     }),
@@ -77,6 +81,7 @@ pub struct Row {
 
 #[derive(Debug, Serialize)]
 pub struct Report {
+    pub first_seed: u64,
     pub seeds: u64,
     /// The whole organization's spread over the seeds, per figure.
     pub spread: [f64; 4],
@@ -84,12 +89,15 @@ pub struct Report {
     pub ratios: serde_json::Map<String, serde_json::Value>,
 }
 
-pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
-    println!("ablation: the teaching cell (4 robots, feeder, fixture), seeds 1..={seeds}");
+pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
+    let last = first_seed + seeds.max(1) - 1;
+    println!(
+        "ablation: the teaching cell (4 robots, feeder, fixture), seeds {first_seed}..={last}"
+    );
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
     for (name, off) in VARIANTS {
         let mut runs = Vec::new();
-        for seed in 1..=seeds {
+        for seed in first_seed..=last {
             let mut cell = teaching_cell(seed, true);
             off(&mut cell);
             let n = cell.scenario.sequence_len();
@@ -168,7 +176,17 @@ pub fn measure(seeds: u64, dir: &Path) -> Result<Report> {
         ratios.insert("org_vs_flat_tasks".into(), serde_json::json!(tasks));
         ratios.insert("org_vs_flat_faults".into(), serde_json::json!(faults));
     }
+    // What the leader alone earns: the same robots and roles without one.
+    if let (Some(full), Some(none)) = (row("whole organization"), row("no leader")) {
+        let tasks = full.figures.tasks_per_1000_ticks
+            / none.figures.tasks_per_1000_ticks.max(f64::MIN_POSITIVE);
+        println!(
+            "leader_tasks = {tasks:.2} (whole organization ÷ no leader, tasks per 1000 ticks)"
+        );
+        ratios.insert("leader_tasks".into(), serde_json::json!(tasks));
+    }
     Ok(Report {
+        first_seed,
         seeds,
         spread,
         ablation,

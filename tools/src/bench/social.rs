@@ -22,9 +22,13 @@ pub struct SocialBenchArgs {
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Seeds of the teaching comparison.
+    /// Seeds of the teaching comparison (and of the ablation).
     #[arg(long, default_value_t = 3)]
     pub seeds: u64,
+    /// The first of those seeds (the bench's own are 1..=3; others check that a
+    /// figure holds beyond them).
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
     /// Episodes of each throughput run.
     #[arg(long, default_value_t = 3)]
     pub episodes: u32,
@@ -247,7 +251,8 @@ pub fn run(args: SocialBenchArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = if args.ablate {
-        super::ablation::measure(args.seeds, &dir).and_then(|r| Ok(serde_json::to_value(r)?))
+        super::ablation::measure(args.first_seed, args.seeds, &dir)
+            .and_then(|r| Ok(serde_json::to_value(r)?))
     } else {
         measure(&args, &dir).and_then(|r| Ok(serde_json::to_value(r)?))
     };
@@ -273,7 +278,7 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
             "seed", "teaching", "isolated", "ratio"
         );
     }
-    for seed in 1..=seeds {
+    for seed in args.first_seed..args.first_seed + seeds {
         let mut trials = [0u64; 2];
         for (k, teach) in [true, false].into_iter().enumerate() {
             let cell = teaching_cell(seed, teach);
