@@ -458,7 +458,8 @@ impl Brain for RobotBrain {
         self.strategy.on_feedback(f);
         self.here = [f.x, f.y];
         if f.outcome().is_some_and(|o| o.is_fault(f.detail)) {
-            self.society.on_fault(&self.strategy, self.here);
+            self.society
+                .on_fault(&self.strategy, self.here, f.header.tick);
         }
     }
 

@@ -677,18 +677,29 @@ impl Society {
     }
 
     /// A fault on the current task; too many and the robot gives it up.
-    pub fn on_fault(&mut self, strategy: &Strategy, here: [u16; 2]) {
+    pub fn on_fault(&mut self, strategy: &Strategy, here: [u16; 2], tick: u64) {
         self.faults_on_task += 1;
         if self.faults_on_task < GIVE_UP_FAULTS || !self.others {
             return;
         }
         self.faults_on_task = 0;
         if let Some(part) = strategy.current_part() {
-            let task = task_id(self.episode, part);
-            self.awarded.retain(|&t| t != task);
-            if let Some(leader) = self.leader {
-                self.send(Collab::carrying(leader, task, Message::Failure), here, None);
-            }
+            self.report_failure(task_id(self.episode, part), here, tick);
+        }
+    }
+
+    /// This robot gives `task` up: it leaves its list, and the leader (itself,
+    /// perhaps) announces it again; without a leader the part is left for
+    /// whoever takes it.
+    fn report_failure(&mut self, task: u32, here: [u16; 2], tick: u64) {
+        self.awarded.retain(|&t| t != task);
+        if self.leading() {
+            self.arbiter.failed(self.me);
+            let mut out = Vec::new();
+            self.allocator.failed(task, self.me, tick, &mut out);
+            self.emit(out, here);
+        } else if let Some(leader) = self.leader {
+            self.send(Collab::carrying(leader, task, Message::Failure), here, None);
         }
     }
 
