@@ -17,7 +17,14 @@ use serde::Serialize;
 
 /// A frame of the contract: it carries the common [`Header`] and travels on one topic.
 pub trait Frame:
-    ZeroCopySend + core::fmt::Debug + Copy + Default + Serialize + DeserializeOwned + 'static
+    ZeroCopySend
+    + core::fmt::Debug
+    + Copy
+    + Default
+    + Serialize
+    + DeserializeOwned
+    + schemars::JsonSchema
+    + 'static
 {
     /// The topic whose frames (or slice headers) are of this type.
     const TOPIC: Topic;

@@ -49,6 +49,8 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     let mut seqs: BTreeMap<(String, u32), Vec<u32>> = BTreeMap::new();
     let mut count = 0u64;
     let mut grids = 0u64;
+    let mut validators: BTreeMap<u16, jsonschema::Validator> = BTreeMap::new();
+    let mut validated = 0u64;
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
         let m = m.expect("a whole message");
         let schema = m.channel.schema.as_ref().expect("a schema");
@@ -59,10 +61,28 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
             assert!(m.channel.topic.ends_with("/vision/map"));
         } else {
             assert_eq!(schema.encoding, "jsonschema");
-            let _: serde_json::Value =
-                serde_json::from_slice(&schema.data).expect("the schema is JSON");
         }
         let v = message_json(&m);
+        if schema.encoding == "jsonschema" {
+            // A real schema, and every message of the channel is valid under it.
+            let validator = validators.entry(schema.id).or_insert_with(|| {
+                let s: serde_json::Value =
+                    serde_json::from_slice(&schema.data).expect("the schema is JSON");
+                assert!(
+                    s.get("properties").is_some(),
+                    "{}: the schema says what is in a message: {s}",
+                    schema.name
+                );
+                jsonschema::validator_for(&s).expect("a valid JSON Schema")
+            });
+            if let Err(e) = validator.validate(&v) {
+                panic!(
+                    "{}: a message not valid under its schema: {e}: {v}",
+                    m.channel.topic
+                );
+            }
+            validated += 1;
+        }
         count += 1;
         if m.channel.topic.ends_with("/vision/map/grid") {
             assert_eq!(schema.name, "foxglove.Grid");
@@ -80,6 +100,11 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     }
     // Every map is also written as a foxglove.Grid beside its own message.
     assert!(grids >= 1, "the map as a Grid");
+    assert!(
+        validators.len() >= 8 && validated > 100,
+        "{} schemas, {validated} messages validated",
+        validators.len()
+    );
     assert_eq!(count, report.messages + grids);
     let state = seqs
         .get(&(format!("cell/{}/sim/state", cell.name), 0))

@@ -53,7 +53,18 @@ impl CommandKind {
 }
 
 /// `actuator/cmd`: one command of one robot for one tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::ActuatorCmd")]
 #[repr(C)]
 pub struct ActuatorCmd {
@@ -243,7 +254,18 @@ code_enum!(RejectReason {
 pub const NO_PART: u8 = u8::MAX;
 
 /// `actuator/feedback`: the answer to one command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::ActuatorFeedback")]
 #[repr(C)]
 pub struct ActuatorFeedback {

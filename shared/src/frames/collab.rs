@@ -80,7 +80,17 @@ impl CollabKind {
 }
 
 /// `collab`: one message from one agent to one agent, a group or all.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::Collab")]
 #[repr(C)]
 pub struct Collab {
@@ -106,7 +116,17 @@ pub struct Collab {
 /// User header of a `collab/experience` sample. The payload is `prototype_len` bytes
 /// of the class prototype (the map the plan was learned on, one byte a cell) followed
 /// by the encoded plan.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::ExperienceHeader")]
 #[repr(C)]
 pub struct ExperienceHeader {

@@ -16,7 +16,18 @@ pub const SIM_SENDER: u32 = 0;
 pub const TOOL_SENDER_BASE: u32 = 0x8000_0000;
 
 /// Common header: who sent the frame, in what order, at which sim tick and when.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::Header")]
 #[repr(C)]
 pub struct Header {

@@ -12,7 +12,18 @@ pub const MAX_MAP_SIDE: usize = 1024;
 pub const MAX_MAP_CELLS: usize = MAX_MAP_SIDE * MAX_MAP_SIDE;
 
 /// User header of a `vision/map` sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::MapHeader")]
 #[repr(C)]
 pub struct MapHeader {

@@ -8,7 +8,18 @@ use serde::{Deserialize, Serialize};
 pub const NO_CLASS: i32 = -1;
 
 /// One finished task of one robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::TaskMetrics")]
 #[repr(C)]
 pub struct TaskMetrics {

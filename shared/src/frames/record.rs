@@ -9,7 +9,18 @@ use serde::{Deserialize, Serialize};
 /// [`RECORDER_SENDER`]). In lockstep a sim told to wait for it does not start
 /// the next tick before this comes, so a recording holds every frame by
 /// construction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::RecordTaken")]
 #[repr(C)]
 pub struct RecordTaken {

@@ -12,7 +12,17 @@ use serde::{Deserialize, Serialize};
 /// arrived, the side it was brought in from, the motion ([`super::Approach`],
 /// [`super::Motion`] codes).
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, ZeroCopySend, Serialize, Deserialize,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
 )]
 #[type_name("cell::Attempt")]
 #[repr(C)]
@@ -24,7 +34,9 @@ pub struct Attempt {
 }
 
 /// `fixture/sensor`, every tick, just before `sim/state`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[type_name("cell::FixtureSensor")]
 #[repr(C)]
 pub struct FixtureSensor {

@@ -50,7 +50,17 @@ impl DropReason {
 pub const DROP_REASONS: usize = 8;
 
 /// `agent/social`: one agent's social state, every heartbeat and on change.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::SocialState")]
 #[repr(C)]
 pub struct SocialState {

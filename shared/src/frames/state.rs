@@ -63,7 +63,18 @@ impl TaskStatus {
 }
 
 /// One robot as the sim sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::RobotState")]
 #[repr(C)]
 pub struct RobotState {
@@ -90,7 +101,18 @@ pub struct RobotState {
 }
 
 /// One task of the episode: bring part `part` from its slot into the fixture.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::TaskState")]
 #[repr(C)]
 pub struct TaskState {
@@ -112,7 +134,18 @@ pub struct TaskState {
 }
 
 /// `sim/state`, every tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::SimState")]
 #[repr(C)]
 pub struct SimState {

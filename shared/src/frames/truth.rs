@@ -42,7 +42,18 @@ impl VariantKind {
 }
 
 /// `sim/truth`, once per episode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::SimTruth")]
 #[repr(C)]
 pub struct SimTruth {
@@ -80,7 +91,18 @@ pub struct SimTruth {
 pub const MAX_OPENINGS: usize = 8;
 
 /// One cell of a wall's opening: free at levels `z_lo..z_hi`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::TruthOpening")]
 #[repr(C)]
 pub struct TruthOpening {
@@ -92,7 +114,18 @@ pub struct TruthOpening {
 
 /// A roofed pocket: its slot, the side it opens to (0 east, 1 south, 2 west,
 /// 3 north), the level of its roof.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::TruthRoof")]
 #[repr(C)]
 pub struct TruthRoof {

@@ -9,7 +9,17 @@ use serde::{Deserialize, Serialize};
 pub const UNKNOWN_CLASS: i32 = -1;
 
 /// User header of a `vision/agent` sample.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[type_name("cell::VisionAgentHeader")]
 #[repr(C)]
 pub struct VisionAgentHeader {

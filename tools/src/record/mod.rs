@@ -34,6 +34,49 @@ mod tests {
         assert!(map_json(&[0xFF]).is_err());
     }
 
+    /// A frame of every JSON topic as the recorder writes it, valid under the
+    /// topic's schema; the same frame with a field of the wrong type or one left
+    /// out is not.
+    #[test]
+    fn every_topics_schema_says_what_its_messages_hold() {
+        struct Sample;
+        impl TopicVisitor for Sample {
+            type Output = serde_json::Value;
+            fn fixed<T: FixedFrame>(self) -> serde_json::Value {
+                serde_json::to_value(T::default()).expect("JSON")
+            }
+            fn slice<H: SliceHeader>(self) -> serde_json::Value {
+                serde_json::json!({"user_header": H::default(), "len": 2, "payload": [0, 255]})
+            }
+        }
+        for &topic in Topic::ALL {
+            let schema: serde_json::Value = serde_json::from_str(&schema(topic)).expect("JSON");
+            assert_eq!(schema["title"], topic.type_name());
+            let v = jsonschema::validator_for(&schema).expect("a JSON Schema");
+            let mut frame = topic.visit(Sample);
+            assert!(v.is_valid(&frame), "{topic:?}: {frame}");
+            let header = match frame.get_mut("user_header") {
+                Some(h) => h,
+                None => &mut frame,
+            };
+            header["header"]["seq"] = serde_json::json!("seven");
+            assert!(!v.is_valid(&frame), "{topic:?}: a string for a number");
+            let header = match frame.get_mut("user_header") {
+                Some(h) => h,
+                None => &mut frame,
+            };
+            header.as_object_mut().expect("an object").remove("header");
+            assert!(!v.is_valid(&frame), "{topic:?}: no header");
+        }
+        let social: serde_json::Value =
+            serde_json::from_str(&schema(Topic::AgentSocial)).expect("JSON");
+        assert_eq!(
+            social["properties"]["help"]["type"],
+            serde_json::json!(["number", "null"]),
+            "a float that is not finite is written as null"
+        );
+    }
+
     #[test]
     fn base64_as_the_standard_says() {
         assert_eq!(base64(b""), "");
@@ -80,14 +123,57 @@ const WRITE_QUEUE_BYTES: usize = 64 << 20;
 /// How often services not found yet are looked for.
 const DISCOVERY: Duration = Duration::from_millis(250);
 
-/// A JSON Schema for a frame type (every frame is a JSON object).
-fn schema(topic: Topic) -> String {
-    serde_json::json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": topic.type_name(),
-        "type": "object",
-    })
-    .to_string()
+/// The JSON Schema of a topic's recorded messages (draft 2020-12): the frame's
+/// own, derived from its type, or for a `[u8]` topic the object the recorder
+/// writes (`user_header`, `len`, `payload`). JSON has no NaN or infinity, so a
+/// float that is not finite is written as `null`, which the schema allows.
+pub fn schema(topic: Topic) -> String {
+    struct Of;
+    impl TopicVisitor for Of {
+        type Output = serde_json::Value;
+        fn fixed<T: FixedFrame>(self) -> serde_json::Value {
+            serde_json::to_value(schemars::schema_for!(T)).unwrap_or_default()
+        }
+        fn slice<H: SliceHeader>(self) -> serde_json::Value {
+            let mut header = serde_json::to_value(schemars::schema_for!(H)).unwrap_or_default();
+            let defs = header.as_object_mut().and_then(|h| {
+                h.remove("$schema");
+                h.remove("$defs")
+            });
+            let mut s = serde_json::json!({
+                "$schema": "https://json-schema.org/draft/2020-12/schema",
+                "type": "object",
+                "properties": {
+                    "user_header": header,
+                    "len": {"type": "integer", "minimum": 0},
+                    "payload": {"type": "array", "items": {"type": "integer", "minimum": 0, "maximum": 255}},
+                },
+                "required": ["user_header", "len"],
+            });
+            if let Some(defs) = defs {
+                s["$defs"] = defs;
+            }
+            s
+        }
+    }
+    let mut s = topic.visit(Of);
+    s["title"] = serde_json::json!(topic.type_name());
+    allow_null_floats(&mut s);
+    s.to_string()
+}
+
+/// Every `"type": "number"` of a schema becomes `["number", "null"]`.
+fn allow_null_floats(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(o) => {
+            if o.get("type").and_then(|t| t.as_str()) == Some("number") {
+                o.insert("type".into(), serde_json::json!(["number", "null"]));
+            }
+            o.values_mut().for_each(allow_null_floats);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(allow_null_floats),
+        _ => {}
+    }
 }
 
 /// A recorded message as JSON: protobuf map frames decoded into the JSON the
