@@ -1,10 +1,14 @@
 //! The work-space map as protobuf, for recordings: a map is up to a mebibyte of
 //! cells, which JSON spells out number by number; protobuf keeps them as bytes.
-//! Message `cell.MapFrame` (proto3): the `MapHeader` fields and `bytes cells`. The
-//! schema travels with the recording as a `FileDescriptorSet`, the form Foxglove
-//! and other MCAP readers decode protobuf channels by.
+//! Message `cell.MapFrame` (proto3): the `MapHeader` fields and `bytes cells`,
+//! encoded and decoded by `prost`. The schema travels with the recording as a
+//! `FileDescriptorSet` (built with `prost-types`), the form Foxglove and other
+//! MCAP readers decode protobuf channels by.
 
 use super::{Header, MapHeader};
+use prost::Message;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
 /// The message's full name (the MCAP schema name).
 pub const MAP_PROTO_NAME: &str = "cell.MapFrame";
@@ -12,169 +16,119 @@ pub const MAP_PROTO_NAME: &str = "cell.MapFrame";
 /// Why bytes are not a `cell.MapFrame`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ProtoError {
-    /// The bytes end inside a field.
-    #[error("truncated at byte {0}")]
-    Truncated(usize),
-    /// A field has a wire type protobuf does not have (or one this message cannot use).
-    #[error("bad wire type {wire} for field {field}")]
-    WireType { field: u64, wire: u64 },
-    /// A number does not fit its field.
+    /// Not protobuf of this message (truncated, a wrong wire type, …).
+    #[error("{0}")]
+    Decode(String),
+    /// A number does not fit its field in the frame.
     #[error("field {0} is out of range")]
-    Range(u64),
+    Range(&'static str),
 }
 
-// (field number, name, type): 13 = uint32, 4 = uint64, 12 = bytes.
-const FIELDS: [(u64, &str, u64); 10] = [
-    (1, "contract_version", 13),
-    (2, "sender", 13),
-    (3, "seq", 4),
-    (4, "tick", 4),
-    (5, "stamp_ns", 4),
-    (6, "episode", 13),
-    (7, "width", 13),
-    (8, "height", 13),
-    (9, "map_seq", 4),
-    (10, "cells", 12),
+/// `cell.MapFrame`. The descriptor below names the same fields and numbers; a
+/// test holds the two together.
+#[derive(Clone, PartialEq, prost::Message)]
+struct MapFrame {
+    #[prost(uint32, tag = "1")]
+    contract_version: u32,
+    #[prost(uint32, tag = "2")]
+    sender: u32,
+    #[prost(uint64, tag = "3")]
+    seq: u64,
+    #[prost(uint64, tag = "4")]
+    tick: u64,
+    #[prost(uint64, tag = "5")]
+    stamp_ns: u64,
+    #[prost(uint32, tag = "6")]
+    episode: u32,
+    #[prost(uint32, tag = "7")]
+    width: u32,
+    #[prost(uint32, tag = "8")]
+    height: u32,
+    #[prost(uint64, tag = "9")]
+    map_seq: u64,
+    #[prost(bytes = "vec", tag = "10")]
+    cells: Vec<u8>,
+}
+
+/// The fields of `cell.MapFrame` for its descriptor: number, name, type.
+const FIELDS: [(i32, &str, Type); 10] = [
+    (1, "contract_version", Type::Uint32),
+    (2, "sender", Type::Uint32),
+    (3, "seq", Type::Uint64),
+    (4, "tick", Type::Uint64),
+    (5, "stamp_ns", Type::Uint64),
+    (6, "episode", Type::Uint32),
+    (7, "width", Type::Uint32),
+    (8, "height", Type::Uint32),
+    (9, "map_seq", Type::Uint64),
+    (10, "cells", Type::Bytes),
 ];
-
-fn varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-fn key(out: &mut Vec<u8>, field: u64, wire: u64) {
-    varint(out, field << 3 | wire);
-}
-
-fn uint(out: &mut Vec<u8>, field: u64, v: u64) {
-    key(out, field, 0);
-    varint(out, v);
-}
-
-fn bytes(out: &mut Vec<u8>, field: u64, b: &[u8]) {
-    key(out, field, 2);
-    varint(out, b.len() as u64);
-    out.extend_from_slice(b);
-}
 
 /// Encodes a map frame.
 pub fn encode(h: &MapHeader, cells: &[u8]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(cells.len() + 64);
     let hd = &h.header;
-    for (field, v) in [
-        (1, hd.contract_version as u64),
-        (2, hd.sender as u64),
-        (3, hd.seq),
-        (4, hd.tick),
-        (5, hd.stamp_ns),
-        (6, h.episode as u64),
-        (7, h.width as u64),
-        (8, h.height as u64),
-        (9, h.map_seq),
-    ] {
-        uint(&mut out, field, v);
+    MapFrame {
+        contract_version: hd.contract_version,
+        sender: hd.sender,
+        seq: hd.seq,
+        tick: hd.tick,
+        stamp_ns: hd.stamp_ns,
+        episode: h.episode,
+        width: h.width as u32,
+        height: h.height as u32,
+        map_seq: h.map_seq,
+        cells: cells.to_vec(),
     }
-    bytes(&mut out, 10, cells);
-    out
-}
-
-fn read_varint(b: &[u8], at: &mut usize) -> Result<u64, ProtoError> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let byte = *b.get(*at).ok_or(ProtoError::Truncated(*at))?;
-        *at += 1;
-        v |= ((byte & 0x7F) as u64) << shift;
-        if byte & 0x80 == 0 {
-            return Ok(v);
-        }
-    }
-    Err(ProtoError::Truncated(*at))
+    .encode_to_vec()
 }
 
 /// Decodes a map frame; unknown fields are skipped, as protobuf readers do.
 pub fn decode(b: &[u8]) -> Result<(MapHeader, Vec<u8>), ProtoError> {
-    let mut h = MapHeader {
-        header: Header::default(),
-        ..Default::default()
+    let m = MapFrame::decode(b).map_err(|e| ProtoError::Decode(e.to_string()))?;
+    let side = |v: u32, name| u16::try_from(v).map_err(|_| ProtoError::Range(name));
+    let h = MapHeader {
+        header: Header {
+            contract_version: m.contract_version,
+            sender: m.sender,
+            seq: m.seq,
+            tick: m.tick,
+            stamp_ns: m.stamp_ns,
+        },
+        episode: m.episode,
+        width: side(m.width, "width")?,
+        height: side(m.height, "height")?,
+        map_seq: m.map_seq,
     };
-    let mut cells = Vec::new();
-    let mut at = 0;
-    while at < b.len() {
-        let k = read_varint(b, &mut at)?;
-        let (field, wire) = (k >> 3, k & 7);
-        match wire {
-            0 => {
-                let v = read_varint(b, &mut at)?;
-                let small = |v: u64| u32::try_from(v).map_err(|_| ProtoError::Range(field));
-                let side = |v: u64| u16::try_from(v).map_err(|_| ProtoError::Range(field));
-                match field {
-                    1 => h.header.contract_version = small(v)?,
-                    2 => h.header.sender = small(v)?,
-                    3 => h.header.seq = v,
-                    4 => h.header.tick = v,
-                    5 => h.header.stamp_ns = v,
-                    6 => h.episode = small(v)?,
-                    7 => h.width = side(v)?,
-                    8 => h.height = side(v)?,
-                    9 => h.map_seq = v,
-                    10 => return Err(ProtoError::WireType { field, wire }),
-                    _ => {}
-                }
-            }
-            2 => {
-                let len = read_varint(b, &mut at)? as usize;
-                let end = at
-                    .checked_add(len)
-                    .filter(|&e| e <= b.len())
-                    .ok_or(ProtoError::Truncated(at))?;
-                if field == 10 {
-                    cells = b[at..end].to_vec();
-                } else if (1..=9).contains(&field) {
-                    return Err(ProtoError::WireType { field, wire });
-                }
-                at = end;
-            }
-            1 => {
-                at = at
-                    .checked_add(8)
-                    .filter(|&e| e <= b.len())
-                    .ok_or(ProtoError::Truncated(at))?
-            }
-            5 => {
-                at = at
-                    .checked_add(4)
-                    .filter(|&e| e <= b.len())
-                    .ok_or(ProtoError::Truncated(at))?
-            }
-            _ => return Err(ProtoError::WireType { field, wire }),
-        }
-    }
-    Ok((h, cells))
+    Ok((h, m.cells))
 }
 
 /// The `google.protobuf.FileDescriptorSet` of `cell.MapFrame`.
 pub fn descriptor_set() -> Vec<u8> {
-    let mut message = Vec::new();
-    bytes(&mut message, 1, b"MapFrame");
-    for (number, name, ty) in FIELDS {
-        let mut field = Vec::new();
-        bytes(&mut field, 1, name.as_bytes());
-        uint(&mut field, 3, number);
-        uint(&mut field, 4, 1); // LABEL_OPTIONAL
-        uint(&mut field, 5, ty);
-        bytes(&mut message, 2, &field);
+    let field = FIELDS
+        .iter()
+        .map(|&(number, name, ty)| FieldDescriptorProto {
+            name: Some(name.into()),
+            number: Some(number),
+            label: Some(Label::Optional as i32),
+            r#type: Some(ty as i32),
+            json_name: Some(name.into()),
+            ..Default::default()
+        })
+        .collect();
+    FileDescriptorSet {
+        file: vec![FileDescriptorProto {
+            name: Some("cell/map_frame.proto".into()),
+            package: Some("cell".into()),
+            message_type: vec![DescriptorProto {
+                name: Some("MapFrame".into()),
+                field,
+                ..Default::default()
+            }],
+            syntax: Some("proto3".into()),
+            ..Default::default()
+        }],
     }
-    let mut file = Vec::new();
-    bytes(&mut file, 1, b"cell/map_frame.proto");
-    bytes(&mut file, 2, b"cell");
-    bytes(&mut file, 4, &message);
-    bytes(&mut file, 12, b"proto3");
-    let mut set = Vec::new();
-    bytes(&mut set, 1, &file);
-    set
+    .encode_to_vec()
 }
 
 #[cfg(test)]
@@ -210,13 +164,13 @@ mod tests {
             }
         }
         assert!(decode(&b[..b.len() - 1]).is_err(), "cells cut short");
-        assert_eq!(
-            decode(&[0x0F]),
-            Err(ProtoError::WireType { field: 1, wire: 7 })
+        assert!(
+            matches!(decode(&[0x0F]), Err(ProtoError::Decode(_))),
+            "wire type 7"
         );
-        let mut wide = Vec::new();
-        uint(&mut wide, 7, 70_000);
-        assert_eq!(decode(&wide), Err(ProtoError::Range(7)));
+        // Field 7 (width) as a varint of 70,000: wider than a map side.
+        let wide = [7 << 3, 0xF0, 0xA2, 0x04];
+        assert_eq!(decode(&wide), Err(ProtoError::Range("width")));
     }
 
     #[test]
@@ -231,15 +185,33 @@ mod tests {
         }
     }
 
+    /// The descriptor says what the encoder writes: each field alone, set,
+    /// encodes under the descriptor's number with the wire type of its type.
     #[test]
-    fn the_descriptor_names_every_field() {
-        let d = descriptor_set();
-        for (_, name, _) in FIELDS {
-            assert!(
-                d.windows(name.len()).any(|w| w == name.as_bytes()),
-                "{name}"
-            );
+    fn the_descriptor_and_the_encoder_agree_field_by_field() {
+        let set = FileDescriptorSet::decode(descriptor_set().as_slice()).expect("a descriptor set");
+        let fields = &set.file[0].message_type[0].field;
+        assert_eq!(fields.len(), FIELDS.len());
+        let empty = MapFrame::default();
+        for f in fields {
+            let mut m = empty.clone();
+            match f.name() {
+                "contract_version" => m.contract_version = 1,
+                "sender" => m.sender = 1,
+                "seq" => m.seq = 1,
+                "tick" => m.tick = 1,
+                "stamp_ns" => m.stamp_ns = 1,
+                "episode" => m.episode = 1,
+                "width" => m.width = 1,
+                "height" => m.height = 1,
+                "map_seq" => m.map_seq = 1,
+                "cells" => m.cells = vec![1],
+                other => panic!("a field the frame does not have: {other}"),
+            }
+            let wire = if f.r#type() == Type::Bytes { 2 } else { 0 };
+            let key = m.encode_to_vec()[0];
+            assert_eq!(key as i32, f.number() << 3 | wire, "{}", f.name());
         }
-        assert!(d.windows(6).any(|w| w == b"proto3"));
+        assert_eq!(set.file[0].syntax(), "proto3");
     }
 }
