@@ -161,7 +161,12 @@ fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost()
     let cell = TestCell::with_cell("recsplit", realtime_100hz);
     let out = cell.dir.join("run.mcap");
     let summary = cell.dir.join("record.json");
-    let mut recorder = start_recorder(&cell, &out, &summary, &["--split-after", "1s"]);
+    let mut recorder = start_recorder(
+        &cell,
+        &out,
+        &summary,
+        &["--split-after", "1s", "--compression", "zstd"],
+    );
     cell.up_summary(&["--episodes", "2", "--no-record"]);
     recorder.signal(libc::SIGINT);
     assert!(recorder.wait(Duration::from_secs(30)).success());
@@ -176,6 +181,15 @@ fn a_split_recording_is_a_series_of_whole_files_with_nothing_between_them_lost()
     for f in &files {
         assert!(f.ends_with(".mcap") && f.contains("run-0"), "{f}");
         let bytes = std::fs::read(f).expect("a file of the series");
+        let chunks = mcap::Summary::read(&bytes)
+            .expect("a summary")
+            .expect("with chunk indexes")
+            .chunk_indexes;
+        assert!(
+            chunks.iter().all(|c| c.compression == "zstd"),
+            "chunks as asked: {:?}",
+            chunks.iter().map(|c| &c.compression).collect::<Vec<_>>()
+        );
         for m in mcap::MessageStream::new(&bytes).expect("MCAP") {
             let m = m.expect("every file is whole");
             if m.channel.topic.ends_with("/sim/state") {

@@ -30,6 +30,9 @@ pub struct RecordBenchArgs {
     /// Folder for the recording and the raw file (default: a temporary folder).
     #[arg(long)]
     pub dir: Option<PathBuf>,
+    /// The recorder's compression.
+    #[arg(long, value_enum, default_value_t)]
+    pub compression: crate::record::Compression,
 }
 
 #[derive(Debug, Serialize)]
@@ -84,6 +87,7 @@ struct Bench {
     frame: usize,
     seconds: u64,
     side: u16,
+    compression: crate::record::Compression,
 }
 
 /// Steps of the doubling phase: up to and including the first lossy one.
@@ -110,6 +114,11 @@ impl Bench {
             .arg(&summary)
             .arg("--ready")
             .arg(&ready)
+            .arg("--compression")
+            .arg(
+                clap::ValueEnum::to_possible_value(&self.compression)
+                    .map_or("lz4".into(), |v| v.get_name().to_string()),
+            )
             .stderr(Stdio::null())
             .spawn()
             .context("cannot start cell-record")?;
@@ -197,6 +206,7 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
         frame,
         seconds: args.seconds,
         side: args.side,
+        compression: args.compression,
     };
     // Doubling until a sample is lost, then halving the gap between the last
     // lossless rate and the first lossy one, three times.
@@ -231,7 +241,7 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             s.rate_hz, s.mb_per_s, s.published, s.lost
         );
     }
-    println!("record_vs_raw_disk = {:.4}  (best lossless {best_mb:.2} MB/s at {best_rate:.0} Hz ÷ raw disk {raw:.0} MB/s; target >= 0.3)", best_mb / raw);
+    println!("record_vs_raw_disk = {:.4}  (best lossless {best_mb:.2} MB/s at {best_rate:.0} Hz ÷ raw disk {raw:.0} MB/s; target >= 0.5)", best_mb / raw);
     let report = Report {
         frame_bytes: frame,
         steps,

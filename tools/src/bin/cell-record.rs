@@ -30,6 +30,9 @@ struct Args {
     /// Split the recording into a new file after this long (e.g. 10m).
     #[arg(long, value_parser = cell_tools::duration::parse_duration)]
     split_after: Option<std::time::Duration>,
+    /// How the chunks are compressed.
+    #[arg(long, value_enum, default_value_t)]
+    compression: cell_tools::record::Compression,
     /// Write the exit summary (JSON) here too.
     #[arg(long)]
     summary: Option<PathBuf>,
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         ready: args.ready.clone(),
         split_bytes: args.split_mb.map(|mb| mb * 1_000_000),
         split_after: args.split_after,
+        compression: args.compression,
         take_part: args.take_part,
     };
     match cell_tools::record::record(&opts, &args.out, || false) {

@@ -260,12 +260,37 @@ fn grid_schema() -> String {
     .to_string()
 }
 
+/// How the recording's chunks are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Compression {
+    /// LZ4 frames (the `mcap` crate's, whose content checksum costs more than
+    /// the compression: BENCHMARKS.md, Recorder).
+    Lz4,
+    /// zstd at the `mcap` crate's level: as fast as no compression on maps here,
+    /// and smaller.
+    #[default]
+    Zstd,
+    /// None: the chunks as they are (each still with its CRC32).
+    None,
+}
+
+impl Compression {
+    fn mcap(self) -> Option<mcap::Compression> {
+        match self {
+            Compression::Lz4 => Some(mcap::Compression::Lz4),
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+            Compression::None => None,
+        }
+    }
+}
+
 /// The MCAP file(s) being written: one, or a series split by size or time
 /// (`NAME-000.mcap`, `NAME-001.mcap`, …), each whole and with every channel.
 struct Files {
     out: std::path::PathBuf,
     split_bytes: Option<u64>,
     split_after: Option<Duration>,
+    compression: Compression,
     index: usize,
     writer: mcap::Writer<BufWriter<std::fs::File>>,
     bytes: u64,
@@ -288,26 +313,33 @@ impl Files {
         out.with_file_name(format!("{stem}-{index:03}.mcap"))
     }
 
-    fn open(path: &Path) -> Result<mcap::Writer<BufWriter<std::fs::File>>> {
+    fn open(
+        path: &Path,
+        compression: Compression,
+    ) -> Result<mcap::Writer<BufWriter<std::fs::File>>> {
         let file = std::fs::File::create(path)
             .with_context(|| format!("cannot create {}", path.display()))?;
-        // LZ4 chunks: compressed, and cheap enough on CPU to keep up with maps at
-        // hundreds of MB/s on a core the cell shares.
         mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Lz4))
+            .compression(compression.mcap())
             .create(BufWriter::new(file))
             .with_context(|| format!("cannot write the recording {}", path.display()))
     }
 
-    fn new(out: &Path, split_bytes: Option<u64>, split_after: Option<Duration>) -> Result<Self> {
+    fn new(
+        out: &Path,
+        split_bytes: Option<u64>,
+        split_after: Option<Duration>,
+        compression: Compression,
+    ) -> Result<Self> {
         let split = split_bytes.is_some() || split_after.is_some();
         let first = Self::path(out, 0, split);
         Ok(Self {
             out: out.to_path_buf(),
             split_bytes,
             split_after,
+            compression,
             index: 0,
-            writer: Self::open(&first)?,
+            writer: Self::open(&first, compression)?,
             bytes: 0,
             opened: Instant::now(),
             schemas: Vec::new(),
@@ -359,7 +391,7 @@ impl Files {
     fn roll(&mut self) -> Result<()> {
         self.index += 1;
         let path = Self::path(&self.out, self.index, true);
-        let mut next = Self::open(&path)?;
+        let mut next = Self::open(&path, self.compression)?;
         for (id, name, enc, data) in &self.schemas {
             next.add_schema_with_id(*id, name, enc, data)?;
         }
@@ -489,6 +521,7 @@ pub struct RecordOptions {
     pub split_bytes: Option<u64>,
     /// Start a new file after this long.
     pub split_after: Option<Duration>,
+    pub compression: Compression,
     /// Take part in a lockstep cell's tick: say on `record/taken` how far the
     /// recording got (a sim run with `--await-recorder` waits for it).
     pub take_part: bool,
@@ -509,7 +542,7 @@ pub fn record(
         None => Vec::new(),
     };
     let writer = Writer::start(
-        Files::new(out, opts.split_bytes, opts.split_after)?,
+        Files::new(out, opts.split_bytes, opts.split_after, opts.compression)?,
         WRITE_QUEUE_BYTES,
     )?;
     let channel =
