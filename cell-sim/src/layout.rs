@@ -5,6 +5,7 @@
 //! have no holes), reshaped, or turned by 90°.
 
 use crate::structure::{Features, Partition, Roof, Slot, Structure};
+use nalgebra::{Point2, Rotation2, Vector2};
 use std::collections::BTreeSet;
 
 /// An obstacle: a footprint, solid from `z_min` up to (not including) `z_max`.
@@ -95,29 +96,26 @@ pub struct Transform {
 }
 
 impl Transform {
-    fn radians(&self) -> f64 {
-        (self.angle_deg + 90.0 * self.quarter_turns as f64).to_radians()
+    fn rotation(&self) -> Rotation2<f64> {
+        Rotation2::new((self.angle_deg + 90.0 * self.quarter_turns as f64).to_radians())
+    }
+
+    fn shift(&self) -> Vector2<f64> {
+        Vector2::new(self.dx as f64, self.dy as f64)
     }
 
     /// Maps a cell centre forward, rounding to the nearest cell.
     fn forward(&self, (x, y): (i32, i32), c: (f64, f64)) -> (i32, i32) {
-        let (s, co) = self.radians().sin_cos();
-        let (px, py) = (x as f64 - c.0, y as f64 - c.1);
-        let rx = co * px - s * py + c.0 + self.dx as f64;
-        let ry = s * px + co * py + c.1 + self.dy as f64;
-        (rx.round() as i32, ry.round() as i32)
+        let c = Vector2::new(c.0, c.1);
+        let p = Point2::new(x as f64, y as f64) - c;
+        cell(self.rotation() * p + c + self.shift())
     }
 
     /// Maps a target cell centre back to the source cell it comes from.
     fn inverse(&self, (x, y): (i32, i32), c: (f64, f64)) -> (i32, i32) {
-        let (s, co) = self.radians().sin_cos();
-        let (px, py) = (
-            x as f64 - c.0 - self.dx as f64,
-            y as f64 - c.1 - self.dy as f64,
-        );
-        let rx = co * px + s * py + c.0;
-        let ry = -s * px + co * py + c.1;
-        (rx.round() as i32, ry.round() as i32)
+        let c = Vector2::new(c.0, c.1);
+        let p = Point2::new(x as f64, y as f64) - c - self.shift();
+        cell(self.rotation().inverse() * p + c)
     }
 
     /// The side a pocket opens to after the transform (to the nearest quarter turn).
@@ -125,6 +123,11 @@ impl Transform {
         let turns = (self.angle_deg / 90.0).round() as i32 + self.quarter_turns;
         side.turned(turns)
     }
+}
+
+/// The cell a point lies in (its nearest cell centre).
+fn cell(p: Point2<f64>) -> (i32, i32) {
+    (p.x.round() as i32, p.y.round() as i32)
 }
 
 /// The cells a set of cells covers after `t` about `c`: every target cell that
