@@ -996,6 +996,201 @@ mod tests {
     }
 
     #[test]
+    fn an_inhibited_helper_refuses_to_hold_and_a_rested_one_offers() {
+        let cell = CellConfig::default_cell();
+        let task = task_id(0, 0);
+        let mut s = holding_state(2);
+        s.robots[1].holds_fixture = 0;
+        let answer = |society: &mut Society| {
+            sent(society)
+                .into_iter()
+                .find(|c| c.to == 9)
+                .and_then(|c| c.message().ok())
+        };
+        for inhibited in [false, true] {
+            let mut helper = Society::new(&cell, 2, 0, true);
+            let mut strategy = Strategy::new(2, (2, 30), 1);
+            let mut frames = Vec::new();
+            if inhibited {
+                frames.push(from_fixture(
+                    Message::Inhibit {
+                        drive: Drive::Help,
+                        strength: 1.0,
+                    },
+                    task,
+                ));
+            }
+            let mut request = from_fixture(Message::RequestHelp(Help::Hold), task);
+            request.to = BROADCAST;
+            frames.push(request);
+            helper.on_tick(&s, frames, 2, &mut strategy);
+            let got = answer(&mut helper);
+            if inhibited {
+                assert_eq!(
+                    got,
+                    Some(Message::Refuse),
+                    "drive {}",
+                    helper.motivation.help
+                );
+            } else {
+                assert!(matches!(got, Some(Message::OfferHelp { .. })), "{got:?}");
+            }
+        }
+    }
+
+    /// Part 0 waits at (10, 10); robots 1 (the leader) and 2 at home, robot 3 at
+    /// `r3`.
+    fn waiting_state(tick: u64, r3: [u16; 2]) -> SimState {
+        let mut s = holding_state(tick);
+        s.robot_count = 3;
+        s.robots[0] = RobotState {
+            id: 1,
+            registered: 1,
+            holding: NO_PART,
+            x: 2,
+            y: 1,
+            ..Default::default()
+        };
+        s.robots[1].holds_fixture = 0;
+        s.robots[2] = RobotState {
+            id: 3,
+            registered: 1,
+            holding: NO_PART,
+            x: r3[0],
+            y: r3[1],
+            ..Default::default()
+        };
+        s.tasks[0] = TaskState {
+            part: 0,
+            status: TaskStatus::Waiting as u8,
+            part_x: 10,
+            part_y: 10,
+            ..Default::default()
+        };
+        s
+    }
+
+    /// What a society sent, as its peers receive it (header filled in).
+    fn sent(society: &mut Society) -> Vec<Collab> {
+        let me = society.me;
+        std::mem::take(&mut society.outbox)
+            .into_iter()
+            .enumerate()
+            .map(|(k, mut c)| {
+                c.header = Header::new(me, k as u64, 0, 0);
+                c
+            })
+            .collect()
+    }
+
+    #[test]
+    fn criticism_that_wins_is_counted_and_moves_the_task_to_the_critic() {
+        use crate::learning::experience::{Phase, PhaseResult};
+        let cell = CellConfig::default_cell();
+        let task = task_id(0, 0);
+        let mut leader = Society::new(&cell, 1, 0, true);
+        let mut leader_strategy = Strategy::new(1, (2, 1), 1);
+        // Robot 3 (an opponent) knows the structure: a plan for each phase of part 0.
+        let mut critic = Society::new(&cell, 3, 0, true);
+        let mut strategy = Strategy::new(3, (16, 1), 1);
+        let map = vec![0u8; 16];
+        for phase in [Phase::Fetch, Phase::Carry] {
+            let way = PhaseResult {
+                path: vec![(0, 0, 0), (1, 0, 0), (2, 0, 0)],
+                used_plan: false,
+                kept: 1.0,
+                whole: true,
+            };
+            strategy
+                .experience_mut()
+                .record(5, (&map, 4, 4), 0, phase, way);
+        }
+        let header = MapHeader {
+            width: 4,
+            height: 4,
+            map_seq: 1,
+            ..Default::default()
+        };
+        strategy.on_map(&header, &map, 8, Some(5));
+        assert!(strategy.plan_cost(0).is_some(), "robot 3 holds a plan");
+        // The feeder delivered part 0: the leader calls, and bids itself (from
+        // (2, 1): 17 to the part, 24 on to the fixture = 41).
+        let mut delivered = Collab::carrying(
+            BROADCAST,
+            task,
+            Message::InformDone {
+                actions: 1.0,
+                faults: 0,
+                experience_used: false,
+            },
+        );
+        delivered.header = Header::new(8, 0, 1, 0);
+        let far = [30, 30];
+        // Robot 3 knows robot 1 leads from the tick before.
+        critic.on_tick(&waiting_state(0, far), vec![], 0, &mut strategy);
+        let _ = sent(&mut critic);
+        leader.on_tick(
+            &waiting_state(0, far),
+            vec![delivered],
+            0,
+            &mut leader_strategy,
+        );
+        let call = sent(&mut leader);
+        assert!(call
+            .iter()
+            .any(|c| c.kind() == Some(CollabKind::CallForProposals)));
+        // Robot 3, far away, bids more (40 + 24 - 10 for its plan = 54) and loses.
+        critic.on_tick(&waiting_state(1, far), call, 1, &mut strategy);
+        let mut frames = sent(&mut critic);
+        let mut reject = None;
+        for tick in 2..6 {
+            leader.on_tick(
+                &waiting_state(tick, far),
+                frames,
+                tick,
+                &mut leader_strategy,
+            );
+            frames = Vec::new();
+            reject = reject.or(sent(&mut leader).into_iter().find(|c| {
+                c.to == 3 && matches!(c.message(), Ok(Message::Reject { cancel: false, .. }))
+            }));
+        }
+        let reject = reject.expect("robot 3 lost the award");
+        assert_eq!(
+            reject.message(),
+            Ok(Message::Reject {
+                price: 41.0,
+                cancel: false
+            })
+        );
+        // It has come close meanwhile: now it would bid 1 + 24 - 10 = 15.
+        let near = [10, 11];
+        critic.on_tick(&waiting_state(6, near), vec![reject], 6, &mut strategy);
+        let criticism = sent(&mut critic);
+        assert!(
+            criticism
+                .iter()
+                .any(|c| c.message() == Ok(Message::Criticize { cost: 15.0 })),
+            "{criticism:?}"
+        );
+        assert_eq!(critic.stats.criticized, 1);
+        // The leader gives it the task.
+        leader.on_tick(&waiting_state(7, near), criticism, 7, &mut leader_strategy);
+        let answer = sent(&mut leader);
+        assert!(
+            !leader.awarded.contains(&task),
+            "the leader gave its award up"
+        );
+        critic.on_tick(&waiting_state(8, near), answer, 8, &mut strategy);
+        assert_eq!(critic.stats.criticism_won, 1);
+        assert_eq!(
+            critic.stats.criticism_saved, 26.0,
+            "41 - 15 actions expected"
+        );
+        assert_eq!(critic.awarded, vec![task], "the critic does the task");
+    }
+
+    #[test]
     fn no_frame_makes_an_agent_panic() {
         // Whatever `collab` and `sim/state` hold, robot, fixture and feeder go on.
         let cell = CellConfig::default_cell();
