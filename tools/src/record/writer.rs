@@ -6,9 +6,11 @@
 
 use super::Files;
 use anyhow::{anyhow, Result};
-use std::collections::VecDeque;
-use std::sync::{Arc, Condvar, Mutex};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 /// What the writing thread does, in order.
 pub enum Job {
@@ -32,45 +34,44 @@ impl Job {
     }
 }
 
+/// What both sides see: the bytes handed over and not yet taken, and the
+/// writer's error once it failed.
 #[derive(Default)]
-struct Queue {
-    jobs: VecDeque<Job>,
-    bytes: usize,
-    closed: bool,
-    error: Option<String>,
-}
-
 struct Shared {
-    queue: Mutex<Queue>,
-    /// Signalled when a job was queued or the queue closed.
-    work: Condvar,
-    /// Signalled when the writer took jobs out (room again) or failed.
-    room: Condvar,
+    queued: AtomicUsize,
+    error: Mutex<Option<String>>,
 }
 
+impl Shared {
+    fn error(&self) -> Option<String> {
+        self.error.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+}
+
+/// The hand-over: jobs go through a crossbeam channel (unbounded in jobs, bounded
+/// in bytes by `budget`: a map is 64 KiB, a state a few hundred bytes), and the
+/// writer says on `room` when it took some.
 pub struct Writer {
+    jobs: Option<Sender<Job>>,
+    room: Receiver<()>,
     shared: Arc<Shared>,
     budget: usize,
     thread: Option<JoinHandle<Files>>,
 }
 
-fn lock(shared: &Shared) -> std::sync::MutexGuard<'_, Queue> {
-    shared.queue.lock().unwrap_or_else(|p| p.into_inner())
-}
-
 impl Writer {
     /// Starts the thread on `files`; at most `budget` bytes wait in the queue.
     pub fn start(files: Files, budget: usize) -> Result<Self> {
-        let shared = Arc::new(Shared {
-            queue: Mutex::new(Queue::default()),
-            work: Condvar::new(),
-            room: Condvar::new(),
-        });
+        let (jobs, jobs_rx) = crossbeam_channel::unbounded();
+        let (room_tx, room) = crossbeam_channel::bounded(1);
+        let shared = Arc::new(Shared::default());
         let s = shared.clone();
         let thread = std::thread::Builder::new()
             .name("record-writer".into())
-            .spawn(move || write_loop(files, &s))?;
+            .spawn(move || write_loop(files, &jobs_rx, &room_tx, &s))?;
         Ok(Self {
+            jobs: Some(jobs),
+            room,
             shared,
             budget,
             thread: Some(thread),
@@ -80,53 +81,52 @@ impl Writer {
     /// Queues a job, waiting while the queue is over its budget (the loop then
     /// falls behind, and what it misses is counted). Fails once the writer failed.
     pub fn push(&self, job: Job) -> Result<()> {
-        let mut q = lock(&self.shared);
-        while q.bytes > self.budget && q.error.is_none() {
-            q = self.shared.room.wait(q).unwrap_or_else(|p| p.into_inner());
+        while self.shared.queued.load(Ordering::Acquire) > self.budget {
+            if let Some(e) = self.shared.error() {
+                return Err(anyhow!("{e}"));
+            }
+            // Woken when the writer takes jobs; the timeout only guards a
+            // token taken before this wait began.
+            match self.room.recv_timeout(Duration::from_millis(10)) {
+                Ok(()) | Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
         }
-        if let Some(e) = &q.error {
+        if let Some(e) = self.shared.error() {
             return Err(anyhow!("{e}"));
         }
-        q.bytes += job.bytes();
-        q.jobs.push_back(job);
-        self.shared.work.notify_one();
-        Ok(())
+        self.shared.queued.fetch_add(job.bytes(), Ordering::AcqRel);
+        self.jobs
+            .as_ref()
+            .ok_or_else(|| anyhow!("the writer is gone"))?
+            .send(job)
+            .map_err(|_| anyhow!("the recording's writer thread is gone"))
     }
 
     /// Writes what is queued and hands the files back; the writer's error, if any.
     pub fn finish(mut self) -> Result<Files> {
-        {
-            let mut q = lock(&self.shared);
-            q.closed = true;
-            self.shared.work.notify_one();
-        }
+        // The channel closes: the writer takes what is in it, then ends.
+        self.jobs = None;
         let files = self
             .thread
             .take()
             .ok_or_else(|| anyhow!("the writer is gone"))?
             .join()
             .map_err(|_| anyhow!("the recording's writer thread panicked"))?;
-        match lock(&self.shared).error.take() {
+        match self.shared.error() {
             Some(e) => Err(anyhow!("{e}")),
             None => Ok(files),
         }
     }
 }
 
-fn write_loop(mut files: Files, shared: &Shared) -> Files {
-    loop {
-        let batch: Vec<Job> = {
-            let mut q = lock(shared);
-            while q.jobs.is_empty() && !q.closed {
-                q = shared.work.wait(q).unwrap_or_else(|p| p.into_inner());
-            }
-            if q.jobs.is_empty() {
-                return files;
-            }
-            q.bytes = 0;
-            shared.room.notify_all();
-            q.jobs.drain(..).collect()
-        };
+fn write_loop(mut files: Files, jobs: &Receiver<Job>, room: &Sender<()>, shared: &Shared) -> Files {
+    // Every job waiting is taken at once, and the room it leaves said.
+    while let Ok(first) = jobs.recv() {
+        let batch: Vec<Job> = std::iter::once(first).chain(jobs.try_iter()).collect();
+        let bytes: usize = batch.iter().map(Job::bytes).sum();
+        shared.queued.fetch_sub(bytes, Ordering::AcqRel);
+        let _ = room.try_send(());
         for job in batch {
             let r = match job {
                 Job::Channel {
@@ -143,12 +143,12 @@ fn write_loop(mut files: Files, shared: &Shared) -> Files {
                 Job::Message(header, data) => files.write(&header, &data),
             };
             if let Err(e) = r {
-                let mut q = lock(shared);
-                q.error = Some(format!("cannot write the recording: {e:#}"));
-                q.jobs.clear();
-                shared.room.notify_all();
+                *shared.error.lock().unwrap_or_else(|p| p.into_inner()) =
+                    Some(format!("cannot write the recording: {e:#}"));
+                let _ = room.try_send(());
                 return files;
             }
         }
     }
+    files
 }
