@@ -926,24 +926,28 @@ mod tests {
         );
     }
 
+    /// A whole way of part 0 in `phase`, filed under `class` (a 4×4 empty map).
+    fn learn_a_way(strategy: &mut Strategy, class: u32, phase: crate::learning::experience::Phase) {
+        let way = crate::learning::experience::PhaseResult {
+            path: vec![(0, 0, 0), (1, 0, 0), (2, 0, 0)],
+            used_plan: false,
+            kept: 1.0,
+            whole: true,
+        };
+        strategy
+            .experience_mut()
+            .record(class, (&[0u8; 16], 4, 4), 0, phase, way);
+    }
+
     #[test]
     fn a_verdict_lands_on_the_class_of_the_tasks_own_map_and_moves_its_standing() {
-        use crate::learning::experience::{Phase, PhaseResult};
+        use crate::learning::experience::Phase;
         use crate::robot::tracker::{TaskReport, TaskStats};
         let cell = CellConfig::default_cell();
         let mut society = Society::new(&cell, 2, 0, true);
         let mut strategy = Strategy::new(2, (2, 30), 1);
-        let map = vec![0u8; 16];
         for class in [5, 7] {
-            let way = PhaseResult {
-                path: vec![(0, 0, 0), (1, 0, 0), (2, 0, 0)],
-                used_plan: false,
-                kept: 1.0,
-                whole: true,
-            };
-            strategy
-                .experience_mut()
-                .record(class, (&map, 4, 4), 0, Phase::Fetch, way);
+            learn_a_way(&mut strategy, class, Phase::Fetch);
         }
         // Robot 1 leads; robot 2 did part 0 on a map of class 5, then its map
         // changed (class 7 now, or none): the verdict is still class 5's.
@@ -1085,7 +1089,7 @@ mod tests {
 
     #[test]
     fn criticism_that_wins_is_counted_and_moves_the_task_to_the_critic() {
-        use crate::learning::experience::{Phase, PhaseResult};
+        use crate::learning::experience::Phase;
         let cell = CellConfig::default_cell();
         let task = task_id(0, 0);
         let mut leader = Society::new(&cell, 1, 0, true);
@@ -1093,18 +1097,10 @@ mod tests {
         // Robot 3 (an opponent) knows the structure: a plan for each phase of part 0.
         let mut critic = Society::new(&cell, 3, 0, true);
         let mut strategy = Strategy::new(3, (16, 1), 1);
-        let map = vec![0u8; 16];
         for phase in [Phase::Fetch, Phase::Carry] {
-            let way = PhaseResult {
-                path: vec![(0, 0, 0), (1, 0, 0), (2, 0, 0)],
-                used_plan: false,
-                kept: 1.0,
-                whole: true,
-            };
-            strategy
-                .experience_mut()
-                .record(5, (&map, 4, 4), 0, phase, way);
+            learn_a_way(&mut strategy, 5, phase);
         }
+        let map = vec![0u8; 16];
         let header = MapHeader {
             width: 4,
             height: 4,
