@@ -12,6 +12,7 @@ pub mod harness;
 pub mod inspect;
 pub mod plot;
 pub mod procfs;
+pub mod progress;
 pub mod record;
 pub mod soak;
 pub mod stats;

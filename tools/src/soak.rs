@@ -126,18 +126,6 @@ fn entries(dir: &Path, needle: &str) -> usize {
     n
 }
 
-/// The soak's progress: drawn in place on a terminal, nothing in a log
-/// (indicatif hides a bar whose stderr is not a terminal).
-fn progress_bar(duration: Duration) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(duration.as_secs());
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("soak [{bar:30}] {pos:>4}/{len} s | {msg}")
-    {
-        bar.set_style(style.progress_chars("#> "));
-    }
-    bar
-}
-
 fn pids(run_dir: &Path) -> Vec<(String, i32)> {
     crate::up::read_pids(run_dir)
 }
@@ -536,7 +524,7 @@ fn watch(args: &SoakArgs, cell: &CellConfig, run_dir: &Path, up: &mut Child) -> 
         std::thread::sleep(Duration::from_millis(100));
     };
     let t0 = Instant::now();
-    let progress = progress_bar(args.duration);
+    let progress = crate::progress::bar(args.duration.as_secs(), "soak", "s");
     let warm = args.duration / 10;
     let agents: Vec<(String, u32)> = cell
         .agents

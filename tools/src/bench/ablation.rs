@@ -95,21 +95,32 @@ pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
         "ablation: the teaching cell (4 robots, feeder, fixture), seeds {first_seed}..={last}"
     );
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
+    let bar = crate::progress::bar(
+        VARIANTS.len() as u64 * (last - first_seed + 1),
+        "ablation",
+        "runs",
+    );
     for (name, off) in VARIANTS {
         let mut runs = Vec::new();
         for seed in first_seed..=last {
+            bar.set_message(format!("{name}, seed {seed}"));
             let mut cell = teaching_cell(seed, true);
             off(&mut cell);
             let n = cell.scenario.sequence_len();
             let r = run_cell(&cell, dir, n)?;
-            eprintln!(
-                "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults",
-                name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
+            crate::progress::line(
+                &bar,
+                &format!(
+                    "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults",
+                    name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
+                ),
             );
+            bar.inc(1);
             runs.push(r);
         }
         rows.push((name, runs));
     }
+    bar.finish_and_clear();
     let full_seeds: Vec<[f64; 4]> = rows[0]
         .1
         .iter()

@@ -278,25 +278,31 @@ fn measure(args: &SocialBenchArgs, dir: &Path) -> Result<Report> {
             "seed", "teaching", "isolated", "ratio"
         );
     }
+    let bar = crate::progress::bar(seeds * 2, "teaching", "runs");
     for seed in args.first_seed..args.first_seed + seeds {
         let mut trials = [0u64; 2];
         for (k, teach) in [true, false].into_iter().enumerate() {
             let cell = teaching_cell(seed, teach);
             let n = cell.scenario.sequence_len();
+            bar.set_message(format!("seed {seed}, teaching {teach}"));
             let r = run_cell(&cell, dir, n)?;
+            bar.inc(1);
             if r.tasks_done < r.tasks_total {
-                println!(
-                    "  (seed {seed}: {}/{} tasks done)",
-                    r.tasks_done, r.tasks_total
-                );
+                bar.suspend(|| {
+                    println!(
+                        "  (seed {seed}: {}/{} tasks done)",
+                        r.tasks_done, r.tasks_total
+                    )
+                });
             }
             trials[k] = r.trials;
         }
         let ratio = trials[1] as f64 / trials[0].max(1) as f64;
-        println!("{seed:>6} {:>10} {:>10} {ratio:>7.2}", trials[0], trials[1]);
+        bar.suspend(|| println!("{seed:>6} {:>10} {:>10} {ratio:>7.2}", trials[0], trials[1]));
         teaching.push((seed, trials[0], trials[1]));
         ratios_by_seed.push(ratio);
     }
+    bar.finish_and_clear();
     let (t_total, i_total): (u64, u64) =
         teaching.iter().fold((0, 0), |a, t| (a.0 + t.1, a.1 + t.2));
     println!(
