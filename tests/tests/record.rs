@@ -54,6 +54,7 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
         let m = m.expect("a whole message");
         let schema = m.channel.schema.as_ref().expect("a schema");
+        let v = message_json(&m);
         if m.channel.message_encoding == "protobuf" {
             // The map, large: protobuf with its descriptor set.
             assert_eq!(schema.name, "cell.MapFrame");
@@ -61,9 +62,6 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
             assert!(m.channel.topic.ends_with("/vision/map"));
         } else {
             assert_eq!(schema.encoding, "jsonschema");
-        }
-        let v = message_json(&m);
-        if schema.encoding == "jsonschema" {
             // A real schema, and every message of the channel is valid under it.
             let validator = validators.entry(schema.id).or_insert_with(|| {
                 let s: serde_json::Value =

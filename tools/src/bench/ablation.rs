@@ -90,16 +90,13 @@ pub struct Report {
 }
 
 pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
-    let last = first_seed + seeds.max(1) - 1;
+    let runs_a_row = seeds.max(1);
+    let last = first_seed + runs_a_row - 1;
     println!(
         "ablation: the teaching cell (4 robots, feeder, fixture), seeds {first_seed}..={last}"
     );
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
-    let bar = crate::progress::bar(
-        VARIANTS.len() as u64 * (last - first_seed + 1),
-        "ablation",
-        "runs",
-    );
+    let bar = crate::progress::bar(VARIANTS.len() as u64 * runs_a_row, "ablation", "runs");
     for (name, off) in VARIANTS {
         let mut runs = Vec::new();
         for seed in first_seed..=last {

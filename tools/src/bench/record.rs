@@ -115,10 +115,7 @@ impl Bench {
             .arg("--ready")
             .arg(&ready)
             .arg("--compression")
-            .arg(
-                clap::ValueEnum::to_possible_value(&self.compression)
-                    .map_or("lz4".into(), |v| v.get_name().to_string()),
-            )
+            .arg(self.compression.name())
             .stderr(Stdio::null())
             .spawn()
             .context("cannot start cell-record")?;

@@ -55,17 +55,20 @@ mod tests {
             let v = jsonschema::validator_for(&schema).expect("a JSON Schema");
             let mut frame = topic.visit(Sample);
             assert!(v.is_valid(&frame), "{topic:?}: {frame}");
-            let header = match frame.get_mut("user_header") {
-                Some(h) => h,
-                None => &mut frame,
-            };
-            header["header"]["seq"] = serde_json::json!("seven");
+            // The frame's own fields, or for a `[u8]` topic its user header's.
+            fn fields(f: &mut serde_json::Value) -> &mut serde_json::Value {
+                if f.get("user_header").is_some() {
+                    &mut f["user_header"]
+                } else {
+                    f
+                }
+            }
+            fields(&mut frame)["header"]["seq"] = serde_json::json!("seven");
             assert!(!v.is_valid(&frame), "{topic:?}: a string for a number");
-            let header = match frame.get_mut("user_header") {
-                Some(h) => h,
-                None => &mut frame,
-            };
-            header.as_object_mut().expect("an object").remove("header");
+            fields(&mut frame)
+                .as_object_mut()
+                .expect("an object")
+                .remove("header");
             assert!(!v.is_valid(&frame), "{topic:?}: no header");
         }
         let social: serde_json::Value =
@@ -75,6 +78,14 @@ mod tests {
             serde_json::json!(["number", "null"]),
             "a float that is not finite is written as null"
         );
+    }
+
+    #[test]
+    fn a_compressions_name_is_what_the_command_line_takes() {
+        use clap::ValueEnum;
+        for &c in Compression::value_variants() {
+            assert_eq!(Compression::from_str(c.name(), false), Ok(c));
+        }
     }
 
     #[test]
@@ -275,6 +286,15 @@ pub enum Compression {
 }
 
 impl Compression {
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Compression::Lz4 => "lz4",
+            Compression::Zstd => "zstd",
+            Compression::None => "none",
+        }
+    }
+
     fn mcap(self) -> Option<mcap::Compression> {
         match self {
             Compression::Lz4 => Some(mcap::Compression::Lz4),

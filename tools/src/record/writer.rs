@@ -8,7 +8,7 @@ use super::Files;
 use anyhow::{anyhow, Result};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -35,16 +35,16 @@ impl Job {
 }
 
 /// What both sides see: the bytes handed over and not yet taken, and the
-/// writer's error once it failed.
+/// writer's error once it failed (set once; read without a lock on every push).
 #[derive(Default)]
 struct Shared {
     queued: AtomicUsize,
-    error: Mutex<Option<String>>,
+    error: OnceLock<String>,
 }
 
 impl Shared {
-    fn error(&self) -> Option<String> {
-        self.error.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    fn failed(&self) -> Result<()> {
+        self.error.get().map_or(Ok(()), |e| Err(anyhow!("{e}")))
     }
 }
 
@@ -82,9 +82,7 @@ impl Writer {
     /// falls behind, and what it misses is counted). Fails once the writer failed.
     pub fn push(&self, job: Job) -> Result<()> {
         while self.shared.queued.load(Ordering::Acquire) > self.budget {
-            if let Some(e) = self.shared.error() {
-                return Err(anyhow!("{e}"));
-            }
+            self.shared.failed()?;
             // Woken when the writer takes jobs; the timeout only guards a
             // token taken before this wait began.
             match self.room.recv_timeout(Duration::from_millis(10)) {
@@ -92,9 +90,7 @@ impl Writer {
                 Err(RecvTimeoutError::Disconnected) => break,
             }
         }
-        if let Some(e) = self.shared.error() {
-            return Err(anyhow!("{e}"));
-        }
+        self.shared.failed()?;
         self.shared.queued.fetch_add(job.bytes(), Ordering::AcqRel);
         self.jobs
             .as_ref()
@@ -113,10 +109,7 @@ impl Writer {
             .ok_or_else(|| anyhow!("the writer is gone"))?
             .join()
             .map_err(|_| anyhow!("the recording's writer thread panicked"))?;
-        match self.shared.error() {
-            Some(e) => Err(anyhow!("{e}")),
-            None => Ok(files),
-        }
+        self.shared.failed().map(|()| files)
     }
 }
 
@@ -143,8 +136,9 @@ fn write_loop(mut files: Files, jobs: &Receiver<Job>, room: &Sender<()>, shared:
                 Job::Message(header, data) => files.write(&header, &data),
             };
             if let Err(e) = r {
-                *shared.error.lock().unwrap_or_else(|p| p.into_inner()) =
-                    Some(format!("cannot write the recording: {e:#}"));
+                let _ = shared
+                    .error
+                    .set(format!("cannot write the recording: {e:#}"));
                 let _ = room.try_send(());
                 return files;
             }
