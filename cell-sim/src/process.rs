@@ -25,6 +25,7 @@ struct Ports {
     map: SliceOutlet<MapHeader>,
     state: Outlet<SimState>,
     truth: Outlet<SimTruth>,
+    structure: SliceOutlet<StructureHeader>,
     feedback: Outlet<ActuatorFeedback>,
     sensor: Outlet<FixtureSensor>,
     digests: std::io::BufWriter<std::fs::File>,
@@ -40,6 +41,7 @@ impl Ports {
                 Emit::Sensor(s) => self.sensor.publish(s)?,
                 Emit::Map(h, cells) => self.map.publish(h, &cells)?,
                 Emit::Truth(t) => self.truth.publish(t)?,
+                Emit::Structure(h, columns) => self.structure.publish(h, &columns)?,
                 Emit::State(s) => self.state.publish(s)?,
                 Emit::Digest {
                     episode,
@@ -57,6 +59,7 @@ impl Ports {
         self.sensor.wake()?;
         self.map.wake()?;
         self.truth.wake()?;
+        self.structure.wake()?;
         self.state.wake()?;
         Ok(())
     }
@@ -66,6 +69,7 @@ impl Ports {
         self.map.update_connections()?;
         self.state.update_connections()?;
         self.truth.update_connections()?;
+        self.structure.update_connections()?;
         self.sensor.update_connections()?;
         Ok(())
     }
@@ -99,6 +103,7 @@ pub fn run(
         map: SliceOutlet::open(&node, &services, cells)?,
         state: Outlet::open(&node, &services)?,
         truth: Outlet::open(&node, &services)?,
+        structure: SliceOutlet::open(&node, &services, cells * COLUMN_BYTES)?,
         feedback: Outlet::open(&node, &services)?,
         sensor: Outlet::open(&node, &services)?,
         digests: std::io::BufWriter::new(digests),

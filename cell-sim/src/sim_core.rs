@@ -30,6 +30,8 @@ pub enum Emit {
     /// The top view of a new episode's structure.
     Map(MapHeader, Vec<u8>),
     Truth(SimTruth),
+    /// The new episode's structure, voxel by voxel (ground truth, for tools).
+    Structure(StructureHeader, Vec<u8>),
     /// The world digest after a tick (a line of `run/sim-digests.log`).
     Digest {
         episode: u32,
@@ -55,6 +57,7 @@ pub struct SimCore {
     feedback_stamp: HeaderStamper,
     truth_stamp: HeaderStamper,
     map_stamp: HeaderStamper,
+    structure_stamp: HeaderStamper,
     sensor_stamp: HeaderStamper,
     /// Every agent takes part in the tick: robots, feeder and fixture.
     expected: Vec<u32>,
@@ -116,6 +119,7 @@ impl SimCore {
             feedback_stamp: HeaderStamper::new(SIM_SENDER),
             truth_stamp: HeaderStamper::new(SIM_SENDER),
             map_stamp: HeaderStamper::new(SIM_SENDER),
+            structure_stamp: HeaderStamper::new(SIM_SENDER),
             sensor_stamp: HeaderStamper::new(SIM_SENDER),
             expected: cell.agents.iter().map(|a| a.id).collect(),
             available_at: Vec::new(),
@@ -578,6 +582,21 @@ impl SimCore {
             map_seq: self.map_seq,
         };
         self.out.push(Emit::Map(header, cells));
+        let s = &self.world.structure;
+        let columns: Vec<u32> = (0..s.height)
+            .flat_map(|y| (0..s.width).map(move |x| s.column(x, y)))
+            .collect();
+        let header = StructureHeader {
+            header: self.structure_stamp.next(self.tick, self.clock.as_ref()),
+            episode: header.episode,
+            width: s.width,
+            height: s.height,
+            z_levels: s.z_levels,
+            map_seq: self.map_seq,
+            ..Default::default()
+        };
+        self.out
+            .push(Emit::Structure(header, structure_payload(&columns)));
     }
 
     /// Notes where the robots are for every part that became available.

@@ -149,6 +149,8 @@ topics! {
     SimState = "sim/state", fixed SimState, Sim, history true, read by All;
     /// Ground truth per episode (family, variant, optimum, the hidden features).
     SimTruth = "sim/truth", fixed SimTruth, Sim, history true, read by Tools;
+    /// The real structure per episode, voxel by voxel (for the live view's 3-D).
+    SimStructure = "sim/structure", slice StructureHeader, Sim, history true, read by Tools;
     /// The fixture's own sensor: what sits at its insertion point, how a jam felt,
     /// the order and the holders its role knows.
     FixtureSensor = "fixture/sensor", fixed FixtureSensor, Sim, history true, read by Fixture;
@@ -256,6 +258,9 @@ mod tests {
         assert!(Reader::Fixture.may_read(Topic::FixtureSensor));
         assert!(!Reader::Fixture.may_read(Topic::SimTruth));
         assert!(Reader::Tool.may_read(Topic::SimTruth));
+        assert!(!Reader::Robot.may_read(Topic::SimStructure));
+        assert!(!Reader::Fixture.may_read(Topic::SimStructure));
+        assert!(Reader::Tool.may_read(Topic::SimStructure));
         assert!(Reader::Robot.may_read(Topic::SimState));
     }
 }

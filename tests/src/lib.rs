@@ -564,14 +564,14 @@ pub fn messages(rec: &[Recorded]) -> Vec<(Collab, Message)> {
         .collect()
 }
 
-/// Every message of an MCAP recording in log-time order (the work-space grids
-/// left out).
+/// Every message of an MCAP recording in log-time order (the live view's
+/// channels left out).
 pub fn read_recording(path: &Path) -> Vec<Recorded> {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut out: Vec<Recorded> = mcap::MessageStream::new(&bytes)
         .expect("an MCAP file")
         .map(|m| m.expect("a whole message"))
-        .filter(|m| !m.channel.topic.ends_with("/grid"))
+        .filter(|m| !cell_tools::scene::is_view_topic(&m.channel.topic))
         .map(|m| Recorded {
             topic: m
                 .channel

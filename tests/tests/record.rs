@@ -29,6 +29,45 @@ fn start_recorder(cell: &TestCell, out: &Path, summary: &Path, extra: &[&str]) -
     recorder
 }
 
+/// A message of the live view's channel `view` decodes as its schema says:
+/// Foxglove's own messages as protobuf, the plots as JSON valid under theirs.
+fn check_view_message(
+    view: &str,
+    m: &mcap::Message,
+    schema: &mcap::Schema,
+    validators: &mut BTreeMap<u16, jsonschema::Validator>,
+) {
+    use foxglove::Decode;
+    match view {
+        "map" => {
+            assert_eq!(schema.name, "foxglove.Grid");
+            let g = foxglove::messages::Grid::decode(&m.data[..]).expect("a Grid");
+            assert_eq!(g.column_count, 32);
+            assert_eq!(g.data.len(), 32 * 32);
+        }
+        "structure" | "bodies" => {
+            assert_eq!(schema.name, "foxglove.SceneUpdate");
+            let u = foxglove::messages::SceneUpdate::decode(&m.data[..]).expect("a SceneUpdate");
+            let ids: Vec<&str> = u.entities.iter().map(|e| e.id.as_str()).collect();
+            if view == "structure" {
+                assert_eq!(ids, ["structure"]);
+                assert!(u.entities[0].cubes.len() > 10, "the structure's boxes");
+            } else {
+                assert_eq!(ids, ["fixture", "robots", "parts"]);
+            }
+        }
+        _ => {
+            assert_eq!(schema.encoding, "jsonschema", "{view}");
+            let validator = validators.entry(schema.id).or_insert_with(|| {
+                let s: serde_json::Value = serde_json::from_slice(&schema.data).expect("JSON");
+                jsonschema::validator_for(&s).expect("a valid JSON Schema")
+            });
+            let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+            assert!(validator.is_valid(&v), "{view}: {v}");
+        }
+    }
+}
+
 #[test]
 fn records_a_run_with_every_sequence_number_accounted_for() {
     let cell = TestCell::with_cell("record", realtime_100hz);
@@ -48,12 +87,21 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
     let bytes = std::fs::read(&out).expect("the recording");
     let mut seqs: BTreeMap<(String, u32), Vec<u32>> = BTreeMap::new();
     let mut count = 0u64;
-    let mut grids = 0u64;
+    let mut views: BTreeMap<String, u64> = BTreeMap::new();
     let mut validators: BTreeMap<u16, jsonschema::Validator> = BTreeMap::new();
     let mut validated = 0u64;
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
         let m = m.expect("a whole message");
         let schema = m.channel.schema.as_ref().expect("a schema");
+        if let Some(view) = m
+            .channel
+            .topic
+            .strip_prefix(&format!("cell/{}/view/", cell.name))
+        {
+            check_view_message(view, &m, schema, &mut validators);
+            *views.entry(view.to_string()).or_default() += 1;
+            continue;
+        }
         let v = message_json(&m);
         if m.channel.message_encoding == "protobuf" {
             // The map, large: protobuf with its descriptor set.
@@ -82,12 +130,6 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
             validated += 1;
         }
         count += 1;
-        if m.channel.topic.ends_with("/vision/map/grid") {
-            assert_eq!(schema.name, "foxglove.Grid");
-            assert_eq!(v["column_count"], 32);
-            grids += 1;
-            continue;
-        }
         let sender = v["header"]["sender"]
             .as_u64()
             .or(v["user_header"]["header"]["sender"].as_u64())
@@ -96,14 +138,22 @@ fn records_a_run_with_every_sequence_number_accounted_for() {
             .or_default()
             .push(m.sequence);
     }
-    // Every map is also written as a foxglove.Grid beside its own message.
-    assert!(grids >= 1, "the map as a Grid");
+    // Beside the cell's channels, the live view's: a grid of every map, the
+    // structure of each episode, bodies and counts of every state, drives.
+    let seen = |c: &str| views.get(c).copied().unwrap_or(0);
+    assert!(seen("map") >= 1 && seen("structure") >= 2, "{views:?}");
+    let states = seqs
+        .get(&(format!("cell/{}/sim/state", cell.name), 0))
+        .map_or(0, |s| s.len() as u64);
+    assert_eq!(seen("bodies"), states, "a scene of every state");
+    assert_eq!(seen("plot/tasks"), states);
+    assert!(seen("plot/motivation") > 10, "{views:?}");
     assert!(
         validators.len() >= 8 && validated > 100,
         "{} schemas, {validated} messages validated",
         validators.len()
     );
-    assert_eq!(count, report.messages + grids);
+    assert_eq!(count, report.messages);
     let state = seqs
         .get(&(format!("cell/{}/sim/state", cell.name), 0))
         .expect("sim/state recorded");

@@ -14,6 +14,7 @@ pub mod plot;
 pub mod procfs;
 pub mod progress;
 pub mod record;
+pub mod scene;
 pub mod soak;
 pub mod stats;
 pub mod summary;

@@ -85,12 +85,36 @@ fn it_waits_for_every_agent_then_starts_the_first_episode() {
             Emit::Feedback(_) => "feedback",
             Emit::Map(..) => "map",
             Emit::Truth(_) => "truth",
+            Emit::Structure(..) => "structure",
             Emit::Sensor(_) => "sensor",
             Emit::State(_) => "state",
             _ => "other",
         })
         .collect();
-    assert_eq!(kinds, vec!["feedback", "map", "truth", "sensor", "state"]);
+    assert_eq!(
+        kinds,
+        vec!["feedback", "map", "structure", "truth", "sensor", "state"]
+    );
+    // The structure says voxel by voxel what the top view flattens.
+    let (map, columns) = match (&out[1], &out[2]) {
+        (Emit::Map(m, cells), Emit::Structure(h, payload)) => {
+            assert_eq!(
+                (h.width, h.height, h.map_seq),
+                (m.width, m.height, m.map_seq)
+            );
+            (
+                cells.clone(),
+                h.columns(payload).expect("a whole structure"),
+            )
+        }
+        other => panic!("map and structure expected, got {other:?}"),
+    };
+    let flat: Vec<u8> = columns.iter().map(|&c| u8::from(c != 0)).collect();
+    assert_eq!(flat, map);
+    assert!(
+        columns.iter().any(|&c| c != 0 && c != 1),
+        "heights beyond the floor level"
+    );
     assert_eq!(core.phase(), SimPhase::Running);
     assert_eq!(states(&out)[0].episode_tick, 0);
 }

@@ -14,6 +14,7 @@ mod record;
 mod sensor;
 mod social;
 mod state;
+mod structure;
 mod truth;
 mod vision_agent;
 
@@ -28,5 +29,6 @@ pub use record::*;
 pub use sensor::*;
 pub use social::*;
 pub use state::*;
+pub use structure::*;
 pub use truth::*;
 pub use vision_agent::*;

@@ -28,11 +28,19 @@ pub trait Tap {
     /// Hands every frame waiting to `f`.
     fn drain(&self, f: &mut dyn FnMut(Received)) -> Result<()>;
 
-    /// Hands every frame waiting to `f` as its header and JSON text (for the
-    /// recorder: fixed frames go to text directly, without a JSON tree between).
-    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String)) -> Result<()> {
-        self.drain(&mut |r| f(r.header, r.publisher, r.json.to_string()))
-    }
+    /// Hands every frame waiting to `f` as its header, its JSON text and the
+    /// frame itself (for the recorder and the view: fixed frames go to text
+    /// directly, without a JSON tree between; the frame is for what they draw).
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()>;
+}
+
+/// A received frame as its type, for a reader that knows the types it wants
+/// (`downcast_ref`).
+#[derive(Debug, Clone, Copy)]
+pub enum TapFrame<'a> {
+    Fixed(&'a dyn std::any::Any),
+    /// A `[u8]` topic's user header, and its payload.
+    Slice(&'a dyn std::any::Any, &'a [u8]),
 }
 
 struct FixedTap<T: FixedFrame> {
@@ -60,13 +68,18 @@ impl<T: FixedFrame> Tap for FixedTap<T> {
         Ok(())
     }
 
-    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String)) -> Result<()> {
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
         self.inlet.clear_events()?;
         while let Some(s) = self.inlet.receive()? {
             let v = *s.payload();
             let port = s.header().publisher_id().value();
             drop(s);
-            f(*v.header(), port, serde_json::to_string(&v)?);
+            f(
+                *v.header(),
+                port,
+                serde_json::to_string(&v)?,
+                TapFrame::Fixed(&v),
+            );
         }
         Ok(())
     }
@@ -83,6 +96,35 @@ impl<H: SliceHeader> Tap for SliceTap<H> {
     }
 
     fn drain(&self, f: &mut dyn FnMut(Received)) -> Result<()> {
+        self.drain_slices(&mut |h, publisher, json, data| {
+            f(Received {
+                header: *h.header(),
+                json,
+                bytes: std::mem::size_of::<H>() + data.len(),
+                publisher,
+            })
+        })
+    }
+
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
+        self.drain_slices(&mut |h, publisher, json, data| {
+            f(
+                *h.header(),
+                publisher,
+                json.to_string(),
+                TapFrame::Slice(&h, data),
+            )
+        })
+    }
+}
+
+/// Takes a slice: its user header, publisher port, JSON (the payload in it only
+/// when the tap was opened with it) and payload.
+type TakeSlice<'a, H> = dyn FnMut(H, u128, Value, &[u8]) + 'a;
+
+impl<H: SliceHeader> SliceTap<H> {
+    /// Hands every slice waiting to `f`.
+    fn drain_slices(&self, f: &mut TakeSlice<'_, H>) -> Result<()> {
         self.inlet.clear_events()?;
         while let Some(s) = self.inlet.receive()? {
             let h = *s.user_header();
@@ -91,15 +133,8 @@ impl<H: SliceHeader> Tap for SliceTap<H> {
             if self.payload {
                 j["payload"] = json!(data);
             }
-            let bytes = std::mem::size_of::<H>() + data.len();
             let publisher = s.header().publisher_id().value();
-            drop(s);
-            f(Received {
-                header: *h.header(),
-                json: j,
-                bytes,
-                publisher,
-            });
+            f(h, publisher, j, data);
         }
         Ok(())
     }

@@ -1,10 +1,12 @@
 //! `cell-record`: every service of a cell into one MCAP file. Services are
 //! discovered as they appear (a topic whose service does not exist yet is tried
 //! again), each gets a channel with a JSON Schema and JSON messages (the map, up to
-//! a mebibyte, as protobuf `cell.MapFrame`, and as a `foxglove.Grid` whenever its
-//! cells change), every
-//! sequence number expected and not received is counted per service and publisher
-//! (`gaps`), and the counts go into the file's metadata and the exit summary.
+//! a mebibyte, as protobuf `cell.MapFrame`). Beside them go the live view's
+//! channels (`crate::scene`: the map as a `foxglove.Grid`, the work-space in 3-D,
+//! the plots), so the file opens in Foxglove as `cellctl view` shows the cell.
+//! Every sequence number expected and not received is counted per service and
+//! publisher (`gaps`), and the counts go into the file's metadata and the exit
+//! summary.
 //! SIGINT or SIGTERM finishes the file cleanly.
 
 pub mod gaps;
@@ -87,33 +89,10 @@ mod tests {
             assert_eq!(Compression::from_str(c.name(), false), Ok(c));
         }
     }
-
-    #[test]
-    fn base64_as_the_standard_says() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-    }
-
-    #[test]
-    fn a_map_becomes_a_grid() {
-        let h = cell_shared::frames::MapHeader {
-            width: 2,
-            height: 2,
-            ..Default::default()
-        };
-        let g: serde_json::Value =
-            serde_json::from_str(&foxglove_grid(&h, &[0, 1, 1, 0], 1_500_000_000)).expect("JSON");
-        assert_eq!(g["column_count"], 2);
-        assert_eq!(g["data"], base64(&[0, 100, 100, 0]));
-        assert_eq!(g["timestamp"]["sec"], 1);
-        let _: serde_json::Value = serde_json::from_str(&grid_schema()).expect("schema JSON");
-    }
 }
 
 use crate::inspect::tap::{self, Tap};
+use crate::scene::{Scene, SceneChannel, SceneMessage};
 use anyhow::{Context, Result};
 use cell_shared::frames::{map_proto, HeaderStamper, MapHeader, RecordTaken, RECORDER_SENDER};
 use cell_shared::ipc::SliceInlet;
@@ -174,7 +153,7 @@ pub fn schema(topic: Topic) -> String {
 }
 
 /// Every `"type": "number"` of a schema becomes `["number", "null"]`.
-fn allow_null_floats(v: &mut serde_json::Value) {
+pub(crate) fn allow_null_floats(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(o) => {
             if o.get("type").and_then(|t| t.as_str()) == Some("number") {
@@ -210,65 +189,6 @@ fn map_json(data: &[u8]) -> Result<serde_json::Value> {
         "len": cells.len(),
         "payload": cells,
     }))
-}
-
-/// The work-space map as a `foxglove.Grid` message (JSON encoding: the cells as
-/// base64, one byte a cell, 100 where an obstacle stands), so Foxglove shows it
-/// as a picture.
-fn foxglove_grid(h: &cell_shared::frames::MapHeader, cells: &[u8], stamp_ns: u64) -> String {
-    let w = h.width as u64;
-    let cells: Vec<u8> = cells
-        .iter()
-        .map(|&c| if c != 0 { 100 } else { 0 })
-        .collect();
-    {
-        serde_json::json!({
-            "timestamp": {"sec": stamp_ns / 1_000_000_000, "nsec": stamp_ns % 1_000_000_000},
-            "frame_id": "cell",
-            "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
-            "column_count": w,
-            "cell_size": {"x": 1.0, "y": 1.0},
-            "row_stride": w,
-            "cell_stride": 1,
-            "fields": [{"name": "occupied", "offset": 0, "type": 1}],
-            "data": base64(&cells),
-        })
-        .to_string()
-    }
-}
-
-/// Standard base64 with padding (what Foxglove's `foxglove.Grid` expects).
-fn base64(bytes: &[u8]) -> String {
-    use base64::Engine;
-    base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
-/// The JSON Schema of the `foxglove.Grid` messages written here.
-fn grid_schema() -> String {
-    let vec = |keys: &[&str]| {
-        let props: serde_json::Map<String, serde_json::Value> = keys
-            .iter()
-            .map(|k| (k.to_string(), serde_json::json!({"type": "number"})))
-            .collect();
-        serde_json::json!({"type": "object", "properties": props})
-    };
-    serde_json::json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "foxglove.Grid",
-        "type": "object",
-        "properties": {
-            "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-            "frame_id": {"type": "string"},
-            "pose": {"type": "object", "properties": {"position": vec(&["x", "y", "z"]), "orientation": vec(&["x", "y", "z", "w"])}},
-            "column_count": {"type": "integer"},
-            "cell_size": vec(&["x", "y"]),
-            "row_stride": {"type": "integer"},
-            "cell_stride": {"type": "integer"},
-            "fields": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "offset": {"type": "integer"}, "type": {"type": "integer"}}}},
-            "data": {"type": "string", "contentEncoding": "base64"},
-        },
-    })
-    .to_string()
 }
 
 /// How the recording's chunks are compressed.
@@ -446,10 +366,22 @@ impl Source {
 struct Channel {
     topic: Topic,
     id: u16,
-    /// The `foxglove.Grid` channel beside a map channel, and the cells of the
-    /// last grid written (a grid is written when they change).
-    grid: Option<(u16, std::cell::RefCell<Vec<u8>>)>,
     source: Source,
+}
+
+/// The view's channels (`crate::scene`) have ids from here, their schemas from
+/// one more (the cell's topics have theirs below).
+const VIEW_IDS: u16 = 100;
+
+fn view_channel_id(c: SceneChannel) -> u16 {
+    VIEW_IDS + SceneChannel::ALL.iter().position(|&x| x == c).unwrap_or(0) as u16
+}
+
+/// Nanoseconds since the epoch now (a message's log time).
+fn unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Opens the map's subscriber (never creating the service).
@@ -496,33 +428,23 @@ fn create_services(
     Ok(keep)
 }
 
-/// Writes one message: its header, its publisher port, its bytes, and a grid
-/// message (channel, JSON) to write beside it.
+/// Writes one message: its header, its publisher port, its bytes, and the view's
+/// messages of it, to write beside it.
 /// (The bytes are handed over, not copied: a map is tens of kilobytes.)
-type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, Vec<u8>, Option<(u16, String)>) + 'a;
+type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, Vec<u8>, Vec<SceneMessage>) + 'a;
 
 /// Every map waiting: as protobuf, and as a grid when its cells differ from the
 /// last grid's.
-fn drain_maps(
-    inlet: &SliceInlet<MapHeader>,
-    grid: Option<&(u16, std::cell::RefCell<Vec<u8>>)>,
-    put: &mut Put,
-) -> Result<()> {
+fn drain_maps(inlet: &SliceInlet<MapHeader>, scene: &mut Scene, put: &mut Put) -> Result<()> {
     inlet.clear_events()?;
     while let Some(s) = inlet.receive()? {
         let h = *s.user_header();
         let cells = s.payload();
-        let g = grid.and_then(|(id, last)| {
-            let changed = last.borrow().as_slice() != cells;
-            changed.then(|| {
-                *last.borrow_mut() = cells.to_vec();
-                (*id, foxglove_grid(&h, cells, h.header.stamp_ns))
-            })
-        });
+        let grid = scene.map(&h, cells, unix_ns());
         let bytes = map_proto::encode(&h, cells);
         let port = s.header().publisher_id().value();
         drop(s);
-        put(h.header, port, bytes, g);
+        put(h.header, port, bytes, grid.into_iter().collect());
     }
     Ok(())
 }
@@ -574,6 +496,22 @@ pub fn record(
                 message_encoding: enc.into(),
             })
         };
+    for c in SceneChannel::ALL {
+        let schema = c.schema();
+        let id = view_channel_id(c);
+        channel(
+            (
+                id + 1,
+                &schema.name,
+                &schema.encoding,
+                schema.data.into_owned(),
+            ),
+            id,
+            c.topic(&services.cell),
+            c.message_encoding(),
+        )?;
+    }
+    let mut scene = Scene::new();
     let mut channels: Vec<Channel> = Vec::new();
     let mut gaps = gaps::Gaps::default();
     let mut messages = 0u64;
@@ -595,48 +533,45 @@ pub fn record(
     let mut taken_stamp = HeaderStamper::new(RECORDER_SENDER);
     let mut said: Option<u64> = None;
     // Every sample waiting on channel `c`: its header into the gap count, its
-    // bytes into the file. Maps go as protobuf (and as a grid when their cells
-    // change); the rest as JSON text, without a JSON tree between.
+    // bytes into the file, and what the view draws of it beside. Maps go as
+    // protobuf; the rest as JSON text, without a JSON tree between.
     let mut take = |c: &Channel| -> Result<()> {
         let name = services.name(c.topic);
         let channel_id = c.id;
         let mut write_failure = None;
-        let mut put = |h: cell_shared::frames::Header,
-                       port: u128,
-                       data: Vec<u8>,
-                       grid: Option<(u16, String)>| {
-            gaps.saw(&name, h.sender, port, h.seq);
-            if c.topic == Topic::SimState && h.sender == cell_shared::frames::SIM_SENDER {
-                latest_state.set(Some((h.seq, h.tick)));
-            }
-            let header = mcap::records::MessageHeader {
-                channel_id,
-                sequence: h.seq as u32,
-                log_time: std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_nanos() as u64),
-                publish_time: h.stamp_ns,
-            };
-            let mut result = writer.push(Job::Message(header, data));
-            if let Some((id, g)) = grid {
-                let gh = mcap::records::MessageHeader {
-                    channel_id: id,
-                    ..header
-                };
-                result = result.and_then(|_| writer.push(Job::Message(gh, g.into_bytes())));
-            }
-            match result {
-                Ok(()) => messages += 1,
-                Err(e) => {
-                    write_failure.get_or_insert(e);
+        let mut put =
+            |h: cell_shared::frames::Header, port: u128, data: Vec<u8>, view: Vec<SceneMessage>| {
+                gaps.saw(&name, h.sender, port, h.seq);
+                if c.topic == Topic::SimState && h.sender == cell_shared::frames::SIM_SENDER {
+                    latest_state.set(Some((h.seq, h.tick)));
                 }
-            }
-        };
+                let header = mcap::records::MessageHeader {
+                    channel_id,
+                    sequence: h.seq as u32,
+                    log_time: unix_ns(),
+                    publish_time: h.stamp_ns,
+                };
+                let mut result = writer.push(Job::Message(header, data));
+                for m in view {
+                    let vh = mcap::records::MessageHeader {
+                        channel_id: view_channel_id(m.channel),
+                        ..header
+                    };
+                    result = result.and_then(|_| writer.push(Job::Message(vh, m.data)));
+                }
+                match result {
+                    Ok(()) => messages += 1,
+                    Err(e) => {
+                        write_failure.get_or_insert(e);
+                    }
+                }
+            };
         match &c.source {
-            Source::Tap(t) => {
-                t.drain_text(&mut |h, port, text| put(h, port, text.as_bytes().to_vec(), None))
-            }
-            Source::Map(inlet) => drain_maps(inlet, c.grid.as_ref(), &mut put),
+            Source::Tap(t) => t.drain_text(&mut |h, port, text, frame| {
+                let view = scene.frame(frame, unix_ns());
+                put(h, port, text.into_bytes(), view)
+            }),
+            Source::Map(inlet) => drain_maps(inlet, &mut scene, &mut put),
         }?;
         write_failure.map_or(Ok(()), Err)
     };
@@ -655,7 +590,7 @@ pub fn record(
                 // Fixed ids, so every file of a series numbers channels alike.
                 let k = topic.index() as u16;
                 let id = k;
-                let grid = if topic == Topic::VisionMap {
+                if topic == Topic::VisionMap {
                     channel(
                         (
                             k + 1,
@@ -667,19 +602,6 @@ pub fn record(
                         services.name(topic),
                         "protobuf",
                     )?;
-                    let gid = 100 + k;
-                    channel(
-                        (
-                            gid + 1,
-                            "foxglove.Grid",
-                            "jsonschema",
-                            grid_schema().into_bytes(),
-                        ),
-                        gid,
-                        format!("{}/grid", services.name(topic)),
-                        "json",
-                    )?;
-                    Some((gid, Default::default()))
                 } else {
                     channel(
                         (
@@ -692,15 +614,9 @@ pub fn record(
                         services.name(topic),
                         "json",
                     )?;
-                    None
-                };
+                }
                 tracing::info!("recording {}", services.name(topic));
-                channels.push(Channel {
-                    topic,
-                    id,
-                    grid,
-                    source,
-                });
+                channels.push(Channel { topic, id, source });
             }
         }
         // Our ports hold the services now.

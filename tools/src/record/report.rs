@@ -70,7 +70,7 @@ fn read(file: &Path) -> Result<Run> {
             .nth(2)
             .unwrap_or("")
             .to_string();
-        if m.channel.topic.ends_with("/grid") {
+        if crate::scene::is_view_topic(&m.channel.topic) {
             continue;
         }
         let v: Value = super::message_json(&m.channel, &m.data)?;
