@@ -19,4 +19,5 @@ pub mod soak;
 pub mod stats;
 pub mod summary;
 pub mod up;
+pub mod view;
 pub mod world_arg;

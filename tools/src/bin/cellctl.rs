@@ -44,6 +44,9 @@ enum Cmd {
     Top(cell_tools::inspect::top::TopArgs),
     /// The work-space of a running cell drawn in the terminal.
     Map(cell_tools::inspect::map::MapArgs),
+    /// Serve a running cell to Foxglove (WebSocket, loopback by default): the
+    /// map, the work-space in 3-D, plots, and every service.
+    View(cell_tools::view::ViewArgs),
     /// Publish a recording back into a cell's services (firing their events).
     Replay(cell_tools::record::replay::ReplayArgs),
     /// Pictures of a recorded run and an HTML page that shows them.
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
         Cmd::Hz(args) => cell_tools::inspect::hz::run(args),
         Cmd::Map(args) => cell_tools::inspect::map::run(args),
         Cmd::Top(args) => cell_tools::inspect::top::run(args),
+        Cmd::View(args) => cell_tools::view::run(args),
         Cmd::Replay(args) => cell_tools::record::replay::run(args),
         Cmd::Report(args) => cell_tools::record::report::run(args),
         Cmd::Record(RecordCmd::Recover(args)) => cell_tools::record::recover::run(args),

@@ -152,6 +152,33 @@ pub fn schema(topic: Topic) -> String {
     s.to_string()
 }
 
+/// How a topic's channel says what its messages are: the map as protobuf
+/// `cell.MapFrame` (large), every other topic as JSON under the frame's schema.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSpec {
+    pub schema_name: String,
+    pub schema_encoding: &'static str,
+    pub schema: Vec<u8>,
+    pub message_encoding: &'static str,
+}
+
+pub fn channel_spec(topic: Topic) -> ChannelSpec {
+    if topic == Topic::VisionMap {
+        return ChannelSpec {
+            schema_name: map_proto::MAP_PROTO_NAME.into(),
+            schema_encoding: "protobuf",
+            schema: map_proto::descriptor_set(),
+            message_encoding: "protobuf",
+        };
+    }
+    ChannelSpec {
+        schema_name: topic.type_name(),
+        schema_encoding: "jsonschema",
+        schema: schema(topic).into_bytes(),
+        message_encoding: "json",
+    }
+}
+
 /// Every `"type": "number"` of a schema becomes `["number", "null"]`.
 pub(crate) fn allow_null_floats(v: &mut serde_json::Value) {
     match v {
@@ -378,7 +405,7 @@ fn view_channel_id(c: SceneChannel) -> u16 {
 }
 
 /// Nanoseconds since the epoch now (a message's log time).
-fn unix_ns() -> u64 {
+pub(crate) fn unix_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64)
@@ -590,31 +617,13 @@ pub fn record(
                 // Fixed ids, so every file of a series numbers channels alike.
                 let k = topic.index() as u16;
                 let id = k;
-                if topic == Topic::VisionMap {
-                    channel(
-                        (
-                            k + 1,
-                            map_proto::MAP_PROTO_NAME,
-                            "protobuf",
-                            map_proto::descriptor_set(),
-                        ),
-                        id,
-                        services.name(topic),
-                        "protobuf",
-                    )?;
-                } else {
-                    channel(
-                        (
-                            k + 1,
-                            &topic.type_name(),
-                            "jsonschema",
-                            schema(topic).into_bytes(),
-                        ),
-                        id,
-                        services.name(topic),
-                        "json",
-                    )?;
-                }
+                let spec = channel_spec(topic);
+                channel(
+                    (k + 1, &spec.schema_name, spec.schema_encoding, spec.schema),
+                    id,
+                    services.name(topic),
+                    spec.message_encoding,
+                )?;
                 tracing::info!("recording {}", services.name(topic));
                 channels.push(Channel { topic, id, source });
             }
