@@ -7,9 +7,12 @@ use foxglove::{ChannelId, RawChannel};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
+/// A channel and its last message.
+type Kept = (Arc<RawChannel>, Arc<[u8]>);
+
 #[derive(Debug, Default)]
 pub(super) struct Latch {
-    last: Mutex<HashMap<ChannelId, (Arc<RawChannel>, Arc<[u8]>)>>,
+    last: Mutex<HashMap<ChannelId, Kept>>,
 }
 
 impl Latch {
