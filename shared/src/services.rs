@@ -33,6 +33,9 @@ pub struct Sizing {
     pub inspectors: usize,
     /// Subscriber buffer in samples (at least enough for one tick of every agent).
     pub buffer: usize,
+    /// The most a `[u8]` topic's subscriber may buffer: room for the recorder,
+    /// bounded so that a publisher's segment stays within [`SLICE_SEGMENT_BYTES`].
+    pub slice_buffer: usize,
     /// History for late joiners on the map, state and truth services.
     pub history: usize,
 }
@@ -40,12 +43,21 @@ pub struct Sizing {
 impl Sizing {
     pub fn from_config(cell: &CellConfig) -> Self {
         let agents = cell.agents.len();
-        Self {
+        let buffer = (cell.ipc.buffer as usize).max(2 * agents + 2);
+        let mut sizing = Self {
             agents,
             inspectors: cell.ipc.inspectors as usize,
-            buffer: (cell.ipc.buffer as usize).max(2 * agents + 2),
+            buffer,
+            slice_buffer: buffer,
             history: (cell.ipc.history as usize).max(1),
-        }
+        };
+        // The largest slice a cell sends: the structure (4 bytes a cell) or a
+        // taught plan (a map and its steps), whichever is larger.
+        let cells = cell.grid.width as usize * cell.grid.height as usize;
+        let largest = 4 * cells + (64 << 10);
+        sizing.slice_buffer = (SLICE_SEGMENT_BYTES / (largest * sizing.subscribers()))
+            .clamp(buffer, buffer * RECORDER_BUFFER_FACTOR);
+        sizing
     }
 
     /// Nodes: agents, sim, recorder, supervisor monitor, inspectors.
@@ -78,9 +90,14 @@ impl Sizing {
 
 /// Fixed-size topics let a subscriber buffer this many times the agents' buffer:
 /// room for the recorder, which must not fall behind while agents keep theirs small.
-/// (Slice topics, maps of up to a mebibyte, keep the agents' buffer: every
-/// publisher preallocates what the largest buffer needs.)
 pub const RECORDER_BUFFER_FACTOR: usize = 32;
+
+/// A `[u8]` topic's publisher preallocates room for every subscriber's whole
+/// buffer, so slice buffers are sized to keep that under this many bytes. The
+/// room is address space: shared-memory pages are only taken as samples are
+/// used (a 297 MB segment held 156 KB, BENCHMARKS.md, Recorder), so the bound
+/// keeps the largest grids' segments sane rather than saving memory.
+pub const SLICE_SEGMENT_BYTES: usize = 256 << 20;
 
 /// The services of one cell: its name and its sizing.
 #[derive(Debug, Clone)]
@@ -156,7 +173,7 @@ impl CellServices {
             .max_publishers(s.publishers(topic))
             .max_subscribers(s.subscribers())
             .max_nodes(s.nodes())
-            .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_buffer_size(s.slice_buffer)
             .subscriber_max_borrowed_samples(2)
             .history_size(s.history(topic))
             .enable_safe_overflow(true)
@@ -239,5 +256,28 @@ mod tests {
         assert!(s.subscribers() >= 3 + 1 + 1 + 4);
         assert!(s.publishers(Topic::ActuatorCmd) >= 3);
         assert!(s.buffer >= 2 * 3);
+    }
+
+    #[test]
+    fn slice_buffers_are_deep_where_their_segments_stay_bounded() {
+        let mut cell = CellConfig::default_cell();
+        let s = Sizing::from_config(&cell);
+        assert!(s.slice_buffer >= 16 * s.buffer, "small maps: {s:?}");
+        let segment =
+            |s: &Sizing, cells: usize| (4 * cells + (64 << 10)) * s.subscribers() * s.slice_buffer;
+        for side in [256u16, 1024] {
+            cell.grid.width = side;
+            cell.grid.height = side;
+            let s = Sizing::from_config(&cell);
+            assert!(s.slice_buffer >= s.buffer, "never below the agents' buffer");
+            let cells = side as usize * side as usize;
+            assert!(
+                s.slice_buffer == s.buffer || segment(&s, cells) <= SLICE_SEGMENT_BYTES,
+                "{side}: {s:?}"
+            );
+        }
+        cell.grid.width = 256;
+        cell.grid.height = 256;
+        assert!(Sizing::from_config(&cell).slice_buffer > 4 * s.buffer);
     }
 }

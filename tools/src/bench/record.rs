@@ -46,6 +46,8 @@ struct Step {
 #[derive(Debug, Serialize)]
 struct Report {
     frame_bytes: usize,
+    /// Samples the recorder's buffer on the map holds.
+    subscriber_buffer: usize,
     steps: Vec<Step>,
     best_rate_hz: f64,
     best_mb_per_s: f64,
@@ -186,6 +188,9 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
     cell.grid.width = args.side;
     cell.grid.height = args.side;
     cell.fixture.x = args.side - 4;
+    // The recorder's slack on the map: a `[u8]` topic's subscriber buffer.
+    let buffer = CellServices::new(&cell).sizing.slice_buffer;
+    eprintln!("the recorder's buffer on the map: {buffer} samples");
     let cell_file = dir.join("cell.toml");
     std::fs::write(&cell_file, cell.to_toml())?;
     let cells = args.side as usize * args.side as usize;
@@ -241,6 +246,7 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
     println!("record_vs_raw_disk = {:.4}  (best lossless {best_mb:.2} MB/s at {best_rate:.0} Hz ÷ raw disk {raw:.0} MB/s; target >= 0.5)", best_mb / raw);
     let report = Report {
         frame_bytes: frame,
+        subscriber_buffer: buffer,
         steps,
         best_rate_hz: best_rate,
         best_mb_per_s: best_mb,

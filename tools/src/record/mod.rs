@@ -221,12 +221,12 @@ fn map_json(data: &[u8]) -> Result<serde_json::Value> {
 /// How the recording's chunks are compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Compression {
-    /// LZ4 frames (the `mcap` crate's, whose content checksum costs more than
-    /// the compression: BENCHMARKS.md, Recorder).
-    Lz4,
-    /// zstd at the `mcap` crate's level: as fast as no compression on maps here,
-    /// and smaller.
+    /// LZ4 frames (the `mcap` crate's): the fastest here once the recorder has
+    /// room to fall behind (BENCHMARKS.md, Recorder).
     #[default]
+    Lz4,
+    /// zstd at the `mcap` crate's level: about half LZ4's lossless rate on
+    /// maps here; recordings of a default cell about as small.
     Zstd,
     /// None: the chunks as they are (each still with its CRC32).
     None,

@@ -4,7 +4,6 @@
 
 use anyhow::{bail, Context, Result};
 use cell_shared::config::CellConfig;
-use cell_shared::frames::MAX_MAP_CELLS;
 use cell_shared::ipc::{Ipc, Outlet, SliceOutlet};
 use cell_shared::services::CellServices;
 use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
@@ -63,17 +62,19 @@ impl<H: SliceHeader> Injector for Slice<H> {
 }
 
 /// A publisher on `topic`: on its existing service, or (`create`) on one made
-/// with the cell file's QoS.
+/// with the cell file's QoS; for a `[u8]` topic, of slices up to `max_len`.
 fn injector(
     node: &Node<Ipc>,
     services: &CellServices,
     topic: Topic,
     create: bool,
+    max_len: usize,
 ) -> Result<Box<dyn Injector>> {
     struct Make<'a> {
         node: &'a Node<Ipc>,
         services: &'a CellServices,
         create: bool,
+        max_len: usize,
     }
     impl TopicVisitor for Make<'_> {
         type Output = Result<Box<dyn Injector>>;
@@ -93,13 +94,13 @@ fn injector(
         fn slice<H: SliceHeader>(self) -> Self::Output {
             let (n, s) = (self.node, self.services);
             let outlet = if self.create {
-                SliceOutlet::<H>::open(n, s, MAX_MAP_CELLS)?
+                SliceOutlet::<H>::open(n, s, self.max_len)?
             } else {
                 SliceOutlet::new(
                     &s.open_slice::<H>(n)?,
                     &s.open_event(n, H::TOPIC)?,
                     s.name(H::TOPIC),
-                    MAX_MAP_CELLS,
+                    self.max_len,
                 )?
             };
             Ok(Box::new(Slice(outlet)))
@@ -109,6 +110,7 @@ fn injector(
         node,
         services,
         create,
+        max_len,
     })
 }
 
@@ -167,12 +169,21 @@ pub fn run(args: ReplayArgs) -> Result<u8> {
             args.file.display()
         );
     }
+    // Slices as large as the largest recorded (a publisher preallocates room
+    // for every subscriber's buffer of them).
+    let mut largest: BTreeMap<usize, usize> = BTreeMap::new();
+    for (_, topic, json) in &frames {
+        let len = json["len"].as_u64().unwrap_or(0) as usize;
+        let l = largest.entry(topic.index()).or_default();
+        *l = (*l).max(len);
+    }
     let mut injectors: BTreeMap<usize, Box<dyn Injector>> = BTreeMap::new();
     for &(_, topic, _) in &frames {
         let key = topic.index();
+        let max_len = largest.get(&key).copied().unwrap_or(0).max(1);
         if let std::collections::btree_map::Entry::Vacant(e) = injectors.entry(key) {
             e.insert(
-                injector(&node, &services, topic, cell.is_some()).with_context(|| {
+                injector(&node, &services, topic, cell.is_some(), max_len).with_context(|| {
                     format!(
                         "cannot publish on {}: is cell {name:?} up (or give --cell-file)?",
                         services.name(topic)
