@@ -505,7 +505,7 @@ impl Supervisor<'_> {
         {
             std::thread::sleep(Duration::from_millis(20));
         }
-        self.progress.interrupt();
+        self.progress.finish();
         self.group.shutdown();
     }
 
@@ -636,8 +636,7 @@ impl Supervisor<'_> {
     }
 
     fn report(&self, text: &str) {
-        self.progress.interrupt();
-        eprintln!("cellctl up: {text}");
+        self.progress.line(&format!("cellctl up: {text}"));
         tracing::warn!("{text}");
     }
 
