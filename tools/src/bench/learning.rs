@@ -130,6 +130,7 @@ fn first_part_pair(
     ep: &Episode,
     kind: &'static str,
     name: String,
+    progress: &indicatif::ProgressBar,
 ) -> Result<Pair> {
     // The same random choices for both: they differ only in what they know.
     let seed = cell.seed ^ (ep.index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -141,9 +142,12 @@ fn first_part_pair(
     let (Some(w), Some(wo)) = (with, without) else {
         bail!("{name}: the first part never went in within {BENCH_TICKS} ticks");
     };
-    eprintln!(
-        "{name}: with {} actions {} faults, without {} actions {} faults",
-        w.actions, w.faults, wo.actions, wo.faults
+    crate::progress::line(
+        progress,
+        &format!(
+            "{name}: with {} actions {} faults, without {} actions {} faults",
+            w.actions, w.faults, wo.actions, wo.faults
+        ),
     );
     let optimum = ep
         .optimal
@@ -252,6 +256,9 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let base_ep = |f: u32| f * per_family + base_step;
     let unrelated_ep = |k: u32| args.families * per_family + k;
 
+    // Every family three times (first success, reuse, unrelated), then the
+    // curve's episodes (counted once they are known).
+    let progress = crate::progress::bar(3 * args.families as u64, "bench learning", "runs");
     // Our robot from nothing against Q-learning, on the first part of every base.
     let mut first_success = Vec::new();
     for f in 0..args.families {
@@ -264,12 +271,16 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         let optimum = ep.optimal.get(first).copied().unwrap_or(1).max(1);
         let cap = Q_CAP_OPTIMA * optimum as u64;
         let q = qlearning::first_success(ep.world.clone(), cap, args.seed + f as u64);
-        eprintln!(
-            "first success, family {f}: ours {} actions, Q-learning {} ({}; optimum {optimum})",
-            ours.actions,
-            q.actions,
-            if q.reached { "reached" } else { "at its cap" }
+        crate::progress::line(
+            &progress,
+            &format!(
+                "first success, family {f}: ours {} actions, Q-learning {} ({}; optimum {optimum})",
+                ours.actions,
+                q.actions,
+                if q.reached { "reached" } else { "at its cap" }
+            ),
         );
+        progress.inc(1);
         first_success.push(FirstSuccess {
             family: f,
             ours: ours.actions,
@@ -290,8 +301,11 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         run_episode(&cell, &mut learned, &base, u32::MAX)?;
         for v in suite::variants(&cell, &planner, f, base.index + 1) {
             let name = format!("family {f} {}", v.kind);
-            reuse.push(first_part_pair(&cell, &robot, &v.episode, v.kind, name)?);
+            reuse.push(first_part_pair(
+                &cell, &robot, &v.episode, v.kind, name, &progress,
+            )?);
         }
+        progress.inc(1);
     }
 
     // Unrelated structures, with everything learned so far and without.
@@ -299,7 +313,15 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     for k in 0..args.families {
         let ep = planner.episode(unrelated_ep(k));
         let name = format!("unrelated {k}");
-        unrelated.push(first_part_pair(&cell, &learned, &ep, "unrelated", name)?);
+        unrelated.push(first_part_pair(
+            &cell,
+            &learned,
+            &ep,
+            "unrelated",
+            name,
+            &progress,
+        )?);
+        progress.inc(1);
     }
 
     // The learning curve over the default sequence, twice through.
@@ -316,7 +338,9 @@ pub fn run(args: LearningArgs) -> Result<u8> {
     let mut robot = fresh(&default_cell)?;
     let mut curve = Vec::new();
     let n = default_planner.episode_count();
+    progress.inc_length(2 * n as u64);
     for e in 0..2 * n {
+        progress.inc(1);
         let ep = default_planner.episode(e);
         for r in run_episode(&default_cell, &mut robot, &ep, u32::MAX)?.1 {
             let opt = ep.optimal.get(r.part as usize).copied().unwrap_or(0).max(1);
@@ -332,6 +356,7 @@ pub fn run(args: LearningArgs) -> Result<u8> {
         }
     }
 
+    progress.finish_and_clear();
     let ours = median(first_success.iter().map(|p| p.ours as f64).collect());
     let q = median(first_success.iter().map(|p| p.qlearning as f64).collect());
     let reached = first_success.iter().filter(|p| p.reached).count();

@@ -90,6 +90,8 @@ struct Bench {
     seconds: u64,
     side: u16,
     compression: crate::record::Compression,
+    /// The rates tried so far, on a terminal.
+    progress: indicatif::ProgressBar,
 }
 
 /// Steps of the doubling phase: up to and including the first lossy one.
@@ -166,7 +168,11 @@ impl Bench {
             .unwrap_or(0);
         let lost = seq.saturating_sub(recorded);
         let mb = seq as f64 * self.frame as f64 / secs / 1e6;
-        eprintln!("{rate:>7.0} Hz: {mb:>8.2} MB/s, {seq} published, {lost} lost");
+        crate::progress::line(
+            &self.progress,
+            &format!("{rate:>7.0} Hz: {mb:>8.2} MB/s, {seq} published, {lost} lost"),
+        );
+        self.progress.inc(1);
         let _ = std::fs::remove_file(&out);
         Ok(Step {
             rate_hz: rate,
@@ -209,6 +215,7 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
         seconds: args.seconds,
         side: args.side,
         compression: args.compression,
+        progress: crate::progress::spinner("rates", "tried"),
     };
     // Doubling until a sample is lost, then halving the gap between the last
     // lossless rate and the first lossy one, three times.
@@ -228,7 +235,9 @@ pub fn run(args: RecordBenchArgs) -> Result<u8> {
             _ => break,
         };
         rate = next;
+        bench.progress.set_message(format!("next {rate:.0} Hz"));
     }
+    bench.progress.finish_and_clear();
     let (best_rate, best_mb) = lossless.unwrap_or((0.0, 0.0));
     let mut ratios = serde_json::Map::new();
     ratios.insert(
