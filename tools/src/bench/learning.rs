@@ -517,8 +517,16 @@ mod tests {
             .into_iter()
             .find(|v| v.kind == "shift-1")
             .expect("a shift-1 variant");
-        let pair = first_part_pair(&cell, &robot, &shifted.episode, "shift-1", "f0".into())
-            .expect("both get the first part in");
+        let quiet = indicatif::ProgressBar::hidden();
+        let pair = first_part_pair(
+            &cell,
+            &robot,
+            &shifted.episode,
+            "shift-1",
+            "f0".into(),
+            &quiet,
+        )
+        .expect("both get the first part in");
         assert!(
             pair.with_actions * 3 <= pair.without_actions,
             "with experience {} actions, without {}",
