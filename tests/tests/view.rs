@@ -239,6 +239,7 @@ fn serves_every_channel_and_keeps_what_comes_once_an_episode() {
     let kept = [
         topic("view/map"),
         topic("view/structure"),
+        topic("view/bodies"),
         topic("sim/truth"),
     ];
     let got = late.read_until(Duration::from_secs(30), |c| {
@@ -246,7 +247,7 @@ fn serves_every_channel_and_keeps_what_comes_once_an_episode() {
     });
     assert!(
         got,
-        "the map, the structure and the truth after the cell went; got {:?}",
+        "the map, the structure, the bodies and the truth after the cell went; got {:?}",
         late.got.keys().collect::<Vec<_>>()
     );
     for t in &kept {

@@ -1,6 +1,6 @@
 //! What the view keeps for clients that subscribe late: the last message of
 //! every channel that is sent only once an episode (the map, the structure, the
-//! truth), sent to a client when it subscribes.
+//! truth), and of the bodies, sent to a client when it subscribes.
 
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelId, RawChannel};

@@ -4,8 +4,8 @@
 //! and schemas), and beside them the view's own channels (`crate::scene`): the
 //! map as a grid, the work-space in 3-D, the plots. Services are found as they
 //! appear. A client that subscribes late still gets what is sent once an
-//! episode (map, structure, truth): the last message of such a channel is kept
-//! and sent to it.
+//! episode (map, structure, truth) and where the bodies last stood: the last
+//! message of such a channel is kept and sent to it.
 
 mod latch;
 
@@ -118,7 +118,11 @@ pub fn run(args: ViewArgs) -> Result<u8> {
     let view: Vec<(SceneChannel, Served)> = SceneChannel::ALL
         .iter()
         .map(|&c| {
-            let latched = matches!(c, SceneChannel::Map | SceneChannel::Structure);
+            // The bodies too: an idle cell still shows where everything stands.
+            let latched = matches!(
+                c,
+                SceneChannel::Map | SceneChannel::Structure | SceneChannel::Bodies
+            );
             Served::new(
                 &ctx,
                 c.topic(&args.cell),
