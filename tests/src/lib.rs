@@ -296,6 +296,7 @@ pub struct Watch {
     feedback: Inlet<ActuatorFeedback>,
     cmd: Inlet<ActuatorCmd>,
     sensor: Inlet<FixtureSensor>,
+    social: Inlet<SocialState>,
     node: Node<Ipc>,
     services: CellServices,
     /// Everything seen so far.
@@ -310,6 +311,8 @@ pub struct Seen {
     pub cmds: Vec<ActuatorCmd>,
     /// The fixture's sensor (a test reads it as a tool may).
     pub sensors: Vec<FixtureSensor>,
+    /// What the agents said of their social side (`agent/social`).
+    pub socials: Vec<SocialState>,
 }
 
 impl std::fmt::Debug for Watch {
@@ -329,6 +332,7 @@ impl Watch {
             feedback: Inlet::open_with_buffer(&node, &services, all).expect("feedback"),
             cmd: Inlet::open_with_buffer(&node, &services, all).expect("actuator/cmd"),
             sensor: Inlet::open_with_buffer(&node, &services, all).expect("fixture/sensor"),
+            social: Inlet::open_with_buffer(&node, &services, all).expect("agent/social"),
             node,
             services,
             seen: Seen::default(),
@@ -354,12 +358,17 @@ impl Watch {
             waitset.attach_notification(&self.feedback.listener),
             waitset.attach_notification(&self.cmd.listener),
             waitset.attach_notification(&self.sensor.listener),
+            waitset.attach_notification(&self.social.listener),
         ];
         loop {
             let _ = self.state.clear_events();
             let _ = self.feedback.clear_events();
             let _ = self.cmd.clear_events();
             let _ = self.sensor.clear_events();
+            let _ = self.social.clear_events();
+            while let Ok(Some(s)) = self.social.receive() {
+                self.seen.socials.push(*s.payload());
+            }
             while let Ok(Some(s)) = self.sensor.receive() {
                 self.seen.sensors.push(*s.payload());
             }

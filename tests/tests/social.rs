@@ -486,6 +486,80 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
 }
 
 #[test]
+fn a_stalled_winners_task_is_taken_back_and_done_by_another() {
+    let _one = one_at_a_time();
+    // The winner is stopped, not killed, and its silence must not count as death
+    // (no heartbeat deadline, no health check): only the stall rule can take its
+    // task back.
+    let cell = TestCell::with_cell("stall", |c| {
+        c.clock.mode = ClockMode::Realtime;
+        c.supervision.restart = RestartPolicy::Never;
+        c.social.heartbeat_deadline_ms = 600_000;
+        c.supervision.health_timeout_ms = 600_000;
+    });
+    let mut watch = cell.watch();
+    let mut up = start(&cell);
+    // A follower whose task's part still lies a few cells away: it is on its way,
+    // so stopping it now leaves the part untouched.
+    let (victim, task) = watch
+        .until(Duration::from_secs(90), |w| {
+            let s = w.states.last()?;
+            w.socials.iter().rev().find_map(|f| {
+                let (ep, part) = task_parts(f.task);
+                let robot = s.robot(f.header.sender)?;
+                let t = s.tasks().iter().find(|t| t.part == part)?;
+                let far = robot.x.abs_diff(t.part_x) + robot.y.abs_diff(t.part_y) >= 5;
+                (f.leading == 0
+                    && f.task != NO_TASK
+                    && ep == s.episode
+                    && status(t) == Some(TaskStatus::Waiting)
+                    && far)
+                    .then_some((f.header.sender, f.task))
+            })
+        })
+        .expect("a follower goes for its task's part");
+    let pid = cell.pid_of(&format!("robot-{victim}"));
+    // SAFETY: a child of the cellctl up this test started.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    let (_, part) = task_parts(task);
+    let taker = watch.until(Duration::from_secs(120), |w| {
+        let s = w.states.last()?;
+        let t = s.tasks().iter().find(|t| t.part == part)?;
+        (task_parts(task).0 == s.episode
+            && status(t) != Some(TaskStatus::Waiting)
+            && t.by != victim)
+            .then_some(t.by)
+    });
+    drop(watch);
+    // SAFETY: as above. It goes on, and finds its task gone.
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let taker = taker.expect("another robot takes the stalled task");
+    up.wait(Duration::from_secs(240));
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+    let rec = cell.recording();
+    let collab = messages(&rec);
+    let cancel = Message::Reject {
+        price: 0.0,
+        cancel: true,
+    };
+    assert!(
+        collab
+            .iter()
+            .any(|(c, m)| *m == cancel && c.to == victim && c.task == task),
+        "the leader took task {task} back from robot {victim}"
+    );
+    assert!(
+        collab
+            .iter()
+            .any(|(c, m)| matches!(m, Message::Accept { .. }) && c.to == taker && c.task == task),
+        "robot {taker} was awarded task {task}"
+    );
+    assert_in_by_another(&rec, part, victim);
+    cell.assert_nothing_left();
+}
+
+#[test]
 fn a_killed_leader_is_replaced_and_the_run_still_finishes() {
     let _one = one_at_a_time();
     let cell = realtime("leader");
