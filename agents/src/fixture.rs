@@ -127,6 +127,9 @@ pub struct Fixture {
     told: Option<(u32, u8)>,
     /// The next task its last heartbeat named.
     announced_next: Option<u32>,
+    /// The group its first call for a holder goes to (its first group; none with
+    /// the range and group rules off).
+    crew: Option<u32>,
     pub stats: SocialState,
 }
 
@@ -184,6 +187,12 @@ impl Fixture {
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             help_wait: cell.social.help_wait as u64,
             advises: cell.social.fixture_advice,
+            crew: cell
+                .agents
+                .iter()
+                .find(|a| a.id == id)
+                .and_then(|a| a.groups.first().copied())
+                .filter(|_| cell.social.range_rule),
             episode: u32::MAX,
             excited: None,
             inhibited: BTreeMap::new(),
@@ -496,11 +505,20 @@ impl Fixture {
                 && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
         });
         if let Some(t) = wanted {
-            self.open_call(task_id(state.episode, t.part), t.part, tick, out);
+            let (task, part, carrier) = (task_id(state.episode, t.part), t.part, t.by);
+            self.open_call(task, part, tick, out);
+            // The carrier hears the call too, crew or not: it waits for the holder.
+            if self.crew.is_some_and(|g| !self.org.in_group(carrier, g)) {
+                let m = Self::msg(carrier, task, Message::RequestHelp(Help::Hold));
+                self.say(m, out);
+            }
         }
     }
 
+    /// Calls for a holder for `task`: the first call to the crew (when the fixture
+    /// has one), a call again to every robot in reach.
     fn open_call(&mut self, task: u32, part: u8, tick: u64, out: &mut Vec<Collab>) {
+        let again = self.call.as_ref().is_some_and(|c| c.task == task);
         // Offers that came late for this task's last call still count.
         let offers = self
             .call
@@ -515,10 +533,11 @@ impl Fixture {
             offers,
             holder: None,
         });
-        self.say(
-            Self::msg(BROADCAST, task, Message::RequestHelp(Help::Hold)),
-            out,
-        );
+        let mut call = Self::msg(BROADCAST, task, Message::RequestHelp(Help::Hold));
+        if let (false, Some(crew)) = (again, self.crew) {
+            call.group = crew;
+        }
+        self.say(call, out);
     }
 }
 

@@ -569,6 +569,9 @@ mod tests {
             for (i, a) in c.agents.iter_mut().enumerate() {
                 a.home = Some([i as u16 * 2, 0]);
             }
+            // Homes along one edge: on the widest grid no helper would be in the
+            // fixture's reach, which is not what this test is about.
+            c.social.range_rule = false;
             c.validate().expect("a valid small cell");
             let keep = KeepOut::from_config(&c);
             for step in [

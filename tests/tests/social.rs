@@ -88,6 +88,28 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
         .filter(|(c, m)| from(c) == FIXTURE && *m == Message::RequestHelp(Help::Hold))
         .count();
     assert!(requests > 0, "the fixture asked for holders");
+    // A call for a task goes first to the fixture's crew (group 1); only a call
+    // again goes to all.
+    let mut crew_called = std::collections::BTreeSet::new();
+    for (c, _) in collab
+        .iter()
+        .filter(|(c, m)| from(c) == FIXTURE && *m == Message::RequestHelp(Help::Hold))
+        .filter(|(c, _)| c.to == BROADCAST)
+    {
+        match c.group {
+            1 => crew_called.insert(c.task),
+            0 => {
+                assert!(
+                    crew_called.contains(&c.task),
+                    "task {}: its crew first",
+                    c.task
+                );
+                true
+            }
+            g => panic!("a call to group {g}, not the crew"),
+        };
+    }
+    assert!(!crew_called.is_empty(), "the crew was called");
     let feedback: Vec<ActuatorFeedback> = frames(&rec, "actuator/feedback");
     let mut held = 0;
     for f in feedback
@@ -274,21 +296,23 @@ fn the_rules_of_the_organization_hold_in_a_run_of_the_default_cell() {
 #[test]
 fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     let _one = one_at_a_time();
-    // Robot 3 is only a helper, and helpers listen 3 cells far: it is far from
-    // the fixture. Robot 1 helps too, so that a part robot 2 carries has a
-    // holder in range.
+    // Robot 3 is only a helper, and helpers listen 3 cells far: it waits far
+    // from the fixture (at (16, 1)). Robot 1 helps too, from a home by the
+    // fixture, so that a part robot 2 carries has a holder in range.
     let (s, rec, _cell) = run("range", "2", |c| {
-        c.agents
-            .iter_mut()
-            .find(|a| a.id == 3)
-            .expect("robot 3")
-            .roles = vec![Role::Helper];
-        c.agents
-            .iter_mut()
-            .find(|a| a.id == 1)
-            .expect("robot 1")
-            .roles
-            .push(Role::Helper);
+        for a in c.agents.iter_mut() {
+            match a.id {
+                3 => {
+                    a.roles = vec![Role::Helper];
+                    a.home = Some([16, 1]);
+                }
+                1 => {
+                    a.roles.push(Role::Helper);
+                    a.home = Some([28, 4]);
+                }
+                _ => {}
+            }
+        }
         c.social.rules.insert(
             Role::Helper.name().into(),
             RuleConfig {

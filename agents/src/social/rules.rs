@@ -20,13 +20,13 @@ pub struct Permissions {
 }
 
 impl Permissions {
-    fn of(roles: &[Role], rule: impl Fn(Role) -> RuleConfig) -> Self {
+    fn of(roles: &[Role], rule: impl Fn(Role) -> RuleConfig, range: Option<u32>) -> Self {
         let mut p = Permissions {
             roles: roles.to_vec(),
             initiate: false,
             send: Vec::new(),
             to: Vec::new(),
-            range: Some(0),
+            range,
         };
         for &role in roles {
             let r = rule(role);
@@ -41,11 +41,6 @@ impl Permissions {
                     p.to.push(a);
                 }
             }
-            // The widest of its roles' ranges (validated non-negative).
-            p.range = match (p.range, r.range) {
-                (None, _) | (_, None) => None,
-                (Some(a), Some(b)) => Some(a.max(b.max(0) as u32)),
-            };
         }
         p
     }
@@ -98,10 +93,8 @@ impl Organization {
             .agents
             .iter()
             .map(|a| {
-                let mut p = Permissions::of(&cell.roles_of(a), |r| cell.social.rule(r));
-                if !cell.social.range_rule {
-                    p.range = None;
-                }
+                let p =
+                    Permissions::of(&cell.roles_of(a), |r| cell.social.rule(r), cell.range_of(a));
                 (a.id, (a.kind, p, a.groups.clone()))
             })
             .collect();
@@ -229,8 +222,8 @@ impl Organization {
     }
 
     /// What agent `me`, standing at `here`, acts on in `frame`. Checks the
-    /// version, that the frame decodes, the sender, its rules, and the range (the
-    /// sender's and the receiver's).
+    /// version, that the frame decodes, the sender, its rules, and — but for a
+    /// heartbeat — the range (the shorter of the sender's and the receiver's).
     pub fn admit(&self, frame: &Collab, me: u32, here: [u16; 2]) -> Result<Message, DropReason> {
         if !frame.header.is_current() {
             return Err(DropReason::ContractVersion);
@@ -259,7 +252,10 @@ impl Organization {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
         };
-        if reach.is_some_and(|r| d > r) {
+        // A heartbeat goes cell-wide: it is how agents know who is alive (and the
+        // coordinator's names the part it takes next). Were it cut by range, an
+        // agent out of reach would count as gone, and a second leader would rise.
+        if kind != CollabKind::Heartbeat && reach.is_some_and(|r| d > r) {
             return Err(DropReason::OutOfRange);
         }
         Ok(message)
@@ -327,8 +323,19 @@ mod tests {
         let help = frame(9, Message::RequestHelp(Help::Hold), BROADCAST, [28, 16]);
         assert!(org.admit(&help, 2, [26, 14]).is_ok());
         assert_eq!(org.admit(&help, 2, [20, 0]), Err(DropReason::OutOfRange));
-        // The leader listens over the whole grid.
-        assert!(org.admit(&help, 1, [0, 0]).is_ok());
+        // The leader listens over the whole grid, but the fixture's words reach
+        // 16 cells (the coordinator's range); its heartbeat reaches every agent.
+        assert!(org.admit(&help, 1, [20, 8]).is_ok());
+        assert_eq!(org.admit(&help, 1, [20, 7]), Err(DropReason::OutOfRange));
+        let beat = Message::Heartbeat {
+            load: 0.0,
+            leader: 1,
+            roles: 0,
+            lacks_plans: false,
+        };
+        assert!(org
+            .admit(&frame(9, beat, BROADCAST, [28, 16]), 1, [0, 0])
+            .is_ok());
         assert_eq!(
             org.may_send(2, CollabKind::Propose, Addressing::One, Some(6)),
             Err(Suppressed::Range)

@@ -243,7 +243,7 @@ impl Role {
             initiate,
             send,
             to,
-            range: None,
+            range: (self == Role::Coordinator).then_some(COORDINATOR_RANGE),
         }
     }
 }
@@ -280,6 +280,10 @@ impl SocialConfig {
             .unwrap_or_else(|| role.default_rule())
     }
 }
+
+/// How far the fixture's words reach by default (city-block cells): it is a
+/// device at its place, talking to the robots about it.
+const COORDINATOR_RANGE: i64 = 16;
 
 /// The roles of a robot with the roles switch off: every robot role.
 const EVERY_ROBOT_ROLE: [Role; 4] = [Role::Follower, Role::Helper, Role::Teacher, Role::Opponent];
@@ -322,6 +326,31 @@ impl CellConfig {
 
     pub fn fixture_agent(&self) -> Option<&super::AgentConfig> {
         self.agents.iter().find(|a| a.kind == AgentKind::Fixture)
+    }
+
+    /// How far an agent's messages reach and it listens (city-block cells): the
+    /// widest of its roles' ranges; `None`, the whole grid (also with the range
+    /// rule off).
+    pub fn range_of(&self, agent: &super::AgentConfig) -> Option<u32> {
+        if !self.social.range_rule {
+            return None;
+        }
+        let mut range = Some(0);
+        for role in self.roles_of(agent) {
+            range = match (range, self.social.rule(role).range) {
+                (None, _) | (_, None) => None,
+                (Some(a), Some(b)) => Some(a.max(b.max(0) as u32)),
+            };
+        }
+        range
+    }
+
+    /// How far two agents hear each other: the shorter of their ranges.
+    pub fn reach(&self, a: &super::AgentConfig, b: &super::AgentConfig) -> Option<u32> {
+        match (self.range_of(a), self.range_of(b)) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, y) => x.or(y),
+        }
     }
 
     /// Where an agent is on the grid for range rules: a robot at its home until the

@@ -221,7 +221,7 @@ fn two_robot_insertions_need_a_helper_and_the_error_names_the_roles_line() {
 fn the_organization_form_and_the_roles_switch_decide_the_roles_robots_act_in() {
     use super::{OrganizationForm, Role};
     let text = "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\", \"teacher\"]\n\
-                [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\n\
+                [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\nhome = [26, 16]\n\
                 [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\n";
     let mut cell = CellConfig::from_toml_str(text, "t").expect("valid");
     let roles =
@@ -252,4 +252,41 @@ fn the_organization_form_and_the_roles_switch_decide_the_roles_robots_act_in() {
     assert!(refused(&flat.replace("organization = \"flat\"\n", ""))
         .to_string()
         .contains("leader"));
+}
+
+#[test]
+fn a_helper_must_wait_in_the_fixtures_reach_and_its_crew_must_hold_a_helper() {
+    let cell = |helper_home: &str, fixture_groups: &str| {
+        format!(
+            "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\", \"helper\"]\nhome = [28, 2]\n\
+             [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\nhome = {helper_home}\ngroups = [1]\n\
+             [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\ngroups = {fixture_groups}\n"
+        )
+    };
+    // The fixture is at (28, 16); its words reach 16 cells.
+    CellConfig::from_toml_str(&cell("[20, 8]", "[1]"), "t").expect("16 cells away is in reach");
+    let e = refused(&cell("[20, 7]", "[1]"));
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("bad.toml:10: key `agents[1].home`")
+            && shown.contains("1 helper(s)")
+            && shown.contains("17 cells")
+            && shown.contains("16 cells"),
+        "{shown}"
+    );
+    // Switching the range rule off, or widening the coordinator's range, lets it be.
+    let off = format!("[social]\nrange_rule = false\n{}", cell("[20, 7]", "[1]"));
+    CellConfig::from_toml_str(&off, "t").expect("no range rule");
+    let wide = format!(
+        "{}[social.rules.coordinator]\ninitiate = true\nsend = [\"request_help\", \"accept\", \"reject\"]\nto = [\"broadcast\", \"group\", \"one\"]\n",
+        cell("[20, 7]", "[1]")
+    );
+    CellConfig::from_toml_str(&wide, "t").expect("a coordinator heard over the whole grid");
+    // A crew with no helper in it would never answer the first call.
+    let e = refused(&cell("[20, 8]", "[2]"));
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("bad.toml:16: key `agents[2].groups`") && shown.contains("group 2"),
+        "{shown}"
+    );
 }

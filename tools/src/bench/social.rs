@@ -50,11 +50,12 @@ pub struct SocialBenchArgs {
 /// Tasks an episode of the throughput runs.
 const THROUGHPUT_TASKS: u32 = 8;
 
-/// Homes around the grid's edge, far from the fixture (right middle).
+/// Homes around the grid's edge, far from the fixture (right middle), but robots
+/// 2 and 3's: helpers, they wait by the fixture, in reach of its calls.
 const HOMES: [[u16; 2]; 8] = [
     [2, 1],
-    [2, 30],
-    [16, 1],
+    [26, 26],
+    [24, 6],
     [16, 30],
     [9, 1],
     [9, 30],
@@ -78,27 +79,29 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
         if teachers || i == 0 {
             roles.push(Role::Teacher);
         }
+        // The helpers are the fixture's crew (as in the default cell).
+        let groups = if i == 0 { Vec::new() } else { vec![1] };
         cell.agents.push(AgentConfig {
             kind: AgentKind::Robot,
             id: i as u32 + 1,
             roles,
             home: Some(*home),
-            groups: Vec::new(),
+            groups,
             restart: None,
             params: Default::default(),
         });
     }
     let n = robots as u32;
-    for (kind, id, roles) in [
-        (AgentKind::Feeder, n + 1, vec![Role::Follower]),
-        (AgentKind::Fixture, n + 2, vec![Role::Coordinator]),
+    for (kind, id, roles, groups) in [
+        (AgentKind::Feeder, n + 1, vec![Role::Follower], vec![]),
+        (AgentKind::Fixture, n + 2, vec![Role::Coordinator], vec![1]),
     ] {
         cell.agents.push(AgentConfig {
             kind,
             id,
             roles,
             home: None,
-            groups: Vec::new(),
+            groups,
             restart: None,
             params: Default::default(),
         });
