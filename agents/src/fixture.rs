@@ -38,6 +38,24 @@ struct HoldCall {
     offers: BTreeMap<u32, f32>,
     /// The robot accepted, and when.
     holder: Option<(u32, u64)>,
+    /// Calls made for the task so far (1: the first).
+    round: u32,
+    /// A call went cell-wide (nobody in reach answered): what is said about it
+    /// is heard everywhere.
+    wide: bool,
+    /// The carrier was told of the call (once it was in reach).
+    carrier_told: bool,
+}
+
+impl HoldCall {
+    /// A frame about this call to `to`, cell-wide when the call went so.
+    fn say(&self, to: u32, message: Message) -> Collab {
+        let mut c = Collab::carrying(to, self.task, message);
+        if self.wide {
+            c.flags = CELL_WIDE;
+        }
+        c
+    }
 }
 
 /// The procedures a part may still go in by, narrowed by every jam the fixture
@@ -340,7 +358,11 @@ impl Fixture {
             next.filter(|t| TaskStatus::from_code(t.status) == Some(TaskStatus::Carried))
         {
             let task = task_id(state.episode, t.part);
-            if self.excited != Some(task) {
+            // Said once the carrier is in reach (at the part's slot it may not be).
+            let near = state
+                .robot(t.by)
+                .is_some_and(|r| self.org.in_reach(self.id, self.pos, t.by, [r.x, r.y]));
+            if self.excited != Some(task) && near {
                 self.excited = Some(task);
                 let m = Message::Excite {
                     drive: Drive::Persist,
@@ -436,7 +458,7 @@ impl Fixture {
                         faults: 0,
                         experience_used: false,
                     };
-                    self.say(Self::msg(holder, call.task, done), out);
+                    self.say(call.say(holder, done), out);
                 }
                 self.call = None;
                 return;
@@ -449,10 +471,13 @@ impl Fixture {
                         price: 0.0,
                         cancel: true,
                     };
-                    self.say(Self::msg(holder, call.task, cancel), out);
+                    self.say(call.say(holder, cancel), out);
                 }
                 self.call = None;
                 return;
+            }
+            if let Some(t) = t {
+                self.tell_carrier(state, t.by, out);
             }
             match call.holder {
                 None if tick >= call.opened + self.bid_window => {
@@ -468,14 +493,14 @@ impl Fixture {
                         .map(|(id, _)| *id);
                     match best {
                         Some(holder) => {
-                            let m = Self::msg(holder, call.task, Message::Accept { price: 0.0 });
+                            let m = call.say(holder, Message::Accept { price: 0.0 });
                             self.say(m, out);
                             for &other in call.offers.keys().filter(|&&o| o != holder) {
                                 let reject = Message::Reject {
                                     price: 0.0,
                                     cancel: false,
                                 };
-                                self.say(Self::msg(other, call.task, reject), out);
+                                self.say(call.say(other, reject), out);
                             }
                             self.stats.helped += 1;
                             self.call = Some(HoldCall {
@@ -505,20 +530,36 @@ impl Fixture {
                 && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
         });
         if let Some(t) = wanted {
-            let (task, part, carrier) = (task_id(state.episode, t.part), t.part, t.by);
-            self.open_call(task, part, tick, out);
-            // The carrier hears the call too, crew or not: it waits for the holder.
-            if self.crew.is_some_and(|g| !self.org.in_group(carrier, g)) {
-                let m = Self::msg(carrier, task, Message::RequestHelp(Help::Hold));
-                self.say(m, out);
-            }
+            self.open_call(task_id(state.episode, t.part), t.part, tick, out);
+            self.tell_carrier(state, t.by, out);
         }
     }
 
+    /// The carrier of the part called for hears of the call too, crew or not, once
+    /// it is in reach (it then waits for the holder at the insertion point).
+    fn tell_carrier(&mut self, state: &SimState, carrier: u32, out: &mut Vec<Collab>) {
+        let Some(call) = self.call.as_mut() else {
+            return;
+        };
+        let near = state
+            .robot(carrier)
+            .is_some_and(|r| self.org.in_reach(self.id, self.pos, carrier, [r.x, r.y]));
+        if call.carrier_told || !(near || call.wide) {
+            return;
+        }
+        call.carrier_told = true;
+        let m = call.say(carrier, Message::RequestHelp(Help::Hold));
+        self.say(m, out);
+    }
+
     /// Calls for a holder for `task`: the first call to the crew (when the fixture
-    /// has one), a call again to every robot in reach.
+    /// has one), a call again to every robot in reach, and one after that, when
+    /// nobody in reach answered, to every robot of the cell.
     fn open_call(&mut self, task: u32, part: u8, tick: u64, out: &mut Vec<Collab>) {
-        let again = self.call.as_ref().is_some_and(|c| c.task == task);
+        let before = self.call.as_ref().filter(|c| c.task == task);
+        let round = before.map_or(1, |c| c.round + 1);
+        let carrier_told = before.is_some_and(|c| c.carrier_told);
+        let in_reach_rounds = if self.crew.is_some() { 2 } else { 1 };
         // Offers that came late for this task's last call still count.
         let offers = self
             .call
@@ -526,18 +567,22 @@ impl Fixture {
             .filter(|c| c.task == task)
             .map(|c| c.offers)
             .unwrap_or_default();
-        self.call = Some(HoldCall {
+        let call = HoldCall {
             task,
             part,
             opened: tick,
             offers,
             holder: None,
-        });
-        let mut call = Self::msg(BROADCAST, task, Message::RequestHelp(Help::Hold));
-        if let (false, Some(crew)) = (again, self.crew) {
-            call.group = crew;
+            round,
+            wide: round > in_reach_rounds,
+            carrier_told,
+        };
+        let mut frame = call.say(BROADCAST, Message::RequestHelp(Help::Hold));
+        if let (1, Some(crew)) = (round, self.crew) {
+            frame.group = crew;
         }
-        self.say(call, out);
+        self.call = Some(call);
+        self.say(frame, out);
     }
 }
 

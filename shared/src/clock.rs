@@ -24,6 +24,14 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// Nanoseconds since the Unix epoch (a recorded message's log time); 0 on a
+/// clock set before 1970.
+pub fn unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
 /// A clock that only moves when told to: for tests.
 #[derive(Debug, Default)]
 pub struct ManualClock {

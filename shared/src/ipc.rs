@@ -565,6 +565,20 @@ where
     }
 }
 
+/// How a tool's [`run_waitset`] loop ended: `Ok(true)` when SIGINT or SIGTERM
+/// asks it to stop, `Ok(false)` when its own callback stopped it (to look for
+/// new services, say), or the wait's failure.
+pub fn terminated(result: Result<WaitSetRunResult, WaitSetRunError>) -> Result<bool, IpcError> {
+    match result {
+        Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Ok(true),
+        Ok(_) => Ok(false),
+        Err(e) => Err(IpcError::Transfer {
+            service: "wait set".into(),
+            message: format!("waiting failed: {e:?}"),
+        }),
+    }
+}
+
 /// Removes the management segment iceoryx2 keeps for the domain of `prefix` (its
 /// node counter, left on purpose when the last node goes). Only for a prefix that
 /// is one owner's alone (a test's, a soak's) once its processes are gone: else

@@ -36,11 +36,6 @@ fn run(
     (s, rec, cell)
 }
 
-/// A state of a tick's robots: the robot `id`.
-fn robot(s: &SimState, id: u32) -> Option<&RobotState> {
-    s.robot(id)
-}
-
 fn status(t: &TaskState) -> Option<TaskStatus> {
     TaskStatus::from_code(t.status)
 }
@@ -298,7 +293,8 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     let _one = one_at_a_time();
     // Robot 3 is only a helper, and helpers listen 3 cells far: it waits far
     // from the fixture (at (16, 1)). Robot 1 helps too, from a home by the
-    // fixture, so that a part robot 2 carries has a holder in range.
+    // fixture, so that a part robot 2 carries has a holder in range (and a call
+    // seldom has to go cell-wide, the one way robot 3 could hear it).
     let (s, rec, _cell) = run("range", "2", |c| {
         for a in c.agents.iter_mut() {
             match a.id {
@@ -329,15 +325,15 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
             .any(|(c, m)| c.header.sender == FIXTURE && matches!(m, Message::RequestHelp(_))),
         "help was asked for"
     );
-    assert!(
-        !collab
-            .iter()
-            .any(|(c, _)| c.header.sender == 3 && c.to == FIXTURE),
-        "robot 3 never answered the fixture"
-    );
-    for st in frames::<SimState>(&rec, "sim/state") {
-        let r3 = robot(&st, 3).expect("robot 3 in the state");
-        assert_eq!(r3.holds_fixture, 0, "robot 3 never held");
+    // Only a call that went cell-wide (nobody in reach answered) could reach it.
+    for (c, m) in collab
+        .iter()
+        .filter(|(c, _)| c.header.sender == 3 && c.to == FIXTURE)
+    {
+        assert_eq!(
+            c.flags, CELL_WIDE,
+            "robot 3 answered a call in range only: {m:?}"
+        );
     }
     let last = frames::<SocialState>(&rec, "agent/social")
         .into_iter()
@@ -524,27 +520,47 @@ fn a_stalled_winners_task_is_taken_back_and_done_by_another() {
     let mut watch = cell.watch();
     let mut up = start(&cell);
     // A follower whose task's part still lies a few cells away: it is on its way,
-    // so stopping it now leaves the part untouched.
-    let (victim, task) = watch
-        .until(Duration::from_secs(90), |w| {
-            let s = w.states.last()?;
-            w.socials.iter().rev().find_map(|f| {
-                let (ep, part) = task_parts(f.task);
-                let robot = s.robot(f.header.sender)?;
-                let t = s.tasks().iter().find(|t| t.part == part)?;
-                let far = robot.x.abs_diff(t.part_x) + robot.y.abs_diff(t.part_y) >= 5;
-                (f.leading == 0
-                    && f.task != NO_TASK
-                    && ep == s.episode
-                    && status(t) == Some(TaskStatus::Waiting)
-                    && far)
-                    .then_some((f.header.sender, f.task))
+    // so stopping it now leaves the part untouched. Should it grasp the part
+    // before the signal lands, it goes on and another is chosen.
+    let mut chosen = None;
+    for _ in 0..5 {
+        let (victim, task) = watch
+            .until(Duration::from_secs(90), |w| {
+                let s = w.states.last()?;
+                w.socials.iter().rev().find_map(|f| {
+                    let (ep, part) = task_parts(f.task);
+                    let robot = s.robot(f.header.sender)?;
+                    let t = s.tasks().iter().find(|t| t.part == part)?;
+                    let far = robot.x.abs_diff(t.part_x) + robot.y.abs_diff(t.part_y) >= 5;
+                    (f.leading == 0
+                        && f.task != NO_TASK
+                        && ep == s.episode
+                        && status(t) == Some(TaskStatus::Waiting)
+                        && far)
+                        .then_some((f.header.sender, f.task))
+                })
             })
-        })
-        .expect("a follower goes for its task's part");
-    let pid = cell.pid_of(&format!("robot-{victim}"));
-    // SAFETY: a child of the cellctl up this test started.
-    unsafe { libc::kill(pid, libc::SIGSTOP) };
+            .expect("a follower goes for its task's part");
+        let pid = cell.pid_of(&format!("robot-{victim}"));
+        // SAFETY: a child of the cellctl up this test started.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        let seen = watch.seen.states.len();
+        let grasped = watch
+            .until(Duration::from_secs(30), |w| {
+                // A few ticks on, what it sent before the stop has been acted on.
+                let s = w.states.get(seen + 5..)?.last()?;
+                let t = s.tasks().iter().find(|t| t.part == task_parts(task).1)?;
+                Some(status(t) == Some(TaskStatus::Carried) && t.by == victim)
+            })
+            .expect("the cell goes on");
+        if !grasped {
+            chosen = Some((victim, task, pid));
+            break;
+        }
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+    }
+    let (victim, task, pid) = chosen.expect("a winner stopped before it grasped its part");
     let (_, part) = task_parts(task);
     let taker = watch.until(Duration::from_secs(120), |w| {
         let s = w.states.last()?;

@@ -573,7 +573,10 @@ impl Society {
                 } else {
                     Message::Refuse
                 };
-                self.send(Collab::carrying(fixture, f.task, m), here, None);
+                // The answer to a call heard over any range goes as far.
+                let mut answer = Collab::carrying(fixture, f.task, m);
+                answer.flags = f.flags & CELL_WIDE;
+                self.send(answer, here, None);
             }
             advice if f.to == self.me && carrying => {
                 self.advice = Some(match advice {

@@ -4,7 +4,7 @@
 
 use cell_shared::config::{Addressing, AgentKind, CellConfig, Role, RuleConfig};
 use cell_shared::frames::{
-    heard_slot, Collab, CollabKind, DropReason, Message, SocialState, BROADCAST,
+    heard_slot, Collab, CollabKind, DropReason, Message, SocialState, BROADCAST, CELL_WIDE,
 };
 use std::collections::BTreeMap;
 
@@ -119,6 +119,21 @@ impl Organization {
             .map(|(id, _)| *id)
     }
 
+    /// How far agents `a` and `b` hear each other: the shorter of their ranges
+    /// (`None`: over the whole grid).
+    pub fn reach(&self, a: u32, b: u32) -> Option<u32> {
+        let range = |id| self.permissions(id).and_then(|p| p.range);
+        match (range(a), range(b)) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, y) => x.or(y),
+        }
+    }
+
+    /// Whether agents `a` at `pa` and `b` at `pb` hear each other.
+    pub fn in_reach(&self, a: u32, pa: [u16; 2], b: u32, pb: [u16; 2]) -> bool {
+        self.reach(a, b).is_none_or(|r| distance(pa, pb) <= r)
+    }
+
     pub fn in_group(&self, id: u32, group: u32) -> bool {
         self.agents
             .get(&id)
@@ -223,7 +238,8 @@ impl Organization {
 
     /// What agent `me`, standing at `here`, acts on in `frame`. Checks the
     /// version, that the frame decodes, the sender, its rules, and — but for a
-    /// heartbeat — the range (the shorter of the sender's and the receiver's).
+    /// heartbeat or a frame marked cell-wide — the range (the shorter of the
+    /// sender's and the receiver's).
     pub fn admit(&self, frame: &Collab, me: u32, here: [u16; 2]) -> Result<Message, DropReason> {
         if !frame.header.is_current() {
             return Err(DropReason::ContractVersion);
@@ -246,16 +262,14 @@ impl Organization {
         {
             return Err(DropReason::NotAllowed);
         }
-        let d = distance([frame.x, frame.y], here);
-        let mine = self.permissions(me).and_then(|p| p.range);
-        let reach = match (sender.range, mine) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
         // A heartbeat goes cell-wide: it is how agents know who is alive (and the
         // coordinator's names the part it takes next). Were it cut by range, an
         // agent out of reach would count as gone, and a second leader would rise.
-        if kind != CollabKind::Heartbeat && reach.is_some_and(|r| d > r) {
+        // A frame marked cell-wide (a call for a holder nobody in reach answered,
+        // and the talk about it) is heard everywhere too.
+        let wide = kind == CollabKind::Heartbeat || frame.flags & CELL_WIDE != 0;
+        let from = frame.header.sender;
+        if !wide && !self.in_reach(from, [frame.x, frame.y], me, here) {
             return Err(DropReason::OutOfRange);
         }
         Ok(message)
@@ -340,6 +354,20 @@ mod tests {
             org.may_send(2, CollabKind::Propose, Addressing::One, Some(6)),
             Err(Suppressed::Range)
         );
+    }
+
+    #[test]
+    fn a_frame_marked_cell_wide_is_heard_over_any_range_and_unknown_flags_are_malformed() {
+        let org = Organization::new(&cell(""));
+        let mut help = frame(9, Message::RequestHelp(Help::Hold), BROADCAST, [28, 16]);
+        assert_eq!(org.admit(&help, 1, [0, 0]), Err(DropReason::OutOfRange));
+        help.flags = CELL_WIDE;
+        assert!(org.admit(&help, 1, [0, 0]).is_ok());
+        help.flags = 2;
+        assert_eq!(org.admit(&help, 1, [27, 16]), Err(DropReason::Malformed));
+        help.flags = 0;
+        help._pad = [0, 1];
+        assert_eq!(org.admit(&help, 1, [27, 16]), Err(DropReason::Malformed));
     }
 
     #[test]

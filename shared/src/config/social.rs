@@ -345,14 +345,6 @@ impl CellConfig {
         range
     }
 
-    /// How far two agents hear each other: the shorter of their ranges.
-    pub fn reach(&self, a: &super::AgentConfig, b: &super::AgentConfig) -> Option<u32> {
-        match (self.range_of(a), self.range_of(b)) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, y) => x.or(y),
-        }
-    }
-
     /// Where an agent is on the grid for range rules: a robot at its home until the
     /// sim says otherwise, the fixture at the fixture, the feeder at its home.
     pub fn position_of(&self, agent: &super::AgentConfig) -> [u16; 2] {

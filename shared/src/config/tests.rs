@@ -255,38 +255,34 @@ fn the_organization_form_and_the_roles_switch_decide_the_roles_robots_act_in() {
 }
 
 #[test]
-fn a_helper_must_wait_in_the_fixtures_reach_and_its_crew_must_hold_a_helper() {
-    let cell = |helper_home: &str, fixture_groups: &str| {
+fn the_fixtures_crew_must_hold_a_helper_it_may_call() {
+    let cell = |fixture_groups: &str| {
         format!(
-            "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\", \"helper\"]\nhome = [28, 2]\n\
-             [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\nhome = {helper_home}\ngroups = [1]\n\
+            "[[agents]]\nkind = \"robot\"\nid = 1\nroles = [\"leader\"]\nhome = [2, 1]\n\
+             [[agents]]\nkind = \"robot\"\nid = 2\nroles = [\"follower\", \"helper\"]\nhome = [2, 30]\ngroups = [1]\n\
              [[agents]]\nkind = \"fixture\"\nid = 9\nroles = [\"coordinator\"]\ngroups = {fixture_groups}\n"
         )
     };
-    // The fixture is at (28, 16); its words reach 16 cells.
-    CellConfig::from_toml_str(&cell("[20, 8]", "[1]"), "t").expect("16 cells away is in reach");
-    let e = refused(&cell("[20, 7]", "[1]"));
-    let shown = e.to_string();
-    assert!(
-        shown.starts_with("bad.toml:10: key `agents[1].home`")
-            && shown.contains("1 helper(s)")
-            && shown.contains("17 cells")
-            && shown.contains("16 cells"),
-        "{shown}"
-    );
-    // Switching the range rule off, or widening the coordinator's range, lets it be.
-    let off = format!("[social]\nrange_rule = false\n{}", cell("[20, 7]", "[1]"));
-    CellConfig::from_toml_str(&off, "t").expect("no range rule");
-    let wide = format!(
-        "{}[social.rules.coordinator]\ninitiate = true\nsend = [\"request_help\", \"accept\", \"reject\"]\nto = [\"broadcast\", \"group\", \"one\"]\n",
-        cell("[20, 7]", "[1]")
-    );
-    CellConfig::from_toml_str(&wide, "t").expect("a coordinator heard over the whole grid");
-    // A crew with no helper in it would never answer the first call.
-    let e = refused(&cell("[20, 8]", "[2]"));
+    // Helpers far from the fixture are fine: a call nobody in reach answers goes
+    // cell-wide.
+    CellConfig::from_toml_str(&cell("[1]"), "t").expect("a crew with a helper");
+    let e = refused(&cell("[2]"));
     let shown = e.to_string();
     assert!(
         shown.starts_with("bad.toml:16: key `agents[2].groups`") && shown.contains("group 2"),
+        "{shown}"
+    );
+    // With the range rule off there is no crew call.
+    let off = format!("[social]\nrange_rule = false\n{}", cell("[2]"));
+    CellConfig::from_toml_str(&off, "t").expect("no crew without the range rule");
+    // A coordinator that may not address a group cannot call its crew.
+    let mute = format!(
+        "{}[social.rules.coordinator]\ninitiate = true\nsend = [\"request_help\", \"accept\", \"reject\"]\nto = [\"broadcast\", \"one\"]\n",
+        cell("[1]")
+    );
+    let shown = refused(&mute).to_string();
+    assert!(
+        shown.contains("agents[2].groups") && shown.contains("address a group"),
         "{shown}"
     );
 }

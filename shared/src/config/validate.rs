@@ -1,6 +1,6 @@
 //! Checks of a cell file beyond its syntax: every error names the key.
 
-use super::{AgentKind, CellConfig, ClockMode, Role};
+use super::{Addressing, AgentKind, CellConfig, ClockMode, Role};
 use crate::frames::{CollabKind, MAX_MAP_SIDE, MAX_ROBOTS, MAX_TASKS};
 use std::collections::HashSet;
 
@@ -255,11 +255,9 @@ impl CellConfig {
         Ok(())
     }
 
-    /// The fixture's calls for a holder go first to its crew (its first group)
-    /// and reach only as far as its range: a crew with no helper would never
-    /// answer; and an idle helper waits at its home, so two helpers (one may be
-    /// the carrier) must have their homes in reach, or a part could wait for a
-    /// holder for ever.
+    /// The fixture's first call for a holder goes to its crew (its first group,
+    /// with the range rule on): a crew with no helper would never answer, and a
+    /// coordinator's rule that may not address a group could not call it.
     fn validate_holders(
         &self,
         helps: &dyn Fn(&&super::AgentConfig) -> bool,
@@ -272,46 +270,33 @@ impl CellConfig {
         else {
             return Ok(());
         };
-        if let Some(&crew) = fixture.groups.first() {
-            if !self.robots().any(|a| helps(&a) && a.groups.contains(&crew)) {
-                return Err(invalid(
-                    format!("agents[{i}].groups"),
-                    format!(
-                        "the fixture calls its crew, group {crew}, for a holder first, but no \
-                         helper is in group {crew}: add a helper to it"
-                    ),
-                ));
-            }
-        }
-        let at = self.position_of(fixture);
-        let away = |a: &super::AgentConfig| {
-            let h = self.home_of(a);
-            h[0].abs_diff(at[0]) as u32 + h[1].abs_diff(at[1]) as u32
-        };
-        let posted = |a: &super::AgentConfig| self.reach(a, fixture).is_none_or(|r| away(a) <= r);
-        let helpers = self.robots().filter(|a| helps(a)).count();
-        let in_reach = self.robots().filter(|a| helps(a) && posted(a)).count();
-        if in_reach >= helpers.min(2) {
+        let Some(&crew) = fixture.groups.first().filter(|_| self.social.range_rule) else {
             return Ok(());
+        };
+        if !self.robots().any(|a| helps(&a) && a.groups.contains(&crew)) {
+            return Err(invalid(
+                format!("agents[{i}].groups"),
+                format!(
+                    "the fixture calls its crew, group {crew}, for a holder first, but no \
+                     helper is in group {crew}: add a helper to it"
+                ),
+            ));
         }
-        let (j, helper) = self
-            .agents
+        let groups_allowed = self
+            .roles_of(fixture)
             .iter()
-            .enumerate()
-            .find(|(_, a)| a.kind == AgentKind::Robot && helps(a) && !posted(a))
-            .expect("a helper out of reach (counted)");
-        Err(invalid(
-            format!("agents[{j}].home"),
-            format!(
-                "{in_reach} helper(s) wait within reach of the fixture, and two must (one may \
-                 be the carrier): robot {}'s home is {} cells from it and they hear each other \
-                 {} cells far; an idle helper waits at its home, so move it nearer or widen \
-                 the rules' range",
-                helper.id,
-                away(helper),
-                self.reach(helper, fixture).unwrap_or(0)
-            ),
-        ))
+            .any(|&r| self.social.rule(r).to.contains(&Addressing::Group));
+        if !groups_allowed {
+            return Err(invalid(
+                format!("agents[{i}].groups"),
+                format!(
+                    "the fixture would call its crew, group {crew}, but its rules may not \
+                     address a group: add \"group\" to the coordinator's `to`, or leave its \
+                     groups out"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_scenario(&self) -> Result<(), ConfigError> {

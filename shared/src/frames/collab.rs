@@ -79,6 +79,11 @@ impl CollabKind {
     }
 }
 
+/// A [`Collab`] flag: the frame is heard over any range. The fixture marks so a
+/// call for a holder that went unanswered in its reach, and what it says to
+/// those who answer it; they mark their answers so too.
+pub const CELL_WIDE: u8 = 1;
+
 /// `collab`: one message from one agent to one agent, a group or all.
 #[derive(
     Debug,
@@ -97,7 +102,9 @@ pub struct Collab {
     pub header: Header,
     /// A [`CollabKind`] code.
     pub kind: u8,
-    pub _pad: [u8; 3],
+    /// [`CELL_WIDE`], or 0.
+    pub flags: u8,
+    pub _pad: [u8; 2],
     /// Addressee: an agent id, or [`BROADCAST`].
     pub to: u32,
     /// Group the message is for (0 = none).

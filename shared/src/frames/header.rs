@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 /// Version of the frame contract. A process that meets another version says so and
 /// ignores the frame: layouts of two versions are not guaranteed to agree.
 /// (5: a `collab/experience` payload carries the voxels the top view hides, and
-/// may carry no path; 6: a command carries its sender's wake-ups and turns.)
-pub const CONTRACT_VERSION: u32 = 7;
+/// may carry no path; 6: a command carries its sender's wake-ups and turns; 8: a
+/// collaboration frame may be marked cell-wide.)
+pub const CONTRACT_VERSION: u32 = 8;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
 /// [`TOOL_SENDER_BASE`] on, so they never pass for an agent.

@@ -107,6 +107,9 @@ pub enum Malformed {
     /// A byte the kind does not use is not zero.
     #[error("payload byte {0} is not used by this kind, yet is not zero")]
     Unused(usize),
+    /// Flags other than [`CELL_WIDE`](super::CELL_WIDE), or padding not zero.
+    #[error("flags {0:#04x} or padding {1:?} hold unknown bits")]
+    Flags(u8, [u8; 2]),
 }
 
 /// Payload bytes a kind uses (the rest must be zero).
@@ -291,6 +294,9 @@ impl Collab {
         let (v, p) = (self.value, &self.payload);
         if !v.is_finite() {
             return Err(Malformed::NotFinite(v));
+        }
+        if self.flags & !super::CELL_WIDE != 0 || self._pad != [0; 2] {
+            return Err(Malformed::Flags(self.flags, self._pad));
         }
         if let Some(at) = (used_bytes(kind)..COLLAB_PAYLOAD).find(|&i| p[i] != 0) {
             return Err(Malformed::Unused(at));

@@ -50,12 +50,12 @@ pub struct SocialBenchArgs {
 /// Tasks an episode of the throughput runs.
 const THROUGHPUT_TASKS: u32 = 8;
 
-/// Homes around the grid's edge, far from the fixture (right middle), but robots
-/// 2 and 3's: helpers, they wait by the fixture, in reach of its calls.
+/// Homes around the grid's edge, far from the fixture (right middle), but robot
+/// 2's: a helper, it waits by the fixture, in reach of its calls.
 const HOMES: [[u16; 2]; 8] = [
     [2, 1],
     [26, 26],
-    [24, 6],
+    [16, 1],
     [16, 30],
     [9, 1],
     [9, 30],

@@ -94,13 +94,13 @@ mod tests {
 use crate::inspect::tap::{self, Tap};
 use crate::scene::{Scene, SceneChannel, SceneMessage};
 use anyhow::{Context, Result};
+use cell_shared::clock::unix_ns;
 use cell_shared::frames::{map_proto, HeaderStamper, MapHeader, RecordTaken, RECORDER_SENDER};
 use cell_shared::ipc::SliceInlet;
 use cell_shared::services::CellServices;
 use cell_shared::topics::{FixedFrame, SliceHeader, Topic, TopicVisitor};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::Path;
@@ -404,13 +404,6 @@ fn view_channel_id(c: SceneChannel) -> u16 {
     VIEW_IDS + SceneChannel::ALL.iter().position(|&x| x == c).unwrap_or(0) as u16
 }
 
-/// Nanoseconds since the epoch now (a message's log time).
-pub(crate) fn unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// Opens the map's subscriber (never creating the service).
 fn map_source(node: &Node<cell_shared::ipc::Ipc>, services: &CellServices) -> Result<Source> {
     Ok(Source::Map(Box::new(SliceInlet::<MapHeader>::attach(
@@ -695,13 +688,10 @@ pub fn record(
             }
             CallbackProgression::Continue
         });
-        match result {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
-                stop = true
-            }
-            Ok(_) => {}
+        match cell_shared::ipc::terminated(result) {
+            Ok(asked) => stop |= asked,
             Err(e) => {
-                failure = Some(anyhow::anyhow!("waiting failed: {e:?}"));
+                failure.get_or_insert(e.into());
                 stop = true;
             }
         }

@@ -17,7 +17,6 @@ use cell_shared::frames::{map_proto, MapHeader};
 use cell_shared::topics::Topic;
 use foxglove::{PartialMetadata, RawChannel};
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use latch::Latch;
 use std::net::IpAddr;
 use std::path::PathBuf;
@@ -183,7 +182,7 @@ pub fn run(args: ViewArgs) -> Result<u8> {
                     continue;
                 }
                 let drained = t.drain_text(&mut |_, _, text, frame| {
-                    let now = crate::record::unix_ns();
+                    let now = cell_shared::clock::unix_ns();
                     match (topic, frame) {
                         // The map as the recorder writes it: protobuf.
                         (Topic::VisionMap, TapFrame::Slice(h, cells)) => {
@@ -212,13 +211,10 @@ pub fn run(args: ViewArgs) -> Result<u8> {
             }
             CallbackProgression::Continue
         });
-        match result {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
-                stop = true
-            }
-            Ok(_) => {}
+        match cell_shared::ipc::terminated(result) {
+            Ok(asked) => stop |= asked,
             Err(e) => {
-                failure.get_or_insert(anyhow::anyhow!("waiting failed: {e:?}"));
+                failure.get_or_insert(e.into());
                 stop = true;
             }
         }
