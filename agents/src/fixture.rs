@@ -359,10 +359,7 @@ impl Fixture {
         {
             let task = task_id(state.episode, t.part);
             // Said once the carrier is in reach (at the part's slot it may not be).
-            let near = state
-                .robot(t.by)
-                .is_some_and(|r| self.org.in_reach(self.id, self.pos, t.by, [r.x, r.y]));
-            if self.excited != Some(task) && near {
+            if self.excited != Some(task) && self.hears(state, t.by) {
                 self.excited = Some(task);
                 let m = Message::Excite {
                     drive: Drive::Persist,
@@ -535,15 +532,20 @@ impl Fixture {
         }
     }
 
+    /// Whether `robot`, where `state` has it, and the fixture hear each other.
+    fn hears(&self, state: &SimState, robot: u32) -> bool {
+        state
+            .robot(robot)
+            .is_some_and(|r| self.org.in_reach(self.id, self.pos, robot, [r.x, r.y]))
+    }
+
     /// The carrier of the part called for hears of the call too, crew or not, once
     /// it is in reach (it then waits for the holder at the insertion point).
     fn tell_carrier(&mut self, state: &SimState, carrier: u32, out: &mut Vec<Collab>) {
+        let near = self.hears(state, carrier);
         let Some(call) = self.call.as_mut() else {
             return;
         };
-        let near = state
-            .robot(carrier)
-            .is_some_and(|r| self.org.in_reach(self.id, self.pos, carrier, [r.x, r.y]));
         if call.carrier_told || !(near || call.wide) {
             return;
         }

@@ -409,6 +409,17 @@ fn realtime(test: &str) -> TestCell {
     })
 }
 
+/// As [`realtime`], and a stopped agent is not taken for dead: no heartbeat
+/// deadline and no health check that a test's run could reach.
+fn realtime_stopped_alive(test: &str) -> TestCell {
+    TestCell::with_cell(test, |c| {
+        c.clock.mode = ClockMode::Realtime;
+        c.supervision.restart = RestartPolicy::Never;
+        c.social.heartbeat_deadline_ms = 600_000;
+        c.supervision.health_timeout_ms = 600_000;
+    })
+}
+
 #[test]
 fn a_killed_task_winners_task_is_done_by_another() {
     let _one = one_at_a_time();
@@ -446,13 +457,8 @@ fn a_killed_task_winners_task_is_done_by_another() {
 fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
     let _one = one_at_a_time();
     // The carrier is stopped first, so the hold surely begins before it dies;
-    // silence alone must not end it (no heartbeat deadline, no health check).
-    let cell = TestCell::with_cell("holder", |c| {
-        c.clock.mode = ClockMode::Realtime;
-        c.supervision.restart = RestartPolicy::Never;
-        c.social.heartbeat_deadline_ms = 600_000;
-        c.supervision.health_timeout_ms = 600_000;
-    });
+    // silence alone must not end it.
+    let cell = realtime_stopped_alive("holder");
     let mut watch = cell.watch();
     let mut up = start(&cell);
     let (carrier, part) = watch
@@ -508,15 +514,9 @@ fn a_holder_whose_carrier_is_killed_lets_go_and_the_part_still_goes_in() {
 #[test]
 fn a_stalled_winners_task_is_taken_back_and_done_by_another() {
     let _one = one_at_a_time();
-    // The winner is stopped, not killed, and its silence must not count as death
-    // (no heartbeat deadline, no health check): only the stall rule can take its
-    // task back.
-    let cell = TestCell::with_cell("stall", |c| {
-        c.clock.mode = ClockMode::Realtime;
-        c.supervision.restart = RestartPolicy::Never;
-        c.social.heartbeat_deadline_ms = 600_000;
-        c.supervision.health_timeout_ms = 600_000;
-    });
+    // The winner is stopped, not killed, and its silence must not count as death:
+    // only the stall rule can take its task back.
+    let cell = realtime_stopped_alive("stall");
     let mut watch = cell.watch();
     let mut up = start(&cell);
     // A follower whose task's part still lies a few cells away: it is on its way,
