@@ -6,7 +6,7 @@
 //! shown to do anything.
 
 use super::social::{run_cell, teaching_cell, Run};
-use anyhow::Result;
+use anyhow::{bail, Result};
 use cell_shared::config::{CellConfig, OrganizationForm};
 use serde::Serialize;
 use std::path::Path;
@@ -72,6 +72,8 @@ pub struct Row {
     pub tasks_done: u64,
     pub tasks_total: u64,
     pub trials: u64,
+    /// Distributed criticism over the row's runs: proposed, accepted.
+    pub criticism: (u64, u64),
     /// Figures minus the whole organization's.
     pub difference: [f64; 4],
     /// Whether the difference of tasks per 1000 ticks, actions or faults per
@@ -89,15 +91,42 @@ pub struct Report {
     pub ratios: serde_json::Map<String, serde_json::Value>,
 }
 
-pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
+/// A row's name on the command line: dashes for spaces.
+fn slug(name: &str) -> String {
+    name.replace(' ', "-")
+}
+
+/// The rows to run: the whole organization, and the ones `only` names (all when
+/// it names none).
+fn variants(only: &[String]) -> Result<Vec<(&'static str, SwitchOff)>> {
+    if let Some(unknown) = only
+        .iter()
+        .find(|o| !VARIANTS.iter().any(|(n, _)| slug(n) == **o))
+    {
+        let known: Vec<String> = VARIANTS.iter().map(|(n, _)| slug(n)).collect();
+        bail!(
+            "--rows: no row is called {unknown:?}; the rows are {}",
+            known.join(", ")
+        );
+    }
+    Ok(VARIANTS
+        .into_iter()
+        .enumerate()
+        .filter(|(i, (n, _))| *i == 0 || only.is_empty() || only.contains(&slug(n)))
+        .map(|(_, v)| v)
+        .collect())
+}
+
+pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Result<Report> {
+    let variants = variants(only)?;
     let runs_a_row = seeds.max(1);
     let last = first_seed + runs_a_row - 1;
     println!(
         "ablation: the teaching cell (4 robots, feeder, fixture), seeds {first_seed}..={last}"
     );
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
-    let bar = crate::progress::bar(VARIANTS.len() as u64 * runs_a_row, "ablation", "runs");
-    for (name, off) in VARIANTS {
+    let bar = crate::progress::bar(variants.len() as u64 * runs_a_row, "ablation", "runs");
+    for (name, off) in variants {
         let mut runs = Vec::new();
         for seed in first_seed..=last {
             bar.set_message(format!("{name}, seed {seed}"));
@@ -108,8 +137,15 @@ pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
             crate::progress::line(
                 &bar,
                 &format!(
-                    "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults",
-                    name, r.tasks_done, r.tasks_total, r.ticks, r.actions, r.faults
+                    "  {} seed {seed}: {}/{} tasks, {} ticks, {} actions, {} faults, criticism {}/{}",
+                    name,
+                    r.tasks_done,
+                    r.tasks_total,
+                    r.ticks,
+                    r.actions,
+                    r.faults,
+                    r.criticism_accepted,
+                    r.criticism_proposed
                 ),
             );
             bar.inc(1);
@@ -130,8 +166,8 @@ pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
     let full = Figures::of(&rows[0].1.iter().collect::<Vec<_>>()).values();
     let mut ablation = Vec::new();
     println!(
-        "{:<20} {:>12} {:>13} {:>12} {:>11}  {:>5}",
-        "", "tasks/1000t", "actions/task", "faults/task", "msg/task", "done"
+        "{:<20} {:>12} {:>13} {:>12} {:>11}  {:>7} {:>9}",
+        "", "tasks/1000t", "actions/task", "faults/task", "msg/task", "done", "criticism"
     );
     for (i, (name, runs)) in rows.iter().enumerate() {
         let first = i == 0;
@@ -143,12 +179,16 @@ pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
         let (done, total) = runs
             .iter()
             .fold((0, 0), |a, r| (a.0 + r.tasks_done, a.1 + r.tasks_total));
+        let criticism = runs.iter().fold((0, 0), |a, r| {
+            (a.0 + r.criticism_proposed, a.1 + r.criticism_accepted)
+        });
         println!(
-            "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total}{}",
+            "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9}{}",
             cell_of(f[0], difference[0], first, 2),
             cell_of(f[1], difference[1], first, 1),
             cell_of(f[2], difference[2], first, 1),
             cell_of(f[3], difference[3], first, 1),
+            format!("{}/{}", criticism.1, criticism.0),
             if !first && !beyond_spread {
                 "  (within the spread)"
             } else {
@@ -162,6 +202,7 @@ pub fn measure(first_seed: u64, seeds: u64, dir: &Path) -> Result<Report> {
             tasks_done: done,
             tasks_total: total,
             trials: runs.iter().map(|r| r.trials).sum(),
+            criticism,
             difference,
             beyond_spread,
         });
@@ -208,5 +249,28 @@ fn cell_of(value: f64, difference: f64, first: bool, decimals: usize) -> String 
         format!("{value:.decimals$}")
     } else {
         format!("{value:.decimals$} ({difference:+.decimals$})")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_chosen_by_name_and_the_whole_organization_always_runs() {
+        let names = |only: &[&str]| {
+            let only: Vec<String> = only.iter().map(|s| s.to_string()).collect();
+            variants(&only).map(|v| v.iter().map(|(n, _)| *n).collect::<Vec<_>>())
+        };
+        assert_eq!(names(&[]).expect("all rows").len(), VARIANTS.len());
+        assert_eq!(
+            names(&["flat-organization", "no-excitation"]).expect("two rows"),
+            ["whole organization", "no excitation", "flat organization"]
+        );
+        let e = names(&["no-such"]).expect_err("no such row").to_string();
+        assert!(
+            e.contains("\"no-such\"") && e.contains("no-teaching"),
+            "{e}"
+        );
     }
 }

@@ -39,6 +39,11 @@ pub struct SocialBenchArgs {
     /// organization and with each of its mechanisms switched off in turn.
     #[arg(long)]
     pub ablate: bool,
+    /// With --ablate: only these rows (and the whole organization, which the
+    /// others are compared with), named as the table names them with dashes for
+    /// spaces: `no-excitation,flat-organization`.
+    #[arg(long, value_delimiter = ',', requires = "ablate")]
+    pub rows: Vec<String>,
     /// Only the throughput runs (no teaching comparison).
     #[arg(long, conflicts_with = "ablate")]
     pub throughput_only: bool,
@@ -124,6 +129,9 @@ pub(super) struct Run {
     pub actions: u64,
     pub faults: u64,
     pub collab_messages: u64,
+    /// Distributed criticism: alternatives proposed and accepted.
+    pub criticism_proposed: u64,
+    pub criticism_accepted: u64,
     pub lost: u64,
     /// The machine's CPU idle while the cell ran (all cores, `/proc/stat`).
     pub cpu_idle_percent: Option<f64>,
@@ -132,7 +140,7 @@ pub(super) struct Run {
 /// The teaching comparison's cell: 4 robots (all teachers when `teach`), a
 /// feeder and a fixture, six similar episodes of family 0 (base, shift, shift,
 /// reshape, shift, rotate), 6 tasks each, two-robot insertions on.
-pub(super) fn teaching_cell(seed: u64, teach: bool) -> CellConfig {
+pub fn teaching_cell(seed: u64, teach: bool) -> CellConfig {
     let mut cell = team(4, seed, teach);
     cell.social.teaching = teach;
     cell.scenario.families = 1;
@@ -219,6 +227,8 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
         actions: records("actions"),
         faults: records("faults"),
         collab_messages: received("collab") + received("collab/experience"),
+        criticism_proposed: u(&s["criticism"]["proposed"]),
+        criticism_accepted: u(&s["criticism"]["accepted"]),
         lost: u(&record["lost"]),
         cpu_idle_percent: s["cpu_idle_percent"].as_f64(),
     })
@@ -254,7 +264,7 @@ pub fn run(args: SocialBenchArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = if args.ablate {
-        super::ablation::measure(args.first_seed, args.seeds, &dir)
+        super::ablation::measure(args.first_seed, args.seeds, &args.rows, &dir)
             .and_then(|r| Ok(serde_json::to_value(r)?))
     } else {
         measure(&args, &dir).and_then(|r| Ok(serde_json::to_value(r)?))
