@@ -3,7 +3,8 @@
 //! carries that with what it feels). It keeps robots whose part is not next away
 //! from its insertion point (inhibits their drive to persist, excites the next
 //! part's carrier), asks for a second robot to hold when a part needs one (calls
-//! for help, accepts the nearest offer, tells the holder when the part is in), and
+//! for help, excites helpers waiting by it with a later part to put that down and
+//! hold, accepts the nearest offer, tells the holder when the part is in), and
 //! advises a carrier how to insert. How each part goes in it does not know: it
 //! learns it like a robot — from how a jam felt (brought in from the wrong side,
 //! tilted, stuck) it rules procedures out, and what went in it keeps, under the
@@ -45,6 +46,8 @@ struct HoldCall {
     wide: bool,
     /// The carrier was told of the call (once it was in reach).
     carrier_told: bool,
+    /// Helpers excited to put their part down and hold.
+    excited: BTreeSet<u32>,
 }
 
 impl HoldCall {
@@ -484,7 +487,11 @@ impl Fixture {
                         .filter(|(id, _)| {
                             state
                                 .robot(**id)
-                                .is_some_and(|r| r.registered == 1 && r.holding == NO_PART)
+                                // An excited helper puts its own part down first.
+                                .is_some_and(|r| {
+                                    r.registered == 1
+                                        && (r.holding == NO_PART || call.excited.contains(id))
+                                })
                         })
                         .min_by(|a, b| a.1.total_cmp(b.1).then(a.0.cmp(b.0)))
                         .map(|(id, _)| *id);
@@ -499,13 +506,22 @@ impl Fixture {
                                 };
                                 self.say(call.say(other, reject), out);
                             }
+                            // Busy with this part now: the helpers excited for it and
+                            // not taken go back to their own work.
+                            for &other in call.excited.iter().filter(|&&o| o != holder) {
+                                let calm = Message::Inhibit {
+                                    drive: Drive::Help,
+                                    strength: 1.0,
+                                };
+                                self.say(call.say(other, calm), out);
+                            }
                             self.stats.helped += 1;
                             self.call = Some(HoldCall {
                                 holder: Some((holder, tick)),
                                 ..call
                             });
                         }
-                        None => self.open_call(call.task, call.part, tick, out),
+                        None => self.open_call(state, call.task, call.part, out),
                     }
                 }
                 Some((holder, since)) => {
@@ -514,7 +530,7 @@ impl Fixture {
                     let late = r.is_some_and(|r| r.holds_fixture == 0)
                         && tick >= since + self.hold_deadline;
                     if gone || late {
-                        self.open_call(call.task, call.part, tick, out);
+                        self.open_call(state, call.task, call.part, out);
                     }
                 }
                 None => {}
@@ -527,7 +543,7 @@ impl Fixture {
                 && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
         });
         if let Some(t) = wanted {
-            self.open_call(task_id(state.episode, t.part), t.part, tick, out);
+            self.open_call(state, task_id(state.episode, t.part), t.part, out);
             self.tell_carrier(state, t.by, out);
         }
     }
@@ -554,10 +570,31 @@ impl Fixture {
         self.say(m, out);
     }
 
+    /// Helpers in reach that carry a part other than `part` and wait near the
+    /// insertion point (its guard stops them there).
+    fn waiting_helpers(&self, state: &SimState, part: u8) -> BTreeSet<u32> {
+        state
+            .robots()
+            .iter()
+            .filter(|r| r.registered == 1 && r.holding != NO_PART && r.holding != part)
+            .filter(|r| distance([r.x, r.y], self.pos) <= GUARD && self.hears(state, r.id))
+            .filter(|r| {
+                self.org
+                    .permissions(r.id)
+                    .is_some_and(|p| p.send.contains(&CollabKind::OfferHelp))
+            })
+            .map(|r| r.id)
+            .collect()
+    }
+
     /// Calls for a holder for `task`: the first call to the crew (when the fixture
     /// has one), a call again to every robot in reach, and one after that, when
     /// nobody in reach answered, to every robot of the cell.
-    fn open_call(&mut self, task: u32, part: u8, tick: u64, out: &mut Vec<Collab>) {
+    ///
+    /// From the second call on, the helpers waiting near it with a later part are
+    /// excited to help: they put that part down and offer.
+    fn open_call(&mut self, state: &SimState, task: u32, part: u8, out: &mut Vec<Collab>) {
+        let tick = state.header.tick;
         let before = self.call.as_ref().filter(|c| c.task == task);
         let round = before.map_or(1, |c| c.round + 1);
         let carrier_told = before.is_some_and(|c| c.carrier_told);
@@ -569,7 +606,7 @@ impl Fixture {
             .filter(|c| c.task == task)
             .map(|c| c.offers)
             .unwrap_or_default();
-        let call = HoldCall {
+        let mut call = HoldCall {
             task,
             part,
             opened: tick,
@@ -578,10 +615,25 @@ impl Fixture {
             round,
             wide: round > in_reach_rounds,
             carrier_told,
+            excited: BTreeSet::new(),
         };
+        call.excited = self.waiting_helpers(state, part);
+        for &robot in &call.excited {
+            let m = Message::Excite {
+                drive: Drive::Help,
+                strength: 1.0,
+            };
+            self.say(call.say(robot, m), out);
+        }
         let mut frame = call.say(BROADCAST, Message::RequestHelp(Help::Hold));
         if let (1, Some(crew)) = (round, self.crew) {
             frame.group = crew;
+            // The excited ones hear the crew's call too.
+            for &robot in &call.excited {
+                if !self.org.in_group(robot, crew) {
+                    self.say(call.say(robot, Message::RequestHelp(Help::Hold)), out);
+                }
+            }
         }
         self.call = Some(call);
         self.say(frame, out);

@@ -389,6 +389,82 @@ fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
 }
 
 /// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
+/// The bench's teaching cell (`cellctl bench social --ablate`: 4 robots, robots 3
+/// and 4 opponents, six episodes of one family) on seed 3, in lockstep, where
+/// opponents that came free after losing a task say they would do it for less.
+/// Every criticism is an opponent's, about a task it lost, below the price it lost
+/// at; the summary counts each one sent, and each one the leader accepted (its task
+/// then done by the critic). (Lockstep makes the run the same every time; another
+/// world may need another seed.)
+#[test]
+fn criticism_comes_from_opponents_that_lost_is_counted_and_what_wins_is_done_by_the_critic() {
+    let cell = TestCell::with_cell("criticism", |c| {
+        let (name, clock) = (c.name.clone(), c.clock);
+        *c = cell_tools::bench::social::teaching_cell(3, true);
+        (c.name, c.clock) = (name, clock);
+    });
+    let s = cell.up_summary(&["--episodes", "6"]);
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let collab = messages(&cell.recording());
+    let criticisms: Vec<(usize, &Collab, f32)> = collab
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (f, m))| match m {
+            Message::Criticize { cost } => Some((i, f, *cost)),
+            _ => None,
+        })
+        .collect();
+    assert!(!criticisms.is_empty(), "criticism fires in this run");
+    assert_eq!(
+        s.criticism.proposed as usize,
+        criticisms.len(),
+        "each one counted"
+    );
+    let mut won = 0;
+    for &(i, f, cost) in &criticisms {
+        let critic = f.header.sender;
+        assert!(
+            [3, 4].contains(&critic),
+            "only the opponents criticize: {f:?}"
+        );
+        // It lost the task before, at a price above what it says now.
+        let lost_at = collab[..i].iter().rev().find_map(|(r, m)| match m {
+            Message::Reject {
+                price,
+                cancel: false,
+            } if r.task == f.task && r.to == critic => Some(*price),
+            _ => None,
+        });
+        assert!(
+            lost_at.is_some_and(|p| cost < p),
+            "robot {critic} criticized task {} at {cost}, having lost it at {lost_at:?}",
+            f.task
+        );
+        // Given the task at the price it named (a later award after a new call
+        // would be at its bid).
+        let given = collab[i..].iter().any(|(a, m)| {
+            a.task == f.task && a.to == critic && *m == Message::Accept { price: cost }
+        });
+        if given {
+            won += 1;
+            let (episode, part) = task_parts(f.task);
+            let done = s
+                .task_records
+                .iter()
+                .find(|r| r.episode == episode && r.part == part);
+            assert!(
+                done.is_some_and(|r| r.robot == format!("robot-{critic}")),
+                "task {} won by criticism is done by robot {critic}: {done:?}",
+                f.task
+            );
+        }
+    }
+    assert_eq!(
+        won, s.criticism.accepted as usize,
+        "each accepted one counted"
+    );
+}
+
 fn assert_in_by_another(rec: &[Recorded], part: u8, lost: u32) {
     let last = frames::<SimState>(rec, "sim/state").pop().expect("states");
     let t = &last.tasks()[part as usize];

@@ -58,6 +58,12 @@ pub struct Society {
     lacking: BTreeSet<u32>,
     /// Tasks this episode it criticized: the winning price and its alternative.
     criticisms: BTreeMap<u32, (f32, f32)>,
+    /// Tasks this robot lost, with the winning price: while their parts wait, an
+    /// opponent with free hands may still say it would do them for less.
+    lost: BTreeMap<u32, f32>,
+    /// Leading: each awarded task's winner's way (to the part and on to the
+    /// fixture) when it won, to tell how far it has come since.
+    award_ways: BTreeMap<u32, u32>,
     /// Parts in, over the run, in the last state seen.
     tasks_done_seen: u32,
     /// The class of each task it reported done and the leader has not judged
@@ -105,6 +111,8 @@ impl Society {
             outbox: Vec::new(),
             lacking: BTreeSet::new(),
             criticisms: BTreeMap::new(),
+            lost: BTreeMap::new(),
+            award_ways: BTreeMap::new(),
             tasks_done_seen: 0,
             done_class: BTreeMap::new(),
             stats,
@@ -182,6 +190,8 @@ impl Society {
             self.hold_called.clear();
             self.allocator.clear();
             self.criticisms.clear();
+            self.lost.clear();
+            self.award_ways.clear();
             // Verdicts of the episode before still come; older ones never will.
             let episode = state.episode;
             self.done_class
@@ -205,6 +215,7 @@ impl Society {
         for f in due {
             self.receive(&f, state, here, now, strategy);
         }
+        self.review_lost(state, here, strategy);
         // A hold of the last episode ends with it: its part went in last (the
         // episode ended with it, so no word of it comes) when the count of parts
         // in grew, else the episode ran out.
@@ -428,7 +439,7 @@ impl Society {
                 self.awarded.retain(|&t| t != f.task);
             }
             Message::Reject { price, .. } if this_episode && !from_fixture => {
-                self.criticize(from, f.task, price, part, state, here, strategy)
+                self.lost.insert(f.task, price);
             }
             Message::RequestHelp(help) => self.on_help_request(f, help, state, here),
             Message::Excite { drive, strength } if self.config.excitation => {
@@ -445,10 +456,16 @@ impl Society {
                 self.file_verdict(strategy, class, part, verdict);
             }
             Message::Criticize { cost } if self.leading() => {
-                let mut out = Vec::new();
-                self.allocator
-                    .alternative(f.task, from, cost as f64, state.header.tick, &mut out);
-                self.emit(out, here);
+                // Judged against what the winner would bid from where it stands
+                // now; a part already taken is not given away.
+                if let Some(standing) = self.winner_cost(f.task, state) {
+                    let mut out = Vec::new();
+                    let tick = state.header.tick;
+                    self.allocator
+                        .alternative(f.task, from, cost as f64, standing, tick, &mut out);
+                    self.note_awards(&out, state);
+                    self.emit(out, here);
+                }
             }
             Message::Propose { cost } if self.leading() => {
                 self.allocator.bid(f.task, from, cost as f64);
@@ -515,43 +532,87 @@ impl Society {
         self.send(Collab::carrying(leader, task, m), here, None);
     }
 
-    /// An opponent that lost a task (to a bid at `price`) but holds a cheaper plan
-    /// for it says so to the leader.
-    #[allow(clippy::too_many_arguments)]
-    fn criticize(
-        &mut self,
-        leader: u32,
-        task: u32,
-        price: f32,
-        part: u8,
-        state: &SimState,
-        here: [u16; 2],
-        strategy: &Strategy,
-    ) {
+    /// An opponent with free hands that lost a task whose part still waits, and
+    /// holds a plan for it, tells the leader when what it would bid now (the bids'
+    /// own unit) is below the winning price: once a task.
+    fn review_lost(&mut self, state: &SimState, here: [u16; 2], strategy: &Strategy) {
         // Free hands only: the leader gives a busy robot no second task.
         let opponent = self.config.criticism
             && self.may(CollabKind::Criticize)
             && self.awarded.is_empty()
             && strategy.current_part().is_none();
-        if !opponent || strategy.plan_cost(part).is_none() {
+        let Some(leader) = self.leader.filter(|_| opponent && !self.leading()) else {
             return;
+        };
+        for (task, price) in std::mem::take(&mut self.lost) {
+            let (episode, part) = task_parts(task);
+            let waiting = state.tasks().iter().any(|t| {
+                t.part == part && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
+            });
+            if episode != self.episode || !waiting {
+                continue;
+            }
+            let alternative = strategy
+                .plan_cost(part)
+                .and_then(|_| self.cost(part, state, here, strategy));
+            match alternative {
+                Some(alternative) if alternative < price as f64 => {
+                    let m = Message::Criticize {
+                        cost: alternative as f32,
+                    };
+                    if self.send(Collab::carrying(leader, task, m), here, None) {
+                        self.stats.criticized += 1;
+                        self.criticisms.insert(task, (price, alternative as f32));
+                    }
+                }
+                _ => {
+                    self.lost.insert(task, price);
+                }
+            }
         }
+    }
+
+    /// The way of `robot` to `part` and on to the fixture, where `state` has them.
+    fn way(robot: u32, part: u8, state: &SimState) -> Option<u32> {
+        let t = state.tasks().iter().find(|t| t.part == part)?;
+        let r = state.robot(robot)?;
+        let slot = [t.part_x, t.part_y];
+        Some(distance([r.x, r.y], slot) + distance(slot, [state.fixture_x, state.fixture_y]))
+    }
+
+    /// Keeps the way of each winner awarded in `out`.
+    fn note_awards(&mut self, out: &[Out], state: &SimState) {
+        for o in out {
+            if let Out::Accept { task, to, .. } = *o {
+                if let Some(way) = Self::way(to, task_parts(task).1, state) {
+                    self.award_ways.insert(task, way);
+                }
+            }
+        }
+    }
+
+    /// What the winner of `task` would bid from where it stands now, while the
+    /// part still waits: its winning price less the way it has come since. (A task
+    /// adopted from another leader has no price known: its way now, less the bonus
+    /// of a plan it may hold, and the load of its other tasks.)
+    fn winner_cost(&self, task: u32, state: &SimState) -> Option<f64> {
+        let winner = self.allocator.winner(task)?;
+        let (_, part) = task_parts(task);
         let waiting = state.tasks().iter().any(|t| {
             t.part == part && TaskStatus::from_code(t.status) == Some(TaskStatus::Waiting)
         });
-        // The alternative in the bids' own unit: what this robot would bid now.
-        let Some(alternative) = self.cost(part, state, here, strategy) else {
-            return;
-        };
-        if waiting && alternative < price as f64 {
-            let m = Message::Criticize {
-                cost: alternative as f32,
-            };
-            if self.send(Collab::carrying(leader, task, m), here, None) {
-                self.stats.criticized += 1;
-                self.criticisms.insert(task, (price, alternative as f32));
-            }
+        if !waiting {
+            return None;
         }
+        let now = Self::way(winner, part, state)? as f64;
+        let price = self.allocator.price(task).filter(|p| p.is_finite());
+        Some(match (price, self.award_ways.get(&task)) {
+            (Some(price), Some(&then)) => (price - (then as f64 - now)).max(0.0),
+            _ => {
+                let others = self.allocator.load(winner).saturating_sub(1);
+                (now - PLAN_BONUS).max(0.0) + LOAD_COST * others as f64
+            }
+        })
     }
 
     fn on_help_request(&mut self, f: &Collab, help: Help, state: &SimState, here: [u16; 2]) {
@@ -565,10 +626,17 @@ impl Society {
                 if !self.may(CollabKind::OfferHelp) {
                     return;
                 }
-                let can = !carrying && self.motivation.willing() && self.hold.is_none();
+                // Excited, a helper with a later part in hand puts it down to
+                // hold (a step more); else only free hands offer.
+                let called = task_parts(f.task).1;
+                let leaves = me.is_some_and(|r| r.holding != called) && self.motivation.eager();
+                let free = !carrying || leaves;
+                let can = free && self.motivation.willing() && self.hold.is_none();
                 let m = if can {
+                    let put_down = carrying as u32;
                     Message::OfferHelp {
-                        cost: distance(here, [state.fixture_x, state.fixture_y]) as f32,
+                        cost: (distance(here, [state.fixture_x, state.fixture_y]) + put_down)
+                            as f32,
                     }
                 } else {
                     Message::Refuse
@@ -630,6 +698,14 @@ impl Society {
             |id| actions.get(&id).copied(),
             &mut out,
         );
+        self.note_awards(&out, state);
+        // The tick cancels only stalled winners: each counts as a failure in the
+        // score.
+        for o in &out {
+            if let Out::Cancel { to, .. } = *o {
+                self.arbiter.failed(to);
+            }
+        }
         // The leader bids on its own calls at once (it does not message itself).
         for o in &out {
             if let Out::CallForProposals { task } = *o {
@@ -1041,6 +1117,54 @@ mod tests {
                 );
             } else {
                 assert!(matches!(got, Some(Message::OfferHelp { .. })), "{got:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_excited_helper_with_a_later_part_offers_to_hold_and_a_rested_one_refuses() {
+        let task = task_id(0, 0);
+        // Robot 2 carries part 1 (due later) by the fixture, two cells from it.
+        let mut s = holding_state(2);
+        s.task_count = 2;
+        s.robots[1].holds_fixture = 0;
+        s.robots[1].holding = 1;
+        s.tasks[1] = TaskState {
+            part: 1,
+            status: TaskStatus::Carried as u8,
+            by: 2,
+            ..Default::default()
+        };
+        for (excited, excitation, offers) in [
+            (false, true, false),
+            (true, true, true),
+            (true, false, false),
+        ] {
+            let mut cell = CellConfig::default_cell();
+            cell.social.excitation = excitation;
+            let mut helper = Society::new(&cell, 2, 0, true);
+            let mut strategy = Strategy::new(2, (2, 30), 1);
+            let mut frames = Vec::new();
+            if excited {
+                let m = Message::Excite {
+                    drive: Drive::Help,
+                    strength: 1.0,
+                };
+                frames.push(from_fixture(m, task));
+            }
+            let mut request = from_fixture(Message::RequestHelp(Help::Hold), task);
+            request.to = BROADCAST;
+            frames.push(request);
+            helper.on_tick(&s, frames, 2, &mut strategy);
+            let got = sent(&mut helper)
+                .into_iter()
+                .find(|c| c.to == 9)
+                .and_then(|c| c.message().ok());
+            let case = format!("excited {excited}, excitation {excitation}: {got:?}");
+            match offers {
+                // One cell from the fixture, and a step to put the part down.
+                true => assert_eq!(got, Some(Message::OfferHelp { cost: 2.0 }), "{case}"),
+                false => assert_eq!(got, Some(Message::Refuse), "{case}"),
             }
         }
     }

@@ -908,6 +908,10 @@ impl Strategy {
                 // The leader took the task back: put the part down for its new winner.
                 return self.let_go(state, here);
             }
+            if self.is_holder(state) {
+                // It was excited to help: the part waits here until the hold ends.
+                return self.let_go(state, here);
+            }
             if !self.advised.is_empty() {
                 return self.advised.remove(0);
             }
@@ -1414,6 +1418,64 @@ mod tests {
         b.reseed(5);
         let draws = |s: &mut Strategy| (0..8).map(|_| s.rng.next_u64()).collect::<Vec<_>>();
         assert_eq!(draws(&mut a), draws(&mut b));
+    }
+
+    #[test]
+    fn a_robot_taken_as_holder_puts_its_own_part_down_first() {
+        let mut s = Strategy::new(2, (2, 30), 1);
+        let map = MapHeader {
+            width: 32,
+            height: 32,
+            map_seq: 1,
+            ..Default::default()
+        };
+        s.on_map(&map, &[0; 32 * 32], 8, Some(0));
+        // Robot 2 carries part 1 by the fixture; robot 1 carries part 0, next.
+        let mut state = SimState {
+            phase: SimPhase::Running as u8,
+            map_seq: 1,
+            width: 32,
+            height: 32,
+            z_levels: 8,
+            robot_count: 2,
+            task_count: 2,
+            fixture_x: 28,
+            fixture_y: 16,
+            ..Default::default()
+        };
+        let robot = |id, holding, x| RobotState {
+            id,
+            registered: 1,
+            holding,
+            x,
+            y: 18,
+            z: 1,
+            ..Default::default()
+        };
+        state.robots[0] = robot(1, 0, 27);
+        state.robots[1] = robot(2, 1, 26);
+        for part in [0, 1] {
+            state.tasks[part as usize] = TaskState {
+                part,
+                status: TaskStatus::Carried as u8,
+                by: part as u32 + 1,
+                ..Default::default()
+            };
+        }
+        let directives = |hold_for| Directives {
+            awarded: vec![1],
+            hold_for,
+            next_part: Some(0),
+            ..Default::default()
+        };
+        s.direct(directives(None));
+        assert_ne!(
+            s.decide(&state).kind,
+            CommandKind::Release,
+            "it keeps its part"
+        );
+        s.direct(directives(Some(0)));
+        assert_eq!(s.decide(&state).kind, CommandKind::Release, "then holds");
     }
 
     #[test]

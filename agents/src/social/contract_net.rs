@@ -117,13 +117,23 @@ impl Allocator {
     }
 
     /// An opponent proposes a cheaper plan for an awarded task whose part still
-    /// waits: it takes the task over.
-    pub fn alternative(&mut self, task: u32, from: u32, cost: f64, now: u64, out: &mut Vec<Out>) {
+    /// waits: it takes the task over when it is cheaper than both the winning
+    /// price and what the winner would bid now (`standing`).
+    pub fn alternative(
+        &mut self,
+        task: u32,
+        from: u32,
+        cost: f64,
+        standing: f64,
+        now: u64,
+        out: &mut Vec<Out>,
+    ) {
         let Some(Stage::Awarded { to, cost: won, .. }) = self.tasks.get(&task).cloned() else {
             return;
         };
+        let cheaper = cost.is_finite() && cost < won && cost < standing;
         // One task at a time: a busy opponent's alternative waits for its hands.
-        if from == to || !(cost.is_finite() && cost < won) || self.load(from) > 0 {
+        if from == to || !cheaper || self.load(from) > 0 {
             return;
         }
         out.push(Out::Cancel { task, to });
@@ -160,6 +170,14 @@ impl Allocator {
     pub fn failed(&mut self, task: u32, from: u32, now: u64, out: &mut Vec<Out>) {
         if matches!(self.tasks.get(&task), Some(Stage::Awarded { to, .. }) if *to == from) {
             self.again(task, now, out);
+        }
+    }
+
+    /// The price an awarded task was won at.
+    pub fn price(&self, task: u32) -> Option<f64> {
+        match self.tasks.get(&task) {
+            Some(Stage::Awarded { cost, .. }) => Some(*cost),
+            _ => None,
         }
     }
 
@@ -407,7 +425,7 @@ mod tests {
         a.tick(3, None, |_| true, |_| None, &mut out);
         assert_eq!(a.winner(2), Some(1), "free again: the waiting bid wins");
         out.clear();
-        a.alternative(2, 4, 1.0, 4, &mut out);
+        a.alternative(2, 4, 1.0, f64::INFINITY, 4, &mut out);
         assert_eq!(
             a.winner(2),
             Some(4),
@@ -417,7 +435,7 @@ mod tests {
         a.bid(5, 1, 50.0);
         a.tick(5, None, |_| true, |_| None, &mut out);
         out.clear();
-        a.alternative(5, 4, 1.0, 6, &mut out);
+        a.alternative(5, 4, 1.0, f64::INFINITY, 6, &mut out);
         assert!(out.is_empty(), "a busy one's does not");
         // With no next known (no coordinator), a busy robot may take another.
         a.open(6, 6, &mut out);
@@ -437,9 +455,14 @@ mod tests {
         a.bid(4, 1, 30.0);
         a.tick(2, None, |_| true, |_| None, &mut out);
         out.clear();
-        a.alternative(4, 5, 40.0, 3, &mut out);
-        assert!(out.is_empty(), "not cheaper");
-        a.alternative(4, 5, 20.0, 3, &mut out);
+        a.alternative(4, 5, 40.0, 50.0, 3, &mut out);
+        assert!(out.is_empty(), "not cheaper than the price");
+        a.alternative(4, 5, 20.0, 15.0, 3, &mut out);
+        assert!(
+            out.is_empty(),
+            "not cheaper than the winner from where it is now"
+        );
+        a.alternative(4, 5, 20.0, 25.0, 3, &mut out);
         assert_eq!(
             out,
             vec![

@@ -2,7 +2,8 @@
 //! current action. Excitatory messages raise a drive, inhibitory ones lower it,
 //! and every tick it decays back toward its baseline. Behaviour follows: a robot
 //! whose drive to persist is low stops its action; one whose drive to help is low
-//! refuses calls and requests.
+//! refuses calls and requests; one whose drive to help is high puts down what it
+//! carries to help.
 
 use cell_shared::config::MotivationConfig;
 use cell_shared::frames::Drive;
@@ -61,6 +62,12 @@ impl Motivation {
         self.help >= self.config.help_below
     }
 
+    /// Excited enough to change what it does: put a part it carries down and go to
+    /// help.
+    pub fn eager(&self) -> bool {
+        self.help >= self.config.go_help_above
+    }
+
     /// A bid's cost scaled by the drive to help: an eager agent bids lower.
     pub fn scale_bid(&self, cost: f64) -> f64 {
         cost * (1.0 + self.config.baseline - self.help)
@@ -94,6 +101,11 @@ mod tests {
         let rested = m.scale_bid(10.0);
         m.excite(Drive::Help, 1.0);
         assert!(m.scale_bid(10.0) < rested);
+        assert!(m.eager(), "one excitation changes the action: {m:?}");
+        for _ in 0..30 {
+            m.decay();
+        }
+        assert!(!m.eager(), "and it wears off: {m:?}");
         m.inhibit(Drive::Help, 1.0);
         m.inhibit(Drive::Help, 1.0);
         assert!(!m.willing());

@@ -77,6 +77,10 @@ pub struct MotivationConfig {
     pub stop_below: f64,
     /// Below this the drive to help refuses requests for help and calls.
     pub help_below: f64,
+    /// At or above this (excited: the fixture's second call for a holder excites
+    /// the helpers waiting near it with a later part) a helper puts the part it
+    /// carries down and goes to hold.
+    pub go_help_above: f64,
 }
 
 /// The organization's numbers and rules.
@@ -138,6 +142,7 @@ impl Default for MotivationConfig {
             inhibit: 0.5,
             stop_below: 0.3,
             help_below: 0.3,
+            go_help_above: 0.8,
         }
     }
 }

@@ -65,6 +65,10 @@ fn out_of_range_values_name_their_key() {
         ("[scenario]\nepisodes = 0\n", "scenario.episodes"),
         ("[recognition]\nrho = 1.0\n", "recognition.rho"),
         ("[recognition]\nl_max = 999\n", "recognition.l_max"),
+        (
+            "[social.motivation]\ngo_help_above = 0.5\n",
+            "social.motivation.go_help_above",
+        ),
     ];
     for (text, key) in cases {
         match refused(&format!("{text}{ONE_ROBOT}")) {

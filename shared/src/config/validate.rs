@@ -194,6 +194,7 @@ impl CellConfig {
             ("social.motivation.inhibit", m.inhibit),
             ("social.motivation.stop_below", m.stop_below),
             ("social.motivation.help_below", m.help_below),
+            ("social.motivation.go_help_above", m.go_help_above),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(invalid(key, format!("{v} is outside 0..=1")));
@@ -205,6 +206,15 @@ impl CellConfig {
                 format!(
                     "{} is not above stop_below ({}) and help_below ({}): a rested agent would never act",
                     m.baseline, m.stop_below, m.help_below
+                ),
+            ));
+        }
+        if m.go_help_above <= m.baseline {
+            return Err(invalid(
+                "social.motivation.go_help_above",
+                format!(
+                    "{} is not above baseline ({}): every rested helper would put its part down to hold",
+                    m.go_help_above, m.baseline
                 ),
             ));
         }
