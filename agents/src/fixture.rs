@@ -122,6 +122,9 @@ pub struct Fixture {
     org: Organization,
     bid_window: u64,
     hold_deadline: u64,
+    /// The strength of an inhibition that takes back one excitation (an excited
+    /// helper not taken goes back to its work, still willing to help).
+    calm: f32,
     heartbeat_every: u64,
     help_wait: u64,
     /// Whether it tells carriers how a part goes in (`social.fixture_advice`).
@@ -205,6 +208,10 @@ impl Fixture {
             org,
             bid_window: cell.social.window_ticks(&cell.clock),
             hold_deadline: cell.social.stall_ticks as u64,
+            calm: {
+                let m = &cell.social.motivation;
+                (m.excite / m.inhibit.max(f64::MIN_POSITIVE)).min(1.0) as f32
+            },
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             help_wait: cell.social.help_wait as u64,
             advises: cell.social.fixture_advice,
@@ -490,6 +497,7 @@ impl Fixture {
                                 // An excited helper puts its own part down first.
                                 .is_some_and(|r| {
                                     r.registered == 1
+                                        && r.holding != call.part
                                         && (r.holding == NO_PART || call.excited.contains(id))
                                 })
                         })
@@ -511,7 +519,7 @@ impl Fixture {
                             for &other in call.excited.iter().filter(|&&o| o != holder) {
                                 let calm = Message::Inhibit {
                                     drive: Drive::Help,
-                                    strength: 1.0,
+                                    strength: self.calm,
                                 };
                                 self.say(call.say(other, calm), out);
                             }
@@ -591,8 +599,8 @@ impl Fixture {
     /// has one), a call again to every robot in reach, and one after that, when
     /// nobody in reach answered, to every robot of the cell.
     ///
-    /// From the second call on, the helpers waiting near it with a later part are
-    /// excited to help: they put that part down and offer.
+    /// With every call the helpers waiting near it with a later part are excited
+    /// to help (they put that part down and offer) and hear it.
     fn open_call(&mut self, state: &SimState, task: u32, part: u8, out: &mut Vec<Collab>) {
         let tick = state.header.tick;
         let before = self.call.as_ref().filter(|c| c.task == task);

@@ -62,8 +62,9 @@ pub struct Society {
     /// opponent with free hands may still say it would do them for less.
     lost: BTreeMap<u32, f32>,
     /// Leading: each awarded task's winner's way (to the part and on to the
-    /// fixture) when it won, to tell how far it has come since.
-    award_ways: BTreeMap<u32, u32>,
+    /// fixture) and count of other tasks when it won, to tell how far it has come
+    /// since.
+    award_ways: BTreeMap<u32, (u32, usize)>,
     /// Parts in, over the run, in the last state seen.
     tasks_done_seen: u32,
     /// The class of each task it reported done and the leader has not judged
@@ -215,7 +216,6 @@ impl Society {
         for f in due {
             self.receive(&f, state, here, now, strategy);
         }
-        self.review_lost(state, here, strategy);
         // A hold of the last episode ends with it: its part went in last (the
         // episode ended with it, so no word of it comes) when the count of parts
         // in grew, else the episode ran out.
@@ -231,7 +231,10 @@ impl Society {
             self.leader = self.liveness.leader(&self.org.leader_capable, now);
             if self.leading() {
                 self.lead(state, here, tick, strategy);
+            } else {
+                self.award_ways.clear();
             }
+            self.review_lost(state, here, strategy);
         }
         // Tasks done or taken by another leave the list.
         let status = |t: u32| {
@@ -421,22 +424,28 @@ impl Society {
                 self.drop_frame(DropReason::NotLeader);
             }
             Message::CallForProposals if this_episode => {
+                // Called again: what it lost before is open to all now.
+                self.forget_lost(f.task);
                 self.bid(f.task, part, state, here, strategy)
             }
             Message::Accept { .. } if from_fixture => {
                 self.hold = Some((f.task, from));
                 self.motivation.excite(Drive::Help, 1.0);
             }
-            Message::Accept { .. } if this_episode && !self.awarded.contains(&f.task) => {
-                if let Some((price, alternative)) = self.criticisms.remove(&f.task) {
+            Message::Accept { price } if this_episode && !self.awarded.contains(&f.task) => {
+                // Won by its criticism when given at the price it named.
+                let criticism = self.criticisms.get(&f.task).copied();
+                if let Some((lost_at, alternative)) = criticism.filter(|c| c.1 == price) {
                     self.stats.criticism_won += 1;
-                    self.stats.criticism_saved += (price - alternative).max(0.0);
+                    self.stats.criticism_saved += (lost_at - alternative).max(0.0);
                 }
+                self.forget_lost(f.task);
                 self.awarded.push(f.task);
             }
             Message::Reject { cancel: true, .. } if from_fixture => self.end_hold(f.task, false),
             Message::Reject { cancel: true, .. } => {
                 self.awarded.retain(|&t| t != f.task);
+                self.forget_lost(f.task);
             }
             Message::Reject { price, .. } if this_episode && !from_fixture => {
                 self.lost.insert(f.task, price);
@@ -540,6 +549,7 @@ impl Society {
         let opponent = self.config.criticism
             && self.may(CollabKind::Criticize)
             && self.awarded.is_empty()
+            && self.hold.is_none()
             && strategy.current_part().is_none();
         let Some(leader) = self.leader.filter(|_| opponent && !self.leading()) else {
             return;
@@ -572,6 +582,12 @@ impl Society {
         }
     }
 
+    /// `task` is no longer one this robot lost (or criticized).
+    fn forget_lost(&mut self, task: u32) {
+        self.lost.remove(&task);
+        self.criticisms.remove(&task);
+    }
+
     /// The way of `robot` to `part` and on to the fixture, where `state` has them.
     fn way(robot: u32, part: u8, state: &SimState) -> Option<u32> {
         let t = state.tasks().iter().find(|t| t.part == part)?;
@@ -580,21 +596,23 @@ impl Society {
         Some(distance([r.x, r.y], slot) + distance(slot, [state.fixture_x, state.fixture_y]))
     }
 
-    /// Keeps the way of each winner awarded in `out`.
+    /// Keeps the way of each winner awarded in `out`, and its other tasks.
     fn note_awards(&mut self, out: &[Out], state: &SimState) {
         for o in out {
             if let Out::Accept { task, to, .. } = *o {
                 if let Some(way) = Self::way(to, task_parts(task).1, state) {
-                    self.award_ways.insert(task, way);
+                    let others = self.allocator.load(to).saturating_sub(1);
+                    self.award_ways.insert(task, (way, others));
                 }
             }
         }
     }
 
     /// What the winner of `task` would bid from where it stands now, while the
-    /// part still waits: its winning price less the way it has come since. (A task
-    /// adopted from another leader has no price known: its way now, less the bonus
-    /// of a plan it may hold, and the load of its other tasks.)
+    /// part still waits: its winning price less the way it has come since and the
+    /// load it has shed. (A task adopted from another leader has no price known:
+    /// its way now, less the bonus of a plan it may hold, and the load of its
+    /// other tasks.)
     fn winner_cost(&self, task: u32, state: &SimState) -> Option<f64> {
         let winner = self.allocator.winner(task)?;
         let (_, part) = task_parts(task);
@@ -605,13 +623,14 @@ impl Society {
             return None;
         }
         let now = Self::way(winner, part, state)? as f64;
+        let others = self.allocator.load(winner).saturating_sub(1) as f64;
         let price = self.allocator.price(task).filter(|p| p.is_finite());
         Some(match (price, self.award_ways.get(&task)) {
-            (Some(price), Some(&then)) => (price - (then as f64 - now)).max(0.0),
-            _ => {
-                let others = self.allocator.load(winner).saturating_sub(1);
-                (now - PLAN_BONUS).max(0.0) + LOAD_COST * others as f64
+            (Some(price), Some(&(then, others_then))) => {
+                let shed = LOAD_COST * (others_then as f64 - others);
+                (price - (then as f64 - now) - shed).max(0.0)
             }
+            _ => (now - PLAN_BONUS).max(0.0) + LOAD_COST * others,
         })
     }
 

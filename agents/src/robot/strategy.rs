@@ -908,9 +908,10 @@ impl Strategy {
                 // The leader took the task back: put the part down for its new winner.
                 return self.let_go(state, here);
             }
-            if self.is_holder(state) {
-                // It was excited to help: the part waits here until the hold ends.
-                return self.let_go(state, here);
+            if self.is_holder(state) && self.social.hold_for != Some(task.part) {
+                // It was excited to help: its part waits, out of the carrier's way,
+                // until the hold ends.
+                return self.put_down(state, here, insertion);
             }
             if !self.advised.is_empty() {
                 return self.advised.remove(0);
@@ -1443,17 +1444,18 @@ mod tests {
             fixture_y: 16,
             ..Default::default()
         };
-        let robot = |id, holding, x| RobotState {
+        let robot = |id, holding, x, y| RobotState {
             id,
             registered: 1,
             holding,
             x,
-            y: 18,
+            y,
             z: 1,
             ..Default::default()
         };
-        state.robots[0] = robot(1, 0, 27);
-        state.robots[1] = robot(2, 1, 26);
+        // Robot 2 stands two cells from the insertion point: out of the way.
+        state.robots[0] = robot(1, 0, 27, 18);
+        state.robots[1] = robot(2, 1, 26, 16);
         for part in [0, 1] {
             state.tasks[part as usize] = TaskState {
                 part,
@@ -1476,6 +1478,13 @@ mod tests {
         );
         s.direct(directives(Some(0)));
         assert_eq!(s.decide(&state).kind, CommandKind::Release, "then holds");
+        // Nearer the insertion point, it takes the part out of the way first.
+        state.robots[1] = robot(2, 1, 27, 16);
+        assert_ne!(
+            s.decide(&state).kind,
+            CommandKind::Release,
+            "not in the way"
+        );
     }
 
     #[test]

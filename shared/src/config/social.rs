@@ -77,8 +77,8 @@ pub struct MotivationConfig {
     pub stop_below: f64,
     /// Below this the drive to help refuses requests for help and calls.
     pub help_below: f64,
-    /// At or above this (excited: the fixture's second call for a holder excites
-    /// the helpers waiting near it with a later part) a helper puts the part it
+    /// At or above this (excited: the fixture's call for a holder excites the
+    /// helpers waiting near it with a later part) a helper puts the part it
     /// carries down and goes to hold.
     pub go_help_above: f64,
 }

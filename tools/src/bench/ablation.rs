@@ -63,6 +63,13 @@ impl Figures {
     }
 }
 
+/// Alternatives opponents proposed, and those the leader accepted.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Criticism {
+    pub proposed: u64,
+    pub accepted: u64,
+}
+
 #[derive(Debug, Serialize)]
 pub struct Row {
     pub name: &'static str,
@@ -72,8 +79,8 @@ pub struct Row {
     pub tasks_done: u64,
     pub tasks_total: u64,
     pub trials: u64,
-    /// Distributed criticism over the row's runs: proposed, accepted.
-    pub criticism: (u64, u64),
+    /// Distributed criticism over the row's runs.
+    pub criticism: Criticism,
     /// Figures minus the whole organization's.
     pub difference: [f64; 4],
     /// Whether the difference of tasks per 1000 ticks, actions or faults per
@@ -179,8 +186,9 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
         let (done, total) = runs
             .iter()
             .fold((0, 0), |a, r| (a.0 + r.tasks_done, a.1 + r.tasks_total));
-        let criticism = runs.iter().fold((0, 0), |a, r| {
-            (a.0 + r.criticism_proposed, a.1 + r.criticism_accepted)
+        let criticism = runs.iter().fold(Criticism::default(), |a, r| Criticism {
+            proposed: a.proposed + r.criticism_proposed,
+            accepted: a.accepted + r.criticism_accepted,
         });
         println!(
             "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9}{}",
@@ -188,7 +196,7 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
             cell_of(f[1], difference[1], first, 1),
             cell_of(f[2], difference[2], first, 1),
             cell_of(f[3], difference[3], first, 1),
-            format!("{}/{}", criticism.1, criticism.0),
+            format!("{}/{}", criticism.accepted, criticism.proposed),
             if !first && !beyond_spread {
                 "  (within the spread)"
             } else {

@@ -40,8 +40,8 @@ pub struct SocialBenchArgs {
     #[arg(long)]
     pub ablate: bool,
     /// With --ablate: only these rows (and the whole organization, which the
-    /// others are compared with), named as the table names them with dashes for
-    /// spaces: `no-excitation,flat-organization`.
+    /// others are compared with), named as the printed table names them, with
+    /// dashes for spaces: `no-excitation,flat-organization`.
     #[arg(long, value_delimiter = ',', requires = "ablate")]
     pub rows: Vec<String>,
     /// Only the throughput runs (no teaching comparison).
