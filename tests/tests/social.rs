@@ -388,62 +388,65 @@ fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
     );
 }
 
-/// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
 /// The bench's teaching cell (`cellctl bench social --ablate`: 4 robots, robots 3
-/// and 4 opponents, six episodes of one family) on seed 3, in lockstep, where
-/// opponents that came free after losing a task say they would do it for less.
-/// Every criticism is an opponent's, about a task it lost, below the price it lost
-/// at; the summary counts each one sent, and each one the leader accepted (its task
-/// then done by the critic). (Lockstep makes the run the same every time; another
-/// world may need another seed.)
-#[test]
-fn criticism_comes_from_opponents_that_lost_is_counted_and_what_wins_is_done_by_the_critic() {
-    let cell = TestCell::with_cell("criticism", |c| {
+/// and 4 opponents, six episodes of one family) on seed 3, in lockstep, with the
+/// roles as they are or switched off (every robot may criticize). Every criticism
+/// is about a task its critic lost, below the price it lost at; the summary counts
+/// each one sent and each one the leader took (an award at the price the critic
+/// named), whose task the critic then did. Returns the critics and how many won.
+/// (Lockstep makes the run the same every time; another world may need another
+/// seed.)
+fn criticism_in_the_teaching_cell(test: &str, roles: bool) -> (Vec<u32>, usize) {
+    let cell = TestCell::with_cell(test, |c| {
         let (name, clock) = (c.name.clone(), c.clock);
         *c = cell_tools::bench::social::teaching_cell(3, true);
         (c.name, c.clock) = (name, clock);
+        c.social.roles = roles;
     });
     let s = cell.up_summary(&["--episodes", "6"]);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     let collab = messages(&cell.recording());
-    let criticisms: Vec<(usize, &Collab, f32)> = collab
+    let leaders: std::collections::BTreeSet<u32> = collab
         .iter()
-        .enumerate()
-        .filter_map(|(i, (f, m))| match m {
-            Message::Criticize { cost } => Some((i, f, *cost)),
-            _ => None,
-        })
+        .filter(|(_, m)| *m == Message::CallForProposals)
+        .map(|(c, _)| c.header.sender)
         .collect();
-    assert!(!criticisms.is_empty(), "criticism fires in this run");
-    assert_eq!(
-        s.criticism.proposed as usize,
-        criticisms.len(),
-        "each one counted"
-    );
+    let mut critics = Vec::new();
     let mut won = 0;
-    for &(i, f, cost) in &criticisms {
+    // Frames of one tick from different publishers are recorded in no set order:
+    // what came before or after is told by the tick (lockstep: an answer comes on
+    // the next one).
+    for (f, m) in &collab {
+        let Message::Criticize { cost } = *m else {
+            continue;
+        };
         let critic = f.header.sender;
-        assert!(
-            [3, 4].contains(&critic),
-            "only the opponents criticize: {f:?}"
-        );
-        // It lost the task before, at a price above what it says now.
-        let lost_at = collab[..i].iter().rev().find_map(|(r, m)| match m {
-            Message::Reject {
-                price,
-                cancel: false,
-            } if r.task == f.task && r.to == critic => Some(*price),
-            _ => None,
-        });
+        critics.push(critic);
+        // It lost the task to the leader's award before, at a price above this.
+        let lost_at = collab
+            .iter()
+            .filter(|(r, _)| r.header.tick < f.header.tick && r.task == f.task && r.to == critic)
+            .filter(|(r, _)| leaders.contains(&r.header.sender))
+            .filter_map(|(r, m)| match m {
+                Message::Reject {
+                    price,
+                    cancel: false,
+                } => Some((r.header.tick, *price)),
+                _ => None,
+            })
+            .max_by_key(|(tick, _)| *tick)
+            .map(|(_, price)| price);
         assert!(
             lost_at.is_some_and(|p| cost < p),
             "robot {critic} criticized task {} at {cost}, having lost it at {lost_at:?}",
             f.task
         );
-        // Given the task at the price it named (a later award after a new call
-        // would be at its bid).
-        let given = collab[i..].iter().any(|(a, m)| {
-            a.task == f.task && a.to == critic && *m == Message::Accept { price: cost }
+        // Given the task, on the next tick, at the price it named.
+        let given = collab.iter().any(|(a, m)| {
+            a.header.tick == f.header.tick + 1
+                && a.task == f.task
+                && a.to == critic
+                && *m == Message::Accept { price: cost }
         });
         if given {
             won += 1;
@@ -459,12 +462,32 @@ fn criticism_comes_from_opponents_that_lost_is_counted_and_what_wins_is_done_by_
             );
         }
     }
+    assert!(!critics.is_empty(), "criticism fires in this run");
     assert_eq!(
-        won, s.criticism.accepted as usize,
-        "each accepted one counted"
+        s.criticism.proposed as usize,
+        critics.len(),
+        "each one counted"
+    );
+    assert_eq!(won, s.criticism.accepted as usize, "each one taken counted");
+    (critics, won)
+}
+
+#[test]
+fn criticism_comes_only_from_opponents_that_lost_and_each_one_is_counted() {
+    let (critics, _) = criticism_in_the_teaching_cell("criticism", true);
+    assert!(
+        critics.iter().all(|c| [3, 4].contains(c)),
+        "only the opponents criticize: {critics:?}"
     );
 }
 
+#[test]
+fn criticism_that_wins_is_counted_and_its_task_is_done_by_the_critic() {
+    let (_, won) = criticism_in_the_teaching_cell("criticism-all", false);
+    assert!(won > 0, "with every robot an opponent, a criticism wins");
+}
+
+/// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
 fn assert_in_by_another(rec: &[Recorded], part: u8, lost: u32) {
     let last = frames::<SimState>(rec, "sim/state").pop().expect("states");
     let t = &last.tasks()[part as usize];
