@@ -208,10 +208,7 @@ impl Fixture {
             org,
             bid_window: cell.social.window_ticks(&cell.clock),
             hold_deadline: cell.social.stall_ticks as u64,
-            calm: {
-                let m = &cell.social.motivation;
-                (m.excite / m.inhibit.max(f64::MIN_POSITIVE)).min(1.0) as f32
-            },
+            calm: cell.social.motivation.calming_strength() as f32,
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             help_wait: cell.social.help_wait as u64,
             advises: cell.social.fixture_advice,

@@ -60,6 +60,17 @@ pub struct CriticismSummary {
     pub actions_saved: f64,
 }
 
+impl std::ops::Add for CriticismSummary {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            proposed: self.proposed + o.proposed,
+            accepted: self.accepted + o.accepted,
+            actions_saved: self.actions_saved + o.actions_saved,
+        }
+    }
+}
+
 /// One finished task: the robot's metrics joined with the sim's ground truth.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TaskRecord {

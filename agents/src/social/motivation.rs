@@ -110,4 +110,13 @@ mod tests {
         m.inhibit(Drive::Help, 1.0);
         assert!(!m.willing());
     }
+
+    #[test]
+    fn a_calming_inhibition_takes_back_one_excitation() {
+        let config = MotivationConfig::default();
+        let mut m = Motivation::new(config);
+        m.excite(Drive::Help, 1.0);
+        m.inhibit(Drive::Help, config.calming_strength());
+        assert!((m.help - config.baseline).abs() < 1e-9, "{m:?}");
+    }
 }

@@ -133,6 +133,14 @@ pub struct SocialConfig {
     pub rules: BTreeMap<String, RuleConfig>,
 }
 
+impl MotivationConfig {
+    /// The strength (0..=1) of an inhibitory message whose fall takes back the
+    /// rise of one excitation.
+    pub fn calming_strength(&self) -> f64 {
+        (self.excite / self.inhibit.max(f64::MIN_POSITIVE)).min(1.0)
+    }
+}
+
 impl Default for MotivationConfig {
     fn default() -> Self {
         Self {

@@ -6,6 +6,7 @@
 //! shown to do anything.
 
 use super::social::{run_cell, teaching_cell, Run};
+use crate::summary::CriticismSummary;
 use anyhow::{bail, Result};
 use cell_shared::config::{CellConfig, OrganizationForm};
 use serde::Serialize;
@@ -63,13 +64,6 @@ impl Figures {
     }
 }
 
-/// Alternatives opponents proposed, and those the leader accepted.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-pub struct Criticism {
-    pub proposed: u64,
-    pub accepted: u64,
-}
-
 #[derive(Debug, Serialize)]
 pub struct Row {
     pub name: &'static str,
@@ -80,7 +74,7 @@ pub struct Row {
     pub tasks_total: u64,
     pub trials: u64,
     /// Distributed criticism over the row's runs.
-    pub criticism: Criticism,
+    pub criticism: CriticismSummary,
     /// Figures minus the whole organization's.
     pub difference: [f64; 4],
     /// Whether the difference of tasks per 1000 ticks, actions or faults per
@@ -151,8 +145,8 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
                     r.ticks,
                     r.actions,
                     r.faults,
-                    r.criticism_accepted,
-                    r.criticism_proposed
+                    r.criticism.accepted,
+                    r.criticism.proposed
                 ),
             );
             bar.inc(1);
@@ -186,10 +180,9 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
         let (done, total) = runs
             .iter()
             .fold((0, 0), |a, r| (a.0 + r.tasks_done, a.1 + r.tasks_total));
-        let criticism = runs.iter().fold(Criticism::default(), |a, r| Criticism {
-            proposed: a.proposed + r.criticism_proposed,
-            accepted: a.accepted + r.criticism_accepted,
-        });
+        let criticism = runs
+            .iter()
+            .fold(CriticismSummary::default(), |a, r| a + r.criticism.clone());
         println!(
             "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9}{}",
             cell_of(f[0], difference[0], first, 2),

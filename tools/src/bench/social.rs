@@ -10,6 +10,7 @@
 //!   steps (every agent answers every tick) per second of sim time.
 
 use super::median;
+use crate::summary::CriticismSummary;
 use anyhow::{bail, Context, Result};
 use cell_shared::config::{AgentConfig, AgentKind, CellConfig, ClockMode, Role, SequenceStep};
 use serde::Serialize;
@@ -129,9 +130,8 @@ pub(super) struct Run {
     pub actions: u64,
     pub faults: u64,
     pub collab_messages: u64,
-    /// Distributed criticism: alternatives proposed and accepted.
-    pub criticism_proposed: u64,
-    pub criticism_accepted: u64,
+    /// Distributed criticism, as the summary counts it.
+    pub criticism: CriticismSummary,
     pub lost: u64,
     /// The machine's CPU idle while the cell ran (all cores, `/proc/stat`).
     pub cpu_idle_percent: Option<f64>,
@@ -227,8 +227,7 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
         actions: records("actions"),
         faults: records("faults"),
         collab_messages: received("collab") + received("collab/experience"),
-        criticism_proposed: u(&s["criticism"]["proposed"]),
-        criticism_accepted: u(&s["criticism"]["accepted"]),
+        criticism: serde_json::from_value(s["criticism"].clone()).unwrap_or_default(),
         lost: u(&record["lost"]),
         cpu_idle_percent: s["cpu_idle_percent"].as_f64(),
     })
