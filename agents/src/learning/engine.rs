@@ -66,6 +66,22 @@ struct Scratch {
     /// Voxels given a cost this round, in order, and those expanded.
     seen: Vec<Voxel>,
     closed: Vec<Voxel>,
+    /// Round and value of each voxel looked up this round: values do not change
+    /// during a lookahead, and a lookup is a hash of the voxel.
+    value: Vec<(u32, u32)>,
+    /// The two queues' storage, kept for their capacity.
+    queue: Vec<Reverse<u128>>,
+}
+
+/// A queue entry: cost and voxel packed into one number that orders as the
+/// tuple `(cost, x, y, z)` does (one comparison where a tuple takes four).
+fn entry(cost: u32, (x, y, z): Voxel) -> Reverse<u128> {
+    Reverse((cost as u128) << 48 | (x as u128) << 32 | (y as u128) << 16 | z as u128)
+}
+
+fn unpack(Reverse(e): Reverse<u128>) -> (u32, Voxel) {
+    let v = ((e >> 32) as u16, (e >> 16) as u16, e as u16);
+    ((e >> 48) as u32, v)
 }
 
 impl Scratch {
@@ -81,6 +97,7 @@ impl Scratch {
             self.g = vec![(0, 0); n];
             self.closed_in = vec![0; n];
             self.h = vec![(0, 0); n];
+            self.value = vec![(0, 0); n];
             self.round = 0;
         }
         self.round += 1;
@@ -123,6 +140,26 @@ impl Scratch {
     fn set_h(&mut self, v: Voxel, h: u32) {
         let i = self.index(v);
         self.h[i] = (self.round, h);
+    }
+
+    /// The value of `v`, looked up by `lookup` once a round.
+    fn value(&mut self, v: Voxel, lookup: impl Fn(Voxel) -> u32) -> u32 {
+        let i = self.index(v);
+        match self.value[i] {
+            (r, value) if r == self.round => value,
+            _ => {
+                let value = lookup(v);
+                self.value[i] = (self.round, value);
+                value
+            }
+        }
+    }
+
+    /// An empty queue on the kept storage.
+    fn queue(&mut self) -> BinaryHeap<Reverse<u128>> {
+        let mut q = std::mem::take(&mut self.queue);
+        q.clear();
+        BinaryHeap::from(q)
     }
 }
 
@@ -189,10 +226,12 @@ impl Engine {
         let mut s = std::mem::take(&mut self.scratch);
         s.begin(belief);
         let table = self.table();
-        let value = |v: Voxel| self.value_in(table, v, goal);
+        let lookup = |v: Voxel| self.value_in(table, v, goal);
         s.set_g(here, 0);
-        let mut open = BinaryHeap::from([Reverse((value(here), here))]);
-        while let Some(Reverse((_, v))) = open.pop() {
+        let mut open = s.queue();
+        let start = s.value(here, lookup);
+        open.push(entry(start, here));
+        while let Some((_, v)) = open.pop().map(unpack) {
             if s.is_closed(v) {
                 continue;
             }
@@ -208,7 +247,8 @@ impl Engine {
                 let ng = gs.saturating_add(c);
                 if s.g(n).is_none_or(|old| ng < old) {
                     s.set_g(n, ng);
-                    open.push(Reverse((ng.saturating_add(value(n)), n)));
+                    let f = ng.saturating_add(s.value(n, lookup));
+                    open.push(entry(f, n));
                 }
             }
         }
@@ -217,13 +257,16 @@ impl Engine {
             let c = s.closed[i];
             s.set_h(c, u32::MAX);
         }
-        let mut queue: BinaryHeap<Reverse<(u32, Voxel)>> = s
-            .seen
-            .iter()
-            .filter(|&&v| !s.is_closed(v))
-            .map(|&v| Reverse((value(v), v)))
-            .collect();
-        while let Some(Reverse((hv, v))) = queue.pop() {
+        let mut queue = open;
+        queue.clear();
+        for i in 0..s.seen.len() {
+            let v = s.seen[i];
+            if !s.is_closed(v) {
+                let value = s.value(v, lookup);
+                queue.push(entry(value, v));
+            }
+        }
+        while let Some((hv, v)) = queue.pop().map(unpack) {
             if s.h(v).is_some_and(|known| hv > known) {
                 continue;
             }
@@ -237,15 +280,18 @@ impl Engine {
                 let through = c.saturating_add(hv);
                 if through < s.h(p).unwrap_or(u32::MAX) {
                     s.set_h(p, through);
-                    queue.push(Reverse((through, p)));
+                    queue.push(entry(through, p));
                 }
             }
         }
+        s.queue = queue.into_vec();
         // Values only rise; a voxel that reaches no frontier is a dead end.
-        let raised: Vec<(Voxel, u32)> = s
-            .closed
-            .iter()
-            .map(|&c| (c, value(c).max(s.h(c).unwrap_or(u32::MAX).min(DEAD_END))))
+        let raised: Vec<(Voxel, u32)> = (0..s.closed.len())
+            .map(|i| {
+                let c = s.closed[i];
+                let h = s.h(c).unwrap_or(u32::MAX).min(DEAD_END);
+                (c, s.value(c, lookup).max(h))
+            })
             .collect();
         for (c, v) in raised {
             self.set(c, v);

@@ -30,8 +30,21 @@ pub trait Tap {
 
     /// Hands every frame waiting to `f` as its header, its JSON text and the
     /// frame itself (for the recorder and the view: fixed frames go to text
-    /// directly, without a JSON tree between; the frame is for what they draw).
-    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()>;
+    /// directly, without a JSON tree between; the frame is for what they draw),
+    /// after consuming the listener's pending wake-ups.
+    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
+        self.clear()?;
+        self.receive_text(f)
+    }
+
+    /// [`Tap::drain_text`] leaving the listener as it is: for a reader that
+    /// never waits on it. A listener left notified costs its notifiers nothing
+    /// (iceoryx2 sends no datagram to a listener already notified), where one
+    /// cleared every tick costs them a datagram and the reader its system calls.
+    fn receive_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()>;
+
+    /// Consumes the listener's pending wake-ups.
+    fn clear(&self) -> Result<()>;
 }
 
 /// A received frame as its type, for a reader that knows the types it wants
@@ -52,8 +65,12 @@ impl<T: FixedFrame> Tap for FixedTap<T> {
         &self.inlet.listener
     }
 
+    fn clear(&self) -> Result<()> {
+        Ok(self.inlet.clear_events()?)
+    }
+
     fn drain(&self, f: &mut dyn FnMut(Received)) -> Result<()> {
-        self.inlet.clear_events()?;
+        self.clear()?;
         while let Some(s) = self.inlet.receive()? {
             let v = *s.payload();
             let publisher = s.header().publisher_id().value();
@@ -68,8 +85,7 @@ impl<T: FixedFrame> Tap for FixedTap<T> {
         Ok(())
     }
 
-    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
-        self.inlet.clear_events()?;
+    fn receive_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
         while let Some(s) = self.inlet.receive()? {
             let v = *s.payload();
             let port = s.header().publisher_id().value();
@@ -95,8 +111,13 @@ impl<H: SliceHeader> Tap for SliceTap<H> {
         &self.inlet.listener
     }
 
+    fn clear(&self) -> Result<()> {
+        Ok(self.inlet.clear_events()?)
+    }
+
     fn drain(&self, f: &mut dyn FnMut(Received)) -> Result<()> {
-        self.drain_slices(&mut |h, publisher, json, data| {
+        self.clear()?;
+        self.receive_slices(&mut |h, publisher, json, data| {
             f(Received {
                 header: *h.header(),
                 json,
@@ -106,8 +127,8 @@ impl<H: SliceHeader> Tap for SliceTap<H> {
         })
     }
 
-    fn drain_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
-        self.drain_slices(&mut |h, publisher, json, data| {
+    fn receive_text(&self, f: &mut dyn FnMut(Header, u128, String, TapFrame<'_>)) -> Result<()> {
+        self.receive_slices(&mut |h, publisher, json, data| {
             f(
                 *h.header(),
                 publisher,
@@ -123,9 +144,8 @@ impl<H: SliceHeader> Tap for SliceTap<H> {
 type TakeSlice<'a, H> = dyn FnMut(H, u128, Value, &[u8]) + 'a;
 
 impl<H: SliceHeader> SliceTap<H> {
-    /// Hands every slice waiting to `f`.
-    fn drain_slices(&self, f: &mut TakeSlice<'_, H>) -> Result<()> {
-        self.inlet.clear_events()?;
+    /// Hands every slice waiting to `f` (the listener left as it is).
+    fn receive_slices(&self, f: &mut TakeSlice<'_, H>) -> Result<()> {
         while let Some(s) = self.inlet.receive()? {
             let h = *s.user_header();
             let data = s.payload();

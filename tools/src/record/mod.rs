@@ -455,8 +455,7 @@ type Put<'a> = dyn FnMut(cell_shared::frames::Header, u128, Vec<u8>, Vec<SceneMe
 
 /// Every map waiting: as protobuf, and as a grid when its cells differ from the
 /// last grid's.
-fn drain_maps(inlet: &SliceInlet<MapHeader>, scene: &mut Scene, put: &mut Put) -> Result<()> {
-    inlet.clear_events()?;
+fn receive_maps(inlet: &SliceInlet<MapHeader>, scene: &mut Scene, put: &mut Put) -> Result<()> {
     while let Some(s) = inlet.receive()? {
         let h = *s.user_header();
         let cells = s.payload();
@@ -554,8 +553,10 @@ pub fn record(
     let mut said: Option<u64> = None;
     // Every sample waiting on channel `c`: its header into the gap count, its
     // bytes into the file, and what the view draws of it beside. Maps go as
-    // protobuf; the rest as JSON text, without a JSON tree between.
-    let mut take = |c: &Channel| -> Result<()> {
+    // protobuf; the rest as JSON text, without a JSON tree between. The
+    // listener is cleared only when it is `waited` on: one never cleared stays
+    // notified, and its notifiers then send it nothing.
+    let mut take = |c: &Channel, waited: bool| -> Result<()> {
         let name = services.name(c.topic);
         let channel_id = c.id;
         let mut write_failure = None;
@@ -587,11 +588,21 @@ pub fn record(
                 }
             };
         match &c.source {
-            Source::Tap(t) => t.drain_text(&mut |h, port, text, frame| {
-                let view = scene.frame(frame, unix_ns());
-                put(h, port, text.into_bytes(), view)
-            }),
-            Source::Map(inlet) => drain_maps(inlet, &mut scene, &mut put),
+            Source::Tap(t) => {
+                if waited {
+                    t.clear()?;
+                }
+                t.receive_text(&mut |h, port, text, frame| {
+                    let view = scene.frame(frame, unix_ns());
+                    put(h, port, text.into_bytes(), view)
+                })
+            }
+            Source::Map(inlet) => {
+                if waited {
+                    inlet.clear_events()?;
+                }
+                receive_maps(inlet, &mut scene, &mut put)
+            }
         }?;
         write_failure.map_or(Ok(()), Err)
     };
@@ -658,7 +669,7 @@ pub fn record(
             for &i in &order {
                 let woke = guards[i].as_ref().is_some_and(|g| id.has_event_from(g));
                 if all || woke {
-                    if let Err(e) = take(&channels[i]) {
+                    if let Err(e) = take(&channels[i], guards[i].is_some()) {
                         failure.get_or_insert(e);
                     }
                 }
@@ -699,7 +710,7 @@ pub fn record(
     // Stopped: what is still waiting goes into the file too.
     if failure.is_none() {
         for c in &channels {
-            if let Err(e) = take(c) {
+            if let Err(e) = take(c, false) {
                 failure.get_or_insert(e);
                 break;
             }
