@@ -586,8 +586,9 @@ impl Supervisor<'_> {
     }
 
     /// Every command seen tells the policy who registered and who answered.
+    /// The commands' listener is never waited on, so it is never cleared: left
+    /// notified, it costs the agents no datagram a command.
     fn take_commands(&mut self, cmd: &Inlet<ActuatorCmd>) -> Result<()> {
-        cmd.clear_events()?;
         while let Some(c) = cmd.receive()? {
             let c = *c.payload();
             let Some(i) = self.agent_ids.iter().position(|&id| id == c.header.sender) else {
