@@ -69,8 +69,9 @@ struct Scratch {
     /// Round and value of each voxel looked up this round: values do not change
     /// during a lookahead, and a lookup is a hash of the voxel.
     value: Vec<(u32, u32)>,
-    /// The two queues' storage, kept for their capacity.
+    /// The two queues' storage, and the values raised, kept for their capacity.
     queue: Vec<Reverse<u128>>,
+    raised: Vec<(Voxel, u32)>,
 }
 
 /// A queue entry: cost and voxel packed into one number that orders as the
@@ -286,16 +287,17 @@ impl Engine {
         }
         s.queue = queue.into_vec();
         // Values only rise; a voxel that reaches no frontier is a dead end.
-        let raised: Vec<(Voxel, u32)> = (0..s.closed.len())
-            .map(|i| {
-                let c = s.closed[i];
-                let h = s.h(c).unwrap_or(u32::MAX).min(DEAD_END);
-                (c, s.value(c, lookup).max(h))
-            })
-            .collect();
-        for (c, v) in raised {
+        let mut raised = std::mem::take(&mut s.raised);
+        raised.clear();
+        for i in 0..s.closed.len() {
+            let c = s.closed[i];
+            let h = s.h(c).unwrap_or(u32::MAX).min(DEAD_END);
+            raised.push((c, s.value(c, lookup).max(h)));
+        }
+        for &(c, v) in &raised {
             self.set(c, v);
         }
+        s.raised = raised;
         self.scratch = s;
     }
 
@@ -309,11 +311,7 @@ impl Engine {
 
     /// The value of `v`: learned, or the optimistic distance to the goal.
     pub fn value(&self, v: Voxel) -> u32 {
-        let g = self.goal.unwrap_or(v);
-        self.table()
-            .and_then(|t| t.get(&self.key(v)))
-            .copied()
-            .unwrap_or_else(|| distance(v, g))
+        self.value_in(self.table(), v, self.goal.unwrap_or(v))
     }
 
     /// The next move from `here` towards `goal`, and the value update at `here`.

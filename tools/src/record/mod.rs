@@ -388,6 +388,14 @@ impl Source {
             Source::Map(m) => &m.listener,
         }
     }
+
+    /// Consumes the listener's pending wake-ups.
+    fn clear(&self) -> Result<()> {
+        match self {
+            Source::Tap(t) => t.clear(),
+            Source::Map(m) => Ok(m.clear_events()?),
+        }
+    }
 }
 
 struct Channel {
@@ -587,22 +595,15 @@ pub fn record(
                     }
                 }
             };
+        if waited {
+            c.source.clear()?;
+        }
         match &c.source {
-            Source::Tap(t) => {
-                if waited {
-                    t.clear()?;
-                }
-                t.receive_text(&mut |h, port, text, frame| {
-                    let view = scene.frame(frame, unix_ns());
-                    put(h, port, text.into_bytes(), view)
-                })
-            }
-            Source::Map(inlet) => {
-                if waited {
-                    inlet.clear_events()?;
-                }
-                receive_maps(inlet, &mut scene, &mut put)
-            }
+            Source::Tap(t) => t.receive_text(&mut |h, port, text, frame| {
+                let view = scene.frame(frame, unix_ns());
+                put(h, port, text.into_bytes(), view)
+            }),
+            Source::Map(inlet) => receive_maps(inlet, &mut scene, &mut put),
         }?;
         write_failure.map_or(Ok(()), Err)
     };
