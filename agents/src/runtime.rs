@@ -174,6 +174,16 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let g_timer = waitset
         .attach_interval(REGISTER_RETRY)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
+    // On another host than the sim's, a state's event can come before the
+    // state itself (`ipc::LINK_POLL`): such an agent also looks without one.
+    let g_poll = match cell.host_index_of(id) {
+        0 => None,
+        _ => Some(
+            waitset
+                .attach_interval(ipc::LINK_POLL)
+                .map_err(|e| anyhow::anyhow!("cannot attach the link's poll: {e:?}"))?,
+        ),
+    };
     let lockstep = cell.clock.mode == ClockMode::Lockstep;
     info!(agent = id, cell = %cell.name, "up; registering with the sim");
     let mut agent = AgentLoop::new(id, lockstep, Box::new(MonotonicClock));
@@ -188,6 +198,8 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
             inlets.drain(&mut agent, brain)
         } else if att.has_event_from(&g_state) {
             agent.woke();
+            inlets.drain(&mut agent, brain)
+        } else if g_poll.as_ref().is_some_and(|g| att.has_event_from(g)) {
             inlets.drain(&mut agent, brain)
         } else {
             Ok(())

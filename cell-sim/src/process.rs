@@ -133,6 +133,8 @@ pub fn run(
         None => None,
     };
     let period = match cell.clock.mode {
+        // Commands of agents on another host may come with no wake-up.
+        ClockMode::Lockstep if cell.multi_host() => ipc::LINK_POLL,
         ClockMode::Lockstep => HOUSEKEEPING,
         ClockMode::Realtime => Duration::from_secs_f64(1.0 / cell.clock.rate_hz),
     };

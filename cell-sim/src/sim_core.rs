@@ -401,6 +401,11 @@ impl SimCore {
         let registered: Vec<u32> = self.gate.registered().collect();
         let mut dropped = false;
         for id in registered {
+            // An agent on another host has no node here (its frames come from
+            // the link's): it is judged by its commands (the stall timeout).
+            if self.cell.host_index_of(id) != 0 {
+                continue;
+            }
             let Some(&node) = self.nodes.get(&id) else {
                 continue;
             };

@@ -74,6 +74,42 @@ pub fn iox_config_with_prefix(prefix: Option<&str>) -> Result<Config, IpcError> 
     Ok(config)
 }
 
+/// How often a process that waits on frames from another host looks for them
+/// without being woken. The Zenoh link carries a service's samples and its
+/// event on separate channels, so an event can arrive, and wake its listener,
+/// before the sample it announces; the sample then comes with no wake-up of
+/// its own (BENCHMARKS.md, Hosts).
+pub const LINK_POLL: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// The iceoryx2 prefix of a host other than the cell's first: the host's name
+/// before the first host's prefix `base`, so that no host's prefix begins
+/// another's (iceoryx2 finds a domain's files by their prefix).
+pub fn host_prefix(base: &Config, host: &str) -> String {
+    format!("{host}_{}", base.global.prefix)
+}
+
+/// The iceoryx2 config of the cell's host `index` (0: `base` itself).
+pub fn host_config(
+    base: &Config,
+    cell: &crate::config::CellConfig,
+    index: usize,
+) -> Result<Config, IpcError> {
+    match (index, cell.hosts.get(index)) {
+        (0, _) | (_, None) => Ok(base.clone()),
+        (_, Some(host)) => {
+            let mut config = base.clone();
+            let prefix = host_prefix(base, &host.name);
+            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+                IpcError::Config(format!(
+                    "host {:?}: {prefix:?} is not a valid prefix: {e:?}",
+                    host.name
+                ))
+            })?;
+            Ok(config)
+        }
+    }
+}
+
 /// The node name of process `process` of cell `cell`: `cell/<cell>/<process>`.
 pub fn node_name(cell: &str, process: &str) -> String {
     format!("cell/{cell}/{process}")

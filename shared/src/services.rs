@@ -38,6 +38,10 @@ pub struct Sizing {
     pub slice_buffer: usize,
     /// History for late joiners on the map, state and truth services.
     pub history: usize,
+    /// Links to other hosts in each host's domain (0 or 1): a link holds a
+    /// publisher and a subscriber of every service it bridges, and two listeners
+    /// of its event (one to bridge it, one to wake on it).
+    pub links: usize,
 }
 
 impl Sizing {
@@ -50,6 +54,7 @@ impl Sizing {
             buffer,
             slice_buffer: buffer,
             history: (cell.ipc.history as usize).max(1),
+            links: usize::from(cell.multi_host()),
         };
         // The largest slice a cell sends: the structure (4 bytes a cell) or a
         // taught plan (a map and its steps), whichever is larger.
@@ -60,9 +65,9 @@ impl Sizing {
         sizing
     }
 
-    /// Nodes: agents, sim, recorder, supervisor monitor, inspectors.
+    /// Nodes: agents, sim, recorder, supervisor monitor, inspectors, the link.
     pub fn nodes(&self) -> usize {
-        self.agents + 3 + self.inspectors
+        self.agents + 3 + self.inspectors + self.links
     }
 
     /// Every node may hold one subscriber of a service.
@@ -76,7 +81,12 @@ impl Sizing {
             Owners::Sim | Owners::Recorder => 1,
             Owners::Agents => self.agents,
         };
-        owners + self.inspectors
+        owners + self.inspectors + self.links
+    }
+
+    /// Listeners of an event: one a node, and the link's second.
+    pub fn listeners(&self) -> usize {
+        self.nodes() + self.links
     }
 
     fn history(&self, topic: Topic) -> usize {
@@ -181,6 +191,33 @@ impl CellServices {
             .map_err(|e| self.failed(topic, e))
     }
 
+    /// Creates every service of the cell (each topic and its event) with its QoS,
+    /// as the cell's processes would: held by the recorder so that it is
+    /// subscribed from the first sample, and by `cellctl up` in each host's
+    /// domain so that a link's mirror never makes one with iceoryx2's defaults.
+    /// The factories keep the services while they live.
+    pub fn create_all(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Vec<Box<dyn std::any::Any>>, IpcError> {
+        struct Create<'a>(&'a Node<ipc::Service>, &'a CellServices);
+        impl crate::topics::TopicVisitor for Create<'_> {
+            type Output = Result<Box<dyn std::any::Any>, IpcError>;
+            fn fixed<T: FixedFrame>(self) -> Self::Output {
+                Ok(Box::new(self.1.fixed::<T>(self.0)?))
+            }
+            fn slice<H: SliceHeader>(self) -> Self::Output {
+                Ok(Box::new(self.1.slice::<H>(self.0)?))
+            }
+        }
+        let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
+        for &topic in Topic::ALL {
+            keep.push(Box::new(self.event(node, topic)?));
+            keep.push(topic.visit(Create(node, self))?);
+        }
+        Ok(keep)
+    }
+
     /// Opens (never creates) a fixed-size topic's service, for inspectors: a cell
     /// that is not up gets no services made for it. QoS is the creator's.
     pub fn open_fixed<T: FixedFrame>(
@@ -226,7 +263,7 @@ impl CellServices {
         node.service_builder(&self.service_name(topic)?)
             .event()
             .max_notifiers(s.publishers(topic))
-            .max_listeners(s.subscribers())
+            .max_listeners(s.listeners())
             .max_nodes(s.nodes())
             .open_or_create()
             .map_err(|e| IpcError::Service {

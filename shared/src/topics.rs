@@ -194,6 +194,17 @@ impl Reader {
 }
 
 impl Topic {
+    /// What an agent's runtime reads (the sensor only a fixture's): with what
+    /// agents publish, what must reach an agent on another host.
+    pub const AGENT_READS: &'static [Topic] = &[
+        Topic::SimState,
+        Topic::ActuatorFeedback,
+        Topic::VisionMap,
+        Topic::Collab,
+        Topic::CollabExperience,
+        Topic::FixtureSensor,
+    ];
+
     pub fn path(self) -> &'static str {
         self.spec().path
     }

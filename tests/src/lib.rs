@@ -215,14 +215,31 @@ impl TestCell {
             .1
     }
 
-    /// Shared-memory and iceoryx2 files of this cell's prefix still present
-    /// (iceoryx2's own `…global_mgmt` segment aside).
+    /// The iceoryx2 prefix of every host of the cell (the first host's is
+    /// [`TestCell::prefix`]).
+    pub fn prefixes(&self) -> Vec<String> {
+        let (Ok(cell), Ok(base)) = (
+            CellConfig::load(&self.cell_file),
+            ipc::iox_config_with_prefix(Some(&self.prefix)),
+        ) else {
+            return vec![self.prefix.clone()];
+        };
+        (0..cell.hosts.len().max(1))
+            .filter_map(|i| ipc::host_config(&base, &cell, i).ok())
+            .map(|c| c.global.prefix.to_string())
+            .collect()
+    }
+
+    /// Shared-memory and iceoryx2 files of this cell's prefixes (one a host)
+    /// still present (iceoryx2's own `…global_mgmt` segment aside).
     pub fn leftovers(&self) -> Vec<String> {
+        let prefixes = self.prefixes();
+        let ours = |n: &str| prefixes.iter().any(|p| n.starts_with(p.as_str()));
         let mut found = Vec::new();
         if let Ok(entries) = std::fs::read_dir("/dev/shm") {
             for e in entries.flatten() {
                 let n = e.file_name().to_string_lossy().into_owned();
-                if n.starts_with(&self.prefix) && !n.ends_with("global_mgmt") {
+                if ours(&n) && !n.ends_with("global_mgmt") {
                     found.push(format!("/dev/shm/{n}"));
                 }
             }
@@ -232,7 +249,7 @@ impl TestCell {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if n.starts_with(&self.prefix) {
+            if ours(&n) {
                 found.push(p.display().to_string());
             }
         });
@@ -267,9 +284,11 @@ impl Drop for TestCell {
             eprintln!("kept for inspection: {}", self.dir.display());
             return;
         }
+        // The prefixes are this test's alone and its processes are gone.
+        for prefix in self.prefixes() {
+            ipc::remove_management_segment(&prefix);
+        }
         let _ = std::fs::remove_dir_all(&self.dir);
-        // The prefix is this test's alone and its processes are gone.
-        ipc::remove_management_segment(&self.prefix);
     }
 }
 

@@ -63,12 +63,14 @@ fn signal_name(sig: i32) -> &'static str {
 }
 
 impl ChildProc {
-    /// Starts `program args` as `name`; stderr goes to `log` (appended). `group` is
-    /// the process group to join (`None`: a new group led by this child).
+    /// Starts `program args` as `name`, with `env` added to ours; stderr goes
+    /// to `log` (appended). `group` is the process group to join (`None`: a new
+    /// group led by this child).
     pub fn spawn(
         name: &str,
         program: &Path,
         args: &[String],
+        env: &[(String, String)],
         log: &Path,
         group: Option<i32>,
     ) -> Result<Self> {
@@ -83,6 +85,7 @@ impl ChildProc {
             .stdout(Stdio::null())
             .stderr(log_file)
             .env(cell_shared::logging::STDERR_IS_LOG_ENV, "1")
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .process_group(group.unwrap_or(0));
         // SAFETY: the hook runs in the child between fork and exec; it makes one
         // system call (prctl, async-signal-safe, no allocation) that only sets this

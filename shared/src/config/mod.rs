@@ -1,6 +1,7 @@
 //! The cell file (TOML): what a cell is made of. Unknown keys are errors; a missing
 //! key takes its default, and the default cell is embedded.
 
+mod hosts;
 mod key_line;
 mod recognition;
 mod social;
@@ -10,6 +11,7 @@ mod validate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use hosts::{HostConfig, MAX_HOST_NAME};
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use social::{Addressing, MotivationConfig, OrganizationForm, RuleConfig, SocialConfig};
 pub use supervision::{RestartPolicy, SupervisionConfig};
@@ -34,6 +36,8 @@ pub struct CellConfig {
     pub social: SocialConfig,
     pub supervision: SupervisionConfig,
     pub agents: Vec<AgentConfig>,
+    /// Hosts the cell runs on (none: one host). See `hosts`.
+    pub hosts: Vec<HostConfig>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -202,6 +206,7 @@ impl Default for CellConfig {
             social: SocialConfig::default(),
             supervision: SupervisionConfig::default(),
             agents: Vec::new(),
+            hosts: Vec::new(),
         }
     }
 }

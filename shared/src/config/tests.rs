@@ -290,3 +290,69 @@ fn the_fixtures_crew_must_hold_a_helper_it_may_call() {
         "{shown}"
     );
 }
+
+/// The default cell with robot 3 and the fixture (9) on a second host.
+fn two_hosts() -> String {
+    format!(
+        "{}\n[[hosts]]\nname = \"main\"\n\n[[hosts]]\nname = \"vision\"\nagents = [3, 9]\n",
+        DEFAULT_CELL_TOML
+    )
+}
+
+#[test]
+fn hosts_place_agents_and_say_what_crosses() {
+    let cell = CellConfig::from_toml_str(&two_hosts(), "two.toml").expect("valid");
+    assert!(cell.multi_host());
+    assert!(!CellConfig::default_cell().multi_host());
+    assert_eq!(cell.agents_on_host(1), vec![3, 9]);
+    assert_eq!(
+        cell.host_index_of(1),
+        0,
+        "unnamed agents run on the first host"
+    );
+    use crate::topics::Topic;
+    let crossing = cell.crossing_topics(1);
+    for t in [
+        Topic::SimState,
+        Topic::ActuatorCmd,
+        Topic::Collab,
+        Topic::FixtureSensor,
+    ] {
+        assert!(crossing.contains(&t), "{t:?} must cross: {crossing:?}");
+    }
+    for t in [Topic::SimTruth, Topic::SimStructure, Topic::RecordTaken] {
+        assert!(!crossing.contains(&t), "{t:?} is no agent's");
+    }
+    assert_eq!(
+        cell.crossing_topics(0),
+        crossing,
+        "the first host carries the same"
+    );
+    // Without the fixture there, its sensor stays home.
+    let robot_only = two_hosts().replace("agents = [3, 9]", "agents = [3]");
+    let cell = CellConfig::from_toml_str(&robot_only, "two.toml").expect("valid");
+    assert!(!cell.crossing_topics(1).contains(&Topic::FixtureSensor));
+    let again = CellConfig::from_toml_str(&cell.to_toml(), "again").expect("round trip");
+    assert_eq!(again.hosts, cell.hosts);
+}
+
+#[test]
+fn bad_hosts_are_refused_with_the_key_and_line() {
+    let text = two_hosts().replace("agents = [3, 9]", "agents = [3, 7]");
+    let e = refused(&text);
+    let line = text
+        .lines()
+        .position(|l| l.contains("[3, 7]"))
+        .map(|i| i + 1);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, line: l, .. } if key == "hosts[1].agents" && *l == line),
+        "{e}"
+    );
+    assert!(e.to_string().contains("agent 7"), "{e}");
+    let twice = two_hosts().replace("name = \"main\"", "name = \"main\"\nagents = [3]");
+    assert!(refused(&twice).to_string().contains("one host"));
+    let same = two_hosts().replace("\"vision\"", "\"main\"");
+    assert!(refused(&same).to_string().contains("twice"));
+    let bad = two_hosts().replace("\"vision\"", "\"Vision_1\"");
+    assert!(matches!(refused(&bad), ConfigError::Invalid { key, .. } if key == "hosts[1].name"));
+}

@@ -58,7 +58,7 @@ impl ConfigError {
     }
 }
 
-fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+pub(super) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         origin: String::new(),
         key: key.into(),
@@ -133,6 +133,7 @@ impl CellConfig {
             })?;
         self.validate_scenario()?;
         self.validate_agents()?;
+        self.validate_hosts()?;
         self.validate_social()
     }
 

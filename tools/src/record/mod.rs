@@ -431,31 +431,6 @@ pub struct RecordSummary {
     pub gaps: gaps::Gaps,
 }
 
-/// Creates every service of `cell` with its QoS (as the cell's processes would), so
-/// that a recorder started before the cell is subscribed from the first sample.
-/// The factories are kept until the recorder's own ports hold the services.
-fn create_services(
-    node: &Node<cell_shared::ipc::Ipc>,
-    services: &CellServices,
-) -> Result<Vec<Box<dyn std::any::Any>>> {
-    struct Create<'a>(&'a Node<cell_shared::ipc::Ipc>, &'a CellServices);
-    impl TopicVisitor for Create<'_> {
-        type Output = Result<Box<dyn std::any::Any>>;
-        fn fixed<T: FixedFrame>(self) -> Self::Output {
-            Ok(Box::new(self.1.fixed::<T>(self.0)?))
-        }
-        fn slice<H: SliceHeader>(self) -> Self::Output {
-            Ok(Box::new(self.1.slice::<H>(self.0)?))
-        }
-    }
-    let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
-    for &topic in Topic::ALL {
-        keep.push(Box::new(services.event(node, topic)?));
-        keep.push(topic.visit(Create(node, services))?);
-    }
-    Ok(keep)
-}
-
 /// Writes one message: its header, its publisher port, its bytes, and the view's
 /// messages of it, to write beside it.
 /// (The bytes are handed over, not copied: a map is tens of kilobytes.)
@@ -506,7 +481,7 @@ pub fn record(
     let mut created = match &opts.cell {
         Some(cell) => {
             services = CellServices::new(cell);
-            create_services(&node, &services)?
+            services.create_all(&node)?
         }
         None => Vec::new(),
     };

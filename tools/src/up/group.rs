@@ -1,8 +1,9 @@
 //! The cell's children as one group: the recorder first (when it runs, so that
-//! it misses nothing), the sim, the agents, in one process group; an agent can be
-//! started again by its spec. Dropping the group stops them in order (agents, the
-//! sim, the recorder last so that it records everything) and removes what dead
-//! ones left in shared memory, on every path out of `cellctl up`.
+//! it misses nothing), the links to other hosts, the sim, the agents, in one
+//! process group; an agent or a link can be started again by its spec. Dropping
+//! the group stops them in order (agents, the sim, the links, the recorder last
+//! so that it records everything) and removes what dead ones left in shared
+//! memory, in every host's domain, on every path out of `cellctl up`.
 
 use crate::children::{self, ChildProc};
 use anyhow::{bail, Result};
@@ -21,12 +22,32 @@ pub struct Spec {
     pub name: String,
     pub program: PathBuf,
     pub args: Vec<String>,
+    /// Added to the environment (an agent's host prefix, say).
+    pub env: Vec<(String, String)>,
     pub log: PathBuf,
 }
 
 impl Spec {
+    /// A child started with our environment.
+    pub fn plain(name: String, program: PathBuf, args: Vec<String>, log: PathBuf) -> Self {
+        Self {
+            name,
+            program,
+            args,
+            env: Vec::new(),
+            log,
+        }
+    }
+
     fn spawn(&self, group: Option<i32>) -> Result<ChildProc> {
-        ChildProc::spawn(&self.name, &self.program, &self.args, &self.log, group)
+        ChildProc::spawn(
+            &self.name,
+            &self.program,
+            &self.args,
+            &self.env,
+            &self.log,
+            group,
+        )
     }
 }
 
@@ -53,7 +74,8 @@ impl Ended {
 /// The children of one cell.
 #[derive(Debug)]
 pub struct ChildGroup {
-    config: Config,
+    /// Every host's iceoryx2 config, the first host's first.
+    configs: Vec<Config>,
     /// Prefix of the cell's node names.
     prefix: String,
     run_dir: PathBuf,
@@ -61,20 +83,26 @@ pub struct ChildGroup {
     sim: Option<ChildProc>,
     agents: Vec<ChildProc>,
     specs: Vec<Spec>,
+    links: Vec<ChildProc>,
+    link_specs: Vec<Spec>,
     /// The process group every child joins (led by the first one started).
     group: Option<i32>,
 }
 
 impl ChildGroup {
-    pub fn new(config: &Config, prefix: String, run_dir: &Path) -> Self {
+    /// The group of a cell whose hosts' iceoryx2 configs are `configs` (the
+    /// first host's first).
+    pub fn new(configs: Vec<Config>, prefix: String, run_dir: &Path) -> Self {
         Self {
-            config: config.clone(),
+            configs,
             prefix,
             run_dir: run_dir.to_path_buf(),
             recorder: None,
             sim: None,
             agents: Vec::new(),
             specs: Vec::new(),
+            links: Vec::new(),
+            link_specs: Vec::new(),
             group: None,
         }
     }
@@ -111,6 +139,44 @@ impl ChildGroup {
         let pid = s.pid;
         self.sim = Some(s);
         Ok(pid)
+    }
+
+    /// Starts a link to another host; its index is the order of starting.
+    pub fn start_link(&mut self, spec: Spec) -> Result<()> {
+        let l = self.spawn(&spec)?;
+        self.links.push(l);
+        self.link_specs.push(spec);
+        Ok(())
+    }
+
+    /// Links that ended since the last look, each started again at once (a
+    /// link holds no state of the cell's: what it lost, the recorder counts).
+    /// Returns what ended and what became of the new start.
+    pub fn restart_ended_links(&mut self) -> Vec<(Ended, Result<i32>)> {
+        let mut out = Vec::new();
+        for i in 0..self.links.len() {
+            let Some(status) = self.links[i].poll() else {
+                continue;
+            };
+            let ended = Ended {
+                name: self.links[i].name.clone(),
+                pid: self.links[i].pid,
+                status,
+            };
+            // Its ports go first, so that the new link may take their places.
+            self.remove_dead_nodes();
+            let spec = self.link_specs[i].clone();
+            let started = self.spawn(&spec).map(|l| {
+                let pid = l.pid;
+                self.links[i] = l;
+                pid
+            });
+            out.push((ended, started));
+        }
+        if !out.is_empty() {
+            self.write_pids();
+        }
+        out
     }
 
     /// Starts an agent; its index is the order of starting.
@@ -187,6 +253,7 @@ impl ChildGroup {
             .sim
             .iter()
             .chain(self.agents.iter())
+            .chain(self.links.iter())
             .chain(self.recorder.iter())
             .map(|c| format!("{} {}\n", c.name, c.pid))
             .collect();
@@ -195,26 +262,28 @@ impl ChildGroup {
         }
     }
 
-    /// Removes what dead nodes of the cell left (under `cellctl up` only the
-    /// supervisor cleans: two cleaners of one dead node can leave it half removed).
-    /// Returns how many dead nodes are still not clean.
+    /// Removes what dead nodes of the cell left, in every host's domain (under
+    /// `cellctl up` only the supervisor cleans: two cleaners of one dead node
+    /// can leave it half removed). Returns how many dead nodes are still not
+    /// clean.
     pub fn remove_dead_nodes(&self) -> usize {
-        match ipc::list_nodes(&self.config, &self.prefix, true) {
-            Ok((nodes, cleaned)) => {
-                if cleaned > 0 {
-                    tracing::info!("removed the stale resources of {cleaned} dead node(s)");
+        let mut left = 0;
+        for config in &self.configs {
+            match ipc::list_nodes(config, &self.prefix, true) {
+                Ok((nodes, cleaned)) => {
+                    if cleaned > 0 {
+                        tracing::info!("removed the stale resources of {cleaned} dead node(s)");
+                    }
+                    left += nodes
+                        .iter()
+                        .filter(|n| !n.alive)
+                        .count()
+                        .saturating_sub(cleaned);
                 }
-                nodes
-                    .iter()
-                    .filter(|n| !n.alive)
-                    .count()
-                    .saturating_sub(cleaned)
-            }
-            Err(e) => {
-                tracing::warn!("cannot list nodes: {e}");
-                0
+                Err(e) => tracing::warn!("cannot list nodes: {e}"),
             }
         }
+        left
     }
 
     /// Stops every child in order and cleans up after them.
@@ -223,6 +292,10 @@ impl ChildGroup {
         let mut killed = children::stop(&mut agents, GRACE);
         killed.extend(children::stop(
             &mut self.sim.iter_mut().collect::<Vec<_>>(),
+            GRACE,
+        ));
+        killed.extend(children::stop(
+            &mut self.links.iter_mut().collect::<Vec<_>>(),
             GRACE,
         ));
         killed.extend(children::stop(
@@ -241,6 +314,7 @@ impl ChildGroup {
             std::thread::sleep(Duration::from_millis(100));
         }
         self.agents.clear();
+        self.links.clear();
         self.sim = None;
         self.recorder = None;
     }
@@ -248,7 +322,11 @@ impl ChildGroup {
 
 impl Drop for ChildGroup {
     fn drop(&mut self) {
-        if self.sim.is_some() || self.recorder.is_some() || !self.agents.is_empty() {
+        if self.sim.is_some()
+            || self.recorder.is_some()
+            || !self.agents.is_empty()
+            || !self.links.is_empty()
+        {
             self.shutdown();
         }
     }

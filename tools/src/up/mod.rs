@@ -5,6 +5,7 @@
 //! nothing behind in shared memory.
 
 mod group;
+pub mod hosts;
 pub mod policy;
 mod progress;
 
@@ -21,6 +22,7 @@ use cell_shared::paths::CellPaths;
 use cell_shared::services::{cell_prefix, CellServices};
 pub use group::read_pids;
 use group::{ChildGroup, Spec};
+use hosts::Hosts;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use policy::{AfterDeath, EndReason, Policy, Seen};
@@ -200,24 +202,25 @@ impl RunFolder {
 }
 
 /// Starts the recorder (first, so that it creates the services and misses
-/// nothing), the sim and every agent; returns the sim's pid. With
-/// `whole_recording` the recorder takes part in the tick (in lockstep the sim
-/// waits for it).
+/// nothing), the links to other hosts, the sim and every agent (each in its
+/// host's domain); returns the sim's pid. With `whole_recording` the recorder
+/// takes part in the tick (in lockstep the sim waits for it).
 fn start_children(
     group: &mut ChildGroup,
     cell: &CellConfig,
     bins: Binaries,
     run: &RunFolder,
+    hosts: Option<&Hosts>,
     whole_recording: bool,
 ) -> Result<i32> {
     let (paths, run_dir) = (&run.paths, &run.run_dir);
     let take_part = whole_recording && bins.recorder.is_some();
     if let Some(program) = bins.recorder {
         let ready = run_dir.join("record.ready");
-        let spec = Spec {
-            name: "recorder".into(),
+        let spec = Spec::plain(
+            "recorder".into(),
             program,
-            args: vec![
+            vec![
                 "--cell".into(),
                 run.cell_file.display().to_string(),
                 "--out".into(),
@@ -230,20 +233,23 @@ fn start_children(
             .into_iter()
             .chain(take_part.then(|| "--take-part".to_string()))
             .collect(),
-            log: paths.log_file("recorder"),
-        };
+            paths.log_file("recorder"),
+        );
         group.start_recorder(&spec, &ready, Duration::from_secs(15))?;
     }
-    let sim_pid = group.start_sim(&Spec {
-        name: "sim".into(),
-        program: bins.sim,
-        args: run.child_args(
+    for spec in hosts.map(|h| h.link_specs(cell, paths)).unwrap_or_default() {
+        group.start_link(spec)?;
+    }
+    let sim_pid = group.start_sim(&Spec::plain(
+        "sim".into(),
+        bins.sim,
+        run.child_args(
             &std::iter::once("--supervised".to_string())
                 .chain(take_part.then(|| "--await-recorder".to_string()))
                 .collect::<Vec<_>>(),
         ),
-        log: paths.log_file("sim"),
-    })?;
+        paths.log_file("sim"),
+    ))?;
     let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
     for agent in &cell.agents {
         let kind = match agent.kind {
@@ -258,11 +264,15 @@ fn start_children(
             "--id".to_string(),
             agent.id.to_string(),
         ];
+        let host = cell.host_index_of(agent.id);
         group.start_agent(Spec {
-            name: agent.name(),
-            program: bins.agent.clone(),
-            args: run.child_args(&extra),
-            log: paths.log_file(&agent.name()),
+            env: hosts.map(|h| h.agent_env(host)).unwrap_or_default(),
+            ..Spec::plain(
+                agent.name(),
+                bins.agent.clone(),
+                run.child_args(&extra),
+                paths.log_file(&agent.name()),
+            )
         })?;
     }
     group.write_pids();
@@ -303,8 +313,17 @@ pub fn run(args: UpArgs) -> Result<u8> {
         .attach_interval(POLL)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
 
-    let mut group = ChildGroup::new(&config, cell_prefix(&cell.name), &run.run_dir);
-    let sim_pid = start_children(&mut group, &cell, bins, &run, !args.record_best_effort)?;
+    let hosts = Hosts::prepare(&cell, &config, &run.run_dir)?;
+    let configs = hosts.as_ref().map_or(vec![config.clone()], Hosts::configs);
+    let mut group = ChildGroup::new(configs, cell_prefix(&cell.name), &run.run_dir);
+    let sim_pid = start_children(
+        &mut group,
+        &cell,
+        bins,
+        &run,
+        hosts.as_ref(),
+        !args.record_best_effort,
+    )?;
     say(
         &args,
         &format!(
@@ -314,6 +333,12 @@ pub fn run(args: UpArgs) -> Result<u8> {
             run.run_dir.display()
         ),
     );
+    if hosts.is_some() {
+        say(
+            &args,
+            &format!("linked over Zenoh: {}", hosts::describe(&cell)),
+        );
+    }
 
     let mut sup = Supervisor {
         args: &args,
@@ -611,6 +636,7 @@ impl Supervisor<'_> {
         }
         self.check_health(&inlets.cmd)?;
         self.supervise_agents();
+        self.supervise_links();
         for e in self.group.ended_others() {
             let text = e.describe();
             self.report(&text);
@@ -664,6 +690,31 @@ impl Supervisor<'_> {
             self.report(&text);
         }
         Ok(())
+    }
+
+    /// Links that ended: reported and started again at once (the agents behind
+    /// one count as gone by their silence meanwhile, and rejoin through the new
+    /// one).
+    fn supervise_links(&mut self) {
+        for (ended, started) in self.group.restart_ended_links() {
+            let text = ended.describe();
+            self.report(&text);
+            self.deaths.push(text);
+            match started {
+                Ok(pid) => {
+                    let text = format!("{} started again (pid {pid})", ended.name);
+                    self.report(&text);
+                    self.restarts.push(format!(
+                        "{:.1} s: {text}",
+                        self.started.elapsed().as_secs_f64()
+                    ));
+                }
+                Err(e) => {
+                    self.report(&format!("{} cannot be started again: {e:#}", ended.name));
+                    self.lost += 1;
+                }
+            }
+        }
     }
 
     /// Agents that ended: reported, and started again when their policy says so.

@@ -1,0 +1,213 @@
+//! A cell over several hosts on this machine: each host an iceoryx2 domain of
+//! its own (its own resource prefix), its services made with the cell's QoS
+//! before anything joins it, and one link per domain (`cell-link`: upstream's
+//! iceoryx2 link over its Zenoh carrier) joining the other hosts to the first
+//! over Unix sockets in the run folder, which only this user can reach (it is
+//! private). Only the services the remote agents need cross.
+
+use crate::up::group::Spec;
+use anyhow::{bail, Context, Result};
+use cell_shared::config::CellConfig;
+use cell_shared::ipc::{self, Ipc};
+use cell_shared::paths::CellPaths;
+use cell_shared::services::CellServices;
+use iceoryx2::config::Config;
+use iceoryx2::node::Node;
+use std::path::{Path, PathBuf};
+
+/// The link between hosts (`tools/link`, built by `scripts/build-link`).
+pub const LINK_BINARY: &str = "cell-link";
+/// Where `cellctl` looks for the link first.
+pub const LINK_BIN_ENV: &str = "CELL_LINK_BIN";
+
+/// The longest path a Unix socket's address holds (`sun_path`, less its NUL).
+const MAX_SOCKET_PATH: usize = 107;
+
+/// One host's domain, held for the run.
+struct Domain {
+    name: String,
+    config: Config,
+    /// The `CELL_IOX2_PREFIX` its children get.
+    prefix: String,
+    /// The link's Zenoh config.
+    zenoh: PathBuf,
+    /// The services, made before a link could mirror one with iceoryx2's
+    /// defaults (kept while these live).
+    _services: Vec<Box<dyn std::any::Any>>,
+    _node: Node<Ipc>,
+}
+
+/// The hosts of a cell of more than one.
+pub struct Hosts {
+    domains: Vec<Domain>,
+    link: PathBuf,
+}
+
+impl std::fmt::Debug for Hosts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = self.domains.iter().map(|d| d.name.as_str()).collect();
+        f.debug_struct("Hosts")
+            .field("hosts", &names)
+            .field("link", &self.link)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Hosts {
+    /// Makes every host's domain and its link's files in `run_dir/hosts`; `None`
+    /// for a cell of one host.
+    pub fn prepare(cell: &CellConfig, base: &Config, run_dir: &Path) -> Result<Option<Self>> {
+        if !cell.multi_host() {
+            return Ok(None);
+        }
+        let link = link_binary()?;
+        let services = CellServices::new(cell);
+        let root = run_dir.join("hosts");
+        let socket = |i: usize| root.join(format!("{}.sock", cell.hosts[i].name));
+        let mut domains = Vec::new();
+        for (i, host) in cell.hosts.iter().enumerate() {
+            let config = ipc::host_config(base, cell, i)?;
+            cell_shared::paths::create_private_dir(&root)
+                .with_context(|| format!("cannot create {}", root.display()))?;
+            let listen = socket(i);
+            let connect = (i > 0).then(|| socket(0));
+            for path in std::iter::once(&listen).chain(connect.as_ref()) {
+                if path.as_os_str().len() > MAX_SOCKET_PATH {
+                    bail!(
+                        "the link's socket {} is longer than a Unix socket's {MAX_SOCKET_PATH} bytes: use a shorter --state-dir",
+                        path.display()
+                    );
+                }
+            }
+            let zenoh = root.join(format!("{}.json5", host.name));
+            std::fs::write(&zenoh, zenoh_config(&listen, connect.as_deref()))
+                .with_context(|| format!("cannot write {}", zenoh.display()))?;
+            let node = ipc::create_node(&config, &cell.name, &format!("host-{}", host.name))?;
+            let held = services.create_all(&node).with_context(|| {
+                format!("cannot make the cell's services on host {:?}", host.name)
+            })?;
+            domains.push(Domain {
+                name: host.name.clone(),
+                prefix: config.global.prefix.to_string(),
+                config,
+                zenoh,
+                _services: held,
+                _node: node,
+            });
+        }
+        Ok(Some(Self { domains, link }))
+    }
+
+    /// Every host's iceoryx2 config, the first host's first.
+    pub fn configs(&self) -> Vec<Config> {
+        self.domains.iter().map(|d| d.config.clone()).collect()
+    }
+
+    /// What an agent on host `index` gets added to its environment.
+    pub fn agent_env(&self, index: usize) -> Vec<(String, String)> {
+        match self.domains.get(index) {
+            Some(d) if index > 0 => vec![(ipc::PREFIX_ENV.to_string(), d.prefix.clone())],
+            _ => Vec::new(),
+        }
+    }
+
+    /// How to start each host's link: woken by the peers' data and by the
+    /// events of what it carries, bridging only that.
+    pub fn link_specs(&self, cell: &CellConfig, paths: &CellPaths) -> Vec<Spec> {
+        let services = CellServices::new(cell);
+        self.domains
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let name = format!("link-{}", d.name);
+                let mut args = vec![
+                    "--prefix".to_string(),
+                    d.prefix.clone(),
+                    "--node".to_string(),
+                    ipc::node_name(&cell.name, &name),
+                    "--zenoh-config".to_string(),
+                    d.zenoh.display().to_string(),
+                ];
+                for topic in cell.crossing_topics(i) {
+                    let service = services.name(topic);
+                    args.extend(["--allow".to_string(), service.clone()]);
+                    args.extend(["--wake-on".to_string(), service]);
+                }
+                Spec::plain(name.clone(), self.link.clone(), args, paths.log_file(&name))
+            })
+            .collect()
+    }
+}
+
+/// The Zenoh config of a link: a peer listening on its own socket (and on
+/// nothing else: no TCP port, no scouting), connecting to the first host's.
+pub fn zenoh_config(listen: &Path, connect: Option<&Path>) -> String {
+    let endpoint = |p: &Path| format!("\"unixsock-stream/{}\"", p.display());
+    format!(
+        "{{\n  mode: \"peer\",\n  listen: {{ endpoints: [{}] }},\n  connect: {{ endpoints: [{}] }},\n  scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n}}\n",
+        endpoint(listen),
+        connect.map(endpoint).unwrap_or_default()
+    )
+}
+
+/// The link binary: `$CELL_LINK_BIN`, else `target/link/release` beside the
+/// cell's binaries (where `scripts/build-link` puts it), else beside them, else
+/// on `PATH`.
+pub fn link_binary() -> Result<PathBuf> {
+    if let Some(p) = std::env::var_os(LINK_BIN_ENV).filter(|p| !p.is_empty()) {
+        let p = PathBuf::from(p);
+        if !p.is_file() {
+            bail!("{LINK_BIN_ENV}={} is not a file", p.display());
+        }
+        return Ok(p);
+    }
+    let dir = crate::children::bin_dir()?;
+    let mut places = vec![dir.join("../link/release"), dir.clone()];
+    places.extend(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    ));
+    places
+        .into_iter()
+        .map(|d| d.join(LINK_BINARY))
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "a cell of several hosts needs its link between hosts, {LINK_BINARY}, and it is not built: run scripts/build-link (it builds tools/link into target/link), or set {LINK_BIN_ENV}"
+            )
+        })
+}
+
+/// The topics the links carry, by host (for people: `cellctl up` says it).
+pub fn describe(cell: &CellConfig) -> String {
+    (1..cell.hosts.len())
+        .map(|i| {
+            let topics: Vec<&str> = cell.crossing_topics(i).iter().map(|t| t.path()).collect();
+            format!(
+                "host {:?} (agents {:?}): {}",
+                cell.hosts[i].name,
+                cell.agents_on_host(i),
+                topics.join(", ")
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_links_zenoh_config_listens_on_its_socket_only_and_connects_to_the_first() {
+        let first = zenoh_config(Path::new("/r/hosts/main.sock"), None);
+        assert!(first.contains("listen: { endpoints: [\"unixsock-stream//r/hosts/main.sock\"] }"));
+        assert!(first.contains("connect: { endpoints: [] }"));
+        assert!(first.contains("multicast: { enabled: false }"));
+        assert!(!first.contains("tcp/"));
+        let other = zenoh_config(
+            Path::new("/r/hosts/b.sock"),
+            Some(Path::new("/r/hosts/main.sock")),
+        );
+        assert!(other.contains("connect: { endpoints: [\"unixsock-stream//r/hosts/main.sock\"] }"));
+    }
+}
