@@ -2,13 +2,20 @@
 //! iceoryx2 domain of their own, joined to the first host's by the link
 //! (`cell-link`, built by `scripts/build-link`).
 
-use cell_shared::config::HostConfig;
-use cell_shared::frames::{ActuatorCmd, Collab};
+use cell_shared::config::{CellConfig, HostConfig};
+use cell_shared::frames::{ActuatorCmd, Collab, SimPhase};
 use cell_tests::*;
 use cell_tools::up::policy::EndReason;
+use std::time::Duration;
 
 fn two_hosts(test: &str) -> TestCell {
+    two_hosts_with(test, |_| {})
+}
+
+/// The default cell with robot 3 and the fixture on host "vision", and `edit`.
+fn two_hosts_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
     TestCell::with_cell(test, |c| {
+        edit(c);
         c.hosts = vec![
             HostConfig {
                 name: "main".into(),
@@ -56,5 +63,49 @@ fn a_cell_over_two_hosts_does_every_task_and_the_first_host_records_the_other() 
     for link in ["link-main", "link-vision"] {
         assert!(pids.iter().any(|(n, _)| n == link), "{link} in {pids:?}");
     }
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
+    // Agents cut off count as gone after 2 s of silence.
+    let cell = two_hosts_with("hostkill", |c| c.clock.stall_timeout_ms = 2_000);
+    let mut watch = cell.watch();
+    let mut up = cell.spawn_up(&["--episodes", "3"]);
+    watch
+        .state(Duration::from_secs(120), |s| {
+            s.phase() == Some(SimPhase::Running) && s.header.tick >= 30
+        })
+        .expect("the cell runs over both hosts");
+    let victim = cell.pid_of("link-vision");
+    // SAFETY: the link is a child of the cellctl up this test started.
+    unsafe { libc::kill(victim, libc::SIGKILL) };
+    // Robot 3 and the fixture fall silent, are dropped from the tick, and
+    // register again through the new link.
+    for id in [3, 9] {
+        assert!(
+            watch.registrations(id, 2, Duration::from_secs(60)),
+            "agent {id} rejoins through the new link"
+        );
+    }
+    drop(watch);
+    let status = up.wait(Duration::from_secs(300));
+    let err = up.stderr_text();
+    assert!(status.success(), "the run finishes: {err}");
+    assert!(
+        err.contains(&format!(
+            "link-vision (pid {victim}) was killed by signal 9"
+        )),
+        "cellctl up reports the link's death:\n{err}"
+    );
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+    assert!(
+        s.restarts
+            .iter()
+            .any(|r| r.contains("link-vision started again")),
+        "{s:?}"
+    );
+    assert_ne!(cell.pid_of("link-vision"), victim, "a new link");
     cell.assert_nothing_left();
 }
