@@ -6,6 +6,7 @@ use cell_shared::config::{CellConfig, HostConfig};
 use cell_shared::frames::{ActuatorCmd, Collab, SimPhase};
 use cell_tests::*;
 use cell_tools::up::policy::EndReason;
+use cell_tools::up::LINK_MIN_RUN;
 use std::time::Duration;
 
 fn two_hosts(test: &str) -> TestCell {
@@ -78,6 +79,12 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
         })
         .expect("the cell runs over both hosts");
     let victim = cell.pid_of("link-vision");
+    // A link that ends sooner after its start stays down (it cannot start):
+    // this one ran longer, past more ticks.
+    let old_enough = watch.state(Duration::from_secs(120), |_| {
+        cell_tools::procfs::age(victim).is_some_and(|a| a > LINK_MIN_RUN)
+    });
+    assert!(old_enough.is_some(), "the link runs past {LINK_MIN_RUN:?}");
     // SAFETY: the link is a child of the cellctl up this test started.
     unsafe { libc::kill(victim, libc::SIGKILL) };
     // Robot 3 and the fixture fall silent, are dropped from the tick, and
@@ -107,5 +114,33 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
         "{s:?}"
     );
     assert_ne!(cell.pid_of("link-vision"), victim, "a new link");
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn a_link_that_cannot_start_stays_down_and_the_run_says_so() {
+    let cell = two_hosts_with("hostbad", |c| {
+        c.clock.register_timeout_ms = 2_000;
+        c.scenario.episodes = Some(1);
+        c.scenario.max_ticks_per_episode = 200;
+    });
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--no-record", "--episodes", "1"])
+        .arg(&cell.cell_file)
+        .env(cell_tools::up::hosts::LINK_BIN_ENV, "/bin/false")
+        .stderr(std::process::Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    let status = up.wait(Duration::from_secs(120));
+    let err = up.stderr_text();
+    assert!(
+        !status.success(),
+        "a cell whose link is down lost something:\n{err}"
+    );
+    for link in ["link-main", "link-vision"] {
+        assert!(
+            err.contains(link) && err.contains("stays down"),
+            "cellctl up says that {link} stays down:\n{err}"
+        );
+    }
     cell.assert_nothing_left();
 }

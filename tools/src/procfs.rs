@@ -32,6 +32,29 @@ pub fn cpu_seconds(pid: i32) -> Option<f64> {
     schedstat_seconds(pid).or_else(|| stat_seconds(pid))
 }
 
+/// How long ago `pid` started (`starttime` of /proc/PID/stat against
+/// /proc/uptime; to the clock tick).
+pub fn age(pid: i32) -> Option<std::time::Duration> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command's `(…)`: state is field 3, starttime field 22.
+    let started: f64 = stat
+        .rsplit(')')
+        .next()?
+        .split_whitespace()
+        .nth(19)?
+        .parse()
+        .ok()?;
+    let uptime: f64 = std::fs::read_to_string("/proc/uptime")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    // SAFETY: sysconf reads a constant of the system; no memory is touched.
+    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    (ticks > 0.0).then(|| std::time::Duration::from_secs_f64((uptime - started / ticks).max(0.0)))
+}
+
 /// Resident memory of `pid` in bytes (`VmRSS` of /proc/PID/status).
 pub fn rss_bytes(pid: i32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;

@@ -16,6 +16,9 @@ use std::time::{Duration, Instant};
 /// How long a child gets to stop after SIGTERM before SIGKILL.
 const GRACE: Duration = Duration::from_secs(5);
 
+/// A link that ends sooner than this after its start is not started again.
+pub const LINK_MIN_RUN: Duration = Duration::from_secs(1);
+
 /// How to start a child (again).
 #[derive(Debug, Clone)]
 pub struct Spec {
@@ -85,6 +88,8 @@ pub struct ChildGroup {
     specs: Vec<Spec>,
     links: Vec<ChildProc>,
     link_specs: Vec<Spec>,
+    /// When each link was (last) started.
+    link_started: Vec<Instant>,
     /// The process group every child joins (led by the first one started).
     group: Option<i32>,
 }
@@ -103,6 +108,7 @@ impl ChildGroup {
             specs: Vec::new(),
             links: Vec::new(),
             link_specs: Vec::new(),
+            link_started: Vec::new(),
             group: None,
         }
     }
@@ -146,12 +152,15 @@ impl ChildGroup {
         let l = self.spawn(&spec)?;
         self.links.push(l);
         self.link_specs.push(spec);
+        self.link_started.push(Instant::now());
         Ok(())
     }
 
     /// Links that ended since the last look, each started again at once (a
-    /// link holds no state of the cell's: what it lost, the recorder counts).
-    /// Returns what ended and what became of the new start.
+    /// link holds no state of the cell's: what it lost, the recorder counts),
+    /// unless it ended within [`LINK_MIN_RUN`] of its start: one that cannot
+    /// start (a bad Zenoh config, a socket taken) stays down. Returns what
+    /// ended and what became of the new start.
     pub fn restart_ended_links(&mut self) -> Vec<(Ended, Result<i32>)> {
         let mut out = Vec::new();
         for i in 0..self.links.len() {
@@ -166,11 +175,21 @@ impl ChildGroup {
             // Its ports go first, so that the new link may take their places.
             self.remove_dead_nodes();
             let spec = self.link_specs[i].clone();
-            let started = self.spawn(&spec).map(|l| {
-                let pid = l.pid;
-                self.links[i] = l;
-                pid
-            });
+            let ran = self.link_started[i].elapsed();
+            let started = if ran < LINK_MIN_RUN {
+                Err(anyhow::anyhow!(
+                    "it ran {:.1} s only, so it stays down; see {}",
+                    ran.as_secs_f64(),
+                    spec.log.display()
+                ))
+            } else {
+                self.spawn(&spec).map(|l| {
+                    let pid = l.pid;
+                    self.links[i] = l;
+                    self.link_started[i] = Instant::now();
+                    pid
+                })
+            };
             out.push((ended, started));
         }
         if !out.is_empty() {

@@ -20,7 +20,7 @@ use cell_shared::ipc::{self, Inlet};
 use cell_shared::lock::FolderLock;
 use cell_shared::paths::CellPaths;
 use cell_shared::services::{cell_prefix, CellServices};
-pub use group::read_pids;
+pub use group::{read_pids, LINK_MIN_RUN};
 use group::{ChildGroup, Spec};
 use hosts::Hosts;
 use iceoryx2::prelude::*;
