@@ -6,6 +6,7 @@
 //! The process (`runtime`) feeds it from iceoryx2; the tools' harness feeds it
 //! from the sim core directly.
 
+use crate::awaited::Awaited;
 use crate::brain::{Brain, Taught};
 use crate::social::inbox::Inbox;
 use anyhow::Result;
@@ -72,6 +73,8 @@ pub struct AgentLoop {
     /// Wake-ups while the cell ran, and ticks answered (sent with every command).
     wakeups: u32,
     turns: u32,
+    /// In a lockstep cell over several hosts: what a turn waits for.
+    awaited: Option<Awaited>,
 }
 
 impl std::fmt::Debug for AgentLoop {
@@ -106,9 +109,25 @@ impl AgentLoop {
             out: Vec::new(),
             wakeups: 0,
             turns: 0,
+            awaited: None,
         };
         l.register();
         l
+    }
+
+    /// In lockstep, act on a state only once what it follows is in hand (the
+    /// answer to our command, the peers' frames it counts, its map, and with
+    /// `sensor` the fixture's sensor frame): for a cell over several hosts,
+    /// where any of it may come after the state ([`Awaited`]).
+    pub fn await_frames(&mut self, sensor: bool) {
+        if self.lockstep {
+            self.awaited = Some(Awaited::new(sensor));
+        }
+    }
+
+    /// Turns that went on without all their state followed (see [`Awaited`]).
+    pub fn gave_up_waiting(&self) -> u64 {
+        self.awaited.as_ref().map_or(0, |a| a.gave_up)
     }
 
     /// What to send, in order, since the last call.
@@ -122,6 +141,18 @@ impl AgentLoop {
 
     /// Queues a command; returns its sequence number.
     fn send_cmd(&mut self, kind: CommandKind, d: [i8; 3], arg: i8, tick: u64) -> u64 {
+        self.send_cmd_with(kind, d, arg, tick, (0, 0))
+    }
+
+    /// Queues a command sent with `(collab, taught)` frames of its tick.
+    fn send_cmd_with(
+        &mut self,
+        kind: CommandKind,
+        d: [i8; 3],
+        arg: i8,
+        tick: u64,
+        sent: (usize, usize),
+    ) -> u64 {
         let mut c = ActuatorCmd::new(
             self.stamps.cmd.next(tick, self.clock.as_ref()),
             self.id,
@@ -129,6 +160,8 @@ impl AgentLoop {
         );
         (c.dx, c.dy, c.dz, c.arg) = (d[0], d[1], d[2], arg);
         (c.wakeups, c.turns) = (self.wakeups, self.turns);
+        c.collab_sent = u16::try_from(sent.0).unwrap_or(u16::MAX);
+        c.taught_sent = u16::try_from(sent.1).unwrap_or(u16::MAX);
         self.out.push(Outgoing::Cmd(c));
         c.header.seq
     }
@@ -204,12 +237,18 @@ impl AgentLoop {
 
     /// A collaboration frame: it waits in the inbox until it is due.
     pub fn collab(&mut self, c: Collab) {
+        if let Some(a) = &mut self.awaited {
+            a.collab(c.header.tick);
+        }
         self.inbox
             .push(c.header.tick, c.header.sender, c.header.seq, c);
     }
 
     /// A taught plan: it waits until it is due, like a collaboration frame.
     pub fn taught(&mut self, h: ExperienceHeader, payload: Vec<u8>) {
+        if let Some(a) = &mut self.awaited {
+            a.taught(h.header.tick);
+        }
         self.taught
             .push(h.header.tick, h.header.sender, h.header.seq, (h, payload));
     }
@@ -234,6 +273,9 @@ impl AgentLoop {
     /// at once, ahead of the state it comes with.
     pub fn sensor(&mut self, s: FixtureSensor, brain: &mut dyn Brain) {
         if self.is_from_sim(&s.header, "fixture/sensor") {
+            if let Some(a) = &mut self.awaited {
+                a.sensor(s.header.tick);
+            }
             brain.on_sensor(&s);
         }
     }
@@ -255,8 +297,14 @@ impl AgentLoop {
         if f.cmd_sender != self.id || !self.is_from_sim(&f.header, "actuator/feedback") {
             return;
         }
+        if let Some(a) = &mut self.awaited {
+            a.answered(f.cmd_seq);
+        }
         match f.outcome() {
             Some(Outcome::Registered) => {
+                if let Some(a) = &mut self.awaited {
+                    a.registered();
+                }
                 // Only a new registration lets the agent answer the current tick
                 // again (a late answer to a retry must not).
                 if !self.registered {
@@ -338,6 +386,12 @@ impl AgentLoop {
             // Else the state predates our registration; the sim sends a fresh one.
             return;
         }
+        if let Some(a) = &mut self.awaited {
+            let map = state.map_seq == 0 || self.map_seq == Some(state.map_seq);
+            if !a.ready(&state, map, self.clock.now_ns()) {
+                return;
+            }
+        }
         let now = if self.lockstep {
             tick
         } else {
@@ -348,6 +402,7 @@ impl AgentLoop {
         let turn = brain.on_tick(&state, due, taught, now);
         self.last_acted = Some(tick);
         self.turns = self.turns.wrapping_add(1);
+        let sent = (turn.collab.len(), turn.teach.len());
         // Collaboration first: a peer acting on tick t+1 must have it in hand.
         for mut c in turn.collab {
             c.header = self.stamps.collab.next(tick, self.clock.as_ref());
@@ -361,12 +416,16 @@ impl AgentLoop {
             s.header = self.stamps.social.next(tick, self.clock.as_ref());
             self.out.push(Outgoing::Social(s));
         }
-        let seq = self.send_cmd(
+        let seq = self.send_cmd_with(
             turn.kind.unwrap_or(CommandKind::Noop),
             turn.d,
             turn.arg,
             tick,
+            sent,
         );
+        if let Some(a) = &mut self.awaited {
+            a.sent(seq, tick);
+        }
         brain.on_command_sent(seq);
     }
 }

@@ -5,6 +5,7 @@
 //! the feeder and the fixture are agents of their own.
 
 pub mod agent_loop;
+pub mod awaited;
 pub mod brain;
 pub mod feeder;
 pub mod fixture;

@@ -174,11 +174,12 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let g_timer = waitset
         .attach_interval(REGISTER_RETRY)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
-    // On another host than the sim's, a state's event can come before the
-    // state itself (`ipc::LINK_POLL`): such an agent also looks without one.
-    let g_poll = match cell.host_index_of(id) {
-        0 => None,
-        _ => Some(
+    // Over several hosts a frame's event can come before the frame
+    // (`ipc::LINK_POLL`), and a state before what it follows: an agent also
+    // looks without a wake-up, and acts once the state's counts are met.
+    let g_poll = match cell.multi_host() {
+        false => None,
+        true => Some(
             waitset
                 .attach_interval(ipc::LINK_POLL)
                 .map_err(|e| anyhow::anyhow!("cannot attach the link's poll: {e:?}"))?,
@@ -187,6 +188,9 @@ pub fn run(cell: &CellConfig, id: u32, node_name: &str, brain: &mut dyn Brain) -
     let lockstep = cell.clock.mode == ClockMode::Lockstep;
     info!(agent = id, cell = %cell.name, "up; registering with the sim");
     let mut agent = AgentLoop::new(id, lockstep, Box::new(MonotonicClock));
+    if cell.multi_host() {
+        agent.await_frames(inlets.sensor.is_some());
+    }
     ports.send(agent.take())?;
     let mut failure = None;
     let result = ipc::run_waitset(&waitset, |att| {

@@ -66,6 +66,9 @@ pub struct SimCore {
     recorder: Option<RecorderWait>,
     /// Sequence number of the latest state published.
     last_state_seq: u64,
+    /// Collaboration frames and plans sent with the commands of the last tick
+    /// (told in every state until the next tick).
+    sent_with_commands: (u32, u32),
     /// The iceoryx2 node each agent registered from: its death drops the agent.
     nodes: BTreeMap<u32, u128>,
     /// Sweeps in a row that did not see an agent's node (a live node whose details
@@ -126,6 +129,7 @@ impl SimCore {
             gate: TickGate::default(),
             recorder: None,
             last_state_seq: 0,
+            sent_with_commands: (0, 0),
             nodes: BTreeMap::new(),
             unseen: BTreeMap::new(),
             world,
@@ -477,7 +481,11 @@ impl SimCore {
         self.world.jam = None;
         self.world.inserted = None;
         let mut inserted = Vec::new();
+        self.sent_with_commands = (0, 0);
         for cmd in self.gate.take() {
+            let (collab, taught) = &mut self.sent_with_commands;
+            *collab += u32::from(cmd.collab_sent);
+            *taught += u32::from(cmd.taught_sent);
             let effect = match self.world.robot_index(cmd.robot) {
                 Some(r) => actuator::apply(&mut self.world, r, &cmd, two_robot),
                 None => actuator::apply_device(&mut self.world, &cmd, feeder == Some(cmd.robot)),
@@ -564,6 +572,8 @@ impl SimCore {
             map_seq: self.map_seq,
             tasks_total: self.tasks_total,
             frames_ignored: self.frames_ignored,
+            collab_sent: self.sent_with_commands.0,
+            taught_sent: self.sent_with_commands.1,
             ..Default::default()
         };
         self.world.fill_state(&mut state);

@@ -144,3 +144,36 @@ fn a_link_that_cannot_start_stays_down_and_the_run_says_so() {
     }
     cell.assert_nothing_left();
 }
+
+#[test]
+fn a_lockstep_run_over_two_hosts_gives_the_digests_of_the_same_run_on_one() {
+    let cell = two_hosts("hostsame");
+    let one_host = cell.variant("one.toml", |c| c.hosts.clear());
+    let digests = |file: &std::path::Path| {
+        let s = cell.up_summary_of(file, true, &["--episodes", "2", "--no-record"]);
+        assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+        std::fs::read_to_string(cell.run_dir().join("sim-digests.log")).expect("digest log")
+    };
+    let one = digests(&one_host);
+    let two = digests(&cell.cell_file);
+    assert!(one.lines().count() > 50, "a real run has many ticks");
+    let first_difference = one
+        .lines()
+        .zip(two.lines())
+        .position(|(a, b)| a != b)
+        .map(|i| {
+            format!(
+                "line {}: {:?} against {:?}",
+                i + 1,
+                one.lines().nth(i),
+                two.lines().nth(i)
+            )
+        });
+    assert!(
+        one == two,
+        "the same digests tick for tick ({} lines against {}); first difference: {first_difference:?}",
+        one.lines().count(),
+        two.lines().count()
+    );
+    cell.assert_nothing_left();
+}

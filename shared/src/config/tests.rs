@@ -291,12 +291,16 @@ fn the_fixtures_crew_must_hold_a_helper_it_may_call() {
     );
 }
 
+/// The default cell with the agents `agents` (TOML) on a second host.
+fn hosts_with(agents: &str) -> String {
+    format!(
+        "{DEFAULT_CELL_TOML}\n[[hosts]]\nname = \"main\"\n\n[[hosts]]\nname = \"vision\"\nagents = {agents}\n"
+    )
+}
+
 /// The default cell with robot 3 and the fixture (9) on a second host.
 fn two_hosts() -> String {
-    format!(
-        "{}\n[[hosts]]\nname = \"main\"\n\n[[hosts]]\nname = \"vision\"\nagents = [3, 9]\n",
-        DEFAULT_CELL_TOML
-    )
+    hosts_with("[3, 9]")
 }
 
 #[test]
@@ -329,7 +333,7 @@ fn hosts_place_agents_and_say_what_crosses() {
         "the first host carries the same"
     );
     // Without the fixture there, its sensor stays home.
-    let robot_only = two_hosts().replace("agents = [3, 9]", "agents = [3]");
+    let robot_only = hosts_with("[3]");
     let cell = CellConfig::from_toml_str(&robot_only, "two.toml").expect("valid");
     assert!(!cell.crossing_topics(1).contains(&Topic::FixtureSensor));
     let again = CellConfig::from_toml_str(&cell.to_toml(), "again").expect("round trip");
@@ -338,21 +342,18 @@ fn hosts_place_agents_and_say_what_crosses() {
 
 #[test]
 fn bad_hosts_are_refused_with_the_key_and_line() {
-    let text = two_hosts().replace("agents = [3, 9]", "agents = [3, 7]");
+    let text = hosts_with("[3, 7]");
     let e = refused(&text);
-    let line = text
-        .lines()
-        .position(|l| l.contains("[3, 7]"))
-        .map(|i| i + 1);
+    let line = Some(text.lines().count());
     assert!(
         matches!(&e, ConfigError::Invalid { key, line: l, .. } if key == "hosts[1].agents" && *l == line),
         "{e}"
     );
     assert!(e.to_string().contains("agent 7"), "{e}");
-    let twice = two_hosts().replace("name = \"main\"", "name = \"main\"\nagents = [3]");
+    let twice = format!("{DEFAULT_CELL_TOML}\n[[hosts]]\nname = \"main\"\nagents = [3]\n\n[[hosts]]\nname = \"vision\"\nagents = [3, 9]\n");
     assert!(refused(&twice).to_string().contains("one host"));
-    let same = two_hosts().replace("\"vision\"", "\"main\"");
+    let same = two_hosts().replace("name = \"vision\"\nagents", "name = \"main\"\nagents");
     assert!(refused(&same).to_string().contains("twice"));
-    let bad = two_hosts().replace("\"vision\"", "\"Vision_1\"");
+    let bad = two_hosts().replace("name = \"vision\"\nagents", "name = \"Vision_1\"\nagents");
     assert!(matches!(refused(&bad), ConfigError::Invalid { key, .. } if key == "hosts[1].name"));
 }

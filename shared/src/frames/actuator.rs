@@ -85,6 +85,10 @@ pub struct ActuatorCmd {
     pub wakeups: u32,
     /// Ticks the sender answered since it started.
     pub turns: u32,
+    /// Collaboration frames and taught plans the sender sent with this command
+    /// (stamped with its tick): across hosts, what a receiver waits for.
+    pub collab_sent: u16,
+    pub taught_sent: u16,
 }
 
 impl ActuatorCmd {

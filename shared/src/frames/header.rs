@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 /// ignores the frame: layouts of two versions are not guaranteed to agree.
 /// (5: a `collab/experience` payload carries the voxels the top view hides, and
 /// may carry no path; 6: a command carries its sender's wake-ups and turns; 8: a
-/// collaboration frame may be marked cell-wide.)
-pub const CONTRACT_VERSION: u32 = 8;
+/// collaboration frame may be marked cell-wide; 9: a command says how many
+/// collaboration frames and plans its sender sent with it, and a state how many
+/// of them the tick before it carried.)
+pub const CONTRACT_VERSION: u32 = 9;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
 /// [`TOOL_SENDER_BASE`] on, so they never pass for an agent.

@@ -175,6 +175,11 @@ pub struct SimState {
     pub faults_total: u32,
     /// Commands ignored: unknown sender, other contract version, malformed frame.
     pub frames_ignored: u32,
+    /// Collaboration frames and taught plans the agents sent with their commands
+    /// of the tick before this one: an agent acts on this state once it has
+    /// them all (over a link between hosts they can come after it).
+    pub collab_sent: u32,
+    pub taught_sent: u32,
     pub robots: [RobotState; MAX_ROBOTS],
     pub tasks: [TaskState; MAX_TASKS],
     /// Digest of the world's state after this tick (see `cell-sim`): equal digests,
