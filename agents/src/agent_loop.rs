@@ -302,12 +302,12 @@ impl AgentLoop {
         }
         match f.outcome() {
             Some(Outcome::Registered) => {
-                if let Some(a) = &mut self.awaited {
-                    a.registered();
-                }
                 // Only a new registration lets the agent answer the current tick
                 // again (a late answer to a retry must not).
                 if !self.registered {
+                    if let Some(a) = &mut self.awaited {
+                        a.registered();
+                    }
                     info!(agent = self.id, "registered with the sim");
                     self.registered = true;
                     self.registered_tick = f.header.tick;

@@ -6,13 +6,14 @@
 //! after the state: the turn waits until the state's counts are met, and so acts
 //! on what it would have acted on with every agent on one host.
 
+use cell_shared::config::HOLD_LIMIT_MS;
 use cell_shared::frames::SimState;
 use std::collections::BTreeMap;
 use tracing::warn;
 
 /// How long a state waits for what it follows before the turn goes on without
 /// it (a frame lost with a link that died never comes).
-pub const HOLD_LIMIT_NS: u64 = 1_000_000_000;
+pub const HOLD_LIMIT_NS: u64 = HOLD_LIMIT_MS * 1_000_000;
 
 #[derive(Debug, Default)]
 pub struct Awaited {
@@ -25,8 +26,15 @@ pub struct Awaited {
     /// For an agent that reads the fixture's sensor: the tick of the latest
     /// sensor frame (the sim sends one with every state).
     sensor: Option<Option<u64>>,
-    /// The state being held (its sequence number) and since when.
+    /// The tick of the state being held and since when (a state sent again
+    /// for the same tick is held on the same clock).
     held: Option<(u64, u64)>,
+    /// Registrations so far.
+    registrations: u32,
+    /// Registered again and not acted since: the peers' frames of the tick
+    /// before came while the way to us was down (a link restarted), so they
+    /// are not waited for.
+    rejoined: bool,
     /// Turns that went on after [`HOLD_LIMIT_NS`] without all of it.
     pub gave_up: u64,
 }
@@ -64,6 +72,8 @@ impl Awaited {
     /// The sim counts us anew (a registration): no older answer is owed.
     pub fn registered(&mut self) {
         self.answer = None;
+        self.registrations += 1;
+        self.rejoined = self.registrations > 1;
     }
 
     /// We sent command `seq` for `tick`: its answer is owed, and what came
@@ -71,6 +81,7 @@ impl Awaited {
     pub fn sent(&mut self, seq: u64, tick: u64) {
         self.answer = Some(seq);
         self.held = None;
+        self.rejoined = false;
         self.collab = self.collab.split_off(&tick);
         self.taught = self.taught.split_off(&tick);
     }
@@ -81,8 +92,8 @@ impl Awaited {
         let before = s.header.tick.wrapping_sub(1);
         let count = |m: &BTreeMap<u64, u32>| m.get(&before).copied().unwrap_or(0);
         map && self.answer.is_none()
-            && count(&self.collab) >= s.collab_sent
-            && count(&self.taught) >= s.taught_sent
+            && (self.rejoined
+                || (count(&self.collab) >= s.collab_sent && count(&self.taught) >= s.taught_sent))
             && self
                 .sensor
                 .is_none_or(|latest| latest.is_some_and(|t| t >= s.header.tick))
@@ -94,11 +105,11 @@ impl Awaited {
         if self.complete(s, map) {
             return true;
         }
-        let seq = s.header.seq;
+        let tick = s.header.tick;
         let since = match self.held {
-            Some((held, since)) if held == seq => since,
+            Some((held, since)) if held == tick => since,
             _ => {
-                self.held = Some((seq, now_ns));
+                self.held = Some((tick, now_ns));
                 now_ns
             }
         };
@@ -191,6 +202,39 @@ mod tests {
         assert!(
             a.ready(&state(2, 3, 0, 0), true, 0),
             "no answer owed after registering"
+        );
+    }
+
+    #[test]
+    fn a_state_sent_again_for_its_tick_is_held_on_the_same_clock() {
+        let mut a = Awaited::new(false);
+        a.sent(1, 0);
+        assert!(!a.ready(&state(1, 2, 0, 0), true, 100));
+        assert!(
+            a.ready(&state(1, 3, 0, 0), true, 100 + HOLD_LIMIT_NS),
+            "the same tick, a new sequence number: held since the first"
+        );
+    }
+
+    #[test]
+    fn an_agent_that_registers_again_does_not_wait_for_the_frames_of_the_tick_before() {
+        let mut a = Awaited::new(false);
+        a.registered();
+        let s = state(4, 9, 2, 0);
+        assert!(!a.complete(&s, true), "the first registration waits");
+        a.sent(1, 4);
+        a.answered(1);
+        a.registered();
+        assert!(
+            a.complete(&s, true),
+            "rejoined: the frames came while it was cut off"
+        );
+        assert!(!a.complete(&s, false), "the map it still needs");
+        a.sent(2, 5);
+        a.answered(2);
+        assert!(
+            !a.complete(&state(6, 10, 1, 0), true),
+            "once it acted, it waits again"
         );
     }
 }

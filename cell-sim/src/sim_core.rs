@@ -74,6 +74,9 @@ pub struct SimCore {
     /// Sweeps in a row that did not see an agent's node (a live node whose details
     /// cannot be read for a moment is not listed: one sweep is not enough).
     unseen: BTreeMap<u32, u32>,
+    /// In real time, when each agent on another host (no node here) was last
+    /// heard from: its commands are its heartbeat.
+    heard: BTreeMap<u32, u64>,
     world: World,
     episode: Option<Episode>,
     /// Where every robot was when each part of the episode became available (at
@@ -132,6 +135,7 @@ impl SimCore {
             sent_with_commands: (0, 0),
             nodes: BTreeMap::new(),
             unseen: BTreeMap::new(),
+            heard: BTreeMap::new(),
             world,
             episode: None,
             phase: SimPhase::Waiting,
@@ -232,6 +236,9 @@ impl SimCore {
             (SimPhase::Running, false) => intake::TickRule::Next,
             _ => intake::TickRule::NotRunning,
         };
+        if !self.lockstep() && self.cell.host_index_of(cmd.robot) != 0 {
+            self.heard.insert(cmd.robot, self.clock.now_ns());
+        }
         let known = |id: u32| self.expected.contains(&id);
         match intake::classify(&cmd, known, running_tick) {
             Intake::Ignore(why) => {
@@ -376,8 +383,36 @@ impl SimCore {
                     self.commands_taken();
                 }
             }
-            SimPhase::Running => self.step(),
+            SimPhase::Running => {
+                self.drop_silent_remote_agents();
+                self.step()
+            }
             SimPhase::Finished => {}
+        }
+    }
+
+    /// In real time: an agent on another host that sent nothing for the stall
+    /// timeout is gone (its link is cut, or it died), as a dead node is here.
+    fn drop_silent_remote_agents(&mut self) {
+        let timeout_ns = self.cell.clock.stall_timeout_ms.saturating_mul(1_000_000);
+        let now = self.clock.now_ns();
+        let silent: Vec<u32> = self
+            .gate
+            .registered()
+            .filter(|&id| self.cell.host_index_of(id) != 0)
+            .filter(|id| {
+                self.heard
+                    .get(id)
+                    .is_none_or(|&t| now.saturating_sub(t) >= timeout_ns)
+            })
+            .collect();
+        for id in silent {
+            warn!(
+                "agent {id}, on another host, sent nothing for {} ms: dropped (it may register again)",
+                self.cell.clock.stall_timeout_ms
+            );
+            self.heard.remove(&id);
+            self.drop_agent(id);
         }
     }
 

@@ -99,6 +99,15 @@ pub fn host_config(
         (_, Some(host)) => {
             let mut config = base.clone();
             let prefix = host_prefix(base, &host.name);
+            // iceoryx2 finds a domain's resources by their prefix: one that
+            // starts with another domain's would take that domain's for its own.
+            let first = base.global.prefix.to_string();
+            if prefix.starts_with(&first) || first.starts_with(&prefix) {
+                return Err(IpcError::Config(format!(
+                    "host {:?}: its prefix {prefix:?} and the first host's, {first:?}, start alike, so each domain would see the other's resources: name the host otherwise",
+                    host.name
+                )));
+            }
             config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
                 IpcError::Config(format!(
                     "host {:?}: {prefix:?} is not a valid prefix: {e:?}",
@@ -629,5 +638,43 @@ pub fn remove_management_segment(prefix: &str) {
         if name.starts_with(prefix) && name.ends_with("global_mgmt") {
             let _ = std::fs::remove_file(e.path());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{CellConfig, HostConfig};
+
+    fn with_host(name: &str) -> CellConfig {
+        let mut cell = CellConfig::default_cell();
+        cell.hosts = vec![
+            HostConfig {
+                name: "main".into(),
+                agents: vec![],
+            },
+            HostConfig {
+                name: name.into(),
+                agents: vec![3],
+            },
+        ];
+        cell
+    }
+
+    #[test]
+    fn a_host_gets_a_prefix_of_its_own_and_none_that_starts_like_the_first_hosts() {
+        let mut base = Config::default();
+        base.global.prefix = FileName::new(b"iox2_").expect("a prefix");
+        let config = host_config(&base, &with_host("vision"), 1).expect("a prefix of its own");
+        assert_eq!(config.global.prefix.to_string(), "vision_iox2_");
+        assert_eq!(
+            host_config(&base, &with_host("vision"), 0)
+                .expect("the first")
+                .global
+                .prefix,
+            base.global.prefix
+        );
+        let e = host_config(&base, &with_host("iox2"), 1).expect_err("iox2_iox2_ starts as iox2_");
+        assert!(e.to_string().contains("start alike"), "{e}");
     }
 }

@@ -629,3 +629,49 @@ pub fn message_json(m: &mcap::Message) -> serde_json::Value {
     }
     serde_json::from_slice(&m.data).expect("a JSON message")
 }
+
+/// Socket inodes process `pid` holds.
+fn socket_inodes(pid: i32) -> Vec<String> {
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| std::fs::read_link(e.path()).ok())
+        .filter_map(|l| {
+            l.to_str()?
+                .strip_prefix("socket:[")?
+                .strip_suffix(']')
+                .map(str::to_string)
+        })
+        .collect()
+}
+
+/// The inodes of the TCP and UDP sockets process `pid` holds.
+pub fn network_sockets(pid: i32) -> Vec<String> {
+    let net: String = ["tcp", "tcp6", "udp", "udp6"]
+        .iter()
+        .map(|f| std::fs::read_to_string(format!("/proc/net/{f}")).unwrap_or_default())
+        .collect();
+    let inodes: Vec<&str> = net
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(9))
+        .collect();
+    socket_inodes(pid)
+        .into_iter()
+        .filter(|s| inodes.contains(&s.as_str()))
+        .collect()
+}
+
+/// The paths of the Unix sockets process `pid` holds that have one (listening
+/// or accepted ones).
+pub fn unix_socket_paths(pid: i32) -> Vec<String> {
+    let unix = std::fs::read_to_string("/proc/net/unix").unwrap_or_default();
+    let mine = socket_inodes(pid);
+    unix.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.len() >= 8 && mine.iter().any(|i| i == f[6])).then(|| f[7].to_string())
+        })
+        .collect()
+}

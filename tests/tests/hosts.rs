@@ -1,5 +1,5 @@
-//! A cell over two hosts on this machine: robot 3 and the fixture in an
-//! iceoryx2 domain of their own, joined to the first host's by the link
+//! A cell over two hosts on this machine (three in one test): robot 3 and the
+//! fixture in an iceoryx2 domain of their own, joined to the first host's by the link
 //! (`cell-link`, built by `scripts/build-link`).
 
 use cell_shared::config::{CellConfig, HostConfig};
@@ -16,7 +16,6 @@ fn two_hosts(test: &str) -> TestCell {
 /// The default cell with robot 3 and the fixture on host "vision", and `edit`.
 fn two_hosts_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
     TestCell::with_cell(test, |c| {
-        edit(c);
         c.hosts = vec![
             HostConfig {
                 name: "main".into(),
@@ -27,6 +26,7 @@ fn two_hosts_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
                 agents: vec![3, 9],
             },
         ];
+        edit(c);
     })
 }
 
@@ -78,6 +78,49 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
             s.phase() == Some(SimPhase::Running) && s.header.tick >= 30
         })
         .expect("the cell runs over both hosts");
+    // `cellctl ls` lists the nodes of both hosts, each with its host.
+    let (code, out, err) = cell.cellctl(&["ls", "--json", &cell.name]);
+    assert_eq!(code, 0, "{err}");
+    let ls: serde_json::Value = serde_json::from_str(&out).expect("ls --json");
+    let host_of = |process: &str| {
+        ls["nodes"].as_array().and_then(|nodes| {
+            nodes
+                .iter()
+                .find(|n| {
+                    n["name"].as_str().is_some_and(|s| s.ends_with(process)) && n["alive"] == true
+                })
+                .map(|n| n["host"].as_str().unwrap_or("?").to_string())
+        })
+    };
+    for (process, host) in [
+        ("/sim", "main"),
+        ("/robot-1", "main"),
+        ("/robot-3", "vision"),
+        ("/link-vision", "vision"),
+    ] {
+        assert_eq!(host_of(process).as_deref(), Some(host), "{process} in {ls}");
+    }
+    // No process has a network socket; the links talk over Unix sockets in
+    // the run folder, and only there.
+    let hosts_dir = cell.run_dir().join("hosts").display().to_string();
+    for (name, pid) in run_pids(&cell) {
+        let net = network_sockets(pid);
+        assert!(net.is_empty(), "{name} has a network socket ({net:?})");
+        let unix = unix_socket_paths(pid);
+        if name.starts_with("link-") {
+            assert!(
+                unix.iter()
+                    .any(|p| p == &format!("{hosts_dir}/{}.sock", &name[5..])),
+                "{name} listens on its socket: {unix:?}"
+            );
+        }
+        for p in unix.iter().filter(|p| p.ends_with(".sock")) {
+            assert!(
+                p.starts_with(&hosts_dir),
+                "{name} holds a socket outside the run folder: {p}"
+            );
+        }
+    }
     let victim = cell.pid_of("link-vision");
     // A link that ends sooner after its start stays down (it cannot start):
     // this one ran longer, past more ticks.
@@ -146,8 +189,16 @@ fn a_link_that_cannot_start_stays_down_and_the_run_says_so() {
 }
 
 #[test]
-fn a_lockstep_run_over_two_hosts_gives_the_digests_of_the_same_run_on_one() {
-    let cell = two_hosts("hostsame");
+fn a_lockstep_run_over_three_hosts_gives_the_digests_of_the_same_run_on_one() {
+    // Robot 2 on a third host: what it and robot 3 send each other crosses
+    // between two hosts that are not the sim's.
+    let cell = two_hosts_with("hostsame", |c| {
+        c.hosts.push(HostConfig {
+            name: "arm".into(),
+            agents: vec![2],
+        })
+    });
+    assert_eq!(cell.prefixes().len(), 3, "a domain a host");
     let one_host = cell.variant("one.toml", |c| c.hosts.clear());
     let digests = |file: &std::path::Path| {
         let s = cell.up_summary_of(file, true, &["--episodes", "2", "--no-record"]);
@@ -174,6 +225,48 @@ fn a_lockstep_run_over_two_hosts_gives_the_digests_of_the_same_run_on_one() {
         "the same digests tick for tick ({} lines against {}); first difference: {first_difference:?}",
         one.lines().count(),
         two.lines().count()
+    );
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn a_link_that_cannot_reach_its_peer_exits_naming_it_after_the_connect_timeout() {
+    let cell = TestCell::new("hostlost");
+    let link = bin_dir().join("../link/release/cell-link");
+    assert!(
+        link.is_file(),
+        "{} is not built: run scripts/build-link (the README's test command does)",
+        link.display()
+    );
+    let (listen, peer) = (cell.dir.join("me.sock"), cell.dir.join("nobody.sock"));
+    let zenoh = cell.dir.join("link.json5");
+    let config = cell_tools::up::hosts::zenoh_config(&listen, std::slice::from_ref(&peer), 1_500);
+    std::fs::write(&zenoh, config).expect("the link's config");
+    let mut cmd = std::process::Command::new(&link);
+    cmd.args([
+        "--prefix",
+        &cell.prefix,
+        "--node",
+        "cell/lost/link-b",
+        "--allow",
+        "cell/lost/*",
+    ])
+    .arg("--zenoh-config")
+    .arg(&zenoh)
+    .stdin(std::process::Stdio::null())
+    .stderr(std::process::Stdio::piped());
+    let started = std::time::Instant::now();
+    let mut up = Guarded::spawn("cell-link", cmd);
+    let status = up.wait(Duration::from_secs(60));
+    let err = up.stderr_text();
+    assert!(!status.success(), "it gives up: {err}");
+    assert!(
+        started.elapsed() >= Duration::from_millis(1_500),
+        "not before its timeout"
+    );
+    assert!(
+        err.contains(&peer.display().to_string()) && err.contains("1500 ms"),
+        "it names the peer it could not reach:\n{err}"
     );
     cell.assert_nothing_left();
 }

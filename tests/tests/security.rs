@@ -32,22 +32,6 @@ fn too_open(dir: &Path, name_has: Option<&str>, out: &mut Vec<String>) {
     }
 }
 
-/// Socket inodes of process `pid`.
-fn sockets(pid: i32) -> Vec<String> {
-    std::fs::read_dir(format!("/proc/{pid}/fd"))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| std::fs::read_link(e.path()).ok())
-        .map(|l| l.display().to_string())
-        .filter_map(|l| {
-            l.strip_prefix("socket:[")?
-                .strip_suffix(']')
-                .map(str::to_string)
-        })
-        .collect()
-}
-
 #[test]
 fn the_cell_is_private_offline_and_closed_to_other_cells() {
     let cell = TestCell::with_cell("security", |c| {
@@ -78,21 +62,9 @@ fn the_cell_is_private_offline_and_closed_to_other_cells() {
     assert!(open.is_empty(), "readable by others: {open:?}");
     let pids = run_pids(&cell);
     assert!(pids.len() >= 7, "sim, recorder and five agents: {pids:?}");
-    let net: String = ["tcp", "tcp6", "udp", "udp6"]
-        .iter()
-        .map(|f| std::fs::read_to_string(format!("/proc/net/{f}")).unwrap_or_default())
-        .collect();
-    let inodes: Vec<&str> = net
-        .lines()
-        .filter_map(|l| l.split_whitespace().nth(9))
-        .collect();
     for (name, pid) in &pids {
-        for s in sockets(*pid) {
-            assert!(
-                !inodes.contains(&s.as_str()),
-                "{name} has a network socket ({s})"
-            );
-        }
+        let net = network_sockets(*pid);
+        assert!(net.is_empty(), "{name} has a network socket ({net:?})");
     }
     up.wait_ok(Duration::from_secs(240));
     stranger.signal(libc::SIGTERM);

@@ -3,7 +3,7 @@
 
 use super::*;
 use cell_shared::clock::ManualClock;
-use cell_shared::config::AgentKind;
+use cell_shared::config::{AgentKind, HostConfig};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -277,6 +277,46 @@ fn in_real_time_the_timer_ticks_and_a_later_command_replaces_an_earlier_one() {
     let out = core.take();
     assert_eq!(feedback(&out), vec![(1, Outcome::Ok, 0)], "the no-op, once");
     assert_eq!(core.tick(), 1);
+}
+
+#[test]
+fn in_real_time_an_agent_on_another_host_silent_past_the_stall_timeout_is_dropped() {
+    let mut c = cell();
+    c.clock.mode = ClockMode::Realtime;
+    c.hosts = vec![
+        HostConfig {
+            name: "main".into(),
+            agents: vec![],
+        },
+        HostConfig {
+            name: "arm".into(),
+            agents: vec![2],
+        },
+    ];
+    let stall = Duration::from_millis(c.clock.stall_timeout_ms);
+    let (mut core, clock) = core(c);
+    register(&mut core, &[1, 2]);
+    clock.advance(stall / 2);
+    core.command(cmd(2, CommandKind::Noop, 0), node(2));
+    core.timer();
+    core.take();
+    // Robot 1 is judged by its node here; robot 2, on the other host, by what it sends.
+    clock.advance(stall / 2);
+    core.timer();
+    assert_eq!(
+        core.registered(),
+        vec![1, 2],
+        "robot 2 was heard {:?} ago",
+        stall / 2
+    );
+    clock.advance(stall / 2);
+    core.timer();
+    assert_eq!(core.registered(), vec![1], "robot 2 silent for {stall:?}");
+    assert!(feedback(&core.take()).contains(&(
+        2,
+        Outcome::Rejected,
+        RejectReason::NotRegistered as u8
+    )));
 }
 
 #[test]

@@ -23,6 +23,29 @@ pub struct HostConfig {
     pub agents: Vec<u32>,
 }
 
+/// How a host's link joins the others.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkConfig {
+    /// A link that has not reached every host it connects to within this long
+    /// exits with an error naming them (and is started again by the
+    /// supervisor, as an agent is), instead of waiting for ever.
+    pub connect_timeout_ms: u64,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self {
+            connect_timeout_ms: 10_000,
+        }
+    }
+}
+
+/// How long an agent in a cell of several hosts holds a state for what it
+/// follows before it acts on it anyway (`agents/src/awaited.rs`): the stall
+/// timeout must be longer, or a held agent would be dropped from the tick.
+pub const HOLD_LIMIT_MS: u64 = 1_000;
+
 impl CellConfig {
     /// Whether the cell spans more than one host (and so needs links).
     pub fn multi_host(&self) -> bool {
@@ -75,6 +98,19 @@ impl CellConfig {
     }
 
     pub(super) fn validate_hosts(&self) -> Result<(), ConfigError> {
+        if self.multi_host() {
+            if self.link.connect_timeout_ms == 0 {
+                return Err(invalid("link.connect_timeout_ms", "must be at least 1"));
+            }
+            if self.clock.stall_timeout_ms <= HOLD_LIMIT_MS {
+                return Err(invalid(
+                    "clock.stall_timeout_ms",
+                    format!(
+                        "must be more than {HOLD_LIMIT_MS} in a cell of several hosts: an agent holds a state that long for the frames it follows"
+                    ),
+                ));
+            }
+        }
         let mut names = HashSet::new();
         let mut placed = HashSet::new();
         for (i, host) in self.hosts.iter().enumerate() {
@@ -97,6 +133,15 @@ impl CellConfig {
                 return Err(invalid(
                     format!("hosts[{i}].name"),
                     format!("{:?} names a host twice", host.name),
+                ));
+            }
+            if i > 0 && host.agents.is_empty() {
+                return Err(invalid(
+                    format!("hosts[{i}].agents"),
+                    format!(
+                        "host {:?} runs no agent: only the first host may (it runs the sim)",
+                        host.name
+                    ),
                 ));
             }
             for &id in &host.agents {

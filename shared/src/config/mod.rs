@@ -11,7 +11,7 @@ mod validate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub use hosts::{HostConfig, MAX_HOST_NAME};
+pub use hosts::{HostConfig, LinkConfig, HOLD_LIMIT_MS, MAX_HOST_NAME};
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use social::{Addressing, MotivationConfig, OrganizationForm, RuleConfig, SocialConfig};
 pub use supervision::{RestartPolicy, SupervisionConfig};
@@ -38,6 +38,8 @@ pub struct CellConfig {
     pub agents: Vec<AgentConfig>,
     /// Hosts the cell runs on (none: one host). See `hosts`.
     pub hosts: Vec<HostConfig>,
+    /// The links between hosts (read only when there are several).
+    pub link: LinkConfig,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -207,6 +209,7 @@ impl Default for CellConfig {
             supervision: SupervisionConfig::default(),
             agents: Vec::new(),
             hosts: Vec::new(),
+            link: LinkConfig::default(),
         }
     }
 }

@@ -356,4 +356,27 @@ fn bad_hosts_are_refused_with_the_key_and_line() {
     assert!(refused(&same).to_string().contains("twice"));
     let bad = two_hosts().replace("name = \"vision\"\nagents", "name = \"Vision_1\"\nagents");
     assert!(matches!(refused(&bad), ConfigError::Invalid { key, .. } if key == "hosts[1].name"));
+    let idle = hosts_with("[]");
+    let e = refused(&idle);
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, .. } if key == "hosts[1].agents")
+            && e.to_string().contains("runs no agent"),
+        "{e}"
+    );
+    let quick = two_hosts().replace("stall_timeout_ms = 3000", "stall_timeout_ms = 900");
+    assert!(
+        matches!(refused(&quick), ConfigError::Invalid { key, .. } if key == "clock.stall_timeout_ms")
+    );
+    assert!(
+        CellConfig::from_toml_str(
+            &DEFAULT_CELL_TOML.replace("stall_timeout_ms = 3000", "stall_timeout_ms = 900"),
+            "one.toml"
+        )
+        .is_ok(),
+        "on one host nothing is held"
+    );
+    let never = format!("{}\n[link]\nconnect_timeout_ms = 0\n", two_hosts());
+    assert!(
+        matches!(refused(&never), ConfigError::Invalid { key, .. } if key == "link.connect_timeout_ms")
+    );
 }

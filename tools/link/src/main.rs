@@ -68,7 +68,17 @@ fn run(args: Args) -> Result<()> {
         .map_err(|e| anyhow!("cannot create the node {:?}: {e:?}", args.node))?;
     let zenoh = zenoh::Config::from_file(&args.zenoh_config)
         .map_err(|e| anyhow!("{}: {e}", args.zenoh_config.display()))?;
-    let carrier = ZenohCarrier::create(zenoh).map_err(|e| anyhow!("cannot start Zenoh: {e:?}"))?;
+    // The peers it must reach (Zenoh gives up on them after the config's
+    // `connect.timeout_ms` when `exit_on_failure`).
+    let peers = zenoh
+        .get_json("connect/endpoints")
+        .unwrap_or_else(|_| "[]".into());
+    let timeout = zenoh
+        .get_json("connect/timeout_ms")
+        .unwrap_or_else(|_| "?".into());
+    let carrier = ZenohCarrier::create(zenoh).map_err(|e| {
+        anyhow!("cannot start Zenoh or reach the peers {peers} within {timeout} ms: {e:?}")
+    })?;
     let allow = AllowList::new(&args.allow);
     let mut link: ZenohLink = Link::new(node, Tunnel::new(carrier, &config))
         .with_filter(move |service: &ServiceName| allow.admits(service.as_str()));

@@ -1,6 +1,8 @@
 //! `cellctl ls [CELL]`: the cell's nodes (alive or dead, with pids) and services
 //! (frame type, and every port — publisher, subscriber, notifier, listener — with
-//! the node that holds it), so anyone can check which agent opens what.
+//! the node that holds it), so anyone can check which agent opens what. The
+//! nodes are those of every host of the cell on this machine; the services,
+//! the first host's (where every agent's frames arrive).
 
 use anyhow::{bail, Result};
 use cell_shared::ipc::{self, Ipc, NodeInfo};
@@ -97,7 +99,15 @@ fn event_ports(node: &Node<Ipc>, services: &CellServices, topic: Topic) -> (Vec<
 pub fn run(args: LsArgs) -> Result<u8> {
     let (node, services) = super::attach(&args.cell, "ls")?;
     let me = node.id().value();
-    let (nodes, _) = ipc::list_nodes(&ipc::iox_config()?, &cell_prefix(&args.cell), false)?;
+    // Every host's nodes (a cell over several hosts on this machine).
+    let mut nodes = Vec::new();
+    let mut host_of = BTreeMap::new();
+    for (host, config) in crate::up::hosts::domains_of(&args.cell)? {
+        for n in ipc::list_nodes(&config, &cell_prefix(&args.cell), false)?.0 {
+            host_of.insert(n.id, host.clone());
+            nodes.push(n);
+        }
+    }
     let names: BTreeMap<u128, &str> = nodes.iter().map(|n| (n.id, n.name.as_str())).collect();
     let named = |ids: Vec<u128>| -> Vec<String> {
         let mut v: Vec<String> = ids
@@ -143,20 +153,29 @@ pub fn run(args: LsArgs) -> Result<u8> {
     if args.json {
         let out = serde_json::json!({
             "cell": args.cell,
-            "nodes": nodes.iter().map(|n| serde_json::json!({"name": n.name, "pid": n.pid, "alive": n.alive})).collect::<Vec<_>>(),
+            "nodes": nodes.iter().map(|n| serde_json::json!({"name": n.name, "pid": n.pid, "alive": n.alive, "host": host_of[&n.id]})).collect::<Vec<_>>(),
             "services": rows,
         });
         println!("{}", serde_json::to_string(&out)?);
         return Ok(0);
     }
-    println!("NODE                                     PID      STATE");
+    let hosts = host_of.values().any(|h| !h.is_empty());
+    println!(
+        "NODE                                     PID      STATE{}",
+        if hosts { "  HOST" } else { "" }
+    );
     for n in &nodes {
         let pid = n.pid.map_or("-".to_string(), |p| p.to_string());
         println!(
-            "{:<40} {:<8} {}",
+            "{:<40} {:<8} {:<5}{}",
             n.name,
             pid,
-            if n.alive { "alive" } else { "dead" }
+            if n.alive { "alive" } else { "dead" },
+            if hosts {
+                format!("  {}", host_of[&n.id])
+            } else {
+                String::new()
+            }
         );
     }
     println!();

@@ -269,13 +269,19 @@ pub fn run(args: TopArgs) -> Result<u8> {
         last: Instant::now(),
         roles,
     };
-    let config = ipc::iox_config()?;
+    // Every host's nodes (a cell over several hosts on this machine).
+    let domains = crate::up::hosts::domains_of(&args.cell)?;
     let nodes = |me: &str| -> Result<Vec<ipc::NodeInfo>> {
-        Ok(ipc::list_nodes(&config, &cell_prefix(&args.cell), false)?
-            .0
-            .into_iter()
-            .filter(|n| n.name != me)
-            .collect())
+        let mut all = Vec::new();
+        for (_, config) in &domains {
+            all.extend(
+                ipc::list_nodes(config, &cell_prefix(&args.cell), false)?
+                    .0
+                    .into_iter()
+                    .filter(|n| n.name != me),
+            );
+        }
+        Ok(all)
     };
     if args.once {
         let _ = w.snapshot(&args.cell, &nodes(&me)?); // the CPU baseline

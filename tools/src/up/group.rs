@@ -16,7 +16,8 @@ use std::time::{Duration, Instant};
 /// How long a child gets to stop after SIGTERM before SIGKILL.
 const GRACE: Duration = Duration::from_secs(5);
 
-/// A link that ends sooner than this after its start is not started again.
+/// A link that ends sooner than this after its start cannot start (a bad
+/// Zenoh config, a socket taken): it is not started again.
 pub const LINK_MIN_RUN: Duration = Duration::from_secs(1);
 
 /// How to start a child (again).
@@ -156,46 +157,42 @@ impl ChildGroup {
         Ok(())
     }
 
-    /// Links that ended since the last look, each started again at once (a
-    /// link holds no state of the cell's: what it lost, the recorder counts),
-    /// unless it ended within [`LINK_MIN_RUN`] of its start: one that cannot
-    /// start (a bad Zenoh config, a socket taken) stays down. Returns what
-    /// ended and what became of the new start.
-    pub fn restart_ended_links(&mut self) -> Vec<(Ended, Result<i32>)> {
+    /// Links that ended since the last look: their index, what ended and how
+    /// long it had run. What their ports left is removed, so that a new link
+    /// may take their places.
+    pub fn ended_links(&mut self) -> Vec<(usize, Ended, Duration)> {
         let mut out = Vec::new();
-        for i in 0..self.links.len() {
-            let Some(status) = self.links[i].poll() else {
-                continue;
-            };
-            let ended = Ended {
-                name: self.links[i].name.clone(),
-                pid: self.links[i].pid,
-                status,
-            };
-            // Its ports go first, so that the new link may take their places.
-            self.remove_dead_nodes();
-            let spec = self.link_specs[i].clone();
-            let ran = self.link_started[i].elapsed();
-            let started = if ran < LINK_MIN_RUN {
-                Err(anyhow::anyhow!(
-                    "it ran {:.1} s only, so it stays down; see {}",
-                    ran.as_secs_f64(),
-                    spec.log.display()
-                ))
-            } else {
-                self.spawn(&spec).map(|l| {
-                    let pid = l.pid;
-                    self.links[i] = l;
-                    self.link_started[i] = Instant::now();
-                    pid
-                })
-            };
-            out.push((ended, started));
+        for (i, link) in self.links.iter_mut().enumerate() {
+            if let Some(status) = link.poll() {
+                let ended = Ended {
+                    name: link.name.clone(),
+                    pid: link.pid,
+                    status,
+                };
+                out.push((i, ended, self.link_started[i].elapsed()));
+            }
         }
         if !out.is_empty() {
+            self.remove_dead_nodes();
             self.write_pids();
         }
         out
+    }
+
+    /// Starts link `i` again (a link holds no state of the cell's: what it
+    /// lost, the recorder counts); returns its new pid.
+    pub fn restart_link(&mut self, i: usize) -> Result<i32> {
+        let l = self.spawn(&self.link_specs[i].clone())?;
+        let pid = l.pid;
+        self.links[i] = l;
+        self.link_started[i] = Instant::now();
+        self.write_pids();
+        Ok(pid)
+    }
+
+    /// Link `i`'s log file.
+    pub fn link_log(&self, i: usize) -> &Path {
+        &self.link_specs[i].log
     }
 
     /// Starts an agent; its index is the order of starting.
@@ -218,6 +215,10 @@ impl ChildGroup {
 
     pub fn agents(&self) -> &[ChildProc] {
         &self.agents
+    }
+
+    pub fn links(&self) -> &[ChildProc] {
+        &self.links
     }
 
     pub fn agent_count(&self) -> usize {
@@ -274,6 +275,8 @@ impl ChildGroup {
             .chain(self.agents.iter())
             .chain(self.links.iter())
             .chain(self.recorder.iter())
+            // A pid of a child that ended may be anyone's by now.
+            .filter(|c| c.running())
             .map(|c| format!("{} {}\n", c.name, c.pid))
             .collect();
         if let Err(e) = std::fs::write(self.run_dir.join("pids"), pids) {

@@ -13,12 +13,54 @@ use cell_shared::paths::CellPaths;
 use cell_shared::services::CellServices;
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
+use iceoryx2::prelude::{FileName, SemanticString};
 use std::path::{Path, PathBuf};
 
 /// The link between hosts (`tools/link`, built by `scripts/build-link`).
 pub const LINK_BINARY: &str = "cell-link";
 /// Where `cellctl` looks for the link first.
 pub const LINK_BIN_ENV: &str = "CELL_LINK_BIN";
+
+/// In the run folder: each host's name and iceoryx2 prefix, a line each, the
+/// first host's first (for the inspection tools).
+pub const DOMAINS_FILE: &str = "hosts/domains";
+
+/// The domains of cell `cell` as its running `cellctl up` wrote them: each
+/// host's name and iceoryx2 config, the first host's first. A cell of one host
+/// (or one not up) is its first host alone, named "".
+pub fn domains_of(cell: &str) -> Result<Vec<(String, Config)>> {
+    let base = ipc::iox_config()?;
+    let file = CellPaths::from_env(cell).run_dir().join(DOMAINS_FILE);
+    let Ok(text) = std::fs::read_to_string(&file) else {
+        return Ok(vec![(String::new(), base)]);
+    };
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let (Some(name), Some(prefix), None) = (words.next(), words.next(), words.next()) else {
+            bail!(
+                "{} line {}: {line:?} is not `host prefix`",
+                file.display(),
+                i + 1
+            );
+        };
+        let mut config = base.clone();
+        if i > 0 {
+            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+                anyhow::anyhow!(
+                    "{} line {}: {prefix:?} is not a prefix: {e:?}",
+                    file.display(),
+                    i + 1
+                )
+            })?;
+        }
+        out.push((name.to_string(), config));
+    }
+    if out.is_empty() {
+        out.push((String::new(), base));
+    }
+    Ok(out)
+}
 
 /// The longest path a Unix socket's address holds (`sun_path`, less its NUL).
 const MAX_SOCKET_PATH: usize = 107;
@@ -57,21 +99,28 @@ impl Hosts {
     /// Makes every host's domain and its link's files in `run_dir/hosts`; `None`
     /// for a cell of one host.
     pub fn prepare(cell: &CellConfig, base: &Config, run_dir: &Path) -> Result<Option<Self>> {
+        let domains_file = run_dir.join(DOMAINS_FILE);
         if !cell.multi_host() {
+            let _ = std::fs::remove_file(&domains_file);
             return Ok(None);
         }
         let link = link_binary()?;
         let services = CellServices::new(cell);
         let root = run_dir.join("hosts");
         let socket = |i: usize| root.join(format!("{}.sock", cell.hosts[i].name));
+        let connect_timeout_ms = cell.link.connect_timeout_ms;
         let mut domains = Vec::new();
         for (i, host) in cell.hosts.iter().enumerate() {
             let config = ipc::host_config(base, cell, i)?;
             cell_shared::paths::create_private_dir(&root)
                 .with_context(|| format!("cannot create {}", root.display()))?;
             let listen = socket(i);
-            let connect = (i > 0).then(|| socket(0));
-            for path in std::iter::once(&listen).chain(connect.as_ref()) {
+            // Each host connects to every host before it: every pair is
+            // joined, so what an agent sends reaches the agents of every other
+            // host straight (a link carries no sample it did not take from its
+            // own domain).
+            let connect: Vec<PathBuf> = (0..i).map(socket).collect();
+            for path in std::iter::once(&listen).chain(&connect) {
                 if path.as_os_str().len() > MAX_SOCKET_PATH {
                     bail!(
                         "the link's socket {} is longer than a Unix socket's {MAX_SOCKET_PATH} bytes: use a shorter --state-dir",
@@ -80,7 +129,7 @@ impl Hosts {
                 }
             }
             let zenoh = root.join(format!("{}.json5", host.name));
-            std::fs::write(&zenoh, zenoh_config(&listen, connect.as_deref()))
+            std::fs::write(&zenoh, zenoh_config(&listen, &connect, connect_timeout_ms))
                 .with_context(|| format!("cannot write {}", zenoh.display()))?;
             let node = ipc::create_node(&config, &cell.name, &format!("host-{}", host.name))?;
             let held = services.create_all(&node).with_context(|| {
@@ -95,6 +144,12 @@ impl Hosts {
                 _node: node,
             });
         }
+        let listing: String = domains
+            .iter()
+            .map(|d| format!("{} {}\n", d.name, d.prefix))
+            .collect();
+        std::fs::write(&domains_file, listing)
+            .with_context(|| format!("cannot write {}", domains_file.display()))?;
         Ok(Some(Self { domains, link }))
     }
 
@@ -140,13 +195,15 @@ impl Hosts {
 }
 
 /// The Zenoh config of a link: a peer listening on its own socket (and on
-/// nothing else: no TCP port, no scouting), connecting to the first host's.
-pub fn zenoh_config(listen: &Path, connect: Option<&Path>) -> String {
+/// nothing else: no TCP port, no scouting), connecting to the sockets of
+/// `connect`; one it cannot reach within `connect_timeout_ms` makes it exit.
+pub fn zenoh_config(listen: &Path, connect: &[PathBuf], connect_timeout_ms: u64) -> String {
     let endpoint = |p: &Path| format!("\"unixsock-stream/{}\"", p.display());
+    let connect: Vec<String> = connect.iter().map(|p| endpoint(p)).collect();
     format!(
-        "{{\n  mode: \"peer\",\n  listen: {{ endpoints: [{}] }},\n  connect: {{ endpoints: [{}] }},\n  scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n}}\n",
+        "{{\n  mode: \"peer\",\n  listen: {{ endpoints: [{}] }},\n  connect: {{\n    endpoints: [{}],\n    timeout_ms: {connect_timeout_ms},\n    exit_on_failure: true,\n  }},\n  scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n}}\n",
         endpoint(listen),
-        connect.map(endpoint).unwrap_or_default()
+        connect.join(", ")
     )
 }
 
@@ -198,16 +255,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_links_zenoh_config_listens_on_its_socket_only_and_connects_to_the_first() {
-        let first = zenoh_config(Path::new("/r/hosts/main.sock"), None);
+    fn a_links_zenoh_config_listens_on_its_socket_only_and_connects_to_the_hosts_before_it() {
+        let first = zenoh_config(Path::new("/r/hosts/main.sock"), &[], 5_000);
         assert!(first.contains("listen: { endpoints: [\"unixsock-stream//r/hosts/main.sock\"] }"));
-        assert!(first.contains("connect: { endpoints: [] }"));
+        assert!(first.contains("endpoints: [],"));
         assert!(first.contains("multicast: { enabled: false }"));
         assert!(!first.contains("tcp/"));
-        let other = zenoh_config(
-            Path::new("/r/hosts/b.sock"),
-            Some(Path::new("/r/hosts/main.sock")),
+        let third = zenoh_config(
+            Path::new("/r/hosts/c.sock"),
+            &[
+                PathBuf::from("/r/hosts/main.sock"),
+                PathBuf::from("/r/hosts/b.sock"),
+            ],
+            5_000,
         );
-        assert!(other.contains("connect: { endpoints: [\"unixsock-stream//r/hosts/main.sock\"] }"));
+        assert!(third.contains(
+            "endpoints: [\"unixsock-stream//r/hosts/main.sock\", \"unixsock-stream//r/hosts/b.sock\"],"
+        ));
+        assert!(third.contains("timeout_ms: 5000,") && third.contains("exit_on_failure: true,"));
     }
 }

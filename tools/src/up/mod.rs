@@ -12,7 +12,7 @@ mod progress;
 use crate::summary::{Recording, Summary};
 use crate::{children, procfs};
 use anyhow::{bail, Context, Result};
-use cell_shared::config::{AgentKind, CellConfig};
+use cell_shared::config::{AgentKind, CellConfig, RestartPolicy};
 use cell_shared::frames::{
     ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, SocialState, TaskMetrics,
 };
@@ -348,6 +348,10 @@ pub fn run(args: UpArgs) -> Result<u8> {
                 .iter()
                 .map(|a| a.restart_policy(&cell.supervision)),
         ),
+        link_policy: Policy::new(
+            cell.supervision,
+            std::iter::repeat_n(RestartPolicy::Always, group.links().len()),
+        ),
         agent_ids: cell.agents.iter().map(|a| a.id).collect(),
         group,
         progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
@@ -488,6 +492,8 @@ struct Supervisor<'a> {
     args: &'a UpArgs,
     group: ChildGroup,
     policy: Policy,
+    /// The links' restarts: the agents' back-off and budget.
+    link_policy: Policy,
     /// The agents' ids, in the group's order.
     agent_ids: Vec<u32>,
     progress: Progress,
@@ -692,17 +698,44 @@ impl Supervisor<'_> {
         Ok(())
     }
 
-    /// Links that ended: reported and started again at once (the agents behind
-    /// one count as gone by their silence meanwhile, and rejoin through the new
-    /// one).
+    /// Links that ended: reported and started again after the back-off of the
+    /// agents' restarts, within the same budget (the agents behind one count as
+    /// gone by their silence meanwhile, and rejoin through the new one). One
+    /// that ended within [`LINK_MIN_RUN`] of its start cannot start: it stays
+    /// down.
     fn supervise_links(&mut self) {
-        for (ended, started) in self.group.restart_ended_links() {
+        let now = Instant::now();
+        for (i, ended, ran) in self.group.ended_links() {
             let text = ended.describe();
             self.report(&text);
             self.deaths.push(text);
-            match started {
+            let why = if ran < LINK_MIN_RUN {
+                self.link_policy.lost(i);
+                Some(format!(
+                    "it ran {:.1} s only, so it cannot start; see {}",
+                    ran.as_secs_f64(),
+                    self.group.link_log(i).display()
+                ))
+            } else {
+                match self.link_policy.died(i, true, now) {
+                    AfterDeath::RestartAt(_) => None,
+                    AfterDeath::StaysDown(why) => Some(why),
+                }
+            };
+            if let Some(why) = why {
+                self.report(&format!("{} stays down: {why}", ended.name));
+                self.lost += 1;
+            }
+        }
+        for i in self.link_policy.due(now) {
+            match self.group.restart_link(i) {
                 Ok(pid) => {
-                    let text = format!("{} started again (pid {pid})", ended.name);
+                    let n = self.link_policy.restarted(i, now);
+                    let text = format!(
+                        "{} started again (pid {pid}, restart {n} within {:?})",
+                        self.group.links()[i].name,
+                        self.link_policy.window()
+                    );
                     self.report(&text);
                     self.restarts.push(format!(
                         "{:.1} s: {text}",
@@ -710,7 +743,9 @@ impl Supervisor<'_> {
                     ));
                 }
                 Err(e) => {
-                    self.report(&format!("{} cannot be started again: {e:#}", ended.name));
+                    let name = &self.group.links()[i].name;
+                    self.report(&format!("{name} cannot be started again: {e:#}"));
+                    self.link_policy.lost(i);
                     self.lost += 1;
                 }
             }
