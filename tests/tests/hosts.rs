@@ -270,3 +270,60 @@ fn a_link_that_cannot_reach_its_peer_exits_naming_it_after_the_connect_timeout()
     );
     cell.assert_nothing_left();
 }
+
+#[test]
+fn the_link_bench_runs_the_cell_on_one_host_and_two_and_says_what_crossed() {
+    let cell = TestCell::new("hostbench");
+    let json = cell.dir.join("link.json");
+    let mut cmd = cell.command("cellctl");
+    cmd.args([
+        "bench",
+        "link",
+        "--episodes",
+        "1",
+        "--samples",
+        "20",
+        "--frames",
+        "2",
+        "--json",
+    ])
+    .arg(&json)
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::piped());
+    let mut bench = Guarded::spawn("cellctl bench link", cmd);
+    let pid = bench.child.id();
+    bench.wait_ok(Duration::from_secs(600));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("the bench's JSON")).expect("JSON");
+    assert_eq!(r["digests_equal"], true, "{r}");
+    for side in ["one_host", "two_host"] {
+        let s = &r[side];
+        assert!(
+            s["tasks_total"].as_u64() > Some(0) && s["tasks_done"] == s["tasks_total"],
+            "{side}: {s}"
+        );
+        for trip in ["collab_rtt_us", "cmd_rtt_us"] {
+            let p50 = s[trip]["p50"].as_f64().unwrap_or(0.0);
+            assert!(
+                p50 > 0.0 && s[trip]["p99"].as_f64() >= Some(p50),
+                "{side} {trip}: {s}"
+            );
+        }
+        assert!(s["ticks_per_second"].as_f64() > Some(0.0));
+    }
+    let sizes = r["frame_sizes"].as_array().expect("frame sizes");
+    assert_eq!(
+        sizes.last().map(|f| &f["bytes"]),
+        Some(&serde_json::json!(1 << 20))
+    );
+    assert!(r["largest_frame_bytes"].as_u64() > Some(0), "{r}");
+    // Its own prefix, and nothing of it left.
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(&format!("bl{pid}_")))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}

@@ -4,6 +4,7 @@
 mod ablation;
 pub mod afs;
 pub mod learning;
+pub mod link;
 pub mod record;
 pub mod social;
 pub mod transport;

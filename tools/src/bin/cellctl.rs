@@ -82,6 +82,10 @@ enum Bench {
     /// The learning engine and experience: tabula rasa against Q-learning, reuse on
     /// variants, unrelated structures, the learning curve.
     Learning(cell_tools::bench::learning::LearningArgs),
+    /// The cell over two hosts against one: tasks, ticks a second and digests
+    /// of the default cell; collab and command round trips; the largest map
+    /// frame the link carries.
+    Link(cell_tools::bench::link::LinkArgs),
     /// The recorder's highest lossless input rate on maps, against raw disk writes.
     Record(cell_tools::bench::record::RecordBenchArgs),
     /// The organization on real cells: teaching against isolated robots, task
@@ -118,6 +122,7 @@ fn main() -> ExitCode {
         Cmd::Bench(Bench::Transport(args)) => cell_tools::bench::transport::run(args),
         Cmd::Bench(Bench::Afs(args)) => cell_tools::bench::afs::run(args),
         Cmd::Bench(Bench::Learning(args)) => cell_tools::bench::learning::run(args),
+        Cmd::Bench(Bench::Link(args)) => cell_tools::bench::link::run(args),
         Cmd::Bench(Bench::Record(args)) => cell_tools::bench::record::run(args),
         Cmd::Bench(Bench::Social(args)) => cell_tools::bench::social::run(args),
         Cmd::Bench(Bench::TransportPeer(args)) => cell_tools::bench::transport::peer(args),
