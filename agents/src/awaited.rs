@@ -26,9 +26,12 @@ pub struct Awaited {
     /// For an agent that reads the fixture's sensor: the tick of the latest
     /// sensor frame (the sim sends one with every state).
     sensor: Option<Option<u64>>,
-    /// The tick of the state being held and since when (a state sent again
-    /// for the same tick is held on the same clock).
-    held: Option<(u64, u64)>,
+    /// Since when a state has been held without a turn. The clock runs on
+    /// across states: one sent again for its tick, or a later tick (the sim went
+    /// on without us, our command lost with a link that died), is held on the
+    /// first one's clock, else a sim ticking faster than the limit holds us for
+    /// ever.
+    held: Option<u64>,
     /// Registrations so far.
     registrations: u32,
     /// Registered again and not acted since: the peers' frames of the tick
@@ -72,6 +75,7 @@ impl Awaited {
     /// The sim counts us anew (a registration): no older answer is owed.
     pub fn registered(&mut self) {
         self.answer = None;
+        self.held = None;
         self.registrations += 1;
         self.rejoined = self.registrations > 1;
     }
@@ -105,14 +109,7 @@ impl Awaited {
         if self.complete(s, map) {
             return true;
         }
-        let tick = s.header.tick;
-        let since = match self.held {
-            Some((held, since)) if held == tick => since,
-            _ => {
-                self.held = Some((tick, now_ns));
-                now_ns
-            }
-        };
+        let since = *self.held.get_or_insert(now_ns);
         if now_ns.saturating_sub(since) < HOLD_LIMIT_NS {
             return false;
         }
@@ -214,6 +211,21 @@ mod tests {
             a.ready(&state(1, 3, 0, 0), true, 100 + HOLD_LIMIT_NS),
             "the same tick, a new sequence number: held since the first"
         );
+    }
+
+    #[test]
+    fn states_of_later_ticks_are_held_on_the_first_ones_clock() {
+        // Our command was lost with a link and the sim dropped us: it ticks on
+        // faster than the limit, and each new state must not start it again.
+        let mut a = Awaited::new(true);
+        a.sent(1, 0);
+        let step = HOLD_LIMIT_NS / 4;
+        for (i, tick) in (1..5).enumerate() {
+            a.sensor(tick);
+            assert!(!a.ready(&state(tick, tick + 1, 0, 0), true, i as u64 * step));
+        }
+        assert!(a.ready(&state(5, 6, 0, 0), true, 4 * step));
+        assert_eq!(a.gave_up, 1);
     }
 
     #[test]

@@ -419,12 +419,22 @@ impl Fixture {
             return;
         };
         let jam = sensor.jam_tick;
+        let part = sensor.jam_part;
         let fresh = state.header.tick <= jam + 1 + self.help_wait;
-        if self.advised_jam == Some(jam) || !fresh {
+        // A part brought out of order and still held there is in the next one's
+        // way however old the jam: a fixture that was away when it happened (cut
+        // off, started again) still has it taken away, or the two wait for ever.
+        let in_the_way = kind == JamKind::OutOfOrder
+            && part != sensor.next_part
+            && state.tasks().iter().any(|t| {
+                t.part == part
+                    && t.by == sensor.jam_robot
+                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried)
+            });
+        if self.advised_jam == Some(jam) || !(fresh || in_the_way) {
             return;
         }
         self.advised_jam = Some(jam);
-        let part = sensor.jam_part;
         let advice = match kind {
             JamKind::OutOfOrder => Some(Help::Remove),
             JamKind::NeedsHold => None,
