@@ -121,42 +121,60 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
             );
         }
     }
-    let victim = cell.pid_of("link-vision");
+    let victim = cell.pid_of("link-main");
     // A link that ends sooner after its start stays down (it cannot start):
     // this one ran longer, past more ticks.
     let old_enough = watch.state(Duration::from_secs(120), |_| {
         cell_tools::procfs::age(victim).is_some_and(|a| a > LINK_MIN_RUN)
     });
-    assert!(old_enough.is_some(), "the link runs past {LINK_MIN_RUN:?}");
+    let killed_at = old_enough
+        .unwrap_or_else(|| panic!("the link runs past {LINK_MIN_RUN:?}"))
+        .header
+        .tick;
     // SAFETY: the link is a child of the cellctl up this test started.
     unsafe { libc::kill(victim, libc::SIGKILL) };
-    // Robot 3 and the fixture fall silent, are dropped from the tick, and
-    // register again through the new link.
-    for id in [3, 9] {
-        assert!(
-            watch.registrations(id, 2, Duration::from_secs(60)),
-            "agent {id} rejoins through the new link"
-        );
-    }
+    // Robot 3 goes on through the new link: either the link was back before
+    // the stall timeout, or the sim dropped it and it registered again (the
+    // sim does not tick on past a silent agent before it drops it).
+    let on = watch.state(Duration::from_secs(60), |s| {
+        s.header.tick > killed_at + 100 && s.robot(3).is_some_and(|r| r.registered == 1)
+    });
+    assert!(on.is_some(), "robot 3 acts again through the new link");
     drop(watch);
     let status = up.wait(Duration::from_secs(300));
     let err = up.stderr_text();
     assert!(status.success(), "the run finishes: {err}");
     assert!(
-        err.contains(&format!(
-            "link-vision (pid {victim}) was killed by signal 9"
-        )),
+        err.contains(&format!("link-main (pid {victim}) was killed by signal 9")),
         "cellctl up reports the link's death:\n{err}"
     );
     let s = cell.summary();
     assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+    // The agents behind the link found their way back themselves: none was
+    // killed as hung (the fixture, whose last command the cut lost, once was).
+    assert_eq!(s.deaths.len(), 1, "only the link died: {:?}", s.deaths);
     assert!(
         s.restarts
             .iter()
-            .any(|r| r.contains("link-vision started again")),
+            .any(|r| r.contains("link-main started again")),
         "{s:?}"
     );
-    assert_ne!(cell.pid_of("link-vision"), victim, "a new link");
+    assert_ne!(cell.pid_of("link-main"), victim, "a new link");
+    // Robot 3's and the fixture's commands came through two ports of link-main,
+    // the old and the new: the recorder counts what the cut cost, not the new
+    // port's numbers as everything sent before it.
+    let record = cell.record_summary();
+    for id in [3, 9] {
+        let cmds = &record.gaps.by_service[&format!("cell/{}/actuator/cmd", cell.name)][&id];
+        assert!(
+            cmds.restarts >= 1,
+            "a new port for agent {id}'s commands: {cmds:?}"
+        );
+        assert!(
+            cmds.lost < 100,
+            "agent {id} lost only what the cut link did not carry: {cmds:?}"
+        );
+    }
     cell.assert_nothing_left();
 }
 

@@ -2,7 +2,9 @@
 //! per service and sender. Each publisher port (iceoryx2's id of it) is followed
 //! on its own: a publisher that restarts is a new port counting from 0 again,
 //! noted as a restart, not as a gap; a process that sends in another's name is a
-//! port of its own too and cannot muddle the real one's count.
+//! port of its own too and cannot muddle the real one's count. Frames of another
+//! host come through its link's ports: a link started again is a new port whose
+//! numbers go on, and only what it skipped counts as lost.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -46,8 +48,16 @@ impl Gaps {
             Some(_) => {}
             None if c.received > 0 => {
                 c.restarts += 1;
-                // A restarted publisher may have sent before we saw it again.
-                c.lost = c.lost.saturating_add(seq);
+                // A restarted publisher counts from 0 again and may have sent
+                // before we saw it: those are lost. A new port whose numbers go
+                // on from the sender's last is the sender's frames through a new
+                // port (a link between hosts started again): only the numbers
+                // it skipped are lost.
+                let skipped = match seq.checked_sub(c.last_seq) {
+                    Some(ahead) if ahead > 0 => ahead - 1,
+                    _ => seq,
+                };
+                c.lost = c.lost.saturating_add(skipped);
             }
             // Joined late: what came before we subscribed is not ours to miss.
             None => {}
@@ -85,6 +95,19 @@ mod tests {
         let c2 = &g.by_service["a"][&2];
         assert_eq!((c2.received, c2.lost), (2, 0));
         assert_eq!(g.total_lost(), 2);
+    }
+
+    #[test]
+    fn a_link_started_again_counts_only_what_it_skipped() {
+        let mut g = Gaps::default();
+        for s in 0..100 {
+            g.saw("a", 3, 100, s);
+        }
+        // The link died after 99 and its successor carries 105 on.
+        g.saw("a", 3, 101, 105);
+        g.saw("a", 3, 101, 106);
+        let c = &g.by_service["a"][&3];
+        assert_eq!((c.received, c.lost, c.restarts), (102, 5, 1));
     }
 
     #[test]
