@@ -3,7 +3,7 @@
 //! (`cell-link`, built by `scripts/build-link`).
 
 use cell_shared::config::{CellConfig, HostConfig};
-use cell_shared::frames::{ActuatorCmd, Collab, SimPhase};
+use cell_shared::frames::{ActuatorCmd, Collab, SimPhase, TaskStatus};
 use cell_tests::*;
 use cell_tools::up::policy::EndReason;
 use cell_tools::up::LINK_MIN_RUN;
@@ -175,6 +175,87 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
             "agent {id} lost only what the cut link did not carry: {cmds:?}"
         );
     }
+    cell.assert_nothing_left();
+}
+
+/// Sends SIGCONT to a process stopped by the test, whatever the test's end.
+struct Resume(i32);
+
+impl Drop for Resume {
+    fn drop(&mut self) {
+        // SAFETY: the pid is a child of the cellctl up the test started.
+        unsafe { libc::kill(self.0, libc::SIGCONT) };
+    }
+}
+
+#[test]
+fn a_link_cut_for_a_while_leaves_its_robots_part_to_the_others_and_the_robot_rejoins() {
+    // Robot 3 alone on the second host (the fixture stays with the sim: a
+    // part that needs a holder is called for by it).
+    let cell = two_hosts_with("hostcut", |c| {
+        c.clock.stall_timeout_ms = 2_000;
+        c.hosts[1].agents = vec![3];
+        // More than it runs: the test stops it (`cellctl down`).
+        c.scenario.episodes = Some(20);
+    });
+    let mut watch = cell.watch();
+    let mut up = cell.spawn_up(&[]);
+    let carried_by_3 = |s: &cell_shared::frames::SimState| {
+        s.tasks()
+            .iter()
+            .find(|t| t.by == 3 && TaskStatus::from_code(t.status) == Some(TaskStatus::Carried))
+            .map(|t| t.part)
+    };
+    let carrying = watch
+        .state(Duration::from_secs(120), |s| {
+            s.phase() == Some(SimPhase::Running) && carried_by_3(s).is_some()
+        })
+        .expect("robot 3 carries a part");
+    let (episode, part) = (carrying.episode, carried_by_3(&carrying).unwrap_or(0));
+    // A stopped link lives on but carries nothing: the link is cut, not dead.
+    let link = cell.pid_of("link-vision");
+    // SAFETY: the link is a child of the cellctl up this test started.
+    unsafe { libc::kill(link, libc::SIGSTOP) };
+    let resume = Resume(link);
+    let taken_over = watch.state(Duration::from_secs(120), |s| {
+        s.episode == episode
+            && s.tasks().iter().any(|t| {
+                t.part == part
+                    && t.by != 3
+                    && TaskStatus::from_code(t.status) == Some(TaskStatus::Inserted)
+            })
+    });
+    assert!(
+        taken_over.is_some(),
+        "robot 3's part {part} of episode {episode} is put in by another robot"
+    );
+    drop(resume);
+    assert!(
+        watch.registrations(3, 2, Duration::from_secs(60)),
+        "robot 3 registers again once the link carries again"
+    );
+    // Back in the society: the next call for proposals gives it work (the
+    // tasks of the episode it came back in may all be awarded already).
+    let back_in = watch
+        .state(Duration::from_secs(30), |s| {
+            s.robot(3).is_some_and(|r| r.registered == 1)
+        })
+        .expect("a state that counts robot 3 again")
+        .episode;
+    let works = watch.state(Duration::from_secs(120), |s| {
+        s.episode > back_in && carried_by_3(s).is_some()
+    });
+    assert!(
+        works.is_some(),
+        "robot 3 carries a part again after episode {back_in}"
+    );
+    drop(watch);
+    let (code, _, err) = cell.cellctl(&["down", &cell.name]);
+    assert_eq!(code, 0, "cellctl down: {err}");
+    let status = up.wait(Duration::from_secs(120));
+    let err = up.stderr_text();
+    assert!(status.success(), "the run ends cleanly: {err}");
+    assert_eq!(cell.summary().ended, EndReason::Signal);
     cell.assert_nothing_left();
 }
 
