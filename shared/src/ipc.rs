@@ -652,10 +652,12 @@ mod tests {
             HostConfig {
                 name: "main".into(),
                 agents: vec![],
+                ..Default::default()
             },
             HostConfig {
                 name: name.into(),
                 agents: vec![3],
+                ..Default::default()
             },
         ];
         cell

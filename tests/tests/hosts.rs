@@ -2,11 +2,13 @@
 //! fixture in an iceoryx2 domain of their own, joined to the first host's by the link
 //! (`cell-link`, built by `scripts/build-link`).
 
-use cell_shared::config::{CellConfig, HostConfig};
+use cell_shared::config::{CellConfig, HostConfig, TlsConfig};
 use cell_shared::frames::{ActuatorCmd, Collab, SimPhase, TaskStatus};
 use cell_tests::*;
 use cell_tools::up::policy::EndReason;
 use cell_tools::up::LINK_MIN_RUN;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Duration;
 
 fn two_hosts(test: &str) -> TestCell {
@@ -20,10 +22,12 @@ fn two_hosts_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
             HostConfig {
                 name: "main".into(),
                 agents: vec![],
+                ..Default::default()
             },
             HostConfig {
                 name: "vision".into(),
                 agents: vec![3, 9],
+                ..Default::default()
             },
         ];
         edit(c);
@@ -295,6 +299,7 @@ fn a_lockstep_run_over_three_hosts_gives_the_digests_of_the_same_run_on_one() {
         c.hosts.push(HostConfig {
             name: "arm".into(),
             agents: vec![2],
+            ..Default::default()
         })
     });
     assert_eq!(cell.prefixes().len(), 3, "a domain a host");
@@ -339,7 +344,12 @@ fn a_link_that_cannot_reach_its_peer_exits_naming_it_after_the_connect_timeout()
     );
     let (listen, peer) = (cell.dir.join("me.sock"), cell.dir.join("nobody.sock"));
     let zenoh = cell.dir.join("link.json5");
-    let config = cell_tools::up::hosts::zenoh_config(&listen, std::slice::from_ref(&peer), 1_500);
+    let config = cell_tools::up::hosts::zenoh_config(
+        &format!("unixsock-stream/{}", listen.display()),
+        &[format!("unixsock-stream/{}", peer.display())],
+        1_500,
+        None,
+    );
     std::fs::write(&zenoh, config).expect("the link's config");
     let mut cmd = std::process::Command::new(&link);
     cmd.args([
@@ -367,6 +377,186 @@ fn a_link_that_cannot_reach_its_peer_exits_naming_it_after_the_connect_timeout()
         err.contains(&peer.display().to_string()) && err.contains("1500 ms"),
         "it names the peer it could not reach:\n{err}"
     );
+    cell.assert_nothing_left();
+}
+
+/// A certificate authority `authority` in `dir` and a certificate it signed for
+/// 127.0.0.1 and localhost, as `[link.tls]` takes them (openssl makes them).
+fn certificates(dir: &Path, authority: &str) -> TlsConfig {
+    let file = |name: &str| dir.join(format!("{authority}-{name}"));
+    let openssl = |args: &[&str], files: &[&PathBuf]| {
+        let mut cmd = Command::new("openssl");
+        cmd.args(args)
+            .args(files)
+            .stdout(std::process::Stdio::null());
+        let out = cmd
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("openssl (the TLS tests make their certificates with it)");
+        assert!(
+            out.status.success(),
+            "openssl {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let (ca_key, ca, key, csr, cert, ext) = (
+        file("ca.key"),
+        file("ca.pem"),
+        file("host.key"),
+        file("host.csr"),
+        file("host.pem"),
+        file("host.ext"),
+    );
+    let subject = format!("/CN={authority} cell authority");
+    openssl(
+        &[
+            "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2", "-subj", &subject,
+            "-keyout",
+        ],
+        &[&ca_key, &PathBuf::from("-out"), &ca],
+    );
+    openssl(
+        &[
+            "req",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-subj",
+            "/CN=localhost",
+            "-keyout",
+        ],
+        &[&key, &PathBuf::from("-out"), &csr],
+    );
+    std::fs::write(&ext, "subjectAltName=IP:127.0.0.1,DNS:localhost\n").expect("extensions");
+    openssl(
+        &["x509", "-req", "-days", "2", "-CAcreateserial", "-in"],
+        &[
+            &csr,
+            &PathBuf::from("-CA"),
+            &ca,
+            &PathBuf::from("-CAkey"),
+            &ca_key,
+            &PathBuf::from("-extfile"),
+            &ext,
+            &PathBuf::from("-out"),
+            &cert,
+        ],
+    );
+    TlsConfig { ca, cert, key }
+}
+
+/// A UDP port on loopback (QUIC's) that nothing held a moment ago.
+fn free_port() -> u16 {
+    let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
+    s.local_addr().expect("its address").port()
+}
+
+#[test]
+fn hosts_with_addresses_meet_over_quic_with_mutual_tls_and_only_the_links_hold_network_sockets() {
+    let cell = two_hosts_with("hosttls", |c| {
+        let dir = std::env::temp_dir().join(format!("cell-test-hosttls-{}", std::process::id()));
+        c.link.tls = Some(certificates(&dir, "cell"));
+        for h in &mut c.hosts {
+            h.address = Some(format!("127.0.0.1:{}", free_port()));
+        }
+    });
+    let mut watch = cell.watch();
+    let mut up = cell.spawn_up(&["--episodes", "1"]);
+    watch
+        .state(Duration::from_secs(120), |s| {
+            s.phase() == Some(SimPhase::Running) && s.header.tick >= 30
+        })
+        .expect("the cell runs over both hosts");
+    for (name, pid) in run_pids(&cell) {
+        let net = network_sockets(pid);
+        if name.starts_with("link-") {
+            assert!(!net.is_empty(), "{name} meets the other over QUIC");
+        } else {
+            assert!(net.is_empty(), "{name} has a network socket ({net:?})");
+        }
+        let unix = unix_socket_paths(pid);
+        assert!(
+            !unix.iter().any(|p| p.ends_with(".sock")),
+            "{name} holds a link socket on a cell of addresses: {unix:?}"
+        );
+    }
+    drop(watch);
+    let status = up.wait(Duration::from_secs(300));
+    let err = up.stderr_text();
+    assert!(status.success(), "the run finishes: {err}");
+    let s = cell.summary();
+    assert_eq!(
+        s.tasks_done, s.tasks_total,
+        "every task done over QUIC: {s:?}"
+    );
+    assert!(s.deaths.is_empty(), "nothing died: {:?}", s.deaths);
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn a_link_whose_certificate_another_authority_signed_is_not_let_in() {
+    let cell = TestCell::new("hoststranger");
+    let link = bin_dir().join("../link/release/cell-link");
+    use cell_tools::up::hosts::{zenoh_config, LinkCertificates};
+    let (ours, other) = (
+        certificates(&cell.dir, "cell"),
+        certificates(&cell.dir, "other"),
+    );
+    let find = |c: &TlsConfig| LinkCertificates::find(c).expect("certificates");
+    let address = format!("quic/127.0.0.1:{}", free_port());
+    let start = |name: &str, config: String| {
+        let zenoh = cell.dir.join(format!("{name}.json5"));
+        std::fs::write(&zenoh, config).expect("the link's config");
+        let mut cmd = Command::new(&link);
+        cmd.args(["--prefix", &cell.prefix, "--node"])
+            .arg(format!("cell/stranger/{name}"))
+            .args(["--allow", "cell/stranger/*", "--zenoh-config"])
+            .arg(&zenoh)
+            .stdin(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        Guarded::spawn(name, cmd)
+    };
+    let mut first = start(
+        "link-a",
+        zenoh_config(&address, &[], 1_500, Some(&find(&ours))),
+    );
+    // One that trusts another authority, and one that trusts ours but shows a
+    // certificate ours did not sign (only the listener's check stops it).
+    let strangers = [
+        ("link-b", other.clone()),
+        (
+            "link-c",
+            TlsConfig {
+                ca: ours.ca.clone(),
+                ..other
+            },
+        ),
+    ];
+    for (name, tls) in strangers {
+        let mut stranger = start(
+            name,
+            zenoh_config(
+                &format!("quic/127.0.0.1:{}", free_port()),
+                std::slice::from_ref(&address),
+                1_500,
+                Some(&find(&tls)),
+            ),
+        );
+        let status = stranger.wait(Duration::from_secs(60));
+        let err = stranger.stderr_text();
+        assert!(!status.success(), "{name} is not let in: {err}");
+        assert!(
+            err.contains(&address),
+            "{name} names the peer it could not join:\n{err}"
+        );
+    }
+    assert!(
+        first.child.try_wait().ok().flatten().is_none(),
+        "ours runs on"
+    );
+    // SAFETY: the link is this test's child.
+    unsafe { libc::kill(first.child.id() as i32, libc::SIGTERM) };
+    let _ = first.wait(Duration::from_secs(30));
     cell.assert_nothing_left();
 }
 

@@ -287,10 +287,12 @@ fn in_real_time_an_agent_on_another_host_silent_past_the_stall_timeout_is_droppe
         HostConfig {
             name: "main".into(),
             agents: vec![],
+            ..Default::default()
         },
         HostConfig {
             name: "arm".into(),
             agents: vec![2],
+            ..Default::default()
         },
     ];
     let stall = Duration::from_millis(c.clock.stall_timeout_ms);

@@ -12,7 +12,7 @@ use std::collections::HashSet;
 /// Longest host name: it becomes part of the host's iceoryx2 prefix.
 pub const MAX_HOST_NAME: usize = 16;
 
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HostConfig {
     /// Lower-case letters, digits and `-`.
@@ -21,24 +21,69 @@ pub struct HostConfig {
     /// host names).
     #[serde(default)]
     pub agents: Vec<u32>,
+    /// `host:port` where this host's link listens for the links of the hosts
+    /// after it, over TLS with both sides' certificates checked (`[link.tls]`):
+    /// for hosts on different machines. None (on every host): the hosts share
+    /// this machine and their links meet on Unix sockets in the run folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub address: Option<String>,
 }
 
 /// How a host's link joins the others.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LinkConfig {
     /// A link that has not reached every host it connects to within this long
     /// exits with an error naming them (and is started again by the
     /// supervisor, as an agent is), instead of waiting for ever.
     pub connect_timeout_ms: u64,
+    /// The certificates of links that meet over TCP (hosts with an `address`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tls: Option<TlsConfig>,
 }
 
 impl Default for LinkConfig {
     fn default() -> Self {
         Self {
             connect_timeout_ms: 10_000,
+            tls: None,
         }
     }
+}
+
+/// Mutual TLS between links: each side shows `cert` (signed by `ca`) and
+/// accepts only a peer whose certificate `ca` signed, for the name or address
+/// it connects to. PEM files, read on the machine the link runs on (relative
+/// paths from where `cellctl up` runs).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsConfig {
+    /// The certificate authority that signed every host's certificate.
+    pub ca: std::path::PathBuf,
+    /// This host's certificate.
+    pub cert: std::path::PathBuf,
+    /// This host's private key.
+    pub key: std::path::PathBuf,
+}
+
+/// Whether `address` is `host:port` with a port from 1 to 65535 (an IPv6
+/// host in brackets).
+fn is_host_port(address: &str) -> bool {
+    let Some((host, port)) = address.rsplit_once(':') else {
+        return false;
+    };
+    let host_ok = match host.strip_prefix('[') {
+        Some(v6) => v6
+            .strip_suffix(']')
+            .is_some_and(|a| a.parse::<std::net::Ipv6Addr>().is_ok()),
+        None => {
+            !host.is_empty()
+                && host
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '.' || c == '-')
+        }
+    };
+    host_ok && port.parse::<u16>().is_ok_and(|p| p > 0)
 }
 
 /// How long an agent in a cell of several hosts holds a state for what it
@@ -111,6 +156,7 @@ impl CellConfig {
                 ));
             }
         }
+        self.validate_addresses()?;
         let mut names = HashSet::new();
         let mut placed = HashSet::new();
         for (i, host) in self.hosts.iter().enumerate() {
@@ -160,5 +206,59 @@ impl CellConfig {
             }
         }
         Ok(())
+    }
+
+    /// Hosts on several machines: every host has an address (each listens for
+    /// the hosts after it), none twice, and the links' certificates are given;
+    /// certificates without addresses would secure nothing, so they are refused.
+    fn validate_addresses(&self) -> Result<(), ConfigError> {
+        let with = self.hosts.iter().filter(|h| h.address.is_some()).count();
+        if with == 0 {
+            return match self.link.tls {
+                Some(_) if self.multi_host() => Err(invalid(
+                    "link.tls",
+                    "no host has an address: hosts on this machine meet on Unix sockets, which need no certificates",
+                )),
+                _ => Ok(()),
+            };
+        }
+        if !self.multi_host() {
+            return Err(invalid(
+                "hosts[0].address",
+                "a cell of one host has no link to listen for",
+            ));
+        }
+        let mut seen = HashSet::new();
+        for (i, host) in self.hosts.iter().enumerate() {
+            let key = format!("hosts[{i}].address");
+            let Some(address) = &host.address else {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "host {:?} has no address while another has one: hosts on several machines each need one",
+                        host.name
+                    ),
+                ));
+            };
+            if !is_host_port(address) {
+                return Err(invalid(
+                    key,
+                    format!("{address:?} is not host:port (a port from 1 to 65535)"),
+                ));
+            }
+            if !seen.insert(address.as_str()) {
+                return Err(invalid(
+                    key,
+                    format!("{address:?} is another host's address"),
+                ));
+            }
+        }
+        match &self.link.tls {
+            None => Err(invalid(
+                "link.tls",
+                "hosts with addresses meet over TCP: give ca, cert and key (their links show each other certificates)",
+            )),
+            Some(_) => Ok(()),
+        }
     }
 }

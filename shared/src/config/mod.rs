@@ -11,7 +11,7 @@ mod validate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub use hosts::{HostConfig, LinkConfig, HOLD_LIMIT_MS, MAX_HOST_NAME};
+pub use hosts::{HostConfig, LinkConfig, TlsConfig, HOLD_LIMIT_MS, MAX_HOST_NAME};
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use social::{Addressing, MotivationConfig, OrganizationForm, RuleConfig, SocialConfig};
 pub use supervision::{RestartPolicy, SupervisionConfig};

@@ -380,3 +380,53 @@ fn bad_hosts_are_refused_with_the_key_and_line() {
         matches!(refused(&never), ConfigError::Invalid { key, .. } if key == "link.connect_timeout_ms")
     );
 }
+
+/// The default cell over two machines: each host with `addresses`, and `tls`.
+fn two_machines(addresses: [&str; 2], tls: &str) -> String {
+    format!(
+        "{DEFAULT_CELL_TOML}\n[[hosts]]\nname = \"main\"\n{}\n[[hosts]]\nname = \"vision\"\nagents = [3, 9]\n{}\n{tls}",
+        addresses[0], addresses[1]
+    )
+}
+
+const TLS: &str = "[link.tls]\nca = \"ca.pem\"\ncert = \"host.pem\"\nkey = \"host.key\"\n";
+
+#[test]
+fn hosts_on_several_machines_need_an_address_each_and_the_links_certificates() {
+    let a = "address = \"10.0.0.1:7447\"";
+    let b = "address = \"arm-2.lab:7447\"";
+    let ok = CellConfig::from_toml_str(&two_machines([a, b], TLS), "two.toml").expect("valid");
+    assert_eq!(ok.hosts[1].address.as_deref(), Some("arm-2.lab:7447"));
+    assert!(ok.link.tls.is_some());
+    let again = CellConfig::from_toml_str(&ok.to_toml(), "again").expect("round trip");
+    assert_eq!((again.hosts, again.link), (ok.hosts, ok.link));
+    let key_of = |text: &str| match refused(text) {
+        ConfigError::Invalid { key, reason, .. } => (key, reason),
+        e => panic!("{e}"),
+    };
+    let (key, why) = key_of(&two_machines([a, ""], TLS));
+    assert_eq!(key, "hosts[1].address", "{why}");
+    for bad in ["10.0.0.1", "10.0.0.1:0", "10.0.0.1:70000", ":7447", "a b:1"] {
+        let (key, why) = key_of(&two_machines([a, &format!("address = \"{bad}\"")], TLS));
+        assert!(
+            key == "hosts[1].address" && why.contains("host:port"),
+            "{bad}: {key} {why}"
+        );
+    }
+    assert!(
+        CellConfig::from_toml_str(&two_machines([a, "address = \"[::1]:7448\""], TLS), "v6")
+            .is_ok()
+    );
+    let (key, why) = key_of(&two_machines([a, "address = \"10.0.0.1:7447\""], TLS));
+    assert!(
+        key == "hosts[1].address" && why.contains("another host"),
+        "{why}"
+    );
+    let (key, why) = key_of(&two_machines([a, b], ""));
+    assert!(
+        key == "link.tls" && why.contains("ca, cert and key"),
+        "{why}"
+    );
+    let (key, _) = key_of(&two_machines(["", ""], TLS));
+    assert_eq!(key, "link.tls", "certificates for Unix sockets are refused");
+}

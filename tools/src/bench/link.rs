@@ -105,10 +105,12 @@ pub fn bench_cell(two_hosts: bool) -> CellConfig {
             HostConfig {
                 name: "main".into(),
                 agents: vec![],
+                ..Default::default()
             },
             HostConfig {
                 name: "vision".into(),
                 agents: vec![PINGER, 9],
+                ..Default::default()
             },
         ];
     }

@@ -1,13 +1,14 @@
-//! A cell over several hosts on this machine: each host an iceoryx2 domain of
-//! its own (its own resource prefix), its services made with the cell's QoS
-//! before anything joins it, and one link per domain (`cell-link`: upstream's
-//! iceoryx2 link over its Zenoh carrier) joining the other hosts to the first
-//! over Unix sockets in the run folder, which only this user can reach (it is
-//! private). Only the services the remote agents need cross.
+//! A cell over several hosts: each host an iceoryx2 domain of its own (its own
+//! resource prefix), its services made with the cell's QoS before anything
+//! joins it, and one link per domain (`cell-link`: upstream's iceoryx2 link over
+//! its Zenoh carrier) joining every pair of hosts. On one machine the links meet
+//! on Unix sockets in the run folder, which only this user can reach (it is
+//! private); hosts with addresses meet over TCP with mutual TLS (`[link.tls]`).
+//! Only the services the remote agents need cross.
 
 use crate::up::group::Spec;
 use anyhow::{bail, Context, Result};
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, TlsConfig};
 use cell_shared::ipc::{self, Ipc};
 use cell_shared::paths::CellPaths;
 use cell_shared::services::CellServices;
@@ -107,29 +108,40 @@ impl Hosts {
         let link = link_binary()?;
         let services = CellServices::new(cell);
         let root = run_dir.join("hosts");
+        cell_shared::paths::create_private_dir(&root)
+            .with_context(|| format!("cannot create {}", root.display()))?;
+        let tls = cell
+            .link
+            .tls
+            .as_ref()
+            .map(LinkCertificates::find)
+            .transpose()?;
         let socket = |i: usize| root.join(format!("{}.sock", cell.hosts[i].name));
+        let endpoint = |i: usize| -> Result<String> {
+            if let Some(address) = &cell.hosts[i].address {
+                return Ok(format!("quic/{address}"));
+            }
+            let path = socket(i);
+            if path.as_os_str().len() > MAX_SOCKET_PATH {
+                bail!(
+                    "the link's socket {} is longer than a Unix socket's {MAX_SOCKET_PATH} bytes: use a shorter --state-dir",
+                    path.display()
+                );
+            }
+            Ok(format!("unixsock-stream/{}", path.display()))
+        };
         let connect_timeout_ms = cell.link.connect_timeout_ms;
         let mut domains = Vec::new();
         for (i, host) in cell.hosts.iter().enumerate() {
             let config = ipc::host_config(base, cell, i)?;
-            cell_shared::paths::create_private_dir(&root)
-                .with_context(|| format!("cannot create {}", root.display()))?;
-            let listen = socket(i);
             // Each host connects to every host before it: every pair is
             // joined, so what an agent sends reaches the agents of every other
             // host straight (a link carries no sample it did not take from its
             // own domain).
-            let connect: Vec<PathBuf> = (0..i).map(socket).collect();
-            for path in std::iter::once(&listen).chain(&connect) {
-                if path.as_os_str().len() > MAX_SOCKET_PATH {
-                    bail!(
-                        "the link's socket {} is longer than a Unix socket's {MAX_SOCKET_PATH} bytes: use a shorter --state-dir",
-                        path.display()
-                    );
-                }
-            }
+            let connect = (0..i).map(endpoint).collect::<Result<Vec<_>>>()?;
             let zenoh = root.join(format!("{}.json5", host.name));
-            std::fs::write(&zenoh, zenoh_config(&listen, &connect, connect_timeout_ms))
+            let text = zenoh_config(&endpoint(i)?, &connect, connect_timeout_ms, tls.as_ref());
+            std::fs::write(&zenoh, text)
                 .with_context(|| format!("cannot write {}", zenoh.display()))?;
             let node = ipc::create_node(&config, &cell.name, &format!("host-{}", host.name))?;
             let held = services.create_all(&node).with_context(|| {
@@ -194,15 +206,65 @@ impl Hosts {
     }
 }
 
-/// The Zenoh config of a link: a peer listening on its own socket (and on
-/// nothing else: no TCP port, no scouting), connecting to the sockets of
-/// `connect`; one it cannot reach within `connect_timeout_ms` makes it exit.
-pub fn zenoh_config(listen: &Path, connect: &[PathBuf], connect_timeout_ms: u64) -> String {
-    let endpoint = |p: &Path| format!("\"unixsock-stream/{}\"", p.display());
-    let connect: Vec<String> = connect.iter().map(|p| endpoint(p)).collect();
+/// The PEM files of `[link.tls]`, as absolute paths that could be read.
+#[derive(Debug, Clone)]
+pub struct LinkCertificates {
+    ca: PathBuf,
+    cert: PathBuf,
+    key: PathBuf,
+}
+
+impl LinkCertificates {
+    /// Checks that each file can be read (saying which key names one that
+    /// cannot) and makes its path absolute: the link runs in another folder.
+    pub fn find(tls: &TlsConfig) -> Result<Self> {
+        let absolute = |key: &str, p: &Path| -> Result<PathBuf> {
+            let p = std::path::absolute(p)
+                .with_context(|| format!("link.tls.{key}: {} is not a path", p.display()))?;
+            std::fs::File::open(&p)
+                .with_context(|| format!("link.tls.{key}: cannot read {}", p.display()))?;
+            Ok(p)
+        };
+        Ok(Self {
+            ca: absolute("ca", &tls.ca)?,
+            cert: absolute("cert", &tls.cert)?,
+            key: absolute("key", &tls.key)?,
+        })
+    }
+}
+
+/// A JSON5 string of `s`.
+fn quoted(s: &str) -> String {
+    serde_json::Value::String(s.to_string()).to_string()
+}
+
+/// The Zenoh config of a link: a peer listening on `listen` (and on nothing
+/// else: no other port, no scouting), connecting to `connect`; one it cannot
+/// reach within `connect_timeout_ms` makes it exit. With `tls`, both sides of
+/// every TLS link show their certificate and check the other's.
+pub fn zenoh_config(
+    listen: &str,
+    connect: &[String],
+    connect_timeout_ms: u64,
+    tls: Option<&LinkCertificates>,
+) -> String {
+    let connect: Vec<String> = connect.iter().map(|e| quoted(e)).collect();
+    let transport = match tls {
+        None => String::new(),
+        Some(c) => {
+            let (ca, cert, key) = (
+                quoted(&c.ca.display().to_string()),
+                quoted(&c.cert.display().to_string()),
+                quoted(&c.key.display().to_string()),
+            );
+            format!(
+                "  transport: {{\n    link: {{\n      tls: {{\n        root_ca_certificate: {ca},\n        listen_certificate: {cert},\n        listen_private_key: {key},\n        connect_certificate: {cert},\n        connect_private_key: {key},\n        enable_mtls: true,\n        verify_name_on_connect: true,\n      }},\n    }},\n  }},\n"
+            )
+        }
+    };
     format!(
-        "{{\n  mode: \"peer\",\n  listen: {{ endpoints: [{}] }},\n  connect: {{\n    endpoints: [{}],\n    timeout_ms: {connect_timeout_ms},\n    exit_on_failure: true,\n  }},\n  scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n}}\n",
-        endpoint(listen),
+        "{{\n  mode: \"peer\",\n  listen: {{ endpoints: [{}] }},\n  connect: {{\n    endpoints: [{}],\n    timeout_ms: {connect_timeout_ms},\n    exit_on_failure: true,\n  }},\n  scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},\n{transport}}}\n",
+        quoted(listen),
         connect.join(", ")
     )
 }
@@ -256,22 +318,48 @@ mod tests {
 
     #[test]
     fn a_links_zenoh_config_listens_on_its_socket_only_and_connects_to_the_hosts_before_it() {
-        let first = zenoh_config(Path::new("/r/hosts/main.sock"), &[], 5_000);
+        let first = zenoh_config("unixsock-stream//r/hosts/main.sock", &[], 5_000, None);
         assert!(first.contains("listen: { endpoints: [\"unixsock-stream//r/hosts/main.sock\"] }"));
         assert!(first.contains("endpoints: [],"));
         assert!(first.contains("multicast: { enabled: false }"));
-        assert!(!first.contains("tcp/"));
+        assert!(!first.contains("tcp/") && !first.contains("tls"));
         let third = zenoh_config(
-            Path::new("/r/hosts/c.sock"),
+            "unixsock-stream//r/hosts/c.sock",
             &[
-                PathBuf::from("/r/hosts/main.sock"),
-                PathBuf::from("/r/hosts/b.sock"),
+                "unixsock-stream//r/hosts/main.sock".into(),
+                "unixsock-stream//r/hosts/b.sock".into(),
             ],
             5_000,
+            None,
         );
         assert!(third.contains(
             "endpoints: [\"unixsock-stream//r/hosts/main.sock\", \"unixsock-stream//r/hosts/b.sock\"],"
         ));
         assert!(third.contains("timeout_ms: 5000,") && third.contains("exit_on_failure: true,"));
+    }
+
+    #[test]
+    fn links_over_tcp_show_and_check_certificates() {
+        let c = LinkCertificates {
+            ca: "/c/ca.pem".into(),
+            cert: "/c/host.pem".into(),
+            key: "/c/host \"key\".pem".into(),
+        };
+        let text = zenoh_config(
+            "tls/10.0.0.2:7448",
+            &["tls/10.0.0.1:7447".into()],
+            5_000,
+            Some(&c),
+        );
+        for want in [
+            "endpoints: [\"tls/10.0.0.2:7448\"]",
+            "endpoints: [\"tls/10.0.0.1:7447\"],",
+            "root_ca_certificate: \"/c/ca.pem\"",
+            "enable_mtls: true",
+            "verify_name_on_connect: true",
+            "connect_private_key: \"/c/host \\\"key\\\".pem\"",
+        ] {
+            assert!(text.contains(want), "{want} in\n{text}");
+        }
     }
 }
