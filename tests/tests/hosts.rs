@@ -494,6 +494,86 @@ fn hosts_with_addresses_meet_over_quic_with_mutual_tls_and_only_the_links_hold_n
 }
 
 #[test]
+fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
+    // Two machines, played on loopback: each part has its own state folder,
+    // as it would on a machine of its own.
+    let cell = two_hosts_with("hostpart", |c| {
+        let dir = std::env::temp_dir().join(format!("cell-test-hostpart-{}", std::process::id()));
+        c.link.tls = Some(certificates(&dir, "cell"));
+        for h in &mut c.hosts {
+            h.address = Some(format!("127.0.0.1:{}", free_port()));
+        }
+    });
+    let part = |host: &str, state: &Path, summary: &Path| {
+        let mut cmd = cell.command("cellctl");
+        cmd.args([
+            "up",
+            "--fresh",
+            "--quiet",
+            "--episodes",
+            "1",
+            "--host",
+            host,
+        ])
+        .arg("--state-dir")
+        .arg(state)
+        .arg("--summary")
+        .arg(summary)
+        .arg(&cell.cell_file)
+        .stderr(std::process::Stdio::piped());
+        Guarded::spawn(&format!("cellctl up --host {host}"), cmd)
+    };
+    let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
+    let vision_summary = cell.dir.join("vision-summary.json");
+    let mut main = part("main", &main_state, &cell.summary_path());
+    let mut vision = part("vision", &vision_state, &vision_summary);
+    for (name, up) in [("main", &mut main), ("vision", &mut vision)] {
+        let status = up.wait(Duration::from_secs(300));
+        assert!(status.success(), "the {name} part: {}", up.stderr_text());
+    }
+    let s = cell.summary();
+    assert_eq!(s.tasks_done, s.tasks_total, "every task done: {s:?}");
+    assert_eq!(s.tasks_total, 3);
+    assert!(
+        s.agents["robot-3"].tasks_done >= 1,
+        "robot 3 on the other machine works"
+    );
+    let v = read_summary(&vision_summary);
+    assert_eq!(
+        v.ended,
+        EndReason::Episodes,
+        "the vision part ends with the episodes"
+    );
+    // Each part started only its own: the sim and the recorder on main, robot
+    // 3 and the fixture on vision, a link each.
+    let names = |state: &Path| -> Vec<String> {
+        cell_tools::up::read_pids(&state.join(&cell.name).join("run"))
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect()
+    };
+    let (on_main, on_vision) = (names(&main_state), names(&vision_state));
+    for n in [
+        "sim",
+        "recorder",
+        "link-main",
+        "robot-1",
+        "robot-2",
+        "feeder-8",
+    ] {
+        assert!(on_main.iter().any(|m| m == n), "{n} on main: {on_main:?}");
+    }
+    for n in ["link-vision", "robot-3", "fixture-9"] {
+        assert!(
+            on_vision.iter().any(|m| m == n),
+            "{n} on vision: {on_vision:?}"
+        );
+    }
+    assert_eq!(on_vision.len(), 3, "nothing else on vision: {on_vision:?}");
+    cell.assert_nothing_left();
+}
+
+#[test]
 fn a_link_whose_certificate_another_authority_signed_is_not_let_in() {
     let cell = TestCell::new("hoststranger");
     let link = bin_dir().join("../link/release/cell-link");

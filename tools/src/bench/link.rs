@@ -281,7 +281,7 @@ impl Probe {
         cell_shared::paths::create_private_dir(dir)?;
         let base = base.clone();
         let pinger = ipc::host_config(&base, cell, cell.host_index_of(PINGER))?;
-        let hosts = Hosts::prepare(cell, &base, dir)?;
+        let hosts = Hosts::prepare(cell, &base, dir, None)?;
         let mut links = Vec::new();
         if let Some(h) = &hosts {
             let paths = CellPaths::new(dir, &cell.name);

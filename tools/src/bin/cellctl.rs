@@ -149,6 +149,7 @@ fn check(cell_file: Option<PathBuf>, agents: bool, print: bool, name: bool) -> a
         quiet: true,
         no_record: true,
         record_best_effort: false,
+        host: None,
     };
     let cell: CellConfig = up::effective_cell(&args)?;
     if name {

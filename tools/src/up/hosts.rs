@@ -45,16 +45,16 @@ pub fn domains_of(cell: &str) -> Result<Vec<(String, Config)>> {
                 i + 1
             );
         };
+        // Each line's own prefix: the first host's is the base's, and a
+        // machine that runs one host's part lists that host alone.
         let mut config = base.clone();
-        if i > 0 {
-            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
-                anyhow::anyhow!(
-                    "{} line {}: {prefix:?} is not a prefix: {e:?}",
-                    file.display(),
-                    i + 1
-                )
-            })?;
-        }
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+            anyhow::anyhow!(
+                "{} line {}: {prefix:?} is not a prefix: {e:?}",
+                file.display(),
+                i + 1
+            )
+        })?;
         out.push((name.to_string(), config));
     }
     if out.is_empty() {
@@ -68,6 +68,8 @@ const MAX_SOCKET_PATH: usize = 107;
 
 /// One host's domain, held for the run.
 struct Domain {
+    /// Its index in `[[hosts]]`.
+    index: usize,
     name: String,
     config: Config,
     /// The `CELL_IOX2_PREFIX` its children get.
@@ -97,9 +99,14 @@ impl std::fmt::Debug for Hosts {
 }
 
 impl Hosts {
-    /// Makes every host's domain and its link's files in `run_dir/hosts`; `None`
-    /// for a cell of one host.
-    pub fn prepare(cell: &CellConfig, base: &Config, run_dir: &Path) -> Result<Option<Self>> {
+    /// Makes every host's domain (or host `only`'s: one machine's part) and its
+    /// link's files in `run_dir/hosts`; `None` for a cell of one host.
+    pub fn prepare(
+        cell: &CellConfig,
+        base: &Config,
+        run_dir: &Path,
+        only: Option<usize>,
+    ) -> Result<Option<Self>> {
         let domains_file = run_dir.join(DOMAINS_FILE);
         if !cell.multi_host() {
             let _ = std::fs::remove_file(&domains_file);
@@ -133,6 +140,9 @@ impl Hosts {
         let connect_timeout_ms = cell.link.connect_timeout_ms;
         let mut domains = Vec::new();
         for (i, host) in cell.hosts.iter().enumerate() {
+            if only.is_some_and(|o| o != i) {
+                continue;
+            }
             let config = ipc::host_config(base, cell, i)?;
             // Each host connects to every host before it: every pair is
             // joined, so what an agent sends reaches the agents of every other
@@ -148,6 +158,7 @@ impl Hosts {
                 format!("cannot make the cell's services on host {:?}", host.name)
             })?;
             domains.push(Domain {
+                index: i,
                 name: host.name.clone(),
                 prefix: config.global.prefix.to_string(),
                 config,
@@ -172,7 +183,7 @@ impl Hosts {
 
     /// What an agent on host `index` gets added to its environment.
     pub fn agent_env(&self, index: usize) -> Vec<(String, String)> {
-        match self.domains.get(index) {
+        match self.domains.iter().find(|d| d.index == index) {
             Some(d) if index > 0 => vec![(ipc::PREFIX_ENV.to_string(), d.prefix.clone())],
             _ => Vec::new(),
         }
@@ -184,9 +195,8 @@ impl Hosts {
         let services = CellServices::new(cell);
         self.domains
             .iter()
-            .enumerate()
-            .map(|(i, d)| {
-                let name = format!("link-{}", d.name);
+            .map(|d| {
+                let (i, name) = (d.index, format!("link-{}", d.name));
                 let mut args = vec![
                     "--prefix".to_string(),
                     d.prefix.clone(),

@@ -12,7 +12,7 @@ mod progress;
 use crate::summary::{Recording, Summary};
 use crate::{children, procfs};
 use anyhow::{bail, Context, Result};
-use cell_shared::config::{AgentKind, CellConfig, RestartPolicy};
+use cell_shared::config::{AgentConfig, AgentKind, CellConfig, RestartPolicy};
 use cell_shared::frames::{
     ActuatorCmd, CommandKind, SimPhase, SimState, SimTruth, SocialState, TaskMetrics,
 };
@@ -68,6 +68,31 @@ pub struct UpArgs {
     /// loses) instead of waiting for it every tick (a whole recording).
     #[arg(long, conflicts_with = "no_record")]
     pub record_best_effort: bool,
+    /// Start only this host's part of a cell whose hosts are on several
+    /// machines (each with an `address`): its link and its agents, and on the
+    /// first host the sim and the recorder too. Run it on each machine.
+    #[arg(long)]
+    pub host: Option<String>,
+}
+
+/// The host whose part alone `--host` starts (its index in `[[hosts]]`).
+fn host_part(args: &UpArgs, cell: &CellConfig) -> Result<Option<usize>> {
+    let Some(name) = &args.host else {
+        return Ok(None);
+    };
+    if !cell.multi_host() {
+        bail!("--host {name:?}: the cell is one host (it has no [[hosts]])");
+    }
+    let Some(i) = cell.hosts.iter().position(|h| &h.name == name) else {
+        let names: Vec<&str> = cell.hosts.iter().map(|h| h.name.as_str()).collect();
+        bail!("--host {name:?}: the cell's hosts are {names:?}");
+    };
+    if cell.hosts.iter().any(|h| h.address.is_none()) {
+        bail!(
+            "--host {name:?}: one host's part alone needs hosts with an address each (hosts on several machines); hosts on one machine are started together by one cellctl up"
+        );
+    }
+    Ok(Some(i))
 }
 
 /// How often the supervisor looks at its children and their health.
@@ -119,18 +144,22 @@ pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
 
 /// The binaries `cellctl up` starts.
 struct Binaries {
-    sim: PathBuf,
+    sim: Option<PathBuf>,
     agent: PathBuf,
     recorder: Option<PathBuf>,
 }
 
 impl Binaries {
-    fn find(args: &UpArgs) -> Result<Self> {
+    /// The sim and the recorder only where they run (`first_host`).
+    fn find(args: &UpArgs, first_host: bool) -> Result<Self> {
         let dir = children::bin_dir()?;
         Ok(Self {
-            sim: children::binary(&dir, "cell-sim")?,
+            sim: match first_host {
+                true => Some(children::binary(&dir, "cell-sim")?),
+                false => None,
+            },
             agent: children::binary(&dir, "cell-agent")?,
-            recorder: match args.no_record {
+            recorder: match args.no_record || !first_host {
                 true => None,
                 false => Some(children::binary(&dir, "cell-record")?),
             },
@@ -202,17 +231,19 @@ impl RunFolder {
 }
 
 /// Starts the recorder (first, so that it creates the services and misses
-/// nothing), the links to other hosts, the sim and every agent (each in its
-/// host's domain); returns the sim's pid. With `whole_recording` the recorder
-/// takes part in the tick (in lockstep the sim waits for it).
+/// nothing), the links to other hosts, the sim and the `local` agents (each in
+/// its host's domain); returns the sim's pid (none: another machine runs it).
+/// With `whole_recording` the recorder takes part in the tick (in lockstep the
+/// sim waits for it).
 fn start_children(
     group: &mut ChildGroup,
     cell: &CellConfig,
+    local: &[&AgentConfig],
     bins: Binaries,
     run: &RunFolder,
     hosts: Option<&Hosts>,
     whole_recording: bool,
-) -> Result<i32> {
+) -> Result<Option<i32>> {
     let (paths, run_dir) = (&run.paths, &run.run_dir);
     let take_part = whole_recording && bins.recorder.is_some();
     if let Some(program) = bins.recorder {
@@ -240,18 +271,23 @@ fn start_children(
     for spec in hosts.map(|h| h.link_specs(cell, paths)).unwrap_or_default() {
         group.start_link(spec)?;
     }
-    let sim_pid = group.start_sim(&Spec::plain(
-        "sim".into(),
-        bins.sim,
-        run.child_args(
-            &std::iter::once("--supervised".to_string())
-                .chain(take_part.then(|| "--await-recorder".to_string()))
-                .collect::<Vec<_>>(),
+    let sim_pid = match bins.sim {
+        Some(sim) => Some(
+            group.start_sim(&Spec::plain(
+                "sim".into(),
+                sim,
+                run.child_args(
+                    &std::iter::once("--supervised".to_string())
+                        .chain(take_part.then(|| "--await-recorder".to_string()))
+                        .collect::<Vec<_>>(),
+                ),
+                paths.log_file("sim"),
+            ))?,
         ),
-        paths.log_file("sim"),
-    ))?;
+        None => None,
+    };
     let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
-    for agent in &cell.agents {
+    for agent in local {
         let kind = match agent.kind {
             AgentKind::Robot => "robot",
             AgentKind::Feeder => "feeder",
@@ -282,11 +318,20 @@ fn start_children(
 /// Runs `cellctl up`; returns the process exit code.
 pub fn run(args: UpArgs) -> Result<u8> {
     let cell = effective_cell(&args)?;
-    let bins = Binaries::find(&args)?;
+    let part = host_part(&args, &cell)?;
+    // The agents this process starts: all, or those of its host's part.
+    let local: Vec<&AgentConfig> = cell
+        .agents
+        .iter()
+        .filter(|a| part.is_none_or(|p| cell.host_index_of(a.id) == p))
+        .collect();
+    let bins = Binaries::find(&args, part.is_none_or(|p| p == 0))?;
     let run = RunFolder::prepare(&args, &cell)?;
     cell_shared::logging::init_file_only(&run.paths.log_file("cellctl-up"));
 
-    let config = ipc::iox_config()?;
+    let base = ipc::iox_config()?;
+    // The supervisor watches its own host's domain (what it needs crosses there).
+    let config = ipc::host_config(&base, &cell, part.unwrap_or(0))?;
     let node = ipc::create_node(&config, &cell.name, "supervisor")?;
     let services = CellServices::new(&cell);
     let inlets = Inlets {
@@ -313,21 +358,27 @@ pub fn run(args: UpArgs) -> Result<u8> {
         .attach_interval(POLL)
         .map_err(|e| anyhow::anyhow!("cannot attach the timer: {e:?}"))?;
 
-    let hosts = Hosts::prepare(&cell, &config, &run.run_dir)?;
+    let hosts = Hosts::prepare(&cell, &base, &run.run_dir, part)?;
     let configs = hosts.as_ref().map_or(vec![config.clone()], Hosts::configs);
     let mut group = ChildGroup::new(configs, cell_prefix(&cell.name), &run.run_dir);
     let sim_pid = start_children(
         &mut group,
         &cell,
+        &local,
         bins,
         &run,
         hosts.as_ref(),
         !args.record_best_effort,
     )?;
+    let what = match (sim_pid, &args.host) {
+        (Some(pid), None) => format!("sim (pid {pid})"),
+        (Some(pid), Some(host)) => format!("host {host:?}: sim (pid {pid})"),
+        (None, host) => format!("host {:?}: its link", host.as_deref().unwrap_or("")),
+    };
     say(
         &args,
         &format!(
-            "cell {:?} up: sim (pid {sim_pid}) and {} agents; logs in {}",
+            "cell {:?} up: {what} and {} agents; logs in {}",
             cell.name,
             group.agent_count(),
             run.run_dir.display()
@@ -344,15 +395,14 @@ pub fn run(args: UpArgs) -> Result<u8> {
         args: &args,
         policy: Policy::new(
             cell.supervision,
-            cell.agents
-                .iter()
-                .map(|a| a.restart_policy(&cell.supervision)),
+            local.iter().map(|a| a.restart_policy(&cell.supervision)),
         ),
         link_policy: Policy::new(
             cell.supervision,
             std::iter::repeat_n(RestartPolicy::Always, group.links().len()),
         ),
-        agent_ids: cell.agents.iter().map(|a| a.id).collect(),
+        agent_ids: local.iter().map(|a| a.id).collect(),
+        runs_sim: sim_pid.is_some(),
         group,
         progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
         restarts: Vec::new(),
@@ -360,7 +410,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         latest: None,
         running_ns: None,
         cpu_running: None,
-        wakeups: WakeupTally::new(cell.agents.len()),
+        wakeups: WakeupTally::new(local.len()),
         task_metrics: Vec::new(),
         social: BTreeMap::new(),
         optimal: BTreeMap::new(),
@@ -494,8 +544,11 @@ struct Supervisor<'a> {
     policy: Policy,
     /// The links' restarts: the agents' back-off and budget.
     link_policy: Policy,
-    /// The agents' ids, in the group's order.
+    /// The ids of the agents it started, in the group's order (agents of
+    /// other machines are theirs to watch).
     agent_ids: Vec<u32>,
+    /// Whether the sim is one of its children.
+    runs_sim: bool,
     progress: Progress,
     latest: Option<SimState>,
     /// Sim time stamps (ns) of the first running state and of the latest state.
@@ -650,7 +703,7 @@ impl Supervisor<'_> {
             self.lost += 1;
             self.group.remove_dead_nodes();
         }
-        if !self.group.sim_running() {
+        if self.runs_sim && !self.group.sim_running() {
             self.ended.get_or_insert(EndReason::SimDied);
         }
         if let Some(d) = self.args.duration {
