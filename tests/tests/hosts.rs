@@ -445,6 +445,19 @@ fn certificates(dir: &Path, authority: &str) -> TlsConfig {
     TlsConfig { ca, cert, key }
 }
 
+/// [`two_hosts_with`] as hosts on two machines: an address each on loopback
+/// and certificates of one authority, made in the test's folder.
+fn two_machines(test: &str) -> TestCell {
+    two_hosts_with(test, |c| {
+        // The folder `TestCell` made for this test, before it writes the file.
+        let dir = std::env::temp_dir().join(format!("cell-test-{test}-{}", std::process::id()));
+        c.link.tls = Some(certificates(&dir, "cell"));
+        for h in &mut c.hosts {
+            h.address = Some(format!("127.0.0.1:{}", free_port()));
+        }
+    })
+}
+
 /// A UDP port on loopback (QUIC's) that nothing held a moment ago.
 fn free_port() -> u16 {
     let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
@@ -453,13 +466,7 @@ fn free_port() -> u16 {
 
 #[test]
 fn hosts_with_addresses_meet_over_quic_with_mutual_tls_and_only_the_links_hold_network_sockets() {
-    let cell = two_hosts_with("hosttls", |c| {
-        let dir = std::env::temp_dir().join(format!("cell-test-hosttls-{}", std::process::id()));
-        c.link.tls = Some(certificates(&dir, "cell"));
-        for h in &mut c.hosts {
-            h.address = Some(format!("127.0.0.1:{}", free_port()));
-        }
-    });
+    let cell = two_machines("hosttls");
     let mut watch = cell.watch();
     let mut up = cell.spawn_up(&["--episodes", "1"]);
     watch
@@ -497,13 +504,7 @@ fn hosts_with_addresses_meet_over_quic_with_mutual_tls_and_only_the_links_hold_n
 fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
     // Two machines, played on loopback: each part has its own state folder,
     // as it would on a machine of its own.
-    let cell = two_hosts_with("hostpart", |c| {
-        let dir = std::env::temp_dir().join(format!("cell-test-hostpart-{}", std::process::id()));
-        c.link.tls = Some(certificates(&dir, "cell"));
-        for h in &mut c.hosts {
-            h.address = Some(format!("127.0.0.1:{}", free_port()));
-        }
-    });
+    let cell = two_machines("hostpart");
     let part = |host: &str, state: &Path, summary: &Path| {
         let mut cmd = cell.command("cellctl");
         cmd.args([

@@ -3,7 +3,7 @@
 //! joins it, and one link per domain (`cell-link`: upstream's iceoryx2 link over
 //! its Zenoh carrier) joining every pair of hosts. On one machine the links meet
 //! on Unix sockets in the run folder, which only this user can reach (it is
-//! private); hosts with addresses meet over TCP with mutual TLS (`[link.tls]`).
+//! private); hosts with addresses meet over QUIC with mutual TLS (`[link.tls]`).
 //! Only the services the remote agents need cross.
 
 use crate::up::group::Spec;

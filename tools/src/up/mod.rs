@@ -154,10 +154,9 @@ impl Binaries {
     fn find(args: &UpArgs, first_host: bool) -> Result<Self> {
         let dir = children::bin_dir()?;
         Ok(Self {
-            sim: match first_host {
-                true => Some(children::binary(&dir, "cell-sim")?),
-                false => None,
-            },
+            sim: first_host
+                .then(|| children::binary(&dir, "cell-sim"))
+                .transpose()?,
             agent: children::binary(&dir, "cell-agent")?,
             recorder: match args.no_record || !first_host {
                 true => None,
