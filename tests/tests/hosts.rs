@@ -448,6 +448,11 @@ fn certificates(dir: &Path, authority: &str) -> TlsConfig {
 /// [`two_hosts_with`] as hosts on two machines: an address each on loopback
 /// and certificates of one authority, made in the test's folder.
 fn two_machines(test: &str) -> TestCell {
+    two_machines_with(test, |_| {})
+}
+
+/// [`two_machines`], edited.
+fn two_machines_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
     two_hosts_with(test, |c| {
         // The folder `TestCell` made for this test, before it writes the file.
         let dir = std::env::temp_dir().join(format!("cell-test-{test}-{}", std::process::id()));
@@ -455,7 +460,23 @@ fn two_machines(test: &str) -> TestCell {
         for h in &mut c.hosts {
             h.address = Some(format!("127.0.0.1:{}", free_port()));
         }
+        edit(c);
     })
+}
+
+/// `cellctl up --host HOST` of `cell` with its own state folder and summary, as
+/// on a machine of its own.
+fn host_part(cell: &TestCell, host: &str, state: &Path, summary: &Path, args: &[&str]) -> Guarded {
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet", "--host", host])
+        .args(args)
+        .arg("--state-dir")
+        .arg(state)
+        .arg("--summary")
+        .arg(summary)
+        .arg(&cell.cell_file)
+        .stderr(std::process::Stdio::piped());
+    Guarded::spawn(&format!("cellctl up --host {host}"), cmd)
 }
 
 /// A UDP port on loopback (QUIC's) that nothing held a moment ago.
@@ -505,29 +526,11 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
     // Two machines, played on loopback: each part has its own state folder,
     // as it would on a machine of its own.
     let cell = two_machines("hostpart");
-    let part = |host: &str, state: &Path, summary: &Path| {
-        let mut cmd = cell.command("cellctl");
-        cmd.args([
-            "up",
-            "--fresh",
-            "--quiet",
-            "--episodes",
-            "1",
-            "--host",
-            host,
-        ])
-        .arg("--state-dir")
-        .arg(state)
-        .arg("--summary")
-        .arg(summary)
-        .arg(&cell.cell_file)
-        .stderr(std::process::Stdio::piped());
-        Guarded::spawn(&format!("cellctl up --host {host}"), cmd)
-    };
     let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
     let vision_summary = cell.dir.join("vision-summary.json");
-    let mut main = part("main", &main_state, &cell.summary_path());
-    let mut vision = part("vision", &vision_state, &vision_summary);
+    let one = ["--episodes", "1"];
+    let mut main = host_part(&cell, "main", &main_state, &cell.summary_path(), &one);
+    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &one);
     for (name, up) in [("main", &mut main), ("vision", &mut vision)] {
         let status = up.wait(Duration::from_secs(300));
         assert!(status.success(), "the {name} part: {}", up.stderr_text());
@@ -571,6 +574,46 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
         );
     }
     assert_eq!(on_vision.len(), 3, "nothing else on vision: {on_vision:?}");
+    cell.assert_nothing_left();
+}
+
+#[test]
+fn a_machines_part_ends_when_the_sims_part_is_gone_and_says_why() {
+    let cell = two_machines_with("hostsilent", |c| {
+        c.clock.stall_timeout_ms = 3_000;
+        c.link.sim_silence_ms = 5_000;
+    });
+    let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
+    let vision_summary = cell.dir.join("vision-summary.json");
+    let mut watch = cell.watch();
+    // Neither part is told when to end: the main one is stopped by hand.
+    let mut main = host_part(&cell, "main", &main_state, &cell.summary_path(), &[]);
+    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &[]);
+    watch
+        .state(Duration::from_secs(120), |s| {
+            s.phase() == Some(SimPhase::Running) && s.robot(3).is_some_and(|r| r.registered == 1)
+        })
+        .expect("robot 3 on the other machine takes part");
+    drop(watch);
+    let (code, _, err) = cell.cellctl(&["down", &cell.name]);
+    assert_eq!(code, 0, "cellctl down: {err}");
+    let status = main.wait(Duration::from_secs(120));
+    assert!(
+        status.success(),
+        "the main part stops: {}",
+        main.stderr_text()
+    );
+    let status = vision.wait(Duration::from_secs(120));
+    let err = vision.stderr_text();
+    assert!(
+        !status.success(),
+        "a part whose sim is gone did not run as asked: {err}"
+    );
+    assert!(
+        err.contains("no state from the sim") && err.contains("link.sim_silence_ms"),
+        "it says why: {err}"
+    );
+    assert_eq!(read_summary(&vision_summary).ended, EndReason::SimSilent);
     cell.assert_nothing_left();
 }
 

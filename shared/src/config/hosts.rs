@@ -37,6 +37,13 @@ pub struct LinkConfig {
     /// exits with an error naming them (and is started again by the
     /// supervisor, as an agent is), instead of waiting for ever.
     pub connect_timeout_ms: u64,
+    /// A part of the cell started on its own (`cellctl up --host`) without the
+    /// sim ends (`sim-silent`) when no state has come through its link for this
+    /// long since the last one, its link running all along: the first host's
+    /// part has ended or cannot be reached, and waiting longer would wait for
+    /// ever. Never less than the stall timeout and the hold (the sim may wait
+    /// that long for a silent agent before its next state).
+    pub sim_silence_ms: u64,
     /// The certificates of links that meet over TCP (hosts with an `address`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tls: Option<TlsConfig>,
@@ -46,6 +53,7 @@ impl Default for LinkConfig {
     fn default() -> Self {
         Self {
             connect_timeout_ms: 10_000,
+            sim_silence_ms: 30_000,
             tls: None,
         }
     }
@@ -142,10 +150,20 @@ impl CellConfig {
             .collect()
     }
 
+    /// How long a part without the sim waits for the next state: the
+    /// configured silence, at least the stall timeout and the hold.
+    pub fn sim_silence(&self) -> std::time::Duration {
+        let floor = self.clock.stall_timeout_ms + HOLD_LIMIT_MS;
+        std::time::Duration::from_millis(self.link.sim_silence_ms.max(floor))
+    }
+
     pub(super) fn validate_hosts(&self) -> Result<(), ConfigError> {
         if self.multi_host() {
             if self.link.connect_timeout_ms == 0 {
                 return Err(invalid("link.connect_timeout_ms", "must be at least 1"));
+            }
+            if self.link.sim_silence_ms == 0 {
+                return Err(invalid("link.sim_silence_ms", "must be at least 1"));
             }
             if self.clock.stall_timeout_ms <= HOLD_LIMIT_MS {
                 return Err(invalid(

@@ -379,6 +379,20 @@ fn bad_hosts_are_refused_with_the_key_and_line() {
     assert!(
         matches!(refused(&never), ConfigError::Invalid { key, .. } if key == "link.connect_timeout_ms")
     );
+    let hasty = format!("{}\n[link]\nsim_silence_ms = 0\n", two_hosts());
+    assert!(
+        matches!(refused(&hasty), ConfigError::Invalid { key, .. } if key == "link.sim_silence_ms")
+    );
+    let short = CellConfig::from_toml_str(
+        &format!("{}\n[link]\nsim_silence_ms = 500\n", two_hosts()),
+        "short.toml",
+    )
+    .expect("a silence shorter than the stall timeout is raised, not refused");
+    assert_eq!(
+        short.sim_silence(),
+        std::time::Duration::from_millis(short.clock.stall_timeout_ms + 1_000),
+        "a part waits at least as long as the sim may wait for an agent"
+    );
 }
 
 /// The default cell over two machines: each host with `addresses`, and `tls`.

@@ -402,6 +402,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         ),
         agent_ids: local.iter().map(|a| a.id).collect(),
         runs_sim: sim_pid.is_some(),
+        silence: sim_pid.is_none().then(|| (None, cell.sim_silence())),
         group,
         progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
         restarts: Vec::new(),
@@ -548,6 +549,9 @@ struct Supervisor<'a> {
     agent_ids: Vec<u32>,
     /// Whether the sim is one of its children.
     runs_sim: bool,
+    /// A part without the sim: when it last heard a state (or started its link
+    /// again), and how long a silence ends it.
+    silence: Option<(Option<Instant>, Duration)>,
     progress: Progress,
     latest: Option<SimState>,
     /// Sim time stamps (ns) of the first running state and of the latest state.
@@ -650,6 +654,9 @@ impl Supervisor<'_> {
                     None => None,
                 };
                 self.latest = Some(*s.payload());
+                if let Some((heard, _)) = &mut self.silence {
+                    *heard = Some(Instant::now());
+                }
             }
         }
         if let Some(s) = self.latest {
@@ -705,6 +712,7 @@ impl Supervisor<'_> {
         if self.runs_sim && !self.group.sim_running() {
             self.ended.get_or_insert(EndReason::SimDied);
         }
+        self.check_silence();
         if let Some(d) = self.args.duration {
             if self.started.elapsed() >= d {
                 self.ended.get_or_insert(EndReason::Duration);
@@ -718,6 +726,25 @@ impl Supervisor<'_> {
             self.ended.get_or_insert(EndReason::AgentsDied);
         }
         Ok(())
+    }
+
+    /// A part without the sim that heard states and then none for the silence
+    /// limit, its link running meanwhile, ends: the sim's part is gone (stopped,
+    /// or its machine unreachable), and nothing would ever come again.
+    fn check_silence(&mut self) {
+        let Some((Some(heard), limit)) = self.silence else {
+            return;
+        };
+        if self.link_policy.restarts_pending() || heard.elapsed() < limit {
+            return;
+        }
+        let tick = self.latest.map_or(0, |s| s.header.tick);
+        let text = format!(
+            "no state from the sim for {:.1} s since tick {tick} (link.sim_silence_ms): the first host's part has ended or cannot be reached",
+            heard.elapsed().as_secs_f64()
+        );
+        self.report(&text);
+        self.ended.get_or_insert(EndReason::SimSilent);
     }
 
     fn report(&self, text: &str) {
@@ -782,6 +809,10 @@ impl Supervisor<'_> {
         for i in self.link_policy.due(now) {
             match self.group.restart_link(i) {
                 Ok(pid) => {
+                    // The silence counts from the new link's start.
+                    if let Some((Some(heard), _)) = &mut self.silence {
+                        *heard = Instant::now();
+                    }
                     let n = self.link_policy.restarted(i, now);
                     let text = format!(
                         "{} started again (pid {pid}, restart {n} within {:?})",

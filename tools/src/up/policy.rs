@@ -19,6 +19,9 @@ pub enum EndReason {
     Signal,
     /// The sim ended.
     SimDied,
+    /// A part of the cell without the sim (`cellctl up --host`) heard no state
+    /// for `[link] sim_silence_ms`: the first host's part is gone.
+    SimSilent,
     /// Every agent ended and none will be started again.
     AgentsDied,
     /// The supervisor itself failed.
@@ -32,7 +35,10 @@ impl EndReason {
         match self {
             EndReason::Episodes | EndReason::Duration => true,
             EndReason::Signal => !episodes_or_duration_asked,
-            EndReason::SimDied | EndReason::AgentsDied | EndReason::Failed => false,
+            EndReason::SimDied
+            | EndReason::SimSilent
+            | EndReason::AgentsDied
+            | EndReason::Failed => false,
         }
     }
 }
