@@ -464,6 +464,14 @@ fn two_machines_with(test: &str, edit: impl FnOnce(&mut CellConfig)) -> TestCell
     })
 }
 
+/// A part without the sim that hears nothing for 5 s ends (the floor of the
+/// silence: the stall timeout and the hold, a link's connect timeout).
+fn quick_silence(c: &mut CellConfig) {
+    c.clock.stall_timeout_ms = 3_000;
+    c.link.connect_timeout_ms = 5_000;
+    c.link.sim_silence_ms = 5_000;
+}
+
 /// `cellctl up --host HOST` of `cell` with its own state folder and summary, as
 /// on a machine of its own.
 fn host_part(cell: &TestCell, host: &str, state: &Path, summary: &Path, args: &[&str]) -> Guarded {
@@ -525,12 +533,14 @@ fn hosts_with_addresses_meet_over_quic_with_mutual_tls_and_only_the_links_hold_n
 fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
     // Two machines, played on loopback: each part has its own state folder,
     // as it would on a machine of its own.
-    let cell = two_machines("hostpart");
+    let cell = two_machines_with("hostpart", quick_silence);
     let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
     let vision_summary = cell.dir.join("vision-summary.json");
+    // Only the main part is told how many episodes: the other ends when the
+    // sim has finished them and gone quiet.
     let one = ["--episodes", "1"];
     let mut main = host_part(&cell, "main", &main_state, &cell.summary_path(), &one);
-    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &one);
+    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &[]);
     for (name, up) in [("main", &mut main), ("vision", &mut vision)] {
         let status = up.wait(Duration::from_secs(300));
         assert!(status.success(), "the {name} part: {}", up.stderr_text());
@@ -547,6 +557,11 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
         v.ended,
         EndReason::Episodes,
         "the vision part ends with the episodes"
+    );
+    let err = vision.stderr_text();
+    assert!(
+        err.contains("the sim finished its episodes"),
+        "it says why it ends: {err}"
     );
     // Each part started only its own: the sim and the recorder on main, robot
     // 3 and the fixture on vision, a link each.
@@ -579,10 +594,7 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
 
 #[test]
 fn a_machines_part_ends_when_the_sims_part_is_gone_and_says_why() {
-    let cell = two_machines_with("hostsilent", |c| {
-        c.clock.stall_timeout_ms = 3_000;
-        c.link.sim_silence_ms = 5_000;
-    });
+    let cell = two_machines_with("hostsilent", quick_silence);
     let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
     let vision_summary = cell.dir.join("vision-summary.json");
     let mut watch = cell.watch();
@@ -739,4 +751,25 @@ fn the_link_bench_runs_the_cell_on_one_host_and_two_and_says_what_crossed() {
         .filter(|n| n.contains(&format!("bl{pid}_")))
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn a_machines_part_whose_link_never_meets_the_first_host_ends_once_the_link_stays_down() {
+    // The first host's part is never started: the link gives up after its
+    // connect timeout, again after each restart, and then stays down.
+    let cell = two_machines_with("hostalone", |c| {
+        quick_silence(c);
+        c.link.connect_timeout_ms = 2_000;
+    });
+    let (vision_state, vision_summary) = (cell.dir.join("vision-state"), cell.dir.join("v.json"));
+    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &[]);
+    let status = vision.wait(Duration::from_secs(300));
+    let err = vision.stderr_text();
+    assert!(!status.success(), "it did not run as asked: {err}");
+    assert!(
+        err.contains("link-vision stays down") && err.contains("its link is down"),
+        "it says why: {err}"
+    );
+    assert_eq!(read_summary(&vision_summary).ended, EndReason::SimSilent);
+    cell.assert_nothing_left();
 }

@@ -4,7 +4,7 @@
 //! is one host.
 
 use super::validate::invalid;
-use super::{CellConfig, ConfigError};
+use super::{CellConfig, ClockMode, ConfigError};
 use crate::topics::{Owners, Reader, Topic};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -41,8 +41,8 @@ pub struct LinkConfig {
     /// sim ends (`sim-silent`) when no state has come through its link for this
     /// long since the last one, its link running all along: the first host's
     /// part has ended or cannot be reached, and waiting longer would wait for
-    /// ever. Never less than the stall timeout and the hold (the sim may wait
-    /// that long for a silent agent before its next state).
+    /// ever. Never less than a pause the sim or a restarted link may make
+    /// ([`CellConfig::sim_silence`]).
     pub sim_silence_ms: u64,
     /// The certificates of links that meet over TCP (hosts with an `address`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -150,10 +150,19 @@ impl CellConfig {
             .collect()
     }
 
-    /// How long a part without the sim waits for the next state: the
-    /// configured silence, at least the stall timeout and the hold.
+    /// How long a part without the sim waits for the next state (while the sim
+    /// runs; waiting for registrations it waits `register_timeout_ms` too): the
+    /// configured silence, but never less than any pause the sim or a restarted
+    /// link may make — the stall timeout plus the hold, a link's connect
+    /// timeout, two periods of real time.
     pub fn sim_silence(&self) -> std::time::Duration {
-        let floor = self.clock.stall_timeout_ms + HOLD_LIMIT_MS;
+        let realtime = match self.clock.mode {
+            ClockMode::Realtime if self.clock.rate_hz > 0.0 => 2_000.0 / self.clock.rate_hz,
+            _ => 0.0,
+        };
+        let floor = (self.clock.stall_timeout_ms + HOLD_LIMIT_MS)
+            .max(self.link.connect_timeout_ms)
+            .max(realtime.ceil() as u64);
         std::time::Duration::from_millis(self.link.sim_silence_ms.max(floor))
     }
 

@@ -390,8 +390,15 @@ fn bad_hosts_are_refused_with_the_key_and_line() {
     .expect("a silence shorter than the stall timeout is raised, not refused");
     assert_eq!(
         short.sim_silence(),
-        std::time::Duration::from_millis(short.clock.stall_timeout_ms + 1_000),
-        "a part waits at least as long as the sim may wait for an agent"
+        std::time::Duration::from_millis(short.link.connect_timeout_ms),
+        "a part waits at least as long as a restarted link may take to connect"
+    );
+    let mut slow = short.clone();
+    slow.clock.stall_timeout_ms = 20_000;
+    assert_eq!(
+        slow.sim_silence(),
+        std::time::Duration::from_millis(21_000),
+        "and as long as the sim may wait for a silent agent, and hold"
     );
 }
 

@@ -403,6 +403,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
         agent_ids: local.iter().map(|a| a.id).collect(),
         runs_sim: sim_pid.is_some(),
         silence: sim_pid.is_none().then(|| (None, cell.sim_silence())),
+        register_timeout_ms: cell.clock.register_timeout_ms,
         group,
         progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
         restarts: Vec::new(),
@@ -549,9 +550,10 @@ struct Supervisor<'a> {
     agent_ids: Vec<u32>,
     /// Whether the sim is one of its children.
     runs_sim: bool,
-    /// A part without the sim: when it last heard a state (or started its link
-    /// again), and how long a silence ends it.
+    /// A part without the sim: when it last heard a state, and how long a
+    /// silence ends it.
     silence: Option<(Option<Instant>, Duration)>,
+    register_timeout_ms: u64,
     progress: Progress,
     latest: Option<SimState>,
     /// Sim time stamps (ns) of the first running state and of the latest state.
@@ -712,7 +714,11 @@ impl Supervisor<'_> {
         if self.runs_sim && !self.group.sim_running() {
             self.ended.get_or_insert(EndReason::SimDied);
         }
-        self.check_silence();
+        if self.silence.is_some() {
+            // Over a link a state can come without a wake-up of its own.
+            self.on_state(inlets)?;
+            self.check_silence();
+        }
         if let Some(d) = self.args.duration {
             if self.started.elapsed() >= d {
                 self.ended.get_or_insert(EndReason::Duration);
@@ -728,23 +734,52 @@ impl Supervisor<'_> {
         Ok(())
     }
 
-    /// A part without the sim that heard states and then none for the silence
-    /// limit, its link running meanwhile, ends: the sim's part is gone (stopped,
-    /// or its machine unreachable), and nothing would ever come again.
+    /// A part without the sim ends when nothing more can come: the sim
+    /// finished its episodes and went quiet; no state for the silence limit (the
+    /// first host's part was stopped or cannot be reached); or its link is down
+    /// for good. Counted from the last state heard, so a link that dies and is
+    /// started again within the limit costs nothing.
     fn check_silence(&mut self) {
-        let Some((Some(heard), limit)) = self.silence else {
+        let Some((heard, limit)) = self.silence else {
             return;
         };
-        if self.link_policy.restarts_pending() || heard.elapsed() < limit {
+        let links = self.group.links();
+        let link_down = !links.is_empty()
+            && links.iter().all(|l| !l.running())
+            && !self.link_policy.restarts_pending();
+        let phase = self.latest.and_then(|s| s.phase());
+        let limit = match phase {
+            // The sim says nothing until everyone registered or the wait ran out.
+            Some(SimPhase::Waiting) => limit.max(Duration::from_millis(self.register_timeout_ms)),
+            _ => limit,
+        };
+        let silent = heard.is_some_and(|h| h.elapsed() >= limit);
+        if !(silent || link_down) {
             return;
         }
         let tick = self.latest.map_or(0, |s| s.header.tick);
-        let text = format!(
-            "no state from the sim for {:.1} s since tick {tick} (link.sim_silence_ms): the first host's part has ended or cannot be reached",
-            heard.elapsed().as_secs_f64()
-        );
+        let (text, ended) = if link_down {
+            (
+                "its link is down and will not be started again: no state can come".to_string(),
+                EndReason::SimSilent,
+            )
+        } else if phase == Some(SimPhase::Finished) {
+            (
+                "the sim finished its episodes and sends nothing more: this part ends too"
+                    .to_string(),
+                EndReason::Episodes,
+            )
+        } else {
+            (
+                format!(
+                    "no state from the sim for {:.1} s since tick {tick} (link.sim_silence_ms): the first host's part has ended or cannot be reached",
+                    limit.as_secs_f64()
+                ),
+                EndReason::SimSilent,
+            )
+        };
         self.report(&text);
-        self.ended.get_or_insert(EndReason::SimSilent);
+        self.ended.get_or_insert(ended);
     }
 
     fn report(&self, text: &str) {
@@ -809,10 +844,6 @@ impl Supervisor<'_> {
         for i in self.link_policy.due(now) {
             match self.group.restart_link(i) {
                 Ok(pid) => {
-                    // The silence counts from the new link's start.
-                    if let Some((Some(heard), _)) = &mut self.silence {
-                        *heard = Instant::now();
-                    }
                     let n = self.link_policy.restarted(i, now);
                     let text = format!(
                         "{} started again (pid {pid}, restart {n} within {:?})",
