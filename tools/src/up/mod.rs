@@ -70,7 +70,9 @@ pub struct UpArgs {
     pub record_best_effort: bool,
     /// Start only this host's part of a cell whose hosts are on several
     /// machines (each with an `address`): its link and its agents, and on the
-    /// first host the sim and the recorder too. Run it on each machine.
+    /// first host the sim and the recorder too. Run it on each machine. A part
+    /// without the sim also ends once the sim has finished its episodes, has
+    /// been silent for `[link] sim_silence_ms`, or its link is down for good.
     #[arg(long)]
     pub host: Option<String>,
 }
