@@ -760,16 +760,17 @@ impl Supervisor<'_> {
             return;
         }
         let tick = self.latest.map_or(0, |s| s.header.tick);
-        let (text, ended) = if link_down {
-            (
-                "its link is down and will not be started again: no state can come".to_string(),
-                EndReason::SimSilent,
-            )
-        } else if phase == Some(SimPhase::Finished) {
+        // The episodes over, a link lost after them loses nothing.
+        let (text, ended) = if phase == Some(SimPhase::Finished) {
             (
                 "the sim finished its episodes and sends nothing more: this part ends too"
                     .to_string(),
                 EndReason::Episodes,
+            )
+        } else if link_down {
+            (
+                "its link is down and will not be started again: no state can come".to_string(),
+                EndReason::SimSilent,
             )
         } else {
             (
