@@ -487,6 +487,28 @@ fn host_part(cell: &TestCell, host: &str, state: &Path, summary: &Path, args: &[
     Guarded::spawn(&format!("cellctl up --host {host}"), cmd)
 }
 
+/// Both machines' parts of `cell`, each with its own state folder; the main
+/// part's summary is the cell's.
+struct Parts {
+    main: Guarded,
+    vision: Guarded,
+    main_state: PathBuf,
+    vision_state: PathBuf,
+    vision_summary: PathBuf,
+}
+
+fn both_parts(cell: &TestCell, main_args: &[&str], vision_args: &[&str]) -> Parts {
+    let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
+    let vision_summary = cell.dir.join("vision-summary.json");
+    Parts {
+        main: host_part(cell, "main", &main_state, &cell.summary_path(), main_args),
+        vision: host_part(cell, "vision", &vision_state, &vision_summary, vision_args),
+        main_state,
+        vision_state,
+        vision_summary,
+    }
+}
+
 /// A UDP port on loopback (QUIC's) that nothing held a moment ago.
 fn free_port() -> u16 {
     let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
@@ -534,13 +556,15 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
     // Two machines, played on loopback: each part has its own state folder,
     // as it would on a machine of its own.
     let cell = two_machines_with("hostpart", quick_silence);
-    let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
-    let vision_summary = cell.dir.join("vision-summary.json");
     // Only the main part is told how many episodes: the other ends when the
     // sim has finished them and gone quiet.
-    let one = ["--episodes", "1"];
-    let mut main = host_part(&cell, "main", &main_state, &cell.summary_path(), &one);
-    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &[]);
+    let Parts {
+        mut main,
+        mut vision,
+        main_state,
+        vision_state,
+        vision_summary,
+    } = both_parts(&cell, &["--episodes", "1"], &[]);
     for (name, up) in [("main", &mut main), ("vision", &mut vision)] {
         let status = up.wait(Duration::from_secs(300));
         assert!(status.success(), "the {name} part: {}", up.stderr_text());
@@ -595,12 +619,14 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
 #[test]
 fn a_machines_part_ends_when_the_sims_part_is_gone_and_says_why() {
     let cell = two_machines_with("hostsilent", quick_silence);
-    let (main_state, vision_state) = (cell.dir.join("state"), cell.dir.join("vision-state"));
-    let vision_summary = cell.dir.join("vision-summary.json");
     let mut watch = cell.watch();
     // Neither part is told when to end: the main one is stopped by hand.
-    let mut main = host_part(&cell, "main", &main_state, &cell.summary_path(), &[]);
-    let mut vision = host_part(&cell, "vision", &vision_state, &vision_summary, &[]);
+    let Parts {
+        mut main,
+        mut vision,
+        vision_summary,
+        ..
+    } = both_parts(&cell, &[], &[]);
     watch
         .state(Duration::from_secs(120), |s| {
             s.phase() == Some(SimPhase::Running) && s.robot(3).is_some_and(|r| r.registered == 1)

@@ -272,21 +272,21 @@ fn start_children(
     for spec in hosts.map(|h| h.link_specs(cell, paths)).unwrap_or_default() {
         group.start_link(spec)?;
     }
-    let sim_pid = match bins.sim {
-        Some(sim) => Some(
-            group.start_sim(&Spec::plain(
+    let sim_args: Vec<String> = std::iter::once("--supervised".to_string())
+        .chain(take_part.then(|| "--await-recorder".to_string()))
+        .collect();
+    let sim_pid = bins
+        .sim
+        .map(|sim| {
+            let spec = Spec::plain(
                 "sim".into(),
                 sim,
-                run.child_args(
-                    &std::iter::once("--supervised".to_string())
-                        .chain(take_part.then(|| "--await-recorder".to_string()))
-                        .collect::<Vec<_>>(),
-                ),
+                run.child_args(&sim_args),
                 paths.log_file("sim"),
-            ))?,
-        ),
-        None => None,
-    };
+            );
+            group.start_sim(&spec)
+        })
+        .transpose()?;
     let state_root = paths.cell_dir.parent().unwrap_or(&paths.cell_dir);
     for agent in local {
         let kind = match agent.kind {
@@ -403,9 +403,7 @@ pub fn run(args: UpArgs) -> Result<u8> {
             std::iter::repeat_n(RestartPolicy::Always, group.links().len()),
         ),
         agent_ids: local.iter().map(|a| a.id).collect(),
-        runs_sim: sim_pid.is_some(),
-        silence: sim_pid.is_none().then(|| (None, cell.sim_silence())),
-        register_timeout_ms: cell.clock.register_timeout_ms,
+        silence: sim_pid.is_none().then(|| Silence::new(&cell)),
         group,
         progress: Progress::new(args.quiet, std::io::stderr().is_terminal()),
         restarts: Vec::new(),
@@ -541,6 +539,36 @@ fn say(args: &UpArgs, line: &str) {
     tracing::info!("{line}");
 }
 
+/// How long a part without the sim has heard no state, and how long it waits.
+#[derive(Debug, Clone, Copy)]
+struct Silence {
+    heard: Option<Instant>,
+    /// While the sim runs.
+    running: Duration,
+    /// While it waits for registrations (it says nothing until everyone
+    /// registered or the wait ran out).
+    waiting: Duration,
+}
+
+impl Silence {
+    fn new(cell: &CellConfig) -> Self {
+        let running = cell.sim_silence();
+        let register = Duration::from_millis(cell.clock.register_timeout_ms);
+        Self {
+            heard: None,
+            running,
+            waiting: running.max(register),
+        }
+    }
+
+    fn limit(&self, phase: Option<SimPhase>) -> Duration {
+        match phase {
+            Some(SimPhase::Waiting) => self.waiting,
+            _ => self.running,
+        }
+    }
+}
+
 struct Supervisor<'a> {
     args: &'a UpArgs,
     group: ChildGroup,
@@ -550,12 +578,9 @@ struct Supervisor<'a> {
     /// The ids of the agents it started, in the group's order (agents of
     /// other machines are theirs to watch).
     agent_ids: Vec<u32>,
-    /// Whether the sim is one of its children.
-    runs_sim: bool,
-    /// A part without the sim: when it last heard a state, and how long a
-    /// silence ends it.
-    silence: Option<(Option<Instant>, Duration)>,
-    register_timeout_ms: u64,
+    /// A part without the sim (none: the sim is one of its children): how
+    /// long since a state came.
+    silence: Option<Silence>,
     progress: Progress,
     latest: Option<SimState>,
     /// Sim time stamps (ns) of the first running state and of the latest state.
@@ -658,8 +683,8 @@ impl Supervisor<'_> {
                     None => None,
                 };
                 self.latest = Some(*s.payload());
-                if let Some((heard, _)) = &mut self.silence {
-                    *heard = Some(Instant::now());
+                if let Some(silence) = &mut self.silence {
+                    silence.heard = Some(Instant::now());
                 }
             }
         }
@@ -700,7 +725,10 @@ impl Supervisor<'_> {
     }
 
     fn on_timer(&mut self, inlets: &Inlets) -> Result<()> {
-        if let Some(s) = self.latest {
+        if self.silence.is_some() {
+            // Over a link a state can come without a wake-up of its own.
+            self.on_state(inlets)?;
+        } else if let Some(s) = self.latest {
             self.progress.show(&s);
         }
         self.check_health(&inlets.cmd)?;
@@ -713,14 +741,10 @@ impl Supervisor<'_> {
             self.lost += 1;
             self.group.remove_dead_nodes();
         }
-        if self.runs_sim && !self.group.sim_running() {
+        if self.silence.is_none() && !self.group.sim_running() {
             self.ended.get_or_insert(EndReason::SimDied);
         }
-        if self.silence.is_some() {
-            // Over a link a state can come without a wake-up of its own.
-            self.on_state(inlets)?;
-            self.check_silence();
-        }
+        self.check_silence();
         if let Some(d) = self.args.duration {
             if self.started.elapsed() >= d {
                 self.ended.get_or_insert(EndReason::Duration);
@@ -742,7 +766,7 @@ impl Supervisor<'_> {
     /// for good. Counted from the last state heard, so a link that dies and is
     /// started again within the limit costs nothing.
     fn check_silence(&mut self) {
-        let Some((heard, limit)) = self.silence else {
+        let Some(silence) = self.silence else {
             return;
         };
         let links = self.group.links();
@@ -750,12 +774,8 @@ impl Supervisor<'_> {
             && links.iter().all(|l| !l.running())
             && !self.link_policy.restarts_pending();
         let phase = self.latest.and_then(|s| s.phase());
-        let limit = match phase {
-            // The sim says nothing until everyone registered or the wait ran out.
-            Some(SimPhase::Waiting) => limit.max(Duration::from_millis(self.register_timeout_ms)),
-            _ => limit,
-        };
-        let silent = heard.is_some_and(|h| h.elapsed() >= limit);
+        let limit = silence.limit(phase);
+        let silent = silence.heard.is_some_and(|h| h.elapsed() >= limit);
         if !(silent || link_down) {
             return;
         }
