@@ -20,7 +20,8 @@ pub enum Outgoing {
     Cmd(ActuatorCmd),
     Collab(Collab),
     Teach(ExperienceHeader, Vec<u8>),
-    Social(SocialState),
+    /// Boxed: by far the largest frame, sent on change and heartbeat only.
+    Social(Box<SocialState>),
     Metrics(TaskMetrics),
     Vision(VisionAgentHeader, Vec<u8>),
 }
@@ -206,7 +207,7 @@ impl AgentLoop {
                 let tick = self.latest.map_or(0, |l| l.header.tick);
                 s.header = self.stamps.social.next(tick, self.clock.as_ref());
                 s.idle = 1;
-                self.out.push(Outgoing::Social(s));
+                self.out.push(Outgoing::Social(Box::new(s)));
             }
         }
     }
@@ -415,7 +416,7 @@ impl AgentLoop {
         }
         if let Some(mut s) = turn.social {
             s.header = self.stamps.social.next(tick, self.clock.as_ref());
-            self.out.push(Outgoing::Social(s));
+            self.out.push(Outgoing::Social(Box::new(s)));
         }
         let seq = self.send_cmd_with(
             turn.kind.unwrap_or(CommandKind::Noop),

@@ -32,11 +32,7 @@ impl Feeder {
             org,
             heartbeat_every: cell.social.heartbeat_every.max(1) as u64,
             announced: BTreeSet::new(),
-            stats: SocialState {
-                roles,
-                task: NO_TASK,
-                ..Default::default()
-            },
+            stats: SocialState::new(roles),
         }
     }
 

@@ -234,11 +234,7 @@ impl Fixture {
             learnt_insert: None,
             told: None,
             announced_next: None,
-            stats: SocialState {
-                roles,
-                task: NO_TASK,
-                ..Default::default()
-            },
+            stats: SocialState::new(roles),
         }
     }
 

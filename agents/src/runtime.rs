@@ -40,7 +40,7 @@ impl Ports {
                 Outgoing::Cmd(c) => self.cmd.publish(c)?,
                 Outgoing::Collab(c) => self.collab.publish(c)?,
                 Outgoing::Teach(h, payload) => self.experience.publish(h, &payload)?,
-                Outgoing::Social(s) => self.social.publish(s)?,
+                Outgoing::Social(s) => self.social.publish(*s)?,
                 Outgoing::Metrics(m) => self.metrics.publish(m)?,
                 Outgoing::Vision(h, shadow) => self.vision.publish(h, &shadow)?,
             }

@@ -31,6 +31,9 @@ pub struct SocialSummary {
     pub criticized: u32,
     pub criticism_won: u32,
     pub criticism_saved: f64,
+    /// The leader's verdicts filed on this agent's plans (arbitration).
+    #[serde(default)]
+    pub judged: u32,
 }
 
 impl SocialSummary {
@@ -47,6 +50,7 @@ impl SocialSummary {
             criticized: s.criticized,
             criticism_won: s.criticism_won,
             criticism_saved: s.criticism_saved as f64,
+            judged: s.judged,
         }
     }
 }

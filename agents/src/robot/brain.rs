@@ -359,6 +359,7 @@ impl RobotBrain {
         let recognizer = &self.recognizer;
         let moved = self.strategy.refile(|proto| recognizer.classify(proto));
         self.society.refile(&moved);
+        self.society.stats.retrained += 1;
         self.taught_classes.clear();
         info!(
             robot = self.id,
@@ -371,6 +372,7 @@ impl RobotBrain {
 
     /// The social state, when it changed (or on a heartbeat tick).
     fn social_update(&mut self, tick: u64) -> Option<SocialState> {
+        self.society.stats.class = self.strategy.class().map_or(NO_CLASS, |c| c as i32);
         let s = self.society.stats;
         let key = SocialState {
             header: Header::default(),

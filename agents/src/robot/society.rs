@@ -82,10 +82,7 @@ impl Society {
         } else {
             cell.social.heartbeat_deadline_ms
         };
-        let mut stats = SocialState::default();
-        if let Some(p) = org.permissions(me) {
-            stats.roles = p.role_bits();
-        }
+        let stats = SocialState::new(org.permissions(me).map_or(0, |p| p.role_bits()));
         Self {
             me,
             motivation: Motivation::new(cell.social.motivation),
@@ -136,21 +133,28 @@ impl Society {
             .collect();
     }
 
-    /// A verdict on the plans of `part` moves their standing in `class` (the
-    /// class of the task's own map), with arbitration on.
+    /// Files `verdict` on task's plans under `class` (the class of the task's own
+    /// map) and, when a plan was there to judge, counts it on `agent/social`.
     fn file_verdict(
-        &self,
+        &mut self,
         strategy: &mut Strategy,
+        task: u32,
         class: Option<u32>,
-        part: u8,
         verdict: Verdict,
     ) {
         if let (Some(class), false, true) =
             (class, verdict == Verdict::Neutral, self.config.arbitration)
         {
-            strategy
+            let part = task_parts(task).1;
+            if strategy
                 .experience_mut()
-                .judge(class, part, verdict == Verdict::Reinforce);
+                .judge(class, part, verdict == Verdict::Reinforce)
+            {
+                self.stats.judged += 1;
+                self.stats.judged_task = task;
+                self.stats.judged_class = class as i32;
+                self.stats.judged_in_view = strategy.class().map_or(NO_CLASS, |c| c as i32);
+            }
         }
     }
 
@@ -462,7 +466,7 @@ impl Society {
                 // Filed under the class of the task's own map (the robot may be
                 // on another map by now); a task it has no record of is not judged.
                 let class = self.done_class.remove(&f.task);
-                self.file_verdict(strategy, class, part, verdict);
+                self.file_verdict(strategy, f.task, class, verdict);
             }
             Message::Criticize { cost } if self.leading() => {
                 // Judged against what the winner would bid from where it stands
@@ -821,7 +825,7 @@ impl Society {
                 self.arbiter
                     .done(self.me, report.stats.faults, report.stats.experience_used);
             self.stats.score = self.arbiter.score(self.me) as f32;
-            self.file_verdict(strategy, report.class, report.part, verdict);
+            self.file_verdict(strategy, task, report.class, verdict);
         }
         // An organization without a leader has nobody to hear of it.
         if let Some(leader) = self.leader {

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 /// collaboration frame may be marked cell-wide; 9: a command says how many
 /// collaboration frames and plans its sender sent with it, and a state how many
 /// of them the tick before it carried.)
-pub const CONTRACT_VERSION: u32 = 9;
+pub const CONTRACT_VERSION: u32 = 10;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
 /// [`TOOL_SENDER_BASE`] on, so they never pass for an agent.

@@ -108,7 +108,22 @@ pub struct SocialState {
     pub criticized: u32,
     pub criticism_won: u32,
     pub criticism_saved: f32,
-    pub _pad2: u32,
+    /// Arbitration, as the one judged: the leader's verdicts filed on a plan, and
+    /// of the last one its task, the class it was filed under (that of the task's
+    /// own map) and the class of the map in view when it was filed (they differ
+    /// when the verdict came after the robot moved on); all mean nothing while
+    /// `judged` is 0.
+    pub judged: u32,
+    pub judged_task: u32,
+    pub judged_class: i32,
+    pub judged_in_view: i32,
+    /// The class of the map this agent works on now, its experience's
+    /// ([`NO_CLASS`](super::NO_CLASS) for none, and for agents that keep none).
+    pub class: i32,
+    /// Times its recognition was trained again over the maps it met (the
+    /// initiation), each filing its experience, and verdicts still to come,
+    /// under the new classes.
+    pub retrained: u32,
 }
 
 /// Slots in [`SocialState::heard`].
@@ -124,6 +139,16 @@ pub fn heard_slot(id: u32) -> usize {
 }
 
 impl SocialState {
+    /// The state of an agent with `roles` before it did anything.
+    pub fn new(roles: u8) -> Self {
+        Self {
+            roles,
+            task: super::NO_TASK,
+            class: super::NO_CLASS,
+            ..Default::default()
+        }
+    }
+
     pub fn dropped_total(&self) -> u32 {
         self.dropped.iter().sum()
     }
