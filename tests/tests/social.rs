@@ -487,6 +487,87 @@ fn criticism_that_wins_is_counted_and_its_task_is_done_by_the_critic() {
     assert!(won > 0, "with every robot an opponent, a criticism wins");
 }
 
+/// Every verdict a robot files on a plan lands on the class it gave that task's
+/// own map (its `agent/metrics` account of the task), also when the verdict comes
+/// while it works on a map of another class; after a retraining of its
+/// recognition (the initiation) it lands where that class's experience was
+/// filed again.
+#[test]
+fn a_verdict_lands_on_the_class_of_the_tasks_map() {
+    let cell = TestCell::new("verdicts");
+    let s = cell.up_summary(&["--episodes", "12"]);
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let rec = cell.recording();
+    let collab = messages(&rec);
+    let socials: Vec<SocialState> = frames(&rec, "agent/social");
+    // How often `robot` had been retrained in its frames before `tick`.
+    let retrained_before = |robot: u32, tick: u64| {
+        socials
+            .iter()
+            .filter(|x| x.header.sender == robot && x.header.tick < tick)
+            .map(|x| x.retrained)
+            .max()
+            .unwrap_or(0)
+    };
+    let metrics: Vec<TaskMetrics> = frames(&rec, "agent/metrics");
+    let mut before: std::collections::BTreeMap<u32, u32> = Default::default();
+    let (mut filed, mut elsewhere, mut refiled) = (0, 0, 0);
+    for st in &socials {
+        let robot = st.header.sender;
+        let was = before.insert(robot, st.judged).unwrap_or(0);
+        if st.judged == was {
+            continue;
+        }
+        assert!(
+            st.judged > was,
+            "robot {robot}'s count of verdicts fell: {st:?}"
+        );
+        filed += st.judged - was;
+        let (task, tick) = (st.judged_task, st.header.tick);
+        let (episode, part) = task_parts(task);
+        let done = metrics
+            .iter()
+            .find(|m| m.header.sender == robot && m.episode == episode && m.part == part)
+            .unwrap_or_else(|| panic!("robot {robot} judged task {task}, which it never did"));
+        assert!(
+            done.header.tick <= tick,
+            "task {task} judged before it was done"
+        );
+        // The leader sent it, or it is the leader's own, on its own task.
+        assert!(
+            st.leading == 1
+                || collab.iter().any(|(c, m)| c.to == robot
+                    && c.task == task
+                    && c.header.tick <= tick
+                    && matches!(m, Message::Evaluation { verdict, .. } if *verdict != Verdict::Neutral)),
+            "robot {robot} filed a verdict on task {task} that nobody sent"
+        );
+        if st.retrained > retrained_before(robot, done.header.tick) {
+            // Its classes were filed again in between.
+            refiled += 1;
+            continue;
+        }
+        assert_eq!(
+            st.judged_class, done.class,
+            "robot {robot}: the verdict on task {task} is filed under class {}, its map's is {}",
+            st.judged_class, done.class
+        );
+        // By then the robot may work on a map of another class.
+        elsewhere += (st.judged_in_view != done.class) as u32;
+    }
+    eprintln!(
+        "{filed} verdicts filed, {elsewhere} with another class's map in view, {refiled} after a retraining"
+    );
+    let total: u32 = s.social.values().map(|a| a.judged).sum();
+    assert_eq!(filed, total, "the summary counts every verdict filed");
+    assert!(filed >= 5, "verdicts were filed: {filed}");
+    assert!(
+        elsewhere >= 1,
+        "a verdict came with another class's map in view ({filed} filed)"
+    );
+    cell.assert_nothing_left();
+}
+
 /// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
 fn assert_in_by_another(rec: &[Recorded], part: u8, lost: u32) {
     let last = frames::<SimState>(rec, "sim/state").pop().expect("states");
