@@ -355,9 +355,8 @@ impl AgentLoop {
     }
 
     fn report(&mut self, brain: &mut dyn Brain) {
-        let tick = self.latest.map_or(0, |l| l.header.tick);
         for mut m in brain.after_frames() {
-            m.header = self.stamps.metrics.next(tick, self.clock.as_ref());
+            m.header = self.stamps.metrics.next(m.header.tick, self.clock.as_ref());
             self.out.push(Outgoing::Metrics(m));
         }
     }

@@ -44,7 +44,8 @@ pub trait Brain {
     /// The turn's command went out with this sequence number (feedback names it:
     /// in real time an answer can come for an older command than the last).
     fn on_command_sent(&mut self, _seq: u64) {}
-    /// After each batch of frames: what to report (task metrics), saved state.
+    /// After each batch of frames: what to report (task metrics, each with the
+    /// sim tick it belongs to in its header; the loop stamps the rest), saved state.
     fn after_frames(&mut self) -> Vec<TaskMetrics> {
         Vec::new()
     }

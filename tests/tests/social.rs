@@ -489,9 +489,9 @@ fn criticism_that_wins_is_counted_and_its_task_is_done_by_the_critic() {
 
 /// Every verdict a robot files on a plan lands on the class it gave that task's
 /// own map (its `agent/metrics` account of the task), also when the verdict comes
-/// while it works on a map of another class; after a retraining of its
-/// recognition (the initiation) it lands where that class's experience was
-/// filed again.
+/// while it works on a map of another class. (A verdict after a retraining of the
+/// robot's recognition, the initiation, lands where its classes were filed again:
+/// those are counted, not compared.)
 #[test]
 fn a_verdict_lands_on_the_class_of_the_tasks_map() {
     let cell = TestCell::new("verdicts");
@@ -533,7 +533,8 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
             done.header.tick <= tick,
             "task {task} judged before it was done"
         );
-        // The leader sent it, or it is the leader's own, on its own task.
+        // The leader sent it, or it is the leader's own on its own task (it did
+        // the task: its metrics above).
         assert!(
             st.leading == 1
                 || collab.iter().any(|(c, m)| c.to == robot
@@ -558,9 +559,25 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
     eprintln!(
         "{filed} verdicts filed, {elsewhere} with another class's map in view, {refiled} after a retraining"
     );
-    let total: u32 = s.social.values().map(|a| a.judged).sum();
-    assert_eq!(filed, total, "the summary counts every verdict filed");
-    assert!(filed >= 5, "verdicts were filed: {filed}");
+    // The summary shows each robot's count as one of its frames did (the last it
+    // took before the run ended; a later idle frame may still be recorded).
+    for (robot, last) in &before {
+        let shown = s
+            .social
+            .get(&format!("agent-{robot}"))
+            .map_or(0, |a| a.judged);
+        assert!(
+            shown <= *last
+                && socials
+                    .iter()
+                    .any(|x| x.header.sender == *robot && x.judged == shown),
+            "robot {robot}: the summary shows {shown} verdicts, its frames up to {last}"
+        );
+    }
+    assert!(
+        filed - refiled >= 5,
+        "verdicts were filed and compared: {filed} filed, {refiled} after a retraining"
+    );
     assert!(
         elsewhere >= 1,
         "a verdict came with another class's map in view ({filed} filed)"

@@ -372,8 +372,7 @@ impl RobotBrain {
 
     /// The social state, when it changed (or on a heartbeat tick).
     fn social_update(&mut self, tick: u64) -> Option<SocialState> {
-        self.society.stats.class = self.strategy.class().map_or(NO_CLASS, |c| c as i32);
-        let s = self.society.stats;
+        let s = self.social_state();
         let key = SocialState {
             header: Header::default(),
             help: 0.0,
@@ -385,6 +384,14 @@ impl RobotBrain {
         }
         self.published = Some(key);
         Some(s)
+    }
+
+    /// The society's counts, with the class of the map worked on now.
+    fn social_state(&self) -> SocialState {
+        SocialState {
+            class: self.strategy.class().map_or(NO_CLASS, |c| c as i32),
+            ..self.society.stats
+        }
     }
 }
 
@@ -449,7 +456,7 @@ impl Brain for RobotBrain {
     }
 
     fn social(&self) -> Option<SocialState> {
-        Some(self.society.stats)
+        Some(self.social_state())
     }
 
     fn on_command_sent(&mut self, seq: u64) {
@@ -484,7 +491,12 @@ impl Brain for RobotBrain {
             );
             self.society.on_done(&r, self.here, &mut self.strategy);
             out.push(TaskMetrics {
-                header: Header::default(),
+                // Stamped with the tick the part went in on (whenever the
+                // batch that holds its feedback ends).
+                header: Header {
+                    tick: r.tick,
+                    ..Header::default()
+                },
                 episode: r.episode,
                 part: r.part,
                 experience_used: s.experience_used as u8,

@@ -1057,6 +1057,7 @@ mod tests {
         s.tasks[0].status = TaskStatus::Inserted as u8;
         society.on_tick(&s, vec![], 10, &mut strategy);
         let report = TaskReport {
+            tick: 10,
             episode: 0,
             part: 0,
             class: Some(5),

@@ -714,6 +714,7 @@ impl Strategy {
                 self.finish_phase(Phase::Carry);
                 if let Some((part, stats)) = self.task.take() {
                     self.reports.push(TaskReport {
+                        tick: fb.header.tick,
                         episode: self.episode,
                         part,
                         class: self.class,

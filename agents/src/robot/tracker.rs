@@ -168,6 +168,8 @@ pub struct TaskStats {
 /// A finished task, for the metrics stream.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskReport {
+    /// The sim tick the part went in on.
+    pub tick: u64,
     pub episode: u32,
     pub part: u8,
     pub class: Option<u32>,

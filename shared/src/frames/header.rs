@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 /// may carry no path; 6: a command carries its sender's wake-ups and turns; 8: a
 /// collaboration frame may be marked cell-wide; 9: a command says how many
 /// collaboration frames and plans its sender sent with it, and a state how many
-/// of them the tick before it carried.)
+/// of them the tick before it carried; 10: `agent/social` shows where verdicts
+/// land, the class of the map worked on and the retrainings of recognition.)
 pub const CONTRACT_VERSION: u32 = 10;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
