@@ -389,7 +389,7 @@ impl RobotBrain {
     /// The society's counts, with the class of the map worked on now.
     fn social_state(&self) -> SocialState {
         SocialState {
-            class: self.strategy.class().map_or(NO_CLASS, |c| c as i32),
+            class: class_code(self.strategy.class()),
             ..self.society.stats
         }
     }
@@ -501,7 +501,7 @@ impl Brain for RobotBrain {
                 part: r.part,
                 experience_used: s.experience_used as u8,
                 _pad: [0; 2],
-                class: r.class.map_or(NO_CLASS, |c| c as i32),
+                class: class_code(r.class),
                 actions: s.actions,
                 faults: s.faults,
                 trials: s.trials,

@@ -153,7 +153,7 @@ impl Society {
                 self.stats.judged += 1;
                 self.stats.judged_task = task;
                 self.stats.judged_class = class as i32;
-                self.stats.judged_in_view = strategy.class().map_or(NO_CLASS, |c| c as i32);
+                self.stats.judged_in_view = class_code(strategy.class());
             }
         }
     }

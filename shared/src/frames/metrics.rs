@@ -7,6 +7,11 @@ use serde::{Deserialize, Serialize};
 /// Class value when the work-space was not recognized.
 pub const NO_CLASS: i32 = -1;
 
+/// A class as frames carry it ([`NO_CLASS`] for none).
+pub fn class_code(class: Option<u32>) -> i32 {
+    class.map_or(NO_CLASS, |c| c as i32)
+}
+
 /// One finished task of one robot.
 #[derive(
     Debug,
