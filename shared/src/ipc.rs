@@ -563,8 +563,13 @@ pub fn list_nodes(
                         pid,
                         alive: false,
                     });
-                    if clean_dead && view.try_remove_stale_resources().is_ok() {
-                        cleaned += 1;
+                    if clean_dead {
+                        let removed = if view.details().is_none() {
+                            remove_orphan_monitor(config, view.id().value())
+                        } else {
+                            view.try_remove_stale_resources().is_ok()
+                        };
+                        cleaned += usize::from(removed);
                     }
                 }
             }
@@ -577,6 +582,31 @@ pub fn list_nodes(
         message: format!("{e:?}"),
     })?;
     Ok((seen, cleaned))
+}
+
+/// Removes the monitor files of dead node `id` whose details are gone: what a
+/// process leaves that died between removing its node's details and its
+/// monitor, or while cleaning up another dead node (the details go first in
+/// both). iceoryx2 0.10 cleans such a node with its global config, whose prefix
+/// is not the cell's, so it would be left for ever. The monitor is dead (no
+/// owner and no cleaner holds its lock), so nobody else removes these files.
+/// Returns whether any was removed.
+fn remove_orphan_monitor(config: &Config, id: u128) -> bool {
+    let dir = config.global.node_dir().to_string();
+    let monitor = format!(
+        "{}{id}{}",
+        config.global.prefix, config.global.node.monitor_suffix
+    );
+    // The state file first, as iceoryx2 removes them: without it the node is
+    // gone to anyone who looks, whatever is left of the other two.
+    ["", "_owner_lock", "_context"]
+        .iter()
+        .filter(|suffix| {
+            let file = std::path::Path::new(&dir).join(format!("{monitor}{suffix}"));
+            std::fs::remove_file(file).is_ok()
+        })
+        .count()
+        > 0
 }
 
 /// A WaitSet that returns on SIGINT and SIGTERM (its run result says which).

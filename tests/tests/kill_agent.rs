@@ -194,3 +194,62 @@ fn an_agent_the_sim_dropped_while_it_stood_still_registers_again_and_the_run_fin
     assert!(s.deaths.is_empty(), "no agent was killed: {s:?}");
     cell.assert_nothing_left();
 }
+
+/// Set in the process [`a_node_that_died_half_removed_is_cleaned_by_cellctl_down`]
+/// starts: there the test only makes a node, says so, and waits to be killed.
+const NODE_HOLDER_ENV: &str = "CELL_TEST_NODE_HOLDER";
+
+#[test]
+fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
+    if let Ok(ready) = std::env::var(NODE_HOLDER_ENV) {
+        // The child: a node of the cell, held until SIGKILL.
+        let cell = std::env::var("CELL_TEST_CELL").expect("the cell's name");
+        let config = cell_shared::ipc::iox_config().expect("the test's prefix");
+        let _node = cell_shared::ipc::create_node(&config, &cell, "holder").expect("a node");
+        std::fs::write(&ready, "").expect("the ready file");
+        loop {
+            std::thread::sleep(Duration::from_secs(1));
+        }
+    }
+    let cell = TestCell::new("halfnode");
+    let ready = cell.dir.join("holder-ready");
+    let mut holder = std::process::Command::new(std::env::current_exe().expect("this test"));
+    holder
+        .args([
+            "--exact",
+            "a_node_that_died_half_removed_is_cleaned_by_cellctl_down",
+        ])
+        .env(NODE_HOLDER_ENV, &ready)
+        .env("CELL_TEST_CELL", &cell.name)
+        .env(cell_shared::ipc::PREFIX_ENV, &cell.prefix)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    let mut holder = Guarded::spawn("node holder", holder);
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while !ready.exists() {
+        assert!(std::time::Instant::now() < deadline, "the holder's node");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let config = cell_shared::ipc::iox_config_with_prefix(Some(&cell.prefix)).expect("config");
+    let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
+    let node = nodes
+        .iter()
+        .find(|n| n.pid == Some(holder.pid()))
+        .expect("the holder's node is listed")
+        .clone();
+    holder.signal(libc::SIGKILL);
+    holder.wait(Duration::from_secs(10));
+    // Its details go, its monitor stays: what a process leaves that died
+    // between the two while removing a node (its own or a dead one's).
+    let details = std::path::Path::new(&config.global.node_dir().to_string()).join(node.id.to_string());
+    std::fs::remove_dir_all(&details).expect("the node's details folder");
+    let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
+    assert!(
+        nodes.iter().any(|n| n.id == node.id && !n.alive && n.name.is_empty()),
+        "a dead node without details: {nodes:?}"
+    );
+    assert!(!cell.leftovers().is_empty(), "its monitor is left");
+    let (code, _, err) = cell.cellctl(&["down", &cell.name]);
+    assert_eq!(code, 0, "{err}");
+    cell.assert_nothing_left();
+}
