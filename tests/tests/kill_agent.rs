@@ -1,7 +1,8 @@
 //! An agent killed with SIGKILL: `cellctl up` reports it, starts it again (its
 //! restart policy), the robot rejoins, and after `cellctl down` nothing of the cell
 //! is left in shared memory. A hung agent is found by its silence, killed and
-//! started again.
+//! started again. A node whose process died half-way through removing it is
+//! cleaned too.
 
 use cell_shared::frames::SimPhase;
 use cell_tests::*;
@@ -241,11 +242,14 @@ fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
     holder.wait(Duration::from_secs(10));
     // Its details go, its monitor stays: what a process leaves that died
     // between the two while removing a node (its own or a dead one's).
-    let details = std::path::Path::new(&config.global.node_dir().to_string()).join(node.id.to_string());
+    let details =
+        std::path::Path::new(&config.global.node_dir().to_string()).join(node.id.to_string());
     std::fs::remove_dir_all(&details).expect("the node's details folder");
     let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
     assert!(
-        nodes.iter().any(|n| n.id == node.id && !n.alive && n.name.is_empty()),
+        nodes
+            .iter()
+            .any(|n| n.id == node.id && !n.alive && n.name.is_empty()),
         "a dead node without details: {nodes:?}"
     );
     assert!(!cell.leftovers().is_empty(), "its monitor is left");
