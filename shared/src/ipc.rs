@@ -588,9 +588,11 @@ pub fn list_nodes(
 /// process leaves that died between removing its node's details and its
 /// monitor, or while cleaning up another dead node (the details go first in
 /// both). iceoryx2 0.10 cleans such a node with its global config, whose prefix
-/// is not the cell's, so it would be left for ever. The monitor is dead (no
-/// owner and no cleaner holds its lock), so nobody else removes these files.
-/// Returns whether any was removed.
+/// is not the cell's, so it would be left for ever. The monitor is dead: its
+/// owner is gone. (A cleaner in another process at its last step, details
+/// removed and monitor not yet, looks the same to iceoryx2's list; removing the
+/// files under it leaves what it would have left: nothing.) Returns whether
+/// any was removed.
 fn remove_orphan_monitor(config: &Config, id: u128) -> bool {
     let dir = config.global.node_dir().to_string();
     let monitor = format!(
