@@ -564,8 +564,9 @@ pub fn list_nodes(
                         alive: false,
                     });
                     if clean_dead {
-                        let removed = if view.details().is_none() {
-                            remove_orphan_monitor(config, view.id().value())
+                        let id = view.id().value();
+                        let removed = if view.details().is_none() && details_gone(config, id) {
+                            remove_orphan_monitor(config, id)
                         } else {
                             view.try_remove_stale_resources().is_ok()
                         };
@@ -582,6 +583,18 @@ pub fn list_nodes(
         message: format!("{e:?}"),
     })?;
     Ok((seen, cleaned))
+}
+
+/// Whether dead node `id` has no details left: its details folder is gone, or
+/// empty (then it is removed: a death between its last file and the folder).
+/// Details that are there and cannot be read (another iceoryx2 version, say)
+/// are not gone.
+fn details_gone(config: &Config, id: u128) -> bool {
+    let folder = std::path::Path::new(&config.global.node_dir().to_string()).join(id.to_string());
+    match std::fs::read_dir(&folder) {
+        Ok(mut entries) => entries.next().is_none() && std::fs::remove_dir(&folder).is_ok(),
+        Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+    }
 }
 
 /// Removes the monitor files of dead node `id` whose details are gone: what a

@@ -200,60 +200,98 @@ fn an_agent_the_sim_dropped_while_it_stood_still_registers_again_and_the_run_fin
 /// starts: there the test only makes a node, says so, and waits to be killed.
 const NODE_HOLDER_ENV: &str = "CELL_TEST_NODE_HOLDER";
 
+/// The child of [`a_node_that_died_half_removed_is_cleaned_by_cellctl_down`]:
+/// a node of the cell, held until SIGKILL (or its parent's end, or 2 minutes).
+fn hold_a_node(ready: &str) -> ! {
+    // SAFETY: asks the kernel to kill this process when its parent ends.
+    unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) };
+    let parent = std::os::unix::process::parent_id();
+    let cell = std::env::var("CELL_TEST_CELL").expect("the cell's name");
+    let config = cell_shared::ipc::iox_config().expect("the test's prefix");
+    let _node = cell_shared::ipc::create_node(&config, &cell, "holder").expect("a node");
+    std::fs::write(ready, "").expect("the ready file");
+    for _ in 0..1200 {
+        if std::os::unix::process::parent_id() != parent {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::process::exit(1)
+}
+
+/// Whatever of its prefix a failed test left, removed as a last resort.
+struct CleanUpOnFailure<'a>(&'a TestCell);
+
+impl Drop for CleanUpOnFailure<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            if let Ok(config) = cell_shared::ipc::iox_config_with_prefix(Some(&self.0.prefix)) {
+                let _ = cell_shared::ipc::list_nodes(&config, "", true);
+            }
+            for file in self.0.leftovers() {
+                let _ = std::fs::remove_file(file);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
     if let Ok(ready) = std::env::var(NODE_HOLDER_ENV) {
-        // The child: a node of the cell, held until SIGKILL.
-        let cell = std::env::var("CELL_TEST_CELL").expect("the cell's name");
-        let config = cell_shared::ipc::iox_config().expect("the test's prefix");
-        let _node = cell_shared::ipc::create_node(&config, &cell, "holder").expect("a node");
-        std::fs::write(&ready, "").expect("the ready file");
-        loop {
-            std::thread::sleep(Duration::from_secs(1));
-        }
+        hold_a_node(&ready);
     }
     let cell = TestCell::new("halfnode");
-    let ready = cell.dir.join("holder-ready");
-    let mut holder = std::process::Command::new(std::env::current_exe().expect("this test"));
-    holder
-        .args([
-            "--exact",
-            "a_node_that_died_half_removed_is_cleaned_by_cellctl_down",
-        ])
-        .env(NODE_HOLDER_ENV, &ready)
-        .env("CELL_TEST_CELL", &cell.name)
-        .env(cell_shared::ipc::PREFIX_ENV, &cell.prefix)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
-    let mut holder = Guarded::spawn("node holder", holder);
-    let deadline = std::time::Instant::now() + Duration::from_secs(60);
-    while !ready.exists() {
-        assert!(std::time::Instant::now() < deadline, "the holder's node");
-        std::thread::sleep(Duration::from_millis(20));
-    }
     let config = cell_shared::ipc::iox_config_with_prefix(Some(&cell.prefix)).expect("config");
-    let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
-    let node = nodes
-        .iter()
-        .find(|n| n.pid == Some(holder.pid()))
-        .expect("the holder's node is listed")
-        .clone();
-    holder.signal(libc::SIGKILL);
-    holder.wait(Duration::from_secs(10));
-    // Its details go, its monitor stays: what a process leaves that died
-    // between the two while removing a node (its own or a dead one's).
-    let details =
-        std::path::Path::new(&config.global.node_dir().to_string()).join(node.id.to_string());
-    std::fs::remove_dir_all(&details).expect("the node's details folder");
-    let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
-    assert!(
-        nodes
+    let _clean = CleanUpOnFailure(&cell);
+    // Its details folder gone, or emptied: what a process leaves that died
+    // half-way through removing a node (its own or a dead one's), the details
+    // going first and the monitor last.
+    for keep_folder in [false, true] {
+        let ready = cell.dir.join(format!("holder-ready-{keep_folder}"));
+        let mut holder = std::process::Command::new(std::env::current_exe().expect("this test"));
+        holder
+            .args([
+                "--exact",
+                "a_node_that_died_half_removed_is_cleaned_by_cellctl_down",
+            ])
+            .env(NODE_HOLDER_ENV, &ready)
+            .env("CELL_TEST_CELL", &cell.name)
+            .env(cell_shared::ipc::PREFIX_ENV, &cell.prefix)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        let mut holder = Guarded::spawn("node holder", holder);
+        let deadline = std::time::Instant::now() + Duration::from_secs(60);
+        while !ready.exists() {
+            let ended = holder.child.try_wait().expect("try_wait");
+            assert!(ended.is_none(), "the holder ended early: {ended:?}");
+            assert!(std::time::Instant::now() < deadline, "the holder's node");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
+        let node = nodes
             .iter()
-            .any(|n| n.id == node.id && !n.alive && n.name.is_empty()),
-        "a dead node without details: {nodes:?}"
-    );
-    assert!(!cell.leftovers().is_empty(), "its monitor is left");
-    let (code, _, err) = cell.cellctl(&["down", &cell.name]);
-    assert_eq!(code, 0, "{err}");
-    cell.assert_nothing_left();
+            .find(|n| n.pid == Some(holder.pid()))
+            .expect("the holder's node is listed")
+            .clone();
+        holder.signal(libc::SIGKILL);
+        holder.wait(Duration::from_secs(10));
+        let details =
+            std::path::Path::new(&config.global.node_dir().to_string()).join(node.id.to_string());
+        std::fs::remove_dir_all(&details).expect("the node's details folder");
+        if keep_folder {
+            std::fs::create_dir(&details).expect("an empty details folder");
+        }
+        let (nodes, _) = cell_shared::ipc::list_nodes(&config, "", false).expect("nodes");
+        assert!(
+            nodes
+                .iter()
+                .any(|n| n.id == node.id && !n.alive && n.name.is_empty()),
+            "a dead node without details: {nodes:?}"
+        );
+        assert!(!cell.leftovers().is_empty(), "its monitor is left");
+        let (code, _, err) = cell.cellctl(&["down", &cell.name]);
+        assert_eq!(code, 0, "{err}");
+        cell.assert_nothing_left();
+        assert!(!details.exists(), "the empty details folder goes too");
+    }
 }

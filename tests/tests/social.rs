@@ -511,7 +511,7 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
     };
     let metrics: Vec<TaskMetrics> = frames(&rec, "agent/metrics");
     let mut before: std::collections::BTreeMap<u32, u32> = Default::default();
-    let (mut filed, mut elsewhere, mut refiled) = (0, 0, 0);
+    let (mut filed, mut compared, mut elsewhere, mut refiled) = (0, 0, 0, 0);
     for st in &socials {
         let robot = st.header.sender;
         let was = before.insert(robot, st.judged).unwrap_or(0);
@@ -553,19 +553,21 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
             "robot {robot}: the verdict on task {task} is filed under class {}, its map's is {}",
             st.judged_class, done.class
         );
+        compared += 1;
         // By then the robot may work on a map of another class.
-        elsewhere += (st.judged_in_view != done.class) as u32;
+        elsewhere += (st.judged_in_view != done.class && st.judged_in_view != NO_CLASS) as u32;
     }
     eprintln!(
-        "{filed} verdicts filed, {elsewhere} with another class's map in view, {refiled} after a retraining"
+        "{filed} verdicts filed, {compared} compared, {elsewhere} with another class's map in view, {refiled} after a retraining"
     );
     // The summary shows each robot's count as one of its frames did (the last it
     // took before the run ended; a later idle frame may still be recorded).
-    for (robot, last) in &before {
+    for (robot, last) in before.iter().filter(|(_, &last)| last > 0) {
         let shown = s
             .social
             .get(&format!("agent-{robot}"))
-            .map_or(0, |a| a.judged);
+            .unwrap_or_else(|| panic!("robot {robot} filed verdicts: the summary has it"))
+            .judged;
         assert!(
             shown <= *last
                 && socials
@@ -575,8 +577,8 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
         );
     }
     assert!(
-        filed - refiled >= 5,
-        "verdicts were filed and compared: {filed} filed, {refiled} after a retraining"
+        compared >= 5,
+        "verdicts were filed and compared: {filed} filed, {compared} compared, {refiled} after a retraining"
     );
     assert!(
         elsewhere >= 1,

@@ -1067,6 +1067,15 @@ mod tests {
             },
         };
         society.on_done(&report, [2, 30], &mut strategy);
+        // Its map changes to one of class 7 before the verdicts come.
+        let header = MapHeader {
+            width: 4,
+            height: 4,
+            map_seq: 2,
+            ..Default::default()
+        };
+        strategy.on_map(&header, &[0; 16], 8, Some(7));
+        assert_eq!(strategy.class(), Some(7));
         let standing = |st: &Strategy, class| {
             st.experience()
                 .class(class)
@@ -1100,6 +1109,11 @@ mod tests {
             Some(before),
             "class 7's is untouched"
         );
+        // `agent/social` says where they landed.
+        let st = &society.stats;
+        assert_eq!(st.judged, 3);
+        assert_eq!(st.judged_task, task_id(0, 0));
+        assert_eq!((st.judged_class, st.judged_in_view), (5, 7));
     }
 
     #[test]

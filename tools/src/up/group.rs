@@ -284,9 +284,11 @@ impl ChildGroup {
         }
     }
 
-    /// Removes what dead nodes of the cell left, in every host's domain (under
-    /// `cellctl up` only the supervisor cleans: two cleaners of one dead node
-    /// can leave it half removed). Returns how many dead nodes are still not
+    /// Removes what dead nodes of the cell left, in every host's domain. Under
+    /// `cellctl up` the sim leaves this to the supervisor; iceoryx2 itself
+    /// still cleans dead nodes in every process that makes or drops a node, and
+    /// one that dies while cleaning leaves a node half removed, which
+    /// [`ipc::list_nodes`] finishes. Returns how many dead nodes are still not
     /// clean.
     pub fn remove_dead_nodes(&self) -> usize {
         let mut left = 0;
