@@ -587,6 +587,111 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
     cell.assert_nothing_left();
 }
 
+/// The bench's teaching cell on seed 1, in lockstep, with the leader inhibiting
+/// the drive to help of every robot with a task in hand (`inhibit_loaded_at =
+/// 1`; the default, 2, never meets a call in this cell). A helper so inhibited
+/// refuses the fixture's call for a holder: its drive to help is below
+/// `help_below` then, the leader's inhibition came before, and the refusal is
+/// counted; rested helpers still offer.
+#[test]
+fn an_inhibited_helper_refuses_to_hold() {
+    let cell = TestCell::with_cell("inhibited", |c| {
+        let (name, clock) = (c.name.clone(), c.clock);
+        *c = cell_tools::bench::social::teaching_cell(1, true);
+        (c.name, c.clock) = (name, clock);
+        c.social.motivation.inhibit_loaded_at = 1;
+    });
+    let config = cell.config();
+    let fixture = config.fixture_agent().expect("a fixture").id;
+    let help_below = config.social.motivation.help_below as f32;
+    // One tick's decay back toward the baseline, which the drive may have made
+    // between the refusal and the state published on that tick.
+    let decay = (config.social.motivation.baseline as f32 - help_below)
+        * config.social.motivation.decay as f32;
+    let s = cell.up_summary(&["--episodes", "6"]);
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let rec = cell.recording();
+    let collab = messages(&rec);
+    let leaders: std::collections::BTreeSet<u32> = collab
+        .iter()
+        .filter(|(_, m)| *m == Message::CallForProposals)
+        .map(|(c, _)| c.header.sender)
+        .collect();
+    let helpers: std::collections::BTreeSet<u32> = config
+        .robots()
+        .filter(|a| a.roles.contains(&Role::Helper))
+        .map(|a| a.id)
+        .collect();
+    let social = frames::<SocialState>(&rec, "agent/social");
+    let drive_at = |robot: u32, tick: u64| {
+        social
+            .iter()
+            .find(|f| f.header.sender == robot && f.header.tick == tick)
+            .map(|f| f.help)
+    };
+    let states = frames::<SimState>(&rec, "sim/state");
+    let free_hands = |robot: u32, tick: u64| {
+        states
+            .iter()
+            .find(|st| st.header.tick == tick)
+            .and_then(|st| st.robot(robot).copied())
+            .is_some_and(|r| r.holding == NO_PART && r.holds_fixture == 0)
+    };
+    let inhibited_before = |robot: u32, tick: u64| {
+        collab.iter().any(|(c, m)| {
+            leaders.contains(&c.header.sender)
+                && c.to == robot
+                && c.header.tick < tick
+                && matches!(
+                    m,
+                    Message::Inhibit {
+                        drive: Drive::Help,
+                        ..
+                    }
+                )
+        })
+    };
+    let (mut refused, mut offered) = (0, 0);
+    for (c, m) in collab
+        .iter()
+        .filter(|(c, _)| helpers.contains(&c.header.sender) && c.to == fixture)
+    {
+        let robot = c.header.sender;
+        match m {
+            Message::OfferHelp { .. } => offered += 1,
+            Message::Refuse => {
+                // A refusal with busy hands says nothing of motivation.
+                let Some(help) = drive_at(robot, c.header.tick) else {
+                    continue;
+                };
+                if !free_hands(robot, c.header.tick) {
+                    continue;
+                }
+                if help < help_below + decay {
+                    assert!(
+                        inhibited_before(robot, c.header.tick),
+                        "robot {robot} refused at tick {} with drive {help}, inhibited by no leader",
+                        c.header.tick
+                    );
+                    refused += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    println!("{refused} refusals for want of motivation, {offered} offers");
+    assert!(refused > 0, "an inhibited helper refused to hold");
+    assert!(offered > 0, "rested helpers offered");
+    let unwilling: u32 = s.social.values().map(|a| a.unwilling).sum();
+    assert!(
+        unwilling >= refused,
+        "each refusal for want of motivation counted: {unwilling} < {refused}"
+    );
+    let inhibited: u32 = s.social.values().map(|a| a.help_inhibited).sum();
+    assert!(inhibited > 0, "inhibitions of the drive to help counted");
+    cell.assert_nothing_left();
+}
+
 /// At the end of the recorded run, `part` is in, inserted by another robot than `lost`.
 fn assert_in_by_another(rec: &[Recorded], part: u8, lost: u32) {
     let last = frames::<SimState>(rec, "sim/state").pop().expect("states");

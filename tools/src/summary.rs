@@ -34,6 +34,12 @@ pub struct SocialSummary {
     /// The leader's verdicts filed on this agent's plans (arbitration).
     #[serde(default)]
     pub judged: u32,
+    /// Calls and requests for help it refused for want of motivation, and
+    /// inhibitions of its drive to help it received.
+    #[serde(default)]
+    pub unwilling: u32,
+    #[serde(default)]
+    pub help_inhibited: u32,
 }
 
 impl SocialSummary {
@@ -51,6 +57,8 @@ impl SocialSummary {
             criticism_won: s.criticism_won,
             criticism_saved: s.criticism_saved as f64,
             judged: s.judged,
+            unwilling: s.unwilling,
+            help_inhibited: s.help_inhibited,
         }
     }
 }

@@ -72,6 +72,9 @@ pub struct Society {
     done_class: BTreeMap<u32, u32>,
     pub stats: SocialState,
     last_heartbeat: Option<u64>,
+    /// Leading: when the leader last inhibited each overloaded robot's drive to
+    /// help (while it stays overloaded, again every heartbeat).
+    inhibited_loaded: BTreeMap<u32, u64>,
 }
 
 impl Society {
@@ -115,6 +118,7 @@ impl Society {
             done_class: BTreeMap::new(),
             stats,
             last_heartbeat: None,
+            inhibited_loaded: BTreeMap::new(),
             config: cell.social.clone(),
             org,
         }
@@ -458,9 +462,7 @@ impl Society {
             Message::Excite { drive, strength } if self.config.excitation => {
                 self.motivation.excite(drive, strength as f64)
             }
-            Message::Inhibit { drive, strength } if self.config.excitation => {
-                self.motivation.inhibit(drive, strength as f64)
-            }
+            Message::Inhibit { drive, strength } => self.on_inhibit(drive, strength as f64),
             Message::Evaluation { verdict, score } => {
                 self.stats.score = score;
                 // Filed under the class of the task's own map (the robot may be
@@ -527,10 +529,21 @@ impl Society {
         Some(self.motivation.scale_bid(cost.max(0.0)))
     }
 
+    /// Whether it bids on a call for `task`: a robot whose drive to help is low
+    /// refuses (and counts it), except for the part the fixture takes next,
+    /// which it always bids on: were every robot overloaded, the next part would
+    /// go to nobody, and the later parts they hold cannot go in before it.
+    fn answers_call(&mut self, task: u32) -> bool {
+        if self.motivation.willing() || self.fixture_next == Some(task) {
+            return true;
+        }
+        self.stats.unwilling += 1;
+        false
+    }
+
     fn bid(&mut self, task: u32, part: u8, state: &SimState, here: [u16; 2], strategy: &Strategy) {
-        let cost = self
-            .cost(part, state, here, strategy)
-            .filter(|_| self.motivation.willing());
+        let cost = self.cost(part, state, here, strategy);
+        let cost = cost.filter(|_| self.answers_call(task));
         if self.leading() {
             if let Some(c) = cost {
                 self.allocator.bid(task, self.me, c);
@@ -654,7 +667,11 @@ impl Society {
                 let called = task_parts(f.task).1;
                 let leaves = me.is_some_and(|r| r.holding != called) && self.motivation.eager();
                 let free = !carrying || leaves;
-                let can = free && self.motivation.willing() && self.hold.is_none();
+                let willing = self.motivation.willing();
+                let can = free && willing && self.hold.is_none();
+                if free && !willing && self.hold.is_none() {
+                    self.stats.unwilling += 1;
+                }
                 let m = if can {
                     let put_down = carrying as u32;
                     Message::OfferHelp {
@@ -722,6 +739,7 @@ impl Society {
             &mut out,
         );
         self.note_awards(&out, state);
+        self.inhibit_overloaded(&registered, tick, here);
         // The tick cancels only stalled winners: each counts as a failure in the
         // score.
         for o in &out {
@@ -733,15 +751,59 @@ impl Society {
         for o in &out {
             if let Out::CallForProposals { task } = *o {
                 let (_, part) = task_parts(task);
-                if let Some(c) = self
-                    .cost(part, state, here, strategy)
-                    .filter(|_| self.motivation.willing())
-                {
+                let cost = self.cost(part, state, here, strategy);
+                if let Some(c) = cost.filter(|_| self.answers_call(task)) {
                     self.allocator.bid(task, self.me, c);
                 }
             }
         }
         self.emit(out, here);
+    }
+
+    /// A robot with `inhibit_loaded_at` tasks in hand is overloaded: the leader
+    /// inhibits its drive to help, and again every heartbeat while it stays so,
+    /// so it refuses calls and requests for help (its own, the leader's, without
+    /// a message). Once its load falls the drive decays back as after any
+    /// inhibition.
+    fn inhibit_overloaded(&mut self, registered: &BTreeSet<u32>, tick: u64, here: [u16; 2]) {
+        let at = self.config.motivation.inhibit_loaded_at as usize;
+        if at == 0 {
+            return;
+        }
+        let every = self.config.heartbeat_every as u64;
+        for &robot in registered {
+            if self.allocator.load(robot) < at {
+                self.inhibited_loaded.remove(&robot);
+                continue;
+            }
+            let due = self
+                .inhibited_loaded
+                .get(&robot)
+                .is_none_or(|&t| tick >= t + every);
+            if !due {
+                continue;
+            }
+            self.inhibited_loaded.insert(robot, tick);
+            let inhibit = Message::Inhibit {
+                drive: Drive::Help,
+                strength: 1.0,
+            };
+            if robot == self.me {
+                self.on_inhibit(Drive::Help, 1.0);
+            } else {
+                self.send(Collab::carrying(robot, NO_TASK, inhibit), here, None);
+            }
+        }
+    }
+
+    fn on_inhibit(&mut self, drive: Drive, strength: f64) {
+        if !self.config.excitation {
+            return;
+        }
+        self.motivation.inhibit(drive, strength);
+        if drive == Drive::Help {
+            self.stats.help_inhibited += 1;
+        }
     }
 
     fn emit(&mut self, out: Vec<Out>, here: [u16; 2]) {
@@ -1157,6 +1219,113 @@ mod tests {
                 assert!(matches!(got, Some(Message::OfferHelp { .. })), "{got:?}");
             }
         }
+    }
+
+    /// Robot 2 carries part 0; parts 1 and 2 wait.
+    fn loaded_state(tick: u64) -> SimState {
+        let mut s = holding_state(tick);
+        s.robots[0].holding = NO_PART;
+        (s.robots[1].holding, s.robots[1].holds_fixture) = (0, 0);
+        s.tasks[0].by = 2;
+        s.task_count = 3;
+        for part in [1u8, 2] {
+            s.tasks[part as usize] = TaskState {
+                part,
+                status: TaskStatus::Waiting as u8,
+                part_x: 5 + part as u16,
+                part_y: 5,
+                ..Default::default()
+            };
+        }
+        s
+    }
+
+    #[test]
+    fn the_leader_inhibits_an_overloaded_robots_drive_to_help_every_heartbeat() {
+        let inhibitions = |at: u32| {
+            let mut cell = CellConfig::default_cell();
+            cell.social.motivation.inhibit_loaded_at = at;
+            let mut leader = Society::new(&cell, 1, 0, true);
+            let mut strategy = Strategy::new(1, (2, 1), 1);
+            let mut ticks = Vec::new();
+            for tick in 0..25 {
+                leader.on_tick(&loaded_state(tick), vec![], tick, &mut strategy);
+                let inhibit = Message::Inhibit {
+                    drive: Drive::Help,
+                    strength: 1.0,
+                };
+                if sent(&mut leader)
+                    .iter()
+                    .any(|c| c.to == 2 && c.message() == Ok(inhibit))
+                {
+                    ticks.push(tick);
+                }
+            }
+            ticks
+        };
+        // One task in hand: overloaded at 1, again every heartbeat (10 ticks).
+        assert_eq!(inhibitions(1), [0, 10, 20]);
+        // Not at 2 (the default), nor when switched off.
+        assert_eq!(inhibitions(2), Vec::<u64>::new());
+        assert_eq!(inhibitions(0), Vec::<u64>::new());
+    }
+
+    #[test]
+    fn an_inhibited_robot_refuses_help_and_calls_but_bids_on_the_fixtures_next_part() {
+        let cell = CellConfig::default_cell();
+        let mut helper = Society::new(&cell, 2, 0, true);
+        let mut strategy = Strategy::new(2, (2, 30), 1);
+        let mut s = loaded_state(0);
+        s.robots[1].holding = NO_PART;
+        s.tasks[0].status = TaskStatus::Waiting as u8;
+        let mut inhibit = Collab::carrying(
+            2,
+            NO_TASK,
+            Message::Inhibit {
+                drive: Drive::Help,
+                strength: 1.0,
+            },
+        );
+        inhibit.header = Header::new(1, 0, 0, 0);
+        // The fixture takes part 1 next.
+        let heartbeat = Message::Heartbeat {
+            load: 0.0,
+            leader: 0,
+            roles: 0,
+            lacks_plans: false,
+        };
+        let mut next = from_fixture(heartbeat, task_id(0, 1));
+        next.to = BROADCAST;
+        helper.on_tick(&s, vec![inhibit, next], 0, &mut strategy);
+        let _ = sent(&mut helper);
+        assert_eq!(helper.stats.help_inhibited, 1);
+        assert!(!helper.motivation.willing(), "{:?}", helper.motivation);
+        let mut hold = from_fixture(Message::RequestHelp(Help::Hold), task_id(0, 0));
+        hold.to = BROADCAST;
+        let call = |part: u8| {
+            let mut c = Collab::carrying(BROADCAST, task_id(0, part), Message::CallForProposals);
+            c.header = Header::new(1, 1 + part as u64, 1, 0);
+            c
+        };
+        s.header.tick = 1;
+        helper.on_tick(&s, vec![hold, call(1), call(2)], 1, &mut strategy);
+        let answers: BTreeMap<(u32, u32), Message> = sent(&mut helper)
+            .into_iter()
+            .filter_map(|c| Some(((c.to, c.task), c.message().ok()?)))
+            .collect();
+        assert_eq!(answers.get(&(9, task_id(0, 0))), Some(&Message::Refuse));
+        assert_eq!(answers.get(&(1, task_id(0, 2))), Some(&Message::Refuse));
+        assert!(
+            matches!(
+                answers.get(&(1, task_id(0, 1))),
+                Some(Message::Propose { .. })
+            ),
+            "{answers:?}"
+        );
+        assert_eq!(
+            helper.stats.unwilling, 2,
+            "the hold and the call for part 2"
+        );
     }
 
     #[test]

@@ -81,6 +81,10 @@ pub struct MotivationConfig {
     /// helpers waiting near it with a later part) a helper puts the part it
     /// carries down and goes to hold.
     pub go_help_above: f64,
+    /// Tasks in hand (awarded, not done) at which the leader inhibits a robot's
+    /// drive to help, again every heartbeat while it holds that many, so an
+    /// overloaded robot refuses calls and requests for help; 0: never.
+    pub inhibit_loaded_at: u32,
 }
 
 /// The organization's numbers and rules.
@@ -151,6 +155,7 @@ impl Default for MotivationConfig {
             stop_below: 0.3,
             help_below: 0.3,
             go_help_above: 0.8,
+            inhibit_loaded_at: 2,
         }
     }
 }

@@ -10,8 +10,10 @@ use serde::{Deserialize, Serialize};
 /// collaboration frame may be marked cell-wide; 9: a command says how many
 /// collaboration frames and plans its sender sent with it, and a state how many
 /// of them the tick before it carried; 10: `agent/social` shows where verdicts
-/// land, the class of the map worked on and the retrainings of recognition.)
-pub const CONTRACT_VERSION: u32 = 10;
+/// land, the class of the map worked on and the retrainings of recognition; 11:
+/// it counts refusals for want of motivation and inhibitions of the drive to
+/// help.)
+pub const CONTRACT_VERSION: u32 = 11;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
 /// [`TOOL_SENDER_BASE`] on, so they never pass for an agent.

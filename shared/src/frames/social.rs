@@ -124,6 +124,11 @@ pub struct SocialState {
     /// initiation), each filing its experience, and verdicts still to come,
     /// under the new classes.
     pub retrained: u32,
+    /// Calls for proposals and requests for help it refused for want of
+    /// motivation (its drive to help below `help_below`), and inhibitions of its
+    /// drive to help it received.
+    pub unwilling: u32,
+    pub help_inhibited: u32,
 }
 
 /// Slots in [`SocialState::heard`].

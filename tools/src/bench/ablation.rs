@@ -16,12 +16,20 @@ use std::path::Path;
 type SwitchOff = fn(&mut CellConfig);
 
 /// The rows: each a name and what it switches off (the first, nothing).
-const VARIANTS: [(&str, SwitchOff); 10] = [
+const VARIANTS: [(&str, SwitchOff); 12] = [
     ("whole organization", |_| {}),
     ("no teaching", |c| c.social.teaching = false),
     ("no criticism", |c| c.social.criticism = false),
     ("no arbitration", |c| c.social.arbitration = false),
     ("no excitation", |c| c.social.excitation = false),
+    ("no overload inhibition", |c| {
+        c.social.motivation.inhibit_loaded_at = 0
+    }),
+    // Not a switch: overloaded at one task in hand instead of two (measured, not
+    // the default: BENCHMARKS.md).
+    ("inhibited at one task", |c| {
+        c.social.motivation.inhibit_loaded_at = 1
+    }),
     ("no fixture advice", |c| c.social.fixture_advice = false),
     ("no range rule", |c| c.social.range_rule = false),
     ("no roles", |c| c.social.roles = false),
@@ -75,6 +83,8 @@ pub struct Row {
     pub trials: u64,
     /// Distributed criticism over the row's runs.
     pub criticism: CriticismSummary,
+    /// Calls and requests for help refused for want of motivation.
+    pub unwilling: u64,
     /// Figures minus the whole organization's.
     pub difference: [f64; 4],
     /// Whether the difference of tasks per 1000 ticks, actions or faults per
@@ -167,8 +177,15 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
     let full = Figures::of(&rows[0].1.iter().collect::<Vec<_>>()).values();
     let mut ablation = Vec::new();
     println!(
-        "{:<20} {:>12} {:>13} {:>12} {:>11}  {:>7} {:>9}",
-        "", "tasks/1000t", "actions/task", "faults/task", "msg/task", "done", "criticism"
+        "{:<22} {:>12} {:>13} {:>12} {:>11}  {:>7} {:>9} {:>9}",
+        "",
+        "tasks/1000t",
+        "actions/task",
+        "faults/task",
+        "msg/task",
+        "done",
+        "criticism",
+        "unwilling"
     );
     for (i, (name, runs)) in rows.iter().enumerate() {
         let first = i == 0;
@@ -183,8 +200,9 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
         let criticism = runs
             .iter()
             .fold(CriticismSummary::default(), |a, r| a + r.criticism.clone());
+        let unwilling: u64 = runs.iter().map(|r| r.unwilling).sum();
         println!(
-            "{name:<20} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9}{}",
+            "{name:<22} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9} {unwilling:>9}{}",
             cell_of(f[0], difference[0], first, 2),
             cell_of(f[1], difference[1], first, 1),
             cell_of(f[2], difference[2], first, 1),
@@ -204,6 +222,7 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
             tasks_total: total,
             trials: runs.iter().map(|r| r.trials).sum(),
             criticism,
+            unwilling,
             difference,
             beyond_spread,
         });

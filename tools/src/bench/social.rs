@@ -132,6 +132,8 @@ pub(super) struct Run {
     pub collab_messages: u64,
     /// Distributed criticism, as the summary counts it.
     pub criticism: CriticismSummary,
+    /// Calls and requests for help refused for want of motivation, all agents.
+    pub unwilling: u64,
     pub lost: u64,
     /// The machine's CPU idle while the cell ran (all cores, `/proc/stat`).
     pub cpu_idle_percent: Option<f64>,
@@ -228,6 +230,9 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
         faults: records("faults"),
         collab_messages: received("collab") + received("collab/experience"),
         criticism: serde_json::from_value(s["criticism"].clone()).unwrap_or_default(),
+        unwilling: s["social"]
+            .as_object()
+            .map_or(0, |a| a.values().map(|v| u(&v["unwilling"])).sum()),
         lost: u(&record["lost"]),
         cpu_idle_percent: s["cpu_idle_percent"].as_f64(),
     })
