@@ -25,7 +25,8 @@ pub enum ConfigError {
 }
 
 impl ConfigError {
-    pub(super) fn with_origin(self, origin: &str) -> Self {
+    /// The error as said of `origin` (a file's path, or what stands for one).
+    pub fn with_origin(self, origin: &str) -> Self {
         match self {
             ConfigError::Invalid {
                 key, reason, line, ..

@@ -119,8 +119,10 @@ pub fn effective_cell(args: &UpArgs) -> Result<CellConfig> {
         .map_or("<embedded default cell>".to_string(), |p| {
             p.display().to_string()
         });
-    cell.validate()
-        .map_err(|e| anyhow::anyhow!("{origin} (with the command line's overrides): {e}"))?;
+    cell.validate().map_err(|e| {
+        let e = e.with_origin(&origin);
+        anyhow::anyhow!("{e} (with the command line's overrides)")
+    })?;
     if let Some(path) =
         cell_agents::robot::recognizer::cell_model_path(&cell, args.cell_file.as_deref())
     {
