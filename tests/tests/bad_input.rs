@@ -39,13 +39,20 @@ fn invalid_cell_file_is_refused_before_anything_starts_naming_the_key() {
     std::fs::write(&unknown.cell_file, toml::to_string(&table).expect("TOML")).expect("write");
     let err = refused(&unknown, &["up", &unknown.cell_file.display().to_string()]);
     assert!(err.contains("sede") && err.contains("line"), "{err}");
-    // An override out of range names the key and says it came from the command line.
-    let err = refused(&cell, &["up", "--episodes", "0"]);
-    assert!(
-        err.contains("<embedded default cell>: key `scenario.episodes`")
-            && err.contains("(with the command line's overrides)"),
-        "{err}"
-    );
+    // An override out of range names the cell, the key, and the command line.
+    let good = TestCell::new("override");
+    let file = good.cell_file.display().to_string();
+    for (args, origin) in [
+        (vec!["up", "--episodes", "0"], "<embedded default cell>"),
+        (vec!["up", &file, "--episodes", "0"], file.as_str()),
+    ] {
+        let err = refused(&good, &args);
+        assert!(
+            err.contains(&format!("{origin}: key `scenario.episodes`"))
+                && err.contains("(with the command line's overrides)"),
+            "{err}"
+        );
+    }
 }
 
 #[test]

@@ -590,9 +590,10 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
 /// The bench's teaching cell on seed 1, in lockstep, with the leader inhibiting
 /// the drive to help of every robot with a task in hand (`inhibit_loaded_at =
 /// 1`; the default, 2, never meets a call in this cell). A helper so inhibited
-/// refuses the fixture's call for a holder: its drive to help is below
-/// `help_below` then, the leader's inhibition came before, and the refusal is
-/// counted; rested helpers still offer.
+/// refuses the fixture's call for a holder with its hands free: its drive to
+/// help is below `help_below` then, a leader's inhibition came within the ticks
+/// the drive takes to recover, and `agent/social` counts the refusal on that
+/// tick; rested helpers still offer.
 #[test]
 fn an_inhibited_helper_refuses_to_hold() {
     let cell = TestCell::with_cell("inhibited", |c| {
@@ -606,8 +607,11 @@ fn an_inhibited_helper_refuses_to_hold() {
     let help_below = config.social.motivation.help_below as f32;
     // One tick's decay back toward the baseline, which the drive may have made
     // between the refusal and the state published on that tick.
-    let decay = (config.social.motivation.baseline as f32 - help_below)
-        * config.social.motivation.decay as f32;
+    let m = config.social.motivation;
+    let decay = (m.baseline as f32 - help_below) * m.decay as f32;
+    // Ticks a drive inhibited to 0 takes to decay back to `help_below`: a refusal
+    // for want of motivation comes within them of an inhibition.
+    let recovers = ((1.0 - m.help_below / m.baseline).ln() / (1.0 - m.decay).ln()).ceil() as u64;
     let s = cell.up_summary(&["--episodes", "6"]);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     let rec = cell.recording();
@@ -623,11 +627,18 @@ fn an_inhibited_helper_refuses_to_hold() {
         .map(|a| a.id)
         .collect();
     let social = frames::<SocialState>(&rec, "agent/social");
-    let drive_at = |robot: u32, tick: u64| {
+    let social_at = |robot: u32, tick: u64| {
         social
             .iter()
             .find(|f| f.header.sender == robot && f.header.tick == tick)
-            .map(|f| f.help)
+    };
+    let unwilling_before = |robot: u32, tick: u64| {
+        social
+            .iter()
+            .filter(|f| f.header.sender == robot && f.header.tick < tick)
+            .map(|f| f.unwilling)
+            .max()
+            .unwrap_or(0)
     };
     let states = frames::<SimState>(&rec, "sim/state");
     let free_hands = |robot: u32, tick: u64| {
@@ -642,6 +653,7 @@ fn an_inhibited_helper_refuses_to_hold() {
             leaders.contains(&c.header.sender)
                 && c.to == robot
                 && c.header.tick < tick
+                && tick <= c.header.tick + recovers
                 && matches!(
                     m,
                     Message::Inhibit {
@@ -661,20 +673,23 @@ fn an_inhibited_helper_refuses_to_hold() {
             Message::OfferHelp { .. } => offered += 1,
             Message::Refuse => {
                 // A refusal with busy hands says nothing of motivation.
-                let Some(help) = drive_at(robot, c.header.tick) else {
+                let tick = c.header.tick;
+                let Some(st) = social_at(robot, tick) else {
                     continue;
                 };
-                if !free_hands(robot, c.header.tick) {
+                if !free_hands(robot, tick) || st.help >= help_below + decay {
                     continue;
                 }
-                if help < help_below + decay {
-                    assert!(
-                        inhibited_before(robot, c.header.tick),
-                        "robot {robot} refused at tick {} with drive {help}, inhibited by no leader",
-                        c.header.tick
-                    );
-                    refused += 1;
-                }
+                assert!(
+                    inhibited_before(robot, tick),
+                    "robot {robot} refused at tick {tick} with drive {}, inhibited by no leader within {recovers} ticks",
+                    st.help
+                );
+                assert!(
+                    st.unwilling > unwilling_before(robot, tick),
+                    "robot {robot}'s refusal at tick {tick} is counted"
+                );
+                refused += 1;
             }
             _ => {}
         }
@@ -682,11 +697,6 @@ fn an_inhibited_helper_refuses_to_hold() {
     println!("{refused} refusals for want of motivation, {offered} offers");
     assert!(refused > 0, "an inhibited helper refused to hold");
     assert!(offered > 0, "rested helpers offered");
-    let unwilling: u32 = s.social.values().map(|a| a.unwilling).sum();
-    assert!(
-        unwilling >= refused,
-        "each refusal for want of motivation counted: {unwilling} < {refused}"
-    );
     let inhibited: u32 = s.social.values().map(|a| a.help_inhibited).sum();
     assert!(inhibited > 0, "inhibitions of the drive to help counted");
     cell.assert_nothing_left();

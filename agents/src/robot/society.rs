@@ -201,6 +201,7 @@ impl Society {
             self.criticisms.clear();
             self.lost.clear();
             self.award_ways.clear();
+            self.inhibited_loaded.clear();
             // Verdicts of the episode before still come; older ones never will.
             let episode = state.episode;
             self.done_class
@@ -241,6 +242,7 @@ impl Society {
                 self.lead(state, here, tick, strategy);
             } else {
                 self.award_ways.clear();
+                self.inhibited_loaded.clear();
             }
             self.review_lost(state, here, strategy);
         }
@@ -462,7 +464,9 @@ impl Society {
             Message::Excite { drive, strength } if self.config.excitation => {
                 self.motivation.excite(drive, strength as f64)
             }
-            Message::Inhibit { drive, strength } => self.on_inhibit(drive, strength as f64),
+            Message::Inhibit { drive, strength } if self.config.excitation => {
+                self.on_inhibit(drive, strength as f64)
+            }
             Message::Evaluation { verdict, score } => {
                 self.stats.score = score;
                 // Filed under the class of the task's own map (the robot may be
@@ -532,9 +536,10 @@ impl Society {
     /// Whether it bids on a call for `task`: a robot whose drive to help is low
     /// refuses (and counts it), except for the part the fixture takes next,
     /// which it always bids on: were every robot overloaded, the next part would
-    /// go to nobody, and the later parts they hold cannot go in before it.
+    /// go to nobody, and the later parts they hold cannot go in before it. With
+    /// no next part known (no fixture says it) any part may be that one.
     fn answers_call(&mut self, task: u32) -> bool {
-        if self.motivation.willing() || self.fixture_next == Some(task) {
+        if self.motivation.willing() || self.fixture_next.is_none_or(|n| n == task) {
             return true;
         }
         self.stats.unwilling += 1;
@@ -667,11 +672,12 @@ impl Society {
                 let called = task_parts(f.task).1;
                 let leaves = me.is_some_and(|r| r.holding != called) && self.motivation.eager();
                 let free = !carrying || leaves;
-                let willing = self.motivation.willing();
-                let can = free && willing && self.hold.is_none();
-                if free && !willing && self.hold.is_none() {
-                    self.stats.unwilling += 1;
-                }
+                // A call gone cell-wide is answered whatever the drive: nobody in
+                // reach offered, and the next part cannot wait for the drives.
+                let willing = self.motivation.willing() || f.flags & CELL_WIDE != 0;
+                let open = free && self.hold.is_none();
+                self.stats.unwilling += (open && !willing) as u32;
+                let can = open && willing;
                 let m = if can {
                     let put_down = carrying as u32;
                     Message::OfferHelp {
@@ -762,12 +768,13 @@ impl Society {
 
     /// A robot with `inhibit_loaded_at` tasks in hand is overloaded: the leader
     /// inhibits its drive to help, and again every heartbeat while it stays so,
-    /// so it refuses calls and requests for help (its own, the leader's, without
-    /// a message). Once its load falls the drive decays back as after any
-    /// inhibition.
+    /// so that it refuses calls and requests for help. The leader inhibits
+    /// itself without a message. Once a robot's load falls, its drive decays
+    /// back as after any inhibition.
     fn inhibit_overloaded(&mut self, registered: &BTreeSet<u32>, tick: u64, here: [u16; 2]) {
         let at = self.config.motivation.inhibit_loaded_at as usize;
-        if at == 0 {
+        // Switched off, an inhibition would move nothing: none is sent.
+        if at == 0 || !self.config.excitation {
             return;
         }
         let every = self.config.heartbeat_every as u64;
@@ -784,22 +791,19 @@ impl Society {
                 continue;
             }
             self.inhibited_loaded.insert(robot, tick);
-            let inhibit = Message::Inhibit {
-                drive: Drive::Help,
-                strength: 1.0,
-            };
             if robot == self.me {
                 self.on_inhibit(Drive::Help, 1.0);
             } else {
+                let inhibit = Message::Inhibit {
+                    drive: Drive::Help,
+                    strength: 1.0,
+                };
                 self.send(Collab::carrying(robot, NO_TASK, inhibit), here, None);
             }
         }
     }
 
     fn on_inhibit(&mut self, drive: Drive, strength: f64) {
-        if !self.config.excitation {
-            return;
-        }
         self.motivation.inhibit(drive, strength);
         if drive == Drive::Help {
             self.stats.help_inhibited += 1;
@@ -1242,6 +1246,16 @@ mod tests {
 
     #[test]
     fn the_leader_inhibits_an_overloaded_robots_drive_to_help_every_heartbeat() {
+        // Robot 2 carries part 0 and the leader, robot 1, part 1.
+        let state = |tick: u64| {
+            let mut s = loaded_state(tick);
+            s.robots[0].holding = 1;
+            (s.tasks[1].status, s.tasks[1].by) = (TaskStatus::Carried as u8, 1);
+            // No part waits: the leader would win it, busy as it is (no next
+            // part is known), and hold two tasks.
+            s.task_count = 2;
+            s
+        };
         let inhibitions = |at: u32| {
             let mut cell = CellConfig::default_cell();
             cell.social.motivation.inhibit_loaded_at = at;
@@ -1249,7 +1263,7 @@ mod tests {
             let mut strategy = Strategy::new(1, (2, 1), 1);
             let mut ticks = Vec::new();
             for tick in 0..25 {
-                leader.on_tick(&loaded_state(tick), vec![], tick, &mut strategy);
+                leader.on_tick(&state(tick), vec![], tick, &mut strategy);
                 let inhibit = Message::Inhibit {
                     drive: Drive::Help,
                     strength: 1.0,
@@ -1261,13 +1275,21 @@ mod tests {
                     ticks.push(tick);
                 }
             }
-            ticks
+            let me = leader.stats.help_inhibited;
+            assert_eq!(
+                leader.motivation.willing(),
+                me == 0,
+                "{:?}",
+                leader.motivation
+            );
+            (ticks, me)
         };
-        // One task in hand: overloaded at 1, again every heartbeat (10 ticks).
-        assert_eq!(inhibitions(1), [0, 10, 20]);
+        // One task in hand: overloaded at 1, again every heartbeat (10 ticks);
+        // the leader inhibits itself as often, without a message.
+        assert_eq!(inhibitions(1), (vec![0, 10, 20], 3));
         // Not at 2 (the default), nor when switched off.
-        assert_eq!(inhibitions(2), Vec::<u64>::new());
-        assert_eq!(inhibitions(0), Vec::<u64>::new());
+        assert_eq!(inhibitions(2), (vec![], 0));
+        assert_eq!(inhibitions(0), (vec![], 0));
     }
 
     #[test]
@@ -1326,6 +1348,28 @@ mod tests {
             helper.stats.unwilling, 2,
             "the hold and the call for part 2"
         );
+        // A call for a holder gone cell-wide is answered all the same.
+        let mut urgent = from_fixture(Message::RequestHelp(Help::Hold), task_id(0, 0));
+        (urgent.to, urgent.flags) = (BROADCAST, CELL_WIDE);
+        s.header.tick = 2;
+        helper.on_tick(&s, vec![urgent], 2, &mut strategy);
+        let offer = sent(&mut helper).into_iter().find(|c| c.to == 9);
+        assert!(
+            offer.is_some_and(|c| matches!(c.message(), Ok(Message::OfferHelp { .. }))),
+            "{offer:?}"
+        );
+        // With no next part known, any call may be for it: an inhibited robot bids.
+        let mut unknown = Society::new(&cell, 2, 0, true);
+        s.header.tick = 0;
+        unknown.on_tick(&s, vec![inhibit], 0, &mut strategy);
+        s.header.tick = 1;
+        unknown.on_tick(&s, vec![call(2)], 1, &mut strategy);
+        let bid = sent(&mut unknown).into_iter().find(|c| c.to == 1);
+        assert!(
+            bid.is_some_and(|c| matches!(c.message(), Ok(Message::Propose { .. }))),
+            "{bid:?}"
+        );
+        assert!(!unknown.motivation.willing());
     }
 
     #[test]

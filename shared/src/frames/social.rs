@@ -125,8 +125,9 @@ pub struct SocialState {
     /// under the new classes.
     pub retrained: u32,
     /// Calls for proposals and requests for help it refused for want of
-    /// motivation (its drive to help below `help_below`), and inhibitions of its
-    /// drive to help it received.
+    /// motivation (its drive to help below `help_below`; a call called again is
+    /// counted again), and inhibitions of its drive to help it received (the
+    /// leader's of an overloaded robot, the fixture's calming ones).
     pub unwilling: u32,
     pub help_inhibited: u32,
 }

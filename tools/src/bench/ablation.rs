@@ -1,7 +1,8 @@
 //! `cellctl bench social --ablate`: the teaching cell (4 robots, a feeder and a
 //! fixture, six similar episodes of the hidden world) with the whole organization
-//! and with each of its mechanisms switched off in turn (`[social]` switches), and
-//! as a flat team (no leader), on the same seeds. A mechanism that changes no
+//! and with each of its mechanisms switched off in turn (`[social]` switches), an
+//! overloaded robot inhibited from one task in hand instead of two, and as a flat
+//! team (no leader), on the same seeds. A mechanism that changes no
 //! figure by more than the whole organization's own spread over the seeds is not
 //! shown to do anything.
 
@@ -12,10 +13,10 @@ use cell_shared::config::{CellConfig, OrganizationForm};
 use serde::Serialize;
 use std::path::Path;
 
-/// What a row switches off in the cell.
+/// What a row changes in the cell: mostly a mechanism switched off.
 type SwitchOff = fn(&mut CellConfig);
 
-/// The rows: each a name and what it switches off (the first, nothing).
+/// The rows: each a name and what it changes (the first, nothing).
 const VARIANTS: [(&str, SwitchOff); 12] = [
     ("whole organization", |_| {}),
     ("no teaching", |c| c.social.teaching = false),
