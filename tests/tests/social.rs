@@ -388,6 +388,41 @@ fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
     );
 }
 
+/// The bench's teaching cell on `seed` (its name and clock the test's), with
+/// `edit` applied.
+fn teaching_test_cell(test: &str, seed: u64, edit: impl FnOnce(&mut CellConfig)) -> TestCell {
+    TestCell::with_cell(test, |c| {
+        let (name, clock) = (c.name.clone(), c.clock);
+        *c = cell_tools::bench::social::teaching_cell(seed, true);
+        (c.name, c.clock) = (name, clock);
+        edit(c);
+    })
+}
+
+/// The agents that called for proposals: the leaders of the run.
+fn leaders(collab: &[(Collab, Message)]) -> std::collections::BTreeSet<u32> {
+    collab
+        .iter()
+        .filter(|(_, m)| *m == Message::CallForProposals)
+        .map(|(c, _)| c.header.sender)
+        .collect()
+}
+
+/// The highest `count` of `robot`'s social frames before `tick` (0 with none).
+fn count_before(
+    social: &[SocialState],
+    robot: u32,
+    tick: u64,
+    count: impl Fn(&SocialState) -> u32,
+) -> u32 {
+    social
+        .iter()
+        .filter(|f| f.header.sender == robot && f.header.tick < tick)
+        .map(count)
+        .max()
+        .unwrap_or(0)
+}
+
 /// The bench's teaching cell (`cellctl bench social --ablate`: 4 robots, robots 3
 /// and 4 opponents, six episodes of one family) on seed 3, in lockstep, with the
 /// roles as they are or switched off (every robot may criticize). Every criticism
@@ -397,20 +432,11 @@ fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
 /// (Lockstep makes the run the same every time; another world may need another
 /// seed.)
 fn criticism_in_the_teaching_cell(test: &str, roles: bool) -> (Vec<u32>, usize) {
-    let cell = TestCell::with_cell(test, |c| {
-        let (name, clock) = (c.name.clone(), c.clock);
-        *c = cell_tools::bench::social::teaching_cell(3, true);
-        (c.name, c.clock) = (name, clock);
-        c.social.roles = roles;
-    });
+    let cell = teaching_test_cell(test, 3, |c| c.social.roles = roles);
     let s = cell.up_summary(&["--episodes", "6"]);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     let collab = messages(&cell.recording());
-    let leaders: std::collections::BTreeSet<u32> = collab
-        .iter()
-        .filter(|(_, m)| *m == Message::CallForProposals)
-        .map(|(c, _)| c.header.sender)
-        .collect();
+    let leaders = leaders(&collab);
     let mut critics = Vec::new();
     let mut won = 0;
     // Frames of one tick from different publishers are recorded in no set order:
@@ -501,14 +527,8 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
     let collab = messages(&rec);
     let socials: Vec<SocialState> = frames(&rec, "agent/social");
     // How often `robot` had been retrained in its frames before `tick`.
-    let retrained_before = |robot: u32, tick: u64| {
-        socials
-            .iter()
-            .filter(|x| x.header.sender == robot && x.header.tick < tick)
-            .map(|x| x.retrained)
-            .max()
-            .unwrap_or(0)
-    };
+    let retrained_before =
+        |robot: u32, tick: u64| count_before(&socials, robot, tick, |x| x.retrained);
     let metrics: Vec<TaskMetrics> = frames(&rec, "agent/metrics");
     let mut before: std::collections::BTreeMap<u32, u32> = Default::default();
     let (mut filed, mut compared, mut elsewhere, mut refiled) = (0, 0, 0, 0);
@@ -596,10 +616,7 @@ fn a_verdict_lands_on_the_class_of_the_tasks_map() {
 /// tick; rested helpers still offer.
 #[test]
 fn an_inhibited_helper_refuses_to_hold() {
-    let cell = TestCell::with_cell("inhibited", |c| {
-        let (name, clock) = (c.name.clone(), c.clock);
-        *c = cell_tools::bench::social::teaching_cell(1, true);
-        (c.name, c.clock) = (name, clock);
+    let cell = teaching_test_cell("inhibited", 1, |c| {
         c.social.motivation.inhibit_loaded_at = 1;
     });
     let config = cell.config();
@@ -616,11 +633,7 @@ fn an_inhibited_helper_refuses_to_hold() {
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
     let rec = cell.recording();
     let collab = messages(&rec);
-    let leaders: std::collections::BTreeSet<u32> = collab
-        .iter()
-        .filter(|(_, m)| *m == Message::CallForProposals)
-        .map(|(c, _)| c.header.sender)
-        .collect();
+    let leaders = leaders(&collab);
     let helpers: std::collections::BTreeSet<u32> = config
         .robots()
         .filter(|a| a.roles.contains(&Role::Helper))
@@ -632,14 +645,8 @@ fn an_inhibited_helper_refuses_to_hold() {
             .iter()
             .find(|f| f.header.sender == robot && f.header.tick == tick)
     };
-    let unwilling_before = |robot: u32, tick: u64| {
-        social
-            .iter()
-            .filter(|f| f.header.sender == robot && f.header.tick < tick)
-            .map(|f| f.unwilling)
-            .max()
-            .unwrap_or(0)
-    };
+    let unwilling_before =
+        |robot: u32, tick: u64| count_before(&social, robot, tick, |f| f.unwilling);
     let states = frames::<SimState>(&rec, "sim/state");
     let free_hands = |robot: u32, tick: u64| {
         states
