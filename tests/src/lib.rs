@@ -277,8 +277,48 @@ impl TestCell {
     }
 }
 
+impl TestCell {
+    /// Each log of the run folder: its last `per_log` warnings and errors, and
+    /// its last lines.
+    pub fn warnings_of_run(&self, per_log: usize) -> String {
+        let mut logs: Vec<PathBuf> = std::fs::read_dir(self.run_dir())
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "log"))
+            .collect();
+        logs.sort();
+        let mut out = String::new();
+        for log in logs {
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            let lines: Vec<&str> = text
+                .lines()
+                .filter(|l| l.contains(" WARN ") || l.contains(" ERROR "))
+                .collect();
+            let all: Vec<&str> = text.lines().collect();
+            out += &format!("--- {} ({} warnings):\n", log.display(), lines.len());
+            for l in &lines[lines.len().saturating_sub(per_log)..] {
+                out += l;
+                out.push('\n');
+            }
+            out += "    … last lines:\n";
+            for l in &all[all.len().saturating_sub(3)..] {
+                out += l;
+                out.push('\n');
+            }
+        }
+        out
+    }
+}
+
 impl Drop for TestCell {
     fn drop(&mut self) {
+        if std::thread::panicking() {
+            // What went wrong in the processes, beside the assertion (CI keeps
+            // no folder).
+            eprint!("{}", self.warnings_of_run(20));
+        }
         // A failed test's folder (recording, logs) is kept when asked, to look into.
         if std::thread::panicking() && std::env::var_os("CELL_TEST_KEEP").is_some() {
             eprintln!("kept for inspection: {}", self.dir.display());

@@ -127,9 +127,11 @@ fn a_killed_link_is_started_again_and_the_agents_behind_it_rejoin() {
     }
     let victim = cell.pid_of("link-main");
     // A link that ends sooner after its start stays down (it cannot start):
-    // this one ran longer, past more ticks.
+    // this one ran longer, past more ticks. The margin: `cellctl up` counts from
+    // after the spawn, and /proc's start time is in clock ticks.
     let old_enough = watch.state(Duration::from_secs(120), |_| {
-        cell_tools::procfs::age(victim).is_some_and(|a| a > LINK_MIN_RUN)
+        cell_tools::procfs::age(victim)
+            .is_some_and(|a| a > LINK_MIN_RUN + Duration::from_millis(500))
     });
     let killed_at = old_enough
         .unwrap_or_else(|| panic!("the link runs past {LINK_MIN_RUN:?}"))
