@@ -669,6 +669,46 @@ pub fn terminated(result: Result<WaitSetRunResult, WaitSetRunError>) -> Result<b
     }
 }
 
+/// Removes the shared memory of the domain's listeners whose socket is gone:
+/// what a listener leaves when its process is killed while dropping it (the
+/// socket goes first, and a dead node's sweep no longer finds the listener).
+/// Only once the processes that own the domain's listeners are gone; and only
+/// segments older than a second (one being made may not have its socket yet).
+/// Returns how many were removed.
+pub fn remove_orphan_listener_segments(config: &Config) -> usize {
+    let prefix = config.global.prefix.to_string();
+    let socket_suffix = config.global.service.event_connection_suffix.to_string();
+    let suffix = format!("{socket_suffix}_mgmt");
+    let root = std::path::PathBuf::from(config.global.root_path().to_string());
+    let mut removed = 0;
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name
+            .strip_prefix(&prefix)
+            .and_then(|n| n.strip_suffix(&suffix))
+        else {
+            continue;
+        };
+        // `<service hash>_<listener id>`; the socket is `<prefix><listener id>.event`.
+        let Some(id) = stem.rsplit('_').next().filter(|id| !id.is_empty()) else {
+            continue;
+        };
+        let socket = root.join(format!("{prefix}{id}{socket_suffix}"));
+        let settled = e.metadata().and_then(|m| m.modified()).is_ok_and(|t| {
+            t.elapsed()
+                .is_ok_and(|age| age > std::time::Duration::from_secs(1))
+        });
+        if settled && !socket.exists() && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Removes the management segment iceoryx2 keeps for the domain of `prefix` (its
 /// node counter, left on purpose when the last node goes). Only for a prefix that
 /// is one owner's alone (a test's, a soak's) once its processes are gone: else
@@ -706,6 +746,36 @@ mod tests {
             },
         ];
         cell
+    }
+
+    #[test]
+    fn a_listeners_segment_without_its_socket_is_removed_and_one_with_it_kept() {
+        let root = std::env::temp_dir().join(format!("ipc-orphan-{}", std::process::id()));
+        std::fs::create_dir_all(&root).expect("a root folder");
+        let prefix = format!("orphan{}_", std::process::id());
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(prefix.as_bytes()).expect("a prefix");
+        config
+            .global
+            .set_root_path(&Path::new(root.to_string_lossy().as_bytes()).expect("a path"));
+        let segment = |id: &str| format!("/dev/shm/{prefix}33c1ac61_{id}.event_mgmt");
+        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(10);
+        for id in ["11", "22", "33"] {
+            let f = std::fs::File::create(segment(id)).expect("a segment");
+            if id != "33" {
+                f.set_modified(old).expect("an old one");
+            }
+        }
+        // Listener 22 still has its socket; 33 is being made (a new segment).
+        std::fs::write(root.join(format!("{prefix}22.event")), b"").expect("a socket");
+        assert_eq!(remove_orphan_listener_segments(&config), 1);
+        assert!(!std::path::Path::new(&segment("11")).exists());
+        assert!(std::path::Path::new(&segment("22")).exists());
+        assert!(std::path::Path::new(&segment("33")).exists());
+        for id in ["22", "33"] {
+            let _ = std::fs::remove_file(segment(id));
+        }
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]

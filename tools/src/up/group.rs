@@ -337,6 +337,12 @@ impl ChildGroup {
             }
             std::thread::sleep(Duration::from_millis(100));
         }
+        for config in &self.configs {
+            let n = ipc::remove_orphan_listener_segments(config);
+            if n > 0 {
+                tracing::info!("removed the shared memory of {n} listener(s) left half removed");
+            }
+        }
         self.agents.clear();
         self.links.clear();
         self.sim = None;
