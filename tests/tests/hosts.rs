@@ -615,6 +615,13 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
         );
     }
     assert_eq!(on_vision.len(), 3, "nothing else on vision: {on_vision:?}");
+    // Each part stopped its children, none killed (a link's Zenoh close waits
+    // some 5 s for the other part's link, gone by then).
+    for state in [&main_state, &vision_state] {
+        let log = state.join(&cell.name).join("run/cellctl-up.log");
+        let text = std::fs::read_to_string(&log).expect("the part's log");
+        assert!(!text.contains("did not stop"), "{}:\n{text}", log.display());
+    }
     cell.assert_nothing_left();
 }
 

@@ -15,6 +15,12 @@ use std::time::{Duration, Instant};
 
 /// How long a child gets to stop after SIGTERM before SIGKILL.
 const GRACE: Duration = Duration::from_secs(5);
+/// How long a link may take to stop. Its drop closes its Zenoh session, which
+/// waits for a peer that is gone: about 5 s here (4.96 to 5.17 s in the hosts
+/// tests), at most Zenoh's own 10 s. Killed at 5 s, a link was often still in
+/// that close (seen with gdb), and a hosts test once found a listener of one
+/// half removed.
+const LINK_GRACE: Duration = Duration::from_secs(12);
 
 /// A link that ends sooner than this after its start cannot start (a bad
 /// Zenoh config, a socket taken): it is not started again.
@@ -318,10 +324,10 @@ impl ChildGroup {
             &mut self.sim.iter_mut().collect::<Vec<_>>(),
             GRACE,
         ));
-        killed.extend(children::stop(
-            &mut self.links.iter_mut().collect::<Vec<_>>(),
-            GRACE,
-        ));
+        let links = children::stop(&mut self.links.iter_mut().collect::<Vec<_>>(), LINK_GRACE);
+        for name in links {
+            tracing::warn!("{name} did not stop within {LINK_GRACE:?}: killed");
+        }
         killed.extend(children::stop(
             &mut self.recorder.iter_mut().collect::<Vec<_>>(),
             GRACE,
