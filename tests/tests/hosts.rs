@@ -511,6 +511,16 @@ fn both_parts(cell: &TestCell, main_args: &[&str], vision_args: &[&str]) -> Part
     }
 }
 
+/// Each part (its state folder) stopped its children, none killed: a link's
+/// Zenoh close waits some 5 s for the other part's link, gone by then.
+fn no_child_killed(cell: &TestCell, states: &[&Path]) {
+    for state in states {
+        let log = state.join(&cell.name).join("run/cellctl-up.log");
+        let text = std::fs::read_to_string(&log).expect("the part's log");
+        assert!(!text.contains("did not stop"), "{}:\n{text}", log.display());
+    }
+}
+
 /// A UDP port on loopback (QUIC's) that nothing held a moment ago.
 fn free_port() -> u16 {
     let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
@@ -615,13 +625,7 @@ fn each_machine_starts_its_hosts_part_and_the_cell_does_every_task() {
         );
     }
     assert_eq!(on_vision.len(), 3, "nothing else on vision: {on_vision:?}");
-    // Each part stopped its children, none killed (a link's Zenoh close waits
-    // some 5 s for the other part's link, gone by then).
-    for state in [&main_state, &vision_state] {
-        let log = state.join(&cell.name).join("run/cellctl-up.log");
-        let text = std::fs::read_to_string(&log).expect("the part's log");
-        assert!(!text.contains("did not stop"), "{}:\n{text}", log.display());
-    }
+    no_child_killed(&cell, &[&main_state, &vision_state]);
     cell.assert_nothing_left();
 }
 
@@ -633,8 +637,9 @@ fn a_machines_part_ends_when_the_sims_part_is_gone_and_says_why() {
     let Parts {
         mut main,
         mut vision,
+        main_state,
+        vision_state,
         vision_summary,
-        ..
     } = both_parts(&cell, &[], &[]);
     watch
         .state(Duration::from_secs(120), |s| {
@@ -661,6 +666,7 @@ fn a_machines_part_ends_when_the_sims_part_is_gone_and_says_why() {
         "it says why: {err}"
     );
     assert_eq!(read_summary(&vision_summary).ended, EndReason::SimSilent);
+    no_child_killed(&cell, &[&main_state, &vision_state]);
     cell.assert_nothing_left();
 }
 
