@@ -672,9 +672,10 @@ pub fn terminated(result: Result<WaitSetRunResult, WaitSetRunError>) -> Result<b
 /// Removes the shared memory of the domain's listeners whose socket is gone:
 /// what a listener leaves when its process is killed while dropping it (the
 /// socket goes first, and a dead node's sweep no longer finds the listener).
-/// Only once the processes that own the domain's listeners are gone; and only
-/// segments older than a second (one being made may not have its socket yet).
-/// Returns how many were removed.
+/// What guards a live listener: its socket, under the same root (a listener is
+/// made segment first, socket next, so only segments older than 5 s go), and a
+/// name of exactly this domain's form (another domain's prefix may start with
+/// this one's). Called when a cell goes down. Returns how many were removed.
 pub fn remove_orphan_listener_segments(config: &Config) -> usize {
     let prefix = config.global.prefix.to_string();
     let socket_suffix = config.global.service.event_connection_suffix.to_string();
@@ -687,26 +688,32 @@ pub fn remove_orphan_listener_segments(config: &Config) -> usize {
         .flatten()
     {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(stem) = name
+        let Some(id) = name
             .strip_prefix(&prefix)
             .and_then(|n| n.strip_suffix(&suffix))
+            .and_then(listener_id)
         else {
-            continue;
-        };
-        // `<service hash>_<listener id>`; the socket is `<prefix><listener id>.event`.
-        let Some(id) = stem.rsplit('_').next().filter(|id| !id.is_empty()) else {
             continue;
         };
         let socket = root.join(format!("{prefix}{id}{socket_suffix}"));
         let settled = e.metadata().and_then(|m| m.modified()).is_ok_and(|t| {
             t.elapsed()
-                .is_ok_and(|age| age > std::time::Duration::from_secs(1))
+                .is_ok_and(|age| age > std::time::Duration::from_secs(5))
         });
         if settled && !socket.exists() && std::fs::remove_file(e.path()).is_ok() {
             removed += 1;
         }
     }
     removed
+}
+
+/// The listener id of a segment named `<type hash>_<id>` after the prefix (the
+/// hash: 40 hex digits, the SHA-1 of iceoryx2's storage type; the id: decimal).
+fn listener_id(stem: &str) -> Option<&str> {
+    let (hash, id) = stem.split_once('_')?;
+    let hex = hash.len() == 40 && hash.bytes().all(|b| b.is_ascii_hexdigit());
+    let decimal = !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit());
+    (hex && decimal).then_some(id)
 }
 
 /// Removes the management segment iceoryx2 keeps for the domain of `prefix` (its
@@ -758,24 +765,33 @@ mod tests {
         config
             .global
             .set_root_path(&Path::new(root.to_string_lossy().as_bytes()).expect("a path"));
-        let segment = |id: &str| format!("/dev/shm/{prefix}33c1ac61_{id}.event_mgmt");
-        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(10);
-        for id in ["11", "22", "33"] {
-            let f = std::fs::File::create(segment(id)).expect("a segment");
-            if id != "33" {
+        const HASH: &str = "33c1ac61b54bf6edd0a0a8390f0c2fd7cf74d745";
+        // 11: orphaned; 22: its socket is there; 33: being made (new); 44: of
+        // the domain `<prefix>x_`, whose prefix starts like this one's.
+        let segments = [
+            ("11", format!("{prefix}{HASH}_11")),
+            ("22", format!("{prefix}{HASH}_22")),
+            ("33", format!("{prefix}{HASH}_33")),
+            ("44", format!("{prefix}x_{HASH}_44")),
+        ];
+        let path = |stem: &str| std::path::PathBuf::from(format!("/dev/shm/{stem}.event_mgmt"));
+        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+        for (id, stem) in &segments {
+            let f = std::fs::File::create(path(stem)).expect("a segment");
+            if *id != "33" {
                 f.set_modified(old).expect("an old one");
             }
         }
-        // Listener 22 still has its socket; 33 is being made (a new segment).
         std::fs::write(root.join(format!("{prefix}22.event")), b"").expect("a socket");
         assert_eq!(remove_orphan_listener_segments(&config), 1);
-        assert!(!std::path::Path::new(&segment("11")).exists());
-        assert!(std::path::Path::new(&segment("22")).exists());
-        assert!(std::path::Path::new(&segment("33")).exists());
-        for id in ["22", "33"] {
-            let _ = std::fs::remove_file(segment(id));
+        for (id, stem) in &segments {
+            assert_eq!(path(stem).exists(), *id != "11", "segment {id}");
+            let _ = std::fs::remove_file(path(stem));
         }
         let _ = std::fs::remove_dir_all(&root);
+        assert_eq!(listener_id(&format!("{HASH}_123")), Some("123"));
+        assert_eq!(listener_id(&format!("x_{HASH}_123")), None);
+        assert_eq!(listener_id(&format!("{HASH}_")), None);
     }
 
     #[test]

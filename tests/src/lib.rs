@@ -275,35 +275,40 @@ impl TestCell {
             std::thread::sleep(Duration::from_millis(100));
         }
     }
-}
 
-impl TestCell {
-    /// Each log of the run folder: its last `per_log` warnings and errors, and
-    /// its last lines.
+    /// Each log of the run folders (the cell's, and each machine part's of its
+    /// own state folder): its last `per_log` warnings and errors, and its last
+    /// lines.
     pub fn warnings_of_run(&self, per_log: usize) -> String {
-        let mut logs: Vec<PathBuf> = std::fs::read_dir(self.run_dir())
-            .into_iter()
-            .flatten()
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|x| x == "log"))
-            .collect();
+        let mut logs: Vec<PathBuf> = Vec::new();
+        for state in std::fs::read_dir(&self.dir).into_iter().flatten().flatten() {
+            let run = state.path().join(&self.name).join("run");
+            logs.extend(
+                std::fs::read_dir(run)
+                    .into_iter()
+                    .flatten()
+                    .flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "log")),
+            );
+        }
         logs.sort();
         let mut out = String::new();
         for log in logs {
             let text = std::fs::read_to_string(&log).unwrap_or_default();
-            let lines: Vec<&str> = text
-                .lines()
+            let lines: Vec<&str> = text.lines().collect();
+            let warnings: Vec<&str> = lines
+                .iter()
+                .copied()
                 .filter(|l| l.contains(" WARN ") || l.contains(" ERROR "))
                 .collect();
-            let all: Vec<&str> = text.lines().collect();
-            out += &format!("--- {} ({} warnings):\n", log.display(), lines.len());
-            for l in &lines[lines.len().saturating_sub(per_log)..] {
+            out += &format!("--- {} ({} warnings):\n", log.display(), warnings.len());
+            for l in &warnings[warnings.len().saturating_sub(per_log)..] {
                 out += l;
                 out.push('\n');
             }
             out += "    … last lines:\n";
-            for l in &all[all.len().saturating_sub(3)..] {
+            for l in &lines[lines.len().saturating_sub(3)..] {
                 out += l;
                 out.push('\n');
             }

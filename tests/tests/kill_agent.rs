@@ -291,9 +291,12 @@ fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
         assert!(!cell.leftovers().is_empty(), "its monitor is left");
         // And a listener's shared memory without its socket: what one killed
         // while it was being dropped leaves (no node knows it any more).
-        let orphan = format!("/dev/shm/{}33c1ac61_1234.event_mgmt", cell.prefix);
+        let orphan = format!(
+            "/dev/shm/{}33c1ac61b54bf6edd0a0a8390f0c2fd7cf74d745_1234.event_mgmt",
+            cell.prefix
+        );
         std::fs::File::create(&orphan)
-            .and_then(|f| f.set_modified(std::time::SystemTime::now() - Duration::from_secs(5)))
+            .and_then(|f| f.set_modified(std::time::SystemTime::now() - Duration::from_secs(60)))
             .expect("a listener's segment");
         let (code, _, err) = cell.cellctl(&["down", &cell.name]);
         assert_eq!(code, 0, "{err}");

@@ -19,8 +19,9 @@ pub struct DownArgs {
     /// Root of the cells' state (default: $CELL_STATE_DIR, else $XDG_STATE_HOME/assembly-cell).
     #[arg(long)]
     pub state_dir: Option<PathBuf>,
-    /// How long to wait for the cell to stop.
-    #[arg(long, default_value = "30s", value_parser = crate::duration::parse_duration)]
+    /// How long to wait for the cell to stop (its supervisor gives each group of
+    /// children 5 s, links 12 s).
+    #[arg(long, default_value = "45s", value_parser = crate::duration::parse_duration)]
     pub timeout: Duration,
 }
 
