@@ -522,8 +522,9 @@ pub struct NodeInfo {
 }
 
 /// Lists the nodes whose name starts with `prefix`; dead ones are cleaned up (their
-/// stale resources removed) when `clean_dead` is set. Returns the nodes seen and how
-/// many dead ones were cleaned.
+/// stale resources removed) when `clean_dead` is set, and so are the domain's
+/// listener segments no node knows any more. Returns the nodes seen and how many
+/// dead ones were cleaned.
 pub fn list_nodes(
     config: &Config,
     prefix: &str,
@@ -582,6 +583,12 @@ pub fn list_nodes(
         service: "node list".into(),
         message: format!("{e:?}"),
     })?;
+    if clean_dead {
+        let orphans = remove_orphan_listener_segments(config);
+        if orphans > 0 {
+            tracing::info!("removed the shared memory of {orphans} listener(s) left half removed");
+        }
+    }
     Ok((seen, cleaned))
 }
 
@@ -675,18 +682,14 @@ pub fn terminated(result: Result<WaitSetRunResult, WaitSetRunError>) -> Result<b
 /// What guards a live listener: its socket, under the same root (a listener is
 /// made segment first, socket next, so only segments older than 5 s go), and a
 /// name of exactly this domain's form (another domain's prefix may start with
-/// this one's). Called when a cell goes down. Returns how many were removed.
-pub fn remove_orphan_listener_segments(config: &Config) -> usize {
+/// this one's). Returns how many were removed.
+fn remove_orphan_listener_segments(config: &Config) -> usize {
     let prefix = config.global.prefix.to_string();
     let socket_suffix = config.global.service.event_connection_suffix.to_string();
     let suffix = format!("{socket_suffix}_mgmt");
     let root = std::path::PathBuf::from(config.global.root_path().to_string());
     let mut removed = 0;
-    for e in std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-    {
+    for e in shm_entries() {
         let name = e.file_name().to_string_lossy().into_owned();
         let Some(id) = name
             .strip_prefix(&prefix)
@@ -707,6 +710,14 @@ pub fn remove_orphan_listener_segments(config: &Config) -> usize {
     removed
 }
 
+/// What is in /dev/shm, where iceoryx2's shared memory lives on Linux.
+fn shm_entries() -> impl Iterator<Item = std::fs::DirEntry> {
+    std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+}
+
 /// The listener id of a segment named `<type hash>_<id>` after the prefix (the
 /// hash: 40 hex digits, the SHA-1 of iceoryx2's storage type; the id: decimal).
 fn listener_id(stem: &str) -> Option<&str> {
@@ -721,11 +732,7 @@ fn listener_id(stem: &str) -> Option<&str> {
 /// is one owner's alone (a test's, a soak's) once its processes are gone: else
 /// every such run leaves one in /dev/shm.
 pub fn remove_management_segment(prefix: &str) {
-    for e in std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-    {
+    for e in shm_entries() {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with(prefix) && name.ends_with("global_mgmt") {
             let _ = std::fs::remove_file(e.path());

@@ -78,7 +78,6 @@ pub fn run(args: DownArgs) -> Result<u8> {
         .filter(|n| n.alive && n.pid.is_some())
         .collect();
     if alive.is_empty() {
-        ipc::remove_orphan_listener_segments(&config);
         eprintln!("cell {:?} is not up", args.cell);
         return Ok(0);
     }
@@ -94,7 +93,6 @@ pub fn run(args: DownArgs) -> Result<u8> {
         }
     }
     let _ = ipc::list_nodes(&config, &prefix, true);
-    ipc::remove_orphan_listener_segments(&config);
     eprintln!("cell {:?} is down", args.cell);
     Ok(0)
 }

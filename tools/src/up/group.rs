@@ -318,22 +318,16 @@ impl ChildGroup {
 
     /// Stops every child in order and cleans up after them.
     pub fn shutdown(&mut self) {
-        let mut agents: Vec<&mut ChildProc> = self.agents.iter_mut().collect();
-        let mut killed = children::stop(&mut agents, GRACE);
-        killed.extend(children::stop(
-            &mut self.sim.iter_mut().collect::<Vec<_>>(),
-            GRACE,
-        ));
-        let links = children::stop(&mut self.links.iter_mut().collect::<Vec<_>>(), LINK_GRACE);
-        for name in links {
-            tracing::warn!("{name} did not stop within {LINK_GRACE:?}: killed");
-        }
-        killed.extend(children::stop(
-            &mut self.recorder.iter_mut().collect::<Vec<_>>(),
-            GRACE,
-        ));
-        for name in killed {
-            tracing::warn!("{name} did not stop within {GRACE:?}: killed");
+        let groups: [(Vec<&mut ChildProc>, Duration); 4] = [
+            (self.agents.iter_mut().collect(), GRACE),
+            (self.sim.iter_mut().collect(), GRACE),
+            (self.links.iter_mut().collect(), LINK_GRACE),
+            (self.recorder.iter_mut().collect(), GRACE),
+        ];
+        for (mut group, grace) in groups {
+            for name in children::stop(&mut group, grace) {
+                tracing::warn!("{name} did not stop within {grace:?}: killed");
+            }
         }
         // Whatever a killed child left behind goes now (again, briefly, while one
         // is still being cleaned by another process).
@@ -342,12 +336,6 @@ impl ChildGroup {
                 break;
             }
             std::thread::sleep(Duration::from_millis(100));
-        }
-        for config in &self.configs {
-            let n = ipc::remove_orphan_listener_segments(config);
-            if n > 0 {
-                tracing::info!("removed the shared memory of {n} listener(s) left half removed");
-            }
         }
         self.agents.clear();
         self.links.clear();
