@@ -325,6 +325,12 @@ impl AgentLoop {
                 self.registered = false;
                 self.register();
             }
+            // A slow arm's refused move is the robot's to count, not a fault.
+            Some(Outcome::Rejected)
+                if RejectReason::from_code(f.detail) == Some(RejectReason::ArmBusy) =>
+            {
+                brain.on_feedback(&f)
+            }
             Some(Outcome::Rejected) => warn!(
                 agent = self.id,
                 "command {} rejected: {:?}",

@@ -58,6 +58,7 @@ impl Feeder {
                     actions: 0.0,
                     faults: 0,
                     experience_used: false,
+                    arm_waits: 0,
                 };
                 self.say(delivered, task, &mut collab);
             }

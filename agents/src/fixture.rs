@@ -467,6 +467,7 @@ impl Fixture {
                         actions: 0.0,
                         faults: 0,
                         experience_used: false,
+                        arm_waits: 0,
                     };
                     self.say(call.say(holder, done), out);
                 }

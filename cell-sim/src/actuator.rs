@@ -151,6 +151,9 @@ fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
     if unit_axes != 1 || zeros != 2 {
         return Effect::rejected(RejectReason::OutOfRange);
     }
+    if world.robots[r].arm_busy > 0 {
+        return Effect::rejected(RejectReason::ArmBusy);
+    }
     let (x, y, z) = world.robots[r].pos;
     let (nx, ny, nz) = (
         x as i32 + d[0] as i32,
@@ -171,8 +174,14 @@ fn move_gripper(world: &mut World, r: usize, d: [i8; 3]) -> Effect {
     if let Some(other) = world.robot_at(target) {
         return Effect::collision(CollisionWith::Robot, other.id);
     }
-    world.robots[r].pos = target;
-    world.robots[r].came = Approach::of_move(d);
+    let robot = &mut world.robots[r];
+    robot.pos = target;
+    robot.came = Approach::of_move(d);
+    // A slow arm is on its way for its move's ticks: counted down at the end of
+    // every tick, this one included, so its next move goes at tick + move_ticks.
+    if robot.move_ticks > 1 {
+        robot.arm_busy = robot.move_ticks;
+    }
     Effect::ok()
 }
 

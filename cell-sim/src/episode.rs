@@ -110,6 +110,8 @@ impl EpisodePlanner {
                     tasks_done: 0,
                     rejected: 0,
                     came: None,
+                    move_ticks: a.move_ticks(),
+                    arm_busy: 0,
                 }
             })
             .collect();

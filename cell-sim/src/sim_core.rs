@@ -530,6 +530,7 @@ impl SimCore {
             }
             self.answer(&cmd, effect);
         }
+        self.world.arms_move_on();
         self.note_available();
         if !inserted.is_empty() {
             self.optimum_of_carriers(&inserted);

@@ -27,6 +27,11 @@ pub struct Robot {
     /// The side its last move came into its voxel from (what an insertion there
     /// was brought in from).
     pub came: Option<Approach>,
+    /// Ticks a move of its arm takes (the cell file's `move_ticks`, 1 at most
+    /// cells).
+    pub move_ticks: u16,
+    /// Ticks until its arm may move again (0: now).
+    pub arm_busy: u16,
 }
 
 /// A part and what the fixture wants of it.
@@ -110,6 +115,14 @@ impl World {
             r.pos = (r.home.0, r.home.1, top);
             r.holding = None;
             r.holding_fixture = false;
+            r.arm_busy = 0;
+        }
+    }
+
+    /// A tick has passed for every arm still on its way.
+    pub fn arms_move_on(&mut self) {
+        for r in &mut self.robots {
+            r.arm_busy = r.arm_busy.saturating_sub(1);
         }
     }
 
@@ -126,6 +139,10 @@ impl World {
             h.u64(r.actions as u64 | (r.faults as u64) << 32);
             // Rejections are left out: they count what was sent, not what the world is.
             h.u64(r.tasks_done as u64);
+            if r.move_ticks > 1 {
+                // Only a slow arm has this state (other cells keep their digests).
+                h.u64(r.arm_busy as u64);
+            }
         }
         for p in &self.parts {
             let pos = p.pos.map_or(u64::MAX, |v| {

@@ -513,6 +513,94 @@ fn criticism_that_wins_is_counted_and_its_task_is_done_by_the_critic() {
     assert!(won > 0, "with every robot an opponent, a criticism wins");
 }
 
+/// The bench's ablation cell (`cellctl bench social --ablate`, default
+/// `--slow-arm 3:3`): robot 3's arm takes 3 ticks a move. The sim refuses its
+/// moves between as `ArmBusy` (and nobody else's); its reports of tasks done
+/// carry those waits (2 a move: the ticks an action of it takes, measured, come
+/// to 1.5..=3); and every leader that has heard such a report awards it a task
+/// at its bid weighed by that pace (a price above the bid it made), the
+/// arbiter's score deciding the award.
+#[test]
+fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
+    let cell = teaching_test_cell("slow-arm", 1, |c| {
+        let robot = c.agents.iter_mut().find(|a| a.id == 3).expect("robot 3");
+        robot.move_ticks = Some(3);
+    });
+    let s = cell.up_summary(&["--episodes", "6"]);
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let rec = cell.recording();
+    let busy: Vec<u32> = frames::<ActuatorFeedback>(&rec, "actuator/feedback")
+        .iter()
+        .filter(|f| {
+            f.outcome() == Some(Outcome::Rejected)
+                && RejectReason::from_code(f.detail) == Some(RejectReason::ArmBusy)
+        })
+        .map(|f| f.robot)
+        .collect();
+    assert!(!busy.is_empty(), "robot 3's arm kept it waiting");
+    assert!(busy.iter().all(|&r| r == 3), "only robot 3's: {busy:?}");
+    let collab = messages(&rec);
+    let leaders = leaders(&collab);
+    let mut weighed = 0;
+    for (f, m) in &collab {
+        let Message::InformDone {
+            actions, arm_waits, ..
+        } = *m
+        else {
+            continue;
+        };
+        let robot = f.header.sender;
+        if robot == 3 && actions >= 4.0 {
+            let pace = (actions + arm_waits as f32) / actions;
+            assert!(
+                (1.5..=3.0).contains(&pace),
+                "robot 3's task {}: {actions} actions, {arm_waits} waits",
+                f.task
+            );
+        } else if robot != 3 {
+            assert_eq!(arm_waits, 0, "robot {robot} has a quick arm");
+        }
+    }
+    for (a, m) in &collab {
+        let Message::Accept { price } = *m else {
+            continue;
+        };
+        let leader = a.header.sender;
+        if a.to != 3 || !leaders.contains(&leader) {
+            continue;
+        }
+        // A report of robot 3's to this leader before, with moves in it.
+        let heard = collab.iter().any(|(d, m)| {
+            d.header.tick < a.header.tick
+                && d.header.sender == 3
+                && d.to == leader
+                && matches!(m, Message::InformDone { actions, arm_waits, .. } if *actions >= 4.0 && *arm_waits > 0)
+        });
+        // Its last bid on the task before the award.
+        let bid = collab
+            .iter()
+            .filter(|(b, _)| b.header.tick < a.header.tick && b.header.sender == 3)
+            .filter(|(b, _)| b.task == a.task && b.to == leader)
+            .filter_map(|(_, m)| match m {
+                Message::Propose { cost } => Some(*cost),
+                _ => None,
+            })
+            .next_back();
+        if let (true, Some(bid)) = (heard, bid.filter(|&b| b > 0.0)) {
+            assert!(
+                price >= 1.4 * bid,
+                "task {} awarded to the slow arm at {price} for a bid of {bid}",
+                a.task
+            );
+            weighed += 1;
+        }
+    }
+    assert!(
+        weighed > 0,
+        "robot 3 was awarded a task after its pace was known"
+    );
+}
+
 /// Every verdict a robot files on a plan lands on the class it gave that task's
 /// own map (its `agent/metrics` account of the task), also when the verdict comes
 /// while it works on a map of another class. (A verdict after a retraining of the

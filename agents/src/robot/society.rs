@@ -6,7 +6,7 @@
 
 use super::strategy::{Advice, Directives, Strategy};
 use super::tracker::TaskReport;
-use crate::social::arbitration::Arbiter;
+use crate::social::arbitration::{Arbiter, DoneReport};
 use crate::social::contract_net::{Allocator, Out};
 use crate::social::liveness::Liveness;
 use crate::social::motivation::Motivation;
@@ -480,22 +480,32 @@ impl Society {
                 if let Some(standing) = self.winner_cost(f.task, state) {
                     let mut out = Vec::new();
                     let tick = state.header.tick;
+                    let cost = self.weighed(from, cost as f64);
                     self.allocator
-                        .alternative(f.task, from, cost as f64, standing, tick, &mut out);
+                        .alternative(f.task, from, cost, standing, tick, &mut out);
                     self.note_awards(&out, state);
                     self.emit(out, here);
                 }
             }
             Message::Propose { cost } if self.leading() => {
-                self.allocator.bid(f.task, from, cost as f64);
+                let cost = self.weighed(from, cost as f64);
+                self.allocator.bid(f.task, from, cost);
             }
             Message::InformDone {
+                actions,
                 faults,
                 experience_used,
-                ..
+                arm_waits,
             } if self.leading() => {
                 self.allocator.done(f.task);
-                let verdict = self.arbiter.done(from, faults, experience_used);
+                let report = DoneReport {
+                    // Actions come as a float in the frame; a count, rounded.
+                    actions: actions.round() as u32,
+                    faults,
+                    arm_waits,
+                    used_plan: experience_used,
+                };
+                let verdict = self.arbiter.done(from, &report);
                 let score = self.arbiter.score(from) as f32;
                 let e = Collab::carrying(from, f.task, Message::Evaluation { verdict, score });
                 self.send(e, here, None);
@@ -533,6 +543,18 @@ impl Society {
         Some(self.motivation.scale_bid(cost.max(0.0)))
     }
 
+    /// A bid as the leader weighs it: expected actions times the ticks an action
+    /// of the bidder takes, as the arbiter has measured them over its tasks
+    /// (with arbitration on), so a slower arm wins only what it is nearer to by
+    /// as much as it is slower.
+    fn weighed(&self, bidder: u32, cost: f64) -> f64 {
+        if self.config.arbitration {
+            cost * self.arbiter.ticks_per_action(bidder)
+        } else {
+            cost
+        }
+    }
+
     /// Whether it bids on a call for `task`: a robot whose drive to help is low
     /// refuses (and counts it), except for the part the fixture takes next,
     /// which it always bids on: were every robot overloaded, the next part would
@@ -551,6 +573,7 @@ impl Society {
         let cost = cost.filter(|_| self.answers_call(task));
         if self.leading() {
             if let Some(c) = cost {
+                let c = self.weighed(self.me, c);
                 self.allocator.bid(task, self.me, c);
             }
             return;
@@ -647,12 +670,14 @@ impl Society {
         let now = Self::way(winner, part, state)? as f64;
         let others = self.allocator.load(winner).saturating_sub(1) as f64;
         let price = self.allocator.price(task).filter(|p| p.is_finite());
+        // In the bids' unit: actions, weighed by the winner's pace.
+        let pace = self.weighed(winner, 1.0);
         Some(match (price, self.award_ways.get(&task)) {
             (Some(price), Some(&(then, others_then))) => {
                 let shed = LOAD_COST * (others_then as f64 - others);
-                (price - (then as f64 - now) - shed).max(0.0)
+                (price - pace * ((then as f64 - now) + shed)).max(0.0)
             }
-            _ => (now - PLAN_BONUS).max(0.0) + LOAD_COST * others,
+            _ => pace * ((now - PLAN_BONUS).max(0.0) + LOAD_COST * others),
         })
     }
 
@@ -759,6 +784,7 @@ impl Society {
                 let (_, part) = task_parts(task);
                 let cost = self.cost(part, state, here, strategy);
                 if let Some(c) = cost.filter(|_| self.answers_call(task)) {
+                    let c = self.weighed(self.me, c);
                     self.allocator.bid(task, self.me, c);
                 }
             }
@@ -883,13 +909,18 @@ impl Society {
             actions: report.stats.actions as f32,
             faults: report.stats.faults,
             experience_used: report.stats.experience_used,
+            arm_waits: report.stats.arm_waits,
         };
         if self.leading() {
             // Its own report goes straight to its arbitration.
             self.allocator.done(task);
-            let verdict =
-                self.arbiter
-                    .done(self.me, report.stats.faults, report.stats.experience_used);
+            let own = DoneReport {
+                actions: report.stats.actions,
+                faults: report.stats.faults,
+                arm_waits: report.stats.arm_waits,
+                used_plan: report.stats.experience_used,
+            };
+            let verdict = self.arbiter.done(self.me, &own);
             self.stats.score = self.arbiter.score(self.me) as f32;
             self.file_verdict(strategy, task, report.class, verdict);
         }
@@ -1496,6 +1527,7 @@ mod tests {
                 actions: 1.0,
                 faults: 0,
                 experience_used: false,
+                arm_waits: 0,
             },
         );
         delivered.header = Header::new(8, 0, 1, 0);
@@ -1562,6 +1594,64 @@ mod tests {
             "41 - 15 actions expected"
         );
         assert_eq!(critic.awarded, vec![task], "the critic does the task");
+    }
+
+    /// Who the leader (robot 1, bidding 41 from (2, 1)) gives part 0 to when
+    /// robot 3, by the part, bids 25 after a task whose arm made it wait two
+    /// ticks an action (10 actions, 20 moves refused as busy).
+    fn winner_beside_a_slow_arm(arbitration: bool) -> u32 {
+        let mut cell = CellConfig::default_cell();
+        cell.social.arbitration = arbitration;
+        let task = task_id(0, 0);
+        let mut leader = Society::new(&cell, 1, 0, true);
+        let mut strategy = Strategy::new(1, (2, 1), 1);
+        let from = |sender: u32, task: u32, m: Message| {
+            let mut c = Collab::carrying(1, task, m);
+            c.header = Header::new(sender, 0, 1, 0);
+            c
+        };
+        let done = |actions, arm_waits| Message::InformDone {
+            actions,
+            faults: 0,
+            experience_used: false,
+            arm_waits,
+        };
+        let near = [10, 11];
+        let frames = vec![from(8, task, done(0.0, 0))];
+        leader.on_tick(&waiting_state(0, near), frames, 0, &mut strategy);
+        let _ = sent(&mut leader);
+        // (It leads from its first tick on, so it hears the report on the next.)
+        let mut frames = vec![
+            from(3, task_id(0, 1), done(10.0, 20)),
+            from(3, task, Message::Propose { cost: 25.0 }),
+        ];
+        for tick in 1..8 {
+            leader.on_tick(&waiting_state(tick, near), frames, tick, &mut strategy);
+            frames = Vec::new();
+            for c in sent(&mut leader) {
+                if matches!(c.message(), Ok(Message::Accept { .. })) {
+                    return c.to;
+                }
+            }
+            if leader.awarded.contains(&task) {
+                return 1;
+            }
+        }
+        panic!("part 0 was awarded to nobody");
+    }
+
+    #[test]
+    fn the_leader_weighs_bids_by_the_pace_the_arbiter_measured() {
+        assert_eq!(
+            winner_beside_a_slow_arm(true),
+            1,
+            "25 actions at 3 ticks each lose to 41 at 1"
+        );
+        assert_eq!(
+            winner_beside_a_slow_arm(false),
+            3,
+            "without arbitration the nearer bid wins"
+        );
     }
 
     #[test]

@@ -596,6 +596,11 @@ impl Strategy {
             if counted {
                 stats.actions += 1;
             }
+            if outcome == Outcome::Rejected
+                && RejectReason::from_code(fb.detail) == Some(RejectReason::ArmBusy)
+            {
+                stats.arm_waits += 1;
+            }
             if outcome.is_fault(fb.detail) {
                 stats.faults += 1;
                 stats.trials += 1;

@@ -163,6 +163,8 @@ pub struct TaskStats {
     pub experience_used: bool,
     pub plan_steps: u32,
     pub plan_kept: u32,
+    /// Moves its arm refused as still busy (a slow arm).
+    pub arm_waits: u32,
 }
 
 /// A finished task, for the metrics stream.

@@ -1,8 +1,9 @@
 //! The arbitration function: scores each agent's behaviour (tasks done, faults,
-//! failures, help given and received) and the system's progress, and judges the
-//! experience a finished task used — kept when it did at least as well as the
-//! team's median, penalized when it did worse, so every verdict moves a plan's
-//! standing.
+//! failures, help given and received, the pace of its arm) and the system's
+//! progress, and judges the experience a finished task used — kept when it did
+//! at least as well as the team's median, penalized when it did worse, so every
+//! verdict moves a plan's standing. The leader weighs bids by each bidder's
+//! measured pace ([`Arbiter::ticks_per_action`]).
 
 use cell_shared::frames::Verdict;
 use std::collections::BTreeMap;
@@ -11,6 +12,9 @@ use std::collections::BTreeMap;
 pub struct Record {
     pub done: u32,
     pub faults: u32,
+    /// Actions of its tasks done, and the moves its arm refused as busy in them.
+    pub actions: u64,
+    pub arm_waits: u64,
     pub failures: u32,
     pub help_given: u32,
     pub help_received: u32,
@@ -23,19 +27,36 @@ pub struct Arbiter {
     task_faults: Vec<u32>,
 }
 
+/// What a doer reports of a finished task (its `InformDone`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DoneReport {
+    pub actions: u32,
+    pub faults: u32,
+    pub arm_waits: u32,
+    pub used_plan: bool,
+}
+
 /// Weights of the score.
 const FAULT_WEIGHT: f64 = 0.1;
 const FAILURE_WEIGHT: f64 = 0.5;
 const HELP_WEIGHT: f64 = 0.5;
 
 impl Arbiter {
-    /// A task was done by `agent` with `faults`; returns the verdict on the
-    /// experience it used (none used: nothing to judge).
-    pub fn done(&mut self, agent: u32, faults: u32, used_plan: bool) -> Verdict {
+    /// A task was done by `agent` as its report says; returns the verdict on
+    /// the experience it used (none used: nothing to judge).
+    pub fn done(&mut self, agent: u32, report: &DoneReport) -> Verdict {
+        let DoneReport {
+            actions,
+            faults,
+            arm_waits,
+            used_plan,
+        } = *report;
         let r = self.agents.entry(agent).or_default();
         // Counts come in frames: saturate rather than trust them.
         r.done = r.done.saturating_add(1);
         r.faults = r.faults.saturating_add(faults);
+        r.actions = r.actions.saturating_add(actions as u64);
+        r.arm_waits = r.arm_waits.saturating_add(arm_waits as u64);
         self.task_faults.push(faults);
         let mut sorted = self.task_faults.clone();
         sorted.sort_unstable();
@@ -69,6 +90,17 @@ impl Arbiter {
         })
     }
 
+    /// Ticks an action of `agent` takes, as measured over its tasks done: 1 for
+    /// an arm that moves every tick, more for a slower one (the moves its arm
+    /// refused as busy come on top of the actions); 1 while nothing is known.
+    /// Waiting (for a holder, for the fixture) is not in it: no-ops are neither.
+    pub fn ticks_per_action(&self, agent: u32) -> f64 {
+        self.agents
+            .get(&agent)
+            .filter(|r| r.actions > 0)
+            .map_or(1.0, |r| (r.actions + r.arm_waits) as f64 / r.actions as f64)
+    }
+
     pub fn record(&self, agent: u32) -> Option<&Record> {
         self.agents.get(&agent)
     }
@@ -90,17 +122,41 @@ mod tests {
     #[test]
     fn good_experience_is_kept_and_bad_penalized() {
         let mut a = Arbiter::default();
-        assert_eq!(a.done(1, 3, false), Verdict::Neutral, "no plan used");
-        a.done(2, 2, false);
-        assert_eq!(a.done(1, 1, true), Verdict::Reinforce);
-        assert_eq!(a.done(3, 20, true), Verdict::Penalize);
+        let done = |faults, used_plan| DoneReport {
+            faults,
+            used_plan,
+            ..DoneReport::default()
+        };
+        assert_eq!(a.done(1, &done(3, false)), Verdict::Neutral, "no plan used");
+        a.done(2, &done(2, false));
+        assert_eq!(a.done(1, &done(1, true)), Verdict::Reinforce);
+        assert_eq!(a.done(3, &done(20, true)), Verdict::Penalize);
         assert_eq!(
-            a.done(3, 5, true),
+            a.done(3, &done(5, true)),
             Verdict::Penalize,
             "worse: every verdict moves"
         );
         a.helped(2, 1);
         assert!(a.score(2) > a.score(3));
         assert_eq!(Arbiter::progress(1, 4), 0.25);
+    }
+
+    #[test]
+    fn an_arms_pace_is_measured_over_its_tasks_and_waiting_is_not_in_it() {
+        let mut a = Arbiter::default();
+        assert_eq!(a.ticks_per_action(4), 1.0, "nothing known yet");
+        let report = |actions, arm_waits| DoneReport {
+            actions,
+            arm_waits,
+            ..DoneReport::default()
+        };
+        a.done(4, &report(30, 60));
+        a.done(4, &report(10, 20));
+        a.done(1, &report(40, 0));
+        assert_eq!(a.ticks_per_action(4), 3.0);
+        assert_eq!(a.ticks_per_action(1), 1.0);
+        // A report of no actions (a part handed in at once) says nothing of pace.
+        a.done(2, &report(0, 0));
+        assert_eq!(a.ticks_per_action(2), 1.0);
     }
 }

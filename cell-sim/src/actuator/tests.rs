@@ -19,6 +19,8 @@ fn robot(id: u32, pos: Voxel) -> Robot {
         tasks_done: 0,
         rejected: 0,
         came: None,
+        move_ticks: 1,
+        arm_busy: 0,
     }
 }
 
@@ -442,4 +444,40 @@ fn a_hidden_part_goes_in_only_its_way_and_the_fixture_feels_how_it_did_not() {
     at_fixture_holding(&mut w, 1);
     let e = apply(&mut w, 0, &cmd(CommandKind::Insert).with_arg(7), false);
     assert_eq!(e.outcome, Outcome::Rejected);
+}
+
+#[test]
+fn a_slow_arm_moves_once_every_move_ticks_and_refuses_moves_between() {
+    let mut w = world();
+    w.robots[0].move_ticks = 3;
+    let start = w.robots[0].pos;
+    let mut moved_at = Vec::new();
+    for tick in 0..9 {
+        let e = apply(&mut w, 0, &mv([0, 1, 0]), false);
+        match e.outcome {
+            Outcome::Ok => moved_at.push(tick),
+            other => assert_eq!(
+                (other, e.detail),
+                (Outcome::Rejected, RejectReason::ArmBusy as u8),
+                "tick {tick}"
+            ),
+        }
+        // A busy arm still grasps, turns and holds: only its moves wait.
+        assert_ne!(
+            apply(&mut w, 0, &cmd(CommandKind::Grasp), false).detail,
+            RejectReason::ArmBusy as u8
+        );
+        w.arms_move_on();
+    }
+    assert_eq!(moved_at, vec![0, 3, 6]);
+    assert_eq!(w.robots[0].pos.1, start.1 + 3);
+    assert_eq!(
+        w.robots[0].actions as usize,
+        3 + 9,
+        "refused moves are no actions"
+    );
+    assert_eq!(apply(&mut w, 0, &mv([0, 1, 0]), false).outcome, Outcome::Ok);
+    let busy = w.digest(1);
+    w.arms_move_on();
+    assert_ne!(busy, w.digest(1), "a slow arm's wait is part of the world");
 }

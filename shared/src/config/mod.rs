@@ -15,7 +15,7 @@ pub use hosts::{HostConfig, LinkConfig, TlsConfig, HOLD_LIMIT_MS, MAX_HOST_NAME}
 pub use recognition::{validate_shadow, AfsParams, ParamError, RecognitionConfig};
 pub use social::{Addressing, MotivationConfig, OrganizationForm, RuleConfig, SocialConfig};
 pub use supervision::{RestartPolicy, SupervisionConfig};
-pub use validate::ConfigError;
+pub use validate::{ConfigError, MAX_MOVE_TICKS};
 
 /// Text of the embedded default cell.
 pub const DEFAULT_CELL_TOML: &str = include_str!("default_cell.toml");
@@ -173,6 +173,10 @@ pub struct AgentConfig {
     /// Groups the agent belongs to (for messages addressed to a group).
     #[serde(default)]
     pub groups: Vec<u32>,
+    /// Ticks one move of a robot's arm takes (default 1: a voxel a tick). A
+    /// slower arm's move before its last one is over is refused as `ArmBusy`.
+    #[serde(default)]
+    pub move_ticks: Option<u16>,
     /// Free parameters of the agent (read by the agent itself).
     #[serde(default)]
     pub params: toml::Table,
@@ -182,6 +186,11 @@ impl AgentConfig {
     /// Its restart policy: its own, or the cell's.
     pub fn restart_policy(&self, cell: &SupervisionConfig) -> RestartPolicy {
         self.restart.unwrap_or(cell.restart)
+    }
+
+    /// Ticks a move of its arm takes (1 unless the cell file says otherwise).
+    pub fn move_ticks(&self) -> u16 {
+        self.move_ticks.unwrap_or(1)
     }
 
     /// Name of the agent's process and node, e.g. `robot-1`.

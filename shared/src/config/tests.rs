@@ -91,6 +91,24 @@ fn agent_errors_name_the_agent() {
     assert!(
         matches!(refused(bad_home), ConfigError::Invalid { key, .. } if key == "agents[0].home")
     );
+    let slow = |kind: &str, ticks: u16| {
+        format!("{ONE_ROBOT_CELL}[[agents]]\nkind = \"{kind}\"\nid = 2\nmove_ticks = {ticks}\n")
+    };
+    for (text, why) in [
+        (slow("robot", 0), "outside"),
+        (slow("robot", 17), "outside"),
+        (slow("feeder", 2), "only a robot"),
+    ] {
+        let e = refused(&text);
+        assert!(
+            matches!(&e, ConfigError::Invalid { key, line: Some(10), reason, .. } if key == "agents[1].move_ticks" && reason.contains(why)),
+            "{e:?}"
+        );
+    }
+    let fine =
+        CellConfig::from_toml_str(&slow("robot", 3), "slow.toml").expect("a slow arm is valid");
+    assert_eq!(fine.agents[1].move_ticks(), 3);
+    assert_eq!(fine.agents[0].move_ticks(), 1);
     let bad_kind = "[[agents]]\nkind = \"drone\"\nid = 1\n";
     assert!(refused(bad_kind).to_string().contains("drone"));
 }

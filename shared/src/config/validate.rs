@@ -59,6 +59,9 @@ impl ConfigError {
     }
 }
 
+/// The slowest arm a cell may have (ticks a move).
+pub const MAX_MOVE_TICKS: u16 = 16;
+
 pub(super) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         origin: String::new(),
@@ -403,6 +406,20 @@ impl CellConfig {
                     return Err(invalid(
                         format!("{key}.home"),
                         format!("({x}, {y}) is outside the grid"),
+                    ));
+                }
+            }
+            if let Some(t) = agent.move_ticks {
+                if agent.kind != AgentKind::Robot {
+                    return Err(invalid(
+                        format!("{key}.move_ticks"),
+                        "only a robot has an arm that moves",
+                    ));
+                }
+                if !(1..=MAX_MOVE_TICKS).contains(&t) {
+                    return Err(invalid(
+                        format!("{key}.move_ticks"),
+                        format!("{t} is outside 1..={MAX_MOVE_TICKS}"),
                     ));
                 }
             }

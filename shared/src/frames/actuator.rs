@@ -234,6 +234,9 @@ pub enum RejectReason {
     NothingToDeliver = 11,
     /// A release where a part lies already: one voxel holds one part.
     PartThere = 12,
+    /// A move while the arm is still on its last one (a slow arm: its robot's
+    /// `move_ticks` in the cell file). Nothing happened; the move may be sent again.
+    ArmBusy = 13,
 }
 
 macro_rules! code_enum {
@@ -251,7 +254,7 @@ code_enum!(JamReason { Misfit = 1, OutOfOrder = 2, NeedsHold = 3, NotAtFixture =
 code_enum!(RejectReason {
     UnknownCommand = 1, UnknownRobot = 2, OutOfRange = 3, NotRegistered = 4,
     Duplicate = 5, WrongTick = 6, NotRunning = 7, NotOwner = 8, NothingHeld = 9,
-    WrongAgent = 10, NothingToDeliver = 11, PartThere = 12
+    WrongAgent = 10, NothingToDeliver = 11, PartThere = 12, ArmBusy = 13
 });
 
 /// Sentinel for "holds nothing" in [`ActuatorFeedback::holding`].

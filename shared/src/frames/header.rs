@@ -12,8 +12,9 @@ use serde::{Deserialize, Serialize};
 /// of them the tick before it carried; 10: `agent/social` shows where verdicts
 /// land, the class of the map worked on and the retrainings of recognition; 11:
 /// it counts refusals for want of motivation and inhibitions of the drive to
-/// help.)
-pub const CONTRACT_VERSION: u32 = 11;
+/// help; 12: a move may be refused as `ArmBusy`, and `InformDone` carries the
+/// ticks the doer's arm kept it waiting.)
+pub const CONTRACT_VERSION: u32 = 12;
 
 /// Sender id of the sim. Agents use their configured id (1..); tools use ids from
 /// [`TOOL_SENDER_BASE`] on, so they never pass for an agent.

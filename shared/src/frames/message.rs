@@ -44,6 +44,8 @@ pub enum Message {
         actions: f32,
         faults: u32,
         experience_used: bool,
+        /// Moves its arm refused as still busy (a slow arm), over the task.
+        arm_waits: u32,
     },
     Failure,
     RequestHelp(Help),
@@ -117,7 +119,7 @@ fn used_bytes(kind: CollabKind) -> usize {
     match kind {
         CollabKind::RequestHelp => 4,
         CollabKind::Reject | CollabKind::Excite | CollabKind::Inhibit | CollabKind::Evaluation => 1,
-        CollabKind::InformDone => 5,
+        CollabKind::InformDone => 9,
         CollabKind::Heartbeat => 6,
         _ => 0,
     }
@@ -230,9 +232,11 @@ impl Message {
                 actions,
                 faults,
                 experience_used,
+                arm_waits,
             } => {
                 p[..4].copy_from_slice(&faults.to_le_bytes());
                 p[4] = experience_used as u8;
+                p[5..9].copy_from_slice(&arm_waits.to_le_bytes());
                 actions
             }
             Message::RequestHelp(help) => {
@@ -336,6 +340,7 @@ impl Collab {
                 actions: at_least_zero("actions", v)?,
                 faults: word(p),
                 experience_used: flag(p, 4, 1, "experience-used")?,
+                arm_waits: u32::from_le_bytes([p[5], p[6], p[7], p[8]]),
             },
             CollabKind::RequestHelp => {
                 if v.to_bits() != 0 {

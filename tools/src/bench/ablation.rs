@@ -6,7 +6,7 @@
 //! figure by more than the whole organization's own spread over the seeds is not
 //! shown to do anything.
 
-use super::social::{run_cell, teaching_cell, Run};
+use super::social::{run_cell, teaching_cell, Run, SlowArm};
 use crate::summary::CriticismSummary;
 use anyhow::{bail, Result};
 use cell_shared::config::{CellConfig, OrganizationForm};
@@ -86,6 +86,8 @@ pub struct Row {
     pub criticism: CriticismSummary,
     /// Calls and requests for help refused for want of motivation.
     pub unwilling: u64,
+    /// Tasks the slow arm did over the row's runs (none: identical arms).
+    pub slow_arm_tasks: Option<u64>,
     /// Figures minus the whole organization's.
     pub difference: [f64; 4],
     /// Whether the difference of tasks per 1000 ticks, actions or faults per
@@ -129,12 +131,22 @@ fn variants(only: &[String]) -> Result<Vec<(&'static str, SwitchOff)>> {
         .collect())
 }
 
-pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Result<Report> {
+pub fn measure(
+    first_seed: u64,
+    seeds: u64,
+    only: &[String],
+    slow_arm: SlowArm,
+    dir: &Path,
+) -> Result<Report> {
     let variants = variants(only)?;
     let runs_a_row = seeds.max(1);
     let last = first_seed + runs_a_row - 1;
+    let arms = match slow_arm.0 {
+        Some((id, ticks)) => format!("robot {id}'s arm {ticks} ticks a move, the others 1"),
+        None => "identical arms".into(),
+    };
     println!(
-        "ablation: the teaching cell (4 robots, feeder, fixture), seeds {first_seed}..={last}"
+        "ablation: the teaching cell (4 robots, feeder, fixture; {arms}), seeds {first_seed}..={last}"
     );
     let mut rows: Vec<(&'static str, Vec<Run>)> = Vec::new();
     let bar = crate::progress::bar(variants.len() as u64 * runs_a_row, "ablation", "runs");
@@ -143,6 +155,7 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
         for seed in first_seed..=last {
             bar.set_message(format!("{name}, seed {seed}"));
             let mut cell = teaching_cell(seed, true);
+            slow_arm.apply(&mut cell)?;
             off(&mut cell);
             let n = cell.scenario.sequence_len();
             let r = run_cell(&cell, dir, n)?;
@@ -178,7 +191,7 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
     let full = Figures::of(&rows[0].1.iter().collect::<Vec<_>>()).values();
     let mut ablation = Vec::new();
     println!(
-        "{:<22} {:>12} {:>13} {:>12} {:>11}  {:>7} {:>9} {:>9}",
+        "{:<22} {:>12} {:>13} {:>12} {:>11}  {:>7} {:>9} {:>9} {:>9}",
         "",
         "tasks/1000t",
         "actions/task",
@@ -186,7 +199,8 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
         "msg/task",
         "done",
         "criticism",
-        "unwilling"
+        "unwilling",
+        "slow arm"
     );
     for (i, (name, runs)) in rows.iter().enumerate() {
         let first = i == 0;
@@ -202,13 +216,20 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
             .iter()
             .fold(CriticismSummary::default(), |a, r| a + r.criticism.clone());
         let unwilling: u64 = runs.iter().map(|r| r.unwilling).sum();
+        let slow_arm_tasks = slow_arm.0.map(|(id, _)| {
+            let name = format!("robot-{id}");
+            runs.iter()
+                .map(|r| r.tasks_by_robot.get(&name).copied().unwrap_or(0))
+                .sum::<u64>()
+        });
         println!(
-            "{name:<22} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9} {unwilling:>9}{}",
+            "{name:<22} {:>12} {:>13} {:>12} {:>11}  {done}/{total} {:>9} {unwilling:>9} {:>9}{}",
             cell_of(f[0], difference[0], first, 2),
             cell_of(f[1], difference[1], first, 1),
             cell_of(f[2], difference[2], first, 1),
             cell_of(f[3], difference[3], first, 1),
             format!("{}/{}", criticism.accepted, criticism.proposed),
+            slow_arm_tasks.map_or("-".into(), |t| t.to_string()),
             if !first && !beyond_spread {
                 "  (within the spread)"
             } else {
@@ -224,6 +245,7 @@ pub fn measure(first_seed: u64, seeds: u64, only: &[String], dir: &Path) -> Resu
             trials: runs.iter().map(|r| r.trials).sum(),
             criticism,
             unwilling,
+            slow_arm_tasks,
             difference,
             beyond_spread,
         });

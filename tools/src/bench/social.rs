@@ -45,12 +45,55 @@ pub struct SocialBenchArgs {
     /// dashes for spaces: `no-excitation,flat-organization`.
     #[arg(long, value_delimiter = ',', requires = "ablate")]
     pub rows: Vec<String>,
+    /// With --ablate: the robot whose arm is slower than the others and the ticks
+    /// its move takes (`ROBOT:TICKS`), or `none` for a team of identical arms.
+    #[arg(long, default_value = "3:3", value_parser = parse_slow_arm, requires = "ablate")]
+    pub slow_arm: SlowArm,
     /// Only the throughput runs (no teaching comparison).
     #[arg(long, conflicts_with = "ablate")]
     pub throughput_only: bool,
     /// Team sizes of the throughput runs.
     #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
     pub robots: Vec<usize>,
+}
+
+/// One robot of the ablation's cell whose arm takes `ticks` a move (the others:
+/// one); `None` for a team of identical arms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SlowArm(pub Option<(u32, u16)>);
+
+fn parse_slow_arm(text: &str) -> Result<SlowArm, String> {
+    if text == "none" {
+        return Ok(SlowArm(None));
+    }
+    let bad =
+        || format!("{text:?}: expected ROBOT:TICKS (a robot id and 2..=16 ticks a move) or none");
+    let (robot, ticks) = text.split_once(':').ok_or_else(bad)?;
+    let robot: u32 = robot.parse().map_err(|_| bad())?;
+    let ticks: u16 = ticks.parse().map_err(|_| bad())?;
+    if robot == 0 || !(2..=cell_shared::config::MAX_MOVE_TICKS).contains(&ticks) {
+        return Err(bad());
+    }
+    Ok(SlowArm(Some((robot, ticks))))
+}
+
+impl SlowArm {
+    /// The cell with that robot's arm slowed; an id the cell has no robot of is
+    /// an error (the bench would measure identical arms unawares).
+    pub fn apply(self, cell: &mut CellConfig) -> Result<()> {
+        let Some((id, ticks)) = self.0 else {
+            return Ok(());
+        };
+        let Some(robot) = cell
+            .agents
+            .iter_mut()
+            .find(|a| a.kind == AgentKind::Robot && a.id == id)
+        else {
+            bail!("--slow-arm: the cell has no robot {id}");
+        };
+        robot.move_ticks = Some(ticks);
+        Ok(())
+    }
 }
 
 /// Tasks an episode of the throughput runs.
@@ -94,6 +137,7 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
             home: Some(*home),
             groups,
             restart: None,
+            move_ticks: None,
             params: Default::default(),
         });
     }
@@ -109,6 +153,7 @@ fn team(robots: usize, seed: u64, teachers: bool) -> CellConfig {
             home: None,
             groups,
             restart: None,
+            move_ticks: None,
             params: Default::default(),
         });
     }
@@ -135,6 +180,8 @@ pub(super) struct Run {
     /// Calls and requests for help refused for want of motivation, all agents.
     pub unwilling: u64,
     pub lost: u64,
+    /// Tasks done, by robot name (`robot-3`).
+    pub tasks_by_robot: std::collections::BTreeMap<String, u64>,
     /// The machine's CPU idle while the cell ran (all cores, `/proc/stat`).
     pub cpu_idle_percent: Option<f64>,
 }
@@ -234,6 +281,16 @@ pub(super) fn run_cell(cell: &CellConfig, dir: &Path, episodes: u32) -> Result<R
             .as_object()
             .map_or(0, |a| a.values().map(|v| u(&v["unwilling"])).sum()),
         lost: u(&record["lost"]),
+        tasks_by_robot: s["task_records"]
+            .as_array()
+            .map_or_else(Default::default, |r| {
+                let mut by = std::collections::BTreeMap::new();
+                for t in r {
+                    *by.entry(t["robot"].as_str().unwrap_or("?").to_string())
+                        .or_insert(0) += 1;
+                }
+                by
+            }),
         cpu_idle_percent: s["cpu_idle_percent"].as_f64(),
     })
 }
@@ -268,7 +325,7 @@ pub fn run(args: SocialBenchArgs) -> Result<u8> {
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = if args.ablate {
-        super::ablation::measure(args.first_seed, args.seeds, &args.rows, &dir)
+        super::ablation::measure(args.first_seed, args.seeds, &args.rows, args.slow_arm, &dir)
             .and_then(|r| Ok(serde_json::to_value(r)?))
     } else {
         measure(&args, &dir).and_then(|r| Ok(serde_json::to_value(r)?))

@@ -40,11 +40,12 @@ fn message() -> impl Strategy<Value = Message> {
         amount.clone().prop_map(|price| Message::Accept { price }),
         (amount.clone(), any::<bool>())
             .prop_map(|(price, cancel)| Message::Reject { price, cancel }),
-        (amount.clone(), any::<u32>(), any::<bool>()).prop_map(
-            |(actions, faults, experience_used)| Message::InformDone {
+        (amount.clone(), any::<u32>(), any::<bool>(), any::<u32>()).prop_map(
+            |(actions, faults, experience_used, arm_waits)| Message::InformDone {
                 actions,
                 faults,
-                experience_used
+                experience_used,
+                arm_waits
             }
         ),
         Just(Message::Failure),
