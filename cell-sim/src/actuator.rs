@@ -133,6 +133,8 @@ pub fn apply(world: &mut World, r: usize, cmd: &ActuatorCmd, two_robot_insertion
     let robot = &mut world.robots[r];
     robot.holding_fixture = kind == CommandKind::Hold && effect.outcome == Outcome::Ok;
     match effect.outcome {
+        // A slow arm's wait is no error of the command's.
+        Outcome::Rejected if effect.detail == RejectReason::ArmBusy as u8 => {}
         Outcome::Rejected => robot.rejected += 1,
         _ if kind == CommandKind::Noop => {}
         outcome => {

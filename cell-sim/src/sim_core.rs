@@ -319,6 +319,8 @@ impl SimCore {
                 self.world.robots[r].pos = (home.0, home.1, self.world.structure.z_levels - 1);
             }
             self.world.robots[r].registered = true;
+            // Whatever it was doing, its arm starts afresh.
+            self.world.robots[r].arm_busy = 0;
         }
         info!(
             "agent {} registered{}",

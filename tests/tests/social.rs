@@ -514,21 +514,29 @@ fn criticism_that_wins_is_counted_and_its_task_is_done_by_the_critic() {
 }
 
 /// The bench's ablation cell (`cellctl bench social --ablate`, default
-/// `--slow-arm 3:3`): robot 3's arm takes 3 ticks a move. The sim refuses its
-/// moves between as `ArmBusy` (and nobody else's); its reports of tasks done
-/// carry those waits (2 a move: the ticks an action of it takes, measured, come
-/// to 1.5..=3); and every leader that has heard such a report awards it a task
-/// at its bid weighed by that pace (a price above the bid it made), the
-/// arbiter's score deciding the award.
-#[test]
-fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
-    let cell = teaching_test_cell("slow-arm", 1, |c| {
+/// `--slow-arm 3:3`: robot 3's arm takes 3 ticks a move) on seed 1, with
+/// arbitration on or off: its summary and recording.
+fn slow_arm_run(test: &str, arbitration: bool) -> (Summary, Vec<Recorded>) {
+    let cell = teaching_test_cell(test, 1, |c| {
         let robot = c.agents.iter_mut().find(|a| a.id == 3).expect("robot 3");
         robot.move_ticks = Some(3);
+        c.social.arbitration = arbitration;
     });
     let s = cell.up_summary(&["--episodes", "6"]);
     assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
-    let rec = cell.recording();
+    (s, cell.recording())
+}
+
+/// The sim refuses robot 3's moves between as `ArmBusy` (and nobody else's);
+/// its reports of tasks done carry those waits (2 a move: the ticks an action
+/// of it takes, measured, come to 1.5..=3) and no other robot's do; and the
+/// leader weighing bids by that pace gives the slow arm fewer tasks than the
+/// same cell with arbitration off, the arbiter's record deciding awards. (In
+/// lockstep the runs are the same every time; another world may need another
+/// seed: BENCHMARKS.md has the figures of eight.)
+#[test]
+fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
+    let (on, rec) = slow_arm_run("slow-arm", true);
     let busy: Vec<u32> = frames::<ActuatorFeedback>(&rec, "actuator/feedback")
         .iter()
         .filter(|f| {
@@ -539,10 +547,8 @@ fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
         .collect();
     assert!(!busy.is_empty(), "robot 3's arm kept it waiting");
     assert!(busy.iter().all(|&r| r == 3), "only robot 3's: {busy:?}");
-    let collab = messages(&rec);
-    let leaders = leaders(&collab);
-    let mut weighed = 0;
-    for (f, m) in &collab {
+    let mut reports = 0;
+    for (f, m) in &messages(&rec) {
         let Message::InformDone {
             actions, arm_waits, ..
         } = *m
@@ -557,47 +563,24 @@ fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
                 "robot 3's task {}: {actions} actions, {arm_waits} waits",
                 f.task
             );
+            reports += 1;
         } else if robot != 3 {
             assert_eq!(arm_waits, 0, "robot {robot} has a quick arm");
         }
     }
-    for (a, m) in &collab {
-        let Message::Accept { price } = *m else {
-            continue;
-        };
-        let leader = a.header.sender;
-        if a.to != 3 || !leaders.contains(&leader) {
-            continue;
-        }
-        // A report of robot 3's to this leader before, with moves in it.
-        let heard = collab.iter().any(|(d, m)| {
-            d.header.tick < a.header.tick
-                && d.header.sender == 3
-                && d.to == leader
-                && matches!(m, Message::InformDone { actions, arm_waits, .. } if *actions >= 4.0 && *arm_waits > 0)
-        });
-        // Its last bid on the task before the award.
-        let bid = collab
+    assert!(reports > 0, "robot 3 reported tasks with moves in them");
+    let (off, _) = slow_arm_run("slow-arm-off", false);
+    let by_robot_3 = |s: &Summary| {
+        s.task_records
             .iter()
-            .filter(|(b, _)| b.header.tick < a.header.tick && b.header.sender == 3)
-            .filter(|(b, _)| b.task == a.task && b.to == leader)
-            .filter_map(|(_, m)| match m {
-                Message::Propose { cost } => Some(*cost),
-                _ => None,
-            })
-            .next_back();
-        if let (true, Some(bid)) = (heard, bid.filter(|&b| b > 0.0)) {
-            assert!(
-                price >= 1.4 * bid,
-                "task {} awarded to the slow arm at {price} for a bid of {bid}",
-                a.task
-            );
-            weighed += 1;
-        }
-    }
+            .filter(|r| r.robot == "robot-3")
+            .count()
+    };
     assert!(
-        weighed > 0,
-        "robot 3 was awarded a task after its pace was known"
+        by_robot_3(&on) < by_robot_3(&off),
+        "the slow arm did {} tasks with its bids weighed, {} without",
+        by_robot_3(&on),
+        by_robot_3(&off)
     );
 }
 

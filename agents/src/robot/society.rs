@@ -555,6 +555,11 @@ impl Society {
         }
     }
 
+    /// A weighed figure (a price) in `robot`'s own unit, its actions.
+    fn in_units_of(&self, robot: u32, weighed: f64) -> f64 {
+        weighed / self.weighed(robot, 1.0)
+    }
+
     /// Whether it bids on a call for `task`: a robot whose drive to help is low
     /// refuses (and counts it), except for the part the fixture takes next,
     /// which it always bids on: were every robot overloaded, the next part would
@@ -670,14 +675,15 @@ impl Society {
         let now = Self::way(winner, part, state)? as f64;
         let others = self.allocator.load(winner).saturating_sub(1) as f64;
         let price = self.allocator.price(task).filter(|p| p.is_finite());
-        // In the bids' unit: actions, weighed by the winner's pace.
+        // In the bids' unit: the way weighed by the winner's pace (the
+        // allocator adds the load unweighed).
         let pace = self.weighed(winner, 1.0);
         Some(match (price, self.award_ways.get(&task)) {
             (Some(price), Some(&(then, others_then))) => {
                 let shed = LOAD_COST * (others_then as f64 - others);
-                (price - pace * ((then as f64 - now) + shed)).max(0.0)
+                (price - pace * (then as f64 - now) - shed).max(0.0)
             }
-            _ => pace * ((now - PLAN_BONUS).max(0.0) + LOAD_COST * others),
+            _ => pace * (now - PLAN_BONUS).max(0.0) + LOAD_COST * others,
         })
     }
 
@@ -842,15 +848,18 @@ impl Society {
                 Out::CallForProposals { task } => {
                     Collab::carrying(BROADCAST, task, Message::CallForProposals)
                 }
+                // Prices go out in the receiver's own unit (its actions), so a
+                // critic compares its alternative with what it lost at in kind.
                 Out::Accept { task, to, cost } => {
                     if to == self.me && !self.awarded.contains(&task) {
                         self.awarded.push(task);
                     }
-                    Collab::carrying(to, task, Message::Accept { price: cost as f32 })
+                    let price = self.in_units_of(to, cost) as f32;
+                    Collab::carrying(to, task, Message::Accept { price })
                 }
                 Out::Reject { task, to, winning } => {
                     let m = Message::Reject {
-                        price: winning as f32,
+                        price: self.in_units_of(to, winning) as f32,
                         cancel: false,
                     };
                     Collab::carrying(to, task, m)

@@ -5,6 +5,7 @@
 //! verdict moves a plan's standing. The leader weighs bids by each bidder's
 //! measured pace ([`Arbiter::ticks_per_action`]).
 
+use cell_shared::config::MAX_MOVE_TICKS;
 use cell_shared::frames::Verdict;
 use std::collections::BTreeMap;
 
@@ -94,11 +95,15 @@ impl Arbiter {
     /// an arm that moves every tick, more for a slower one (the moves its arm
     /// refused as busy come on top of the actions); 1 while nothing is known.
     /// Waiting (for a holder, for the fixture) is not in it: no-ops are neither.
+    /// Reports come in frames: no pace beyond the slowest arm a cell may have.
     pub fn ticks_per_action(&self, agent: u32) -> f64 {
         self.agents
             .get(&agent)
             .filter(|r| r.actions > 0)
-            .map_or(1.0, |r| (r.actions + r.arm_waits) as f64 / r.actions as f64)
+            .map_or(1.0, |r| {
+                let pace = (r.actions + r.arm_waits) as f64 / r.actions as f64;
+                pace.min(MAX_MOVE_TICKS as f64)
+            })
     }
 
     pub fn record(&self, agent: u32) -> Option<&Record> {
@@ -158,5 +163,8 @@ mod tests {
         // A report of no actions (a part handed in at once) says nothing of pace.
         a.done(2, &report(0, 0));
         assert_eq!(a.ticks_per_action(2), 1.0);
+        // A report past belief is held to the slowest arm a cell may have.
+        a.done(5, &report(1, u32::MAX));
+        assert_eq!(a.ticks_per_action(5), MAX_MOVE_TICKS as f64);
     }
 }

@@ -476,6 +476,7 @@ fn a_slow_arm_moves_once_every_move_ticks_and_refuses_moves_between() {
         3 + 9,
         "refused moves are no actions"
     );
+    assert_eq!(w.robots[0].rejected, 0, "nor errors of the command");
     assert_eq!(apply(&mut w, 0, &mv([0, 1, 0]), false).outcome, Outcome::Ok);
     let busy = w.digest(1);
     w.arms_move_on();

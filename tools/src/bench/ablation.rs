@@ -99,6 +99,8 @@ pub struct Row {
 pub struct Report {
     pub first_seed: u64,
     pub seeds: u64,
+    /// The robot whose arm is slow and the ticks its move takes (none: identical arms).
+    pub slow_arm: Option<(u32, u16)>,
     /// The whole organization's spread over the seeds, per figure.
     pub spread: [f64; 4],
     pub ablation: Vec<Row>,
@@ -280,6 +282,7 @@ pub fn measure(
     Ok(Report {
         first_seed,
         seeds,
+        slow_arm: slow_arm.0,
         spread,
         ablation,
         ratios,
