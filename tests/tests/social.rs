@@ -345,6 +345,36 @@ fn an_out_of_range_helper_does_not_act_on_a_help_request_and_counts_the_drop() {
     );
 }
 
+/// A follower that is no helper (robot 3 of the default cell, its helper role
+/// taken away, still in the fixture's crew) hears the fixture's calls for a
+/// holder to its group and never offers: its rules do not let it; robot 2, the
+/// crew's helper, does.
+#[test]
+fn a_follower_never_answers_a_help_request() {
+    let _one = one_at_a_time();
+    let (s, rec, _cell) = run("follower", "3", |c| {
+        let robot = c.agents.iter_mut().find(|a| a.id == 3).expect("robot 3");
+        robot.roles = vec![Role::Follower, Role::Opponent];
+        assert_eq!(robot.groups, vec![1], "robot 3 is in the fixture's crew");
+    });
+    assert_eq!(s.tasks_done, s.tasks_total, "{s:?}");
+    let collab = messages(&rec);
+    let calls = collab
+        .iter()
+        .filter(|(c, m)| c.header.sender == FIXTURE && *m == Message::RequestHelp(Help::Hold))
+        .filter(|(c, _)| c.to == BROADCAST && (c.group == 1 || c.group == 0))
+        .count();
+    assert!(calls > 0, "the fixture called its crew for a holder");
+    let offers = |robot: u32| {
+        collab
+            .iter()
+            .filter(|(c, m)| c.header.sender == robot && matches!(m, Message::OfferHelp { .. }))
+            .count()
+    };
+    assert_eq!(offers(3), 0, "the follower offered to hold");
+    assert!(offers(2) > 0, "the helper offers");
+}
+
 #[test]
 fn the_flat_team_does_every_task_with_no_leader_no_contract_net_and_no_roles() {
     let _one = one_at_a_time();
