@@ -326,11 +326,7 @@ impl AgentLoop {
                 self.register();
             }
             // A slow arm's refused move is the robot's to count, not a fault.
-            Some(Outcome::Rejected)
-                if RejectReason::from_code(f.detail) == Some(RejectReason::ArmBusy) =>
-            {
-                brain.on_feedback(&f)
-            }
+            Some(Outcome::Rejected) if f.arm_was_busy() => brain.on_feedback(&f),
             Some(Outcome::Rejected) => warn!(
                 agent = self.id,
                 "command {} rejected: {:?}",

@@ -569,10 +569,7 @@ fn a_slow_arms_waits_are_reported_and_its_bids_weighed_by_its_pace() {
     let (on, rec) = slow_arm_run("slow-arm", true);
     let busy: Vec<u32> = frames::<ActuatorFeedback>(&rec, "actuator/feedback")
         .iter()
-        .filter(|f| {
-            f.outcome() == Some(Outcome::Rejected)
-                && RejectReason::from_code(f.detail) == Some(RejectReason::ArmBusy)
-        })
+        .filter(|f| f.arm_was_busy())
         .map(|f| f.robot)
         .collect();
     assert!(!busy.is_empty(), "robot 3's arm kept it waiting");

@@ -491,21 +491,9 @@ impl Society {
                 let cost = self.weighed(from, cost as f64);
                 self.allocator.bid(f.task, from, cost);
             }
-            Message::InformDone {
-                actions,
-                faults,
-                experience_used,
-                arm_waits,
-            } if self.leading() => {
+            Message::InformDone { .. } if self.leading() => {
                 self.allocator.done(f.task);
-                let report = DoneReport {
-                    // Actions come as a float in the frame; a count, rounded.
-                    actions: actions.round() as u32,
-                    faults,
-                    arm_waits,
-                    used_plan: experience_used,
-                };
-                let verdict = self.arbiter.done(from, &report);
+                let verdict = self.arbiter.done(from, &DoneReport::of(&message));
                 let score = self.arbiter.score(from) as f32;
                 let e = Collab::carrying(from, f.task, Message::Evaluation { verdict, score });
                 self.send(e, here, None);
@@ -548,16 +536,22 @@ impl Society {
     /// (with arbitration on), so a slower arm wins only what it is nearer to by
     /// as much as it is slower.
     fn weighed(&self, bidder: u32, cost: f64) -> f64 {
+        cost * self.pace(bidder)
+    }
+
+    /// The ticks an action of `robot` takes as bids are weighed (1 with
+    /// arbitration off).
+    fn pace(&self, robot: u32) -> f64 {
         if self.config.arbitration {
-            cost * self.arbiter.ticks_per_action(bidder)
+            self.arbiter.ticks_per_action(robot)
         } else {
-            cost
+            1.0
         }
     }
 
     /// A weighed figure (a price) in `robot`'s own unit, its actions.
     fn in_units_of(&self, robot: u32, weighed: f64) -> f64 {
-        weighed / self.weighed(robot, 1.0)
+        weighed / self.pace(robot)
     }
 
     /// Whether it bids on a call for `task`: a robot whose drive to help is low
@@ -677,7 +671,7 @@ impl Society {
         let price = self.allocator.price(task).filter(|p| p.is_finite());
         // In the bids' unit: the way weighed by the winner's pace (the
         // allocator adds the load unweighed).
-        let pace = self.weighed(winner, 1.0);
+        let pace = self.pace(winner);
         Some(match (price, self.award_ways.get(&task)) {
             (Some(price), Some(&(then, others_then))) => {
                 let shed = LOAD_COST * (others_then as f64 - others);
@@ -923,13 +917,7 @@ impl Society {
         if self.leading() {
             // Its own report goes straight to its arbitration.
             self.allocator.done(task);
-            let own = DoneReport {
-                actions: report.stats.actions,
-                faults: report.stats.faults,
-                arm_waits: report.stats.arm_waits,
-                used_plan: report.stats.experience_used,
-            };
-            let verdict = self.arbiter.done(self.me, &own);
+            let verdict = self.arbiter.done(self.me, &DoneReport::of(&done));
             self.stats.score = self.arbiter.score(self.me) as f32;
             self.file_verdict(strategy, task, report.class, verdict);
         }

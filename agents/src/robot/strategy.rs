@@ -596,9 +596,7 @@ impl Strategy {
             if counted {
                 stats.actions += 1;
             }
-            if outcome == Outcome::Rejected
-                && RejectReason::from_code(fb.detail) == Some(RejectReason::ArmBusy)
-            {
+            if fb.arm_was_busy() {
                 stats.arm_waits += 1;
             }
             if outcome.is_fault(fb.detail) {

@@ -6,7 +6,7 @@
 //! measured pace ([`Arbiter::ticks_per_action`]).
 
 use cell_shared::config::MAX_MOVE_TICKS;
-use cell_shared::frames::Verdict;
+use cell_shared::frames::{Message, Verdict};
 use std::collections::BTreeMap;
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -35,6 +35,27 @@ pub struct DoneReport {
     pub faults: u32,
     pub arm_waits: u32,
     pub used_plan: bool,
+}
+
+impl DoneReport {
+    /// What an `InformDone` says (any other message says nothing).
+    pub fn of(message: &Message) -> Self {
+        match *message {
+            Message::InformDone {
+                actions,
+                faults,
+                experience_used,
+                arm_waits,
+            } => Self {
+                // Actions come as a float in the frame; a count, rounded.
+                actions: actions.round() as u32,
+                faults,
+                arm_waits,
+                used_plan: experience_used,
+            },
+            _ => Self::default(),
+        }
+    }
 }
 
 /// Weights of the score.

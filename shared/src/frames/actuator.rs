@@ -304,4 +304,10 @@ impl ActuatorFeedback {
     pub fn outcome(&self) -> Option<Outcome> {
         Outcome::from_code(self.outcome)
     }
+
+    /// Whether it answers a move a slow arm could not start yet.
+    pub fn arm_was_busy(&self) -> bool {
+        self.outcome() == Some(Outcome::Rejected)
+            && RejectReason::from_code(self.detail) == Some(RejectReason::ArmBusy)
+    }
 }
