@@ -6,6 +6,7 @@ pub mod afs;
 pub mod learning;
 pub mod link;
 pub mod record;
+mod semaphore_service;
 pub mod social;
 pub mod transport;
 

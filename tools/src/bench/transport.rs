@@ -11,6 +11,7 @@
 //! of all its processes over 10 s of idling.
 
 use super::median;
+use super::semaphore_service::SemaphoreTopic;
 use crate::children;
 use anyhow::{bail, Context, Result};
 use cell_shared::clock::monotonic_ns;
@@ -74,6 +75,10 @@ pub enum Mode {
     IoxListener,
     /// iceoryx2, the receiver spins on receive.
     IoxPoll,
+    /// iceoryx2 with a service type of our own whose event is a semaphore in
+    /// shared memory (a futex) instead of a unix datagram socket; the receiver
+    /// blocks in the listener's blocking wait.
+    IoxSemaphore,
     /// A Unix domain stream socket.
     Uds,
 }
@@ -209,6 +214,7 @@ fn spawn_peer(
         Mode::IoxWaitset => "iox-waitset",
         Mode::IoxListener => "iox-listener",
         Mode::IoxPoll => "iox-poll",
+        Mode::IoxSemaphore => "iox-semaphore",
         Mode::Uds => "uds",
     })
     .stdout(Stdio::piped())
@@ -260,6 +266,9 @@ fn run_iox(
 ) -> Result<Vec<u64>> {
     let cell = format!("bench-{}-{rep}", std::process::id());
     let side = IoxSide::new(&cell, "sender")?;
+    if mode == Mode::IoxSemaphore {
+        return run_semaphore(&side, &cell, bytes, samples, gap, cpu);
+    }
     let out = SliceOutlet::<MapHeader>::open(&side.node, &side.services, bytes)?;
     let ack = side.ack_event()?;
     let ack_listener = ack
@@ -289,6 +298,57 @@ fn run_iox(
         if mode != Mode::IoxPoll {
             out.notify()?;
         }
+        wait_ack(&ack_listener)?;
+    }
+    collect(peer)
+}
+
+/// [`run_iox`] with the semaphore event: the frames go over a [`SemaphoreTopic`],
+/// the acknowledgements over the cell's kind of event, as in every other row.
+fn run_semaphore(
+    side: &IoxSide,
+    cell: &str,
+    bytes: usize,
+    samples: usize,
+    gap: Duration,
+    cpu: Option<usize>,
+) -> Result<Vec<u64>> {
+    let topic = SemaphoreTopic::open(cell, "sender-semaphore")?;
+    let (publisher, notifier) = topic.publisher(bytes)?;
+    let ack = side.ack_event()?;
+    let ack_listener = ack
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let peer = Peer(Some(spawn_peer(
+        Mode::IoxSemaphore,
+        bytes,
+        samples,
+        cell,
+        None,
+        cpu,
+    )?));
+    wait_ack(&ack_listener)?; // the receiver is ready
+    let warmup = samples / 10;
+    for i in 0..warmup + samples {
+        spin(gap);
+        let fill = (i % 251) as u8;
+        let mut sample = publisher
+            .loan_slice_uninit(bytes)
+            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?
+            .write_from_fn(|_| fill);
+        let measured = i >= warmup;
+        *sample.user_header_mut() = MapHeader {
+            header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
+            episode: 0,
+            width: 1,
+            height: 1,
+            map_seq: i as u64,
+        };
+        sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+        notifier
+            .notify()
+            .map_err(|e| anyhow::anyhow!("notify: {e:?}"))?;
         wait_ack(&ack_listener)?;
     }
     collect(peer)
@@ -410,6 +470,53 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                 stream.write_all(&[1])?;
             }
         }
+        Mode::IoxSemaphore => {
+            // Its wait has no timeout: a SIGTERM (sent when the bench dies)
+            // interrupts it, and the process ends, removing its ports.
+            interrupt_waits_on_sigterm();
+            if std::os::unix::process::parent_id() == 1 {
+                bail!("the bench that started this receiver is gone");
+            }
+            let side = IoxSide::new(&args.cell, "receiver")?;
+            let topic = SemaphoreTopic::open(&args.cell, "receiver-semaphore")?;
+            let (subscriber, listener) = topic.subscriber()?;
+            let ack = side.ack_event()?;
+            let ack_notifier: Notifier<ipc::Ipc> = ack
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            ack_notifier
+                .notify()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let mut got = 0;
+            while got < total {
+                // Blocks until notified (the sender that started this process
+                // kills it, by pid, if it fails first).
+                if TERMINATED.load(std::sync::atomic::Ordering::Relaxed) {
+                    bail!("terminated");
+                }
+                listener
+                    .blocking_wait(|_| {})
+                    .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
+                while let Some(s) = subscriber
+                    .receive()
+                    .map_err(|e| anyhow::anyhow!("receive: {e:?}"))?
+                {
+                    let h = s.user_header().header;
+                    let last = s.payload()[s.payload().len() - 1];
+                    let now = monotonic_ns();
+                    std::hint::black_box(last);
+                    drop(s);
+                    if h.sender == 1 {
+                        latencies.push(now.saturating_sub(h.stamp_ns));
+                    }
+                    got += 1;
+                    ack_notifier
+                        .notify()
+                        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                }
+            }
+        }
         Mode::IoxWaitset | Mode::IoxListener | Mode::IoxPoll => {
             let side = IoxSide::new(&args.cell, "receiver")?;
             let inlet = SliceInlet::<MapHeader>::open(&side.node, &side.services)?;
@@ -449,7 +556,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                             .map_err(|e| anyhow::anyhow!("wait: {e:?}"))?;
                         inlet.clear_events()?;
                     }
-                    Mode::IoxPoll | Mode::Uds => {}
+                    Mode::IoxPoll | Mode::IoxSemaphore | Mode::Uds => {}
                 }
                 while let Some(s) = inlet.receive()? {
                     let h = s.user_header().header;
@@ -471,6 +578,27 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
     }
     println!("{}", serde_json::to_string(&latencies)?);
     Ok(0)
+}
+
+static TERMINATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_sigterm(_: libc::c_int) {
+    TERMINATED.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// A SIGTERM sets [`TERMINATED`] and makes a blocked `sem_wait` fail with EINTR
+/// (never restarted, whatever the flags); it is sent to this process when its
+/// parent, the bench, dies.
+fn interrupt_waits_on_sigterm() {
+    // SAFETY: a handler that only stores an atomic; prctl with integer
+    // arguments; both on this process only.
+    unsafe {
+        let mut action: libc::sigaction = std::mem::zeroed();
+        action.sa_sigaction = on_sigterm as extern "C" fn(libc::c_int) as usize;
+        libc::sigemptyset(&mut action.sa_mask);
+        libc::sigaction(libc::SIGTERM, &action, std::ptr::null_mut());
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+    }
 }
 
 fn percentile(sorted: &[u64], p: f64) -> f64 {
@@ -514,6 +642,7 @@ fn measure(
         Mode::IoxWaitset => ("iceoryx2", "waitset"),
         Mode::IoxListener => ("iceoryx2", "listener"),
         Mode::IoxPoll => ("iceoryx2", "busy-poll"),
+        Mode::IoxSemaphore => ("iceoryx2", "semaphore"),
         Mode::Uds => ("uds", "blocking-read"),
     };
     Ok(Some(Row {
@@ -563,6 +692,7 @@ pub fn run(args: TransportArgs) -> Result<u8> {
                 Mode::IoxWaitset,
                 Mode::IoxListener,
                 Mode::IoxPoll,
+                Mode::IoxSemaphore,
                 Mode::Uds,
             ] {
                 let Some(row) = measure(mode, placement, &allowed, bytes, samples, args.reps, gap)?
