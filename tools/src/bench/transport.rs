@@ -172,6 +172,18 @@ impl IoxSide {
             .open_or_create()
             .map_err(|e| anyhow::anyhow!("cannot open the ack event: {e:?}"))
     }
+
+    /// The receiver's end of the acknowledgements, the first one (ready) sent.
+    /// (A port keeps its service: the factory may go.)
+    fn ready_notifier(&self) -> Result<Notifier<ipc::Ipc>> {
+        let notifier = self
+            .ack_event()?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(notifier)
+    }
 }
 
 fn wait_ack(listener: &Listener<ipc::Ipc>) -> Result<()> {
@@ -280,27 +292,46 @@ fn run_iox(
     let warmup = samples / 10;
     for i in 0..warmup + samples {
         spin(gap);
-        let fill = (i % 251) as u8;
-        let mut sample = out
-            .publisher
-            .loan_slice_uninit(bytes)
-            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?
-            .write_from_fn(|_| fill);
-        let measured = i >= warmup;
-        *sample.user_header_mut() = MapHeader {
-            header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
-            episode: 0,
-            width: 1,
-            height: 1,
-            map_seq: i as u64,
-        };
-        sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+        send_frame(&out.publisher, bytes, i, i >= warmup)?;
         if mode != Mode::IoxPoll {
             out.notify()?;
         }
         wait_ack(&ack_listener)?;
     }
     collect(peer)
+}
+
+/// Frame `i` of `bytes` bytes, stamped once written; `measured` is false
+/// during the warm-up (the receiver reads it from the header's sender field).
+fn send_frame<S: iceoryx2::service::Service>(
+    publisher: &iceoryx2::port::publisher::Publisher<S, [u8], MapHeader>,
+    bytes: usize,
+    i: usize,
+    measured: bool,
+) -> Result<()> {
+    let fill = (i % 251) as u8;
+    let mut sample = publisher
+        .loan_slice_uninit(bytes)
+        .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?
+        .write_from_fn(|_| fill);
+    *sample.user_header_mut() = MapHeader {
+        header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
+        episode: 0,
+        width: 1,
+        height: 1,
+        map_seq: i as u64,
+    };
+    sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+    Ok(())
+}
+
+/// The receiver's clock stops: the frame is held and its last byte read.
+/// Returns the latency (ns) of a measured frame, `None` during the warm-up.
+fn frame_latency(header: &MapHeader, payload: &[u8]) -> Option<u64> {
+    let last = payload[payload.len() - 1];
+    let now = monotonic_ns();
+    std::hint::black_box(last);
+    (header.header.sender == 1).then(|| now.saturating_sub(header.header.stamp_ns))
 }
 
 /// [`run_iox`] with the semaphore event: the frames go over a [`SemaphoreTopic`],
@@ -332,20 +363,7 @@ fn run_semaphore(
     let warmup = samples / 10;
     for i in 0..warmup + samples {
         spin(gap);
-        let fill = (i % 251) as u8;
-        let mut sample = publisher
-            .loan_slice_uninit(bytes)
-            .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?
-            .write_from_fn(|_| fill);
-        let measured = i >= warmup;
-        *sample.user_header_mut() = MapHeader {
-            header: Header::new(u32::from(measured), i as u64, 0, monotonic_ns()),
-            episode: 0,
-            width: 1,
-            height: 1,
-            map_seq: i as u64,
-        };
-        sample.send().map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+        send_frame(&publisher, bytes, i, i >= warmup)?;
         notifier
             .notify()
             .map_err(|e| anyhow::anyhow!("notify: {e:?}"))?;
@@ -480,18 +498,11 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
             let side = IoxSide::new(&args.cell, "receiver")?;
             let topic = SemaphoreTopic::open(&args.cell, "receiver-semaphore")?;
             let (subscriber, listener) = topic.subscriber()?;
-            let ack = side.ack_event()?;
-            let ack_notifier: Notifier<ipc::Ipc> = ack
-                .notifier_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            ack_notifier
-                .notify()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let ack_notifier = side.ready_notifier()?;
             let mut got = 0;
             while got < total {
-                // Blocks until notified (the sender that started this process
-                // kills it, by pid, if it fails first).
+                // Blocks until notified or terminated (the sender that started
+                // this process kills it, by pid, if it fails first).
                 if TERMINATED.load(std::sync::atomic::Ordering::Relaxed) {
                     bail!("terminated");
                 }
@@ -502,14 +513,8 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                     .receive()
                     .map_err(|e| anyhow::anyhow!("receive: {e:?}"))?
                 {
-                    let h = s.user_header().header;
-                    let last = s.payload()[s.payload().len() - 1];
-                    let now = monotonic_ns();
-                    std::hint::black_box(last);
+                    latencies.extend(frame_latency(s.user_header(), s.payload()));
                     drop(s);
-                    if h.sender == 1 {
-                        latencies.push(now.saturating_sub(h.stamp_ns));
-                    }
                     got += 1;
                     ack_notifier
                         .notify()
@@ -520,14 +525,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
         Mode::IoxWaitset | Mode::IoxListener | Mode::IoxPoll => {
             let side = IoxSide::new(&args.cell, "receiver")?;
             let inlet = SliceInlet::<MapHeader>::open(&side.node, &side.services)?;
-            let ack = side.ack_event()?;
-            let ack_notifier: Notifier<ipc::Ipc> = ack
-                .notifier_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            ack_notifier
-                .notify()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let ack_notifier = side.ready_notifier()?;
             let waitset = ipc::waitset()?;
             let _guard = waitset
                 .attach_notification(&inlet.listener)
@@ -559,14 +557,8 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
                     Mode::IoxPoll | Mode::IoxSemaphore | Mode::Uds => {}
                 }
                 while let Some(s) = inlet.receive()? {
-                    let h = s.user_header().header;
-                    let last = s.payload()[s.payload().len() - 1];
-                    let now = monotonic_ns();
-                    std::hint::black_box(last);
+                    latencies.extend(frame_latency(s.user_header(), s.payload()));
                     drop(s);
-                    if h.sender == 1 {
-                        latencies.push(now.saturating_sub(h.stamp_ns));
-                    }
                     got += 1;
                     last_frame = Instant::now();
                     ack_notifier
