@@ -64,3 +64,23 @@ fn the_transport_bench_times_every_wait_and_leaves_nothing_behind() {
     }
     cell.assert_nothing_left();
 }
+
+#[test]
+fn the_transport_bench_refuses_sizes_and_counts_it_cannot_measure() {
+    let cell = TestCell::new("transportbad");
+    for (args, says) in [
+        (["--sizes", "0"], "a frame size in bytes, 1 to"),
+        (["--sizes", "64,lots"], "a frame size in bytes, 1 to"),
+        (["--sizes", "67108865"], "a frame size in bytes, 1 to"),
+        (["--reps", "0"], "at least 1"),
+        (["--samples", "0"], "at least 1"),
+    ] {
+        let (code, _, err) = cell.cellctl(&[&["bench", "transport"][..], &args[..]].concat());
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains(args[0]) && err.contains(says),
+            "{args:?} names the option and what it takes: {err}"
+        );
+    }
+    cell.assert_nothing_left();
+}

@@ -39,10 +39,10 @@ pub struct TransportArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Frames per repetition.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = at_least_one)]
     pub samples: usize,
     /// Repetitions of each measurement (medians are reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = at_least_one)]
     pub reps: usize,
     /// Seconds of idling to measure the cell's CPU over (0 skips it).
     #[arg(long, default_value_t = 10)]
@@ -51,8 +51,9 @@ pub struct TransportArgs {
     /// the sender stays busy the way it is while it writes a big frame).
     #[arg(long, default_value_t = 0)]
     pub gap_us: u64,
-    /// Only these sizes in bytes (comma-separated; default 64, 65536, 1048576).
-    #[arg(long, value_delimiter = ',')]
+    /// Only these sizes in bytes (comma-separated; default 64, 65536, 1048576;
+    /// 1 to 64 MiB).
+    #[arg(long, value_delimiter = ',', value_parser = frame_size)]
     pub sizes: Vec<usize>,
     /// Where sender and receiver run (comma-separated). Placements other than
     /// `free` are measured at the smallest and the largest size only.
@@ -63,6 +64,25 @@ pub struct TransportArgs {
         default_value = "free,apart,same"
     )]
     pub placements: Vec<Placement>,
+}
+
+/// The largest frame the bench sends (the socket's side holds it in memory).
+const MAX_FRAME: usize = 64 << 20;
+
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("{text:?}: expected a whole number of at least 1")),
+    }
+}
+
+fn frame_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_FRAME).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "{text:?}: expected a frame size in bytes, 1 to {MAX_FRAME} (64 MiB)"
+        )),
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -87,7 +107,7 @@ pub enum Mode {
 pub struct PeerArgs {
     #[arg(long, value_enum)]
     pub mode: Mode,
-    #[arg(long)]
+    #[arg(long, value_parser = frame_size)]
     pub bytes: usize,
     #[arg(long)]
     pub samples: usize,
@@ -741,13 +761,23 @@ pub fn run(args: TransportArgs) -> Result<u8> {
         );
     }
     println!();
+    // A ratio whose sizes this run did not measure is said so, not printed as NaN.
+    let shown = |v: f64| match v.is_finite() {
+        true => format!("{v:.2}"),
+        false => "n/a (its sizes were not measured)".to_string(),
+    };
     println!(
-        "iox_vs_uds_64B   = {r4:.2}   (UDS p50 / iceoryx2 waitset p50 at 64 B; target >= 0.5)"
+        "iox_vs_uds_64B   = {}   (UDS p50 / iceoryx2 waitset p50 at 64 B; target >= 0.5)",
+        shown(r4)
     );
     println!(
-        "iox_vs_uds_1MiB  = {r1:.1}   (UDS p50 / iceoryx2 waitset p50 at 1 MiB; target >= 30)"
+        "iox_vs_uds_1MiB  = {}   (UDS p50 / iceoryx2 waitset p50 at 1 MiB; target >= 30)",
+        shown(r1)
     );
-    println!("iox_1MiB_vs_64B  = {r2:.2}   (iceoryx2 waitset p50 1 MiB / 64 B; target <= 2)");
+    println!(
+        "iox_1MiB_vs_64B  = {}   (iceoryx2 waitset p50 1 MiB / 64 B; target <= 2)",
+        shown(r2)
+    );
     for key in [
         "iox_vs_uds_64B_apart",
         "iox_vs_uds_1MiB_apart",
