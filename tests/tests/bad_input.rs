@@ -207,3 +207,28 @@ fn bad_commands_are_rejected_and_strange_frames_ignored_and_counted() {
     assert!(sim.wait(Duration::from_secs(20)).success());
     cell.assert_nothing_left();
 }
+
+#[test]
+fn bench_options_that_cannot_be_measured_are_refused_naming_the_option() {
+    let cell = TestCell::new("badbench");
+    for (args, says) in [
+        (vec!["bench", "social", "--robots", "9"], "from 1 to 8"),
+        (vec!["bench", "social", "--robots", "0"], "from 1 to 8"),
+        (vec!["bench", "social", "--episodes", "0"], "at least 1"),
+        (vec!["bench", "social", "--rate-hz", "0"], "(0, 10000] Hz"),
+        (
+            vec!["bench", "social", "--ablate", "--seeds", "0"],
+            "at least 1",
+        ),
+        (vec!["bench", "learning", "--families", "0"], "at least 1"),
+        (vec!["bench", "afs", "--reps", "0"], "at least 1"),
+        (vec!["bench", "record", "--seconds", "0"], "at least 1"),
+        (vec!["bench", "record", "--side", "7"], "from 8 to 1024"),
+    ] {
+        let err = refused(&cell, &args);
+        assert!(
+            err.contains(args[args.len() - 2]) && err.contains(says),
+            "{args:?}: {err}"
+        );
+    }
+}

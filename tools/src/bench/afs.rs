@@ -19,7 +19,7 @@ pub struct AfsBenchArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Repetitions of each timing (medians are reported).
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 7, value_parser = super::args::count::<usize>)]
     pub reps: usize,
 }
 

@@ -43,7 +43,7 @@ pub struct LearningArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Structure families in the suites.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = 12, value_parser = super::args::count::<u32>)]
     pub families: u32,
     /// Seed of the suites.
     #[arg(long, default_value_t = 1)]

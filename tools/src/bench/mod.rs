@@ -3,6 +3,7 @@
 
 mod ablation;
 pub mod afs;
+mod args;
 pub mod learning;
 pub mod link;
 pub mod record;

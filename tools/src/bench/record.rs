@@ -22,10 +22,10 @@ pub struct RecordBenchArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Seconds at each rate.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = super::args::count::<u64>)]
     pub seconds: u64,
-    /// The map's side (cells; one byte a cell).
-    #[arg(long, default_value_t = 256)]
+    /// The map's side (cells; one byte a cell), as a cell's grid takes it.
+    #[arg(long, default_value_t = 256, value_parser = map_side)]
     pub side: u16,
     /// Folder for the recording and the raw file (default: a temporary folder).
     #[arg(long)]
@@ -33,6 +33,12 @@ pub struct RecordBenchArgs {
     /// The recorder's compression.
     #[arg(long, value_enum, default_value_t)]
     pub compression: crate::record::Compression,
+}
+
+/// A map side a cell's grid takes (8 to 1024 cells).
+fn map_side(text: &str) -> Result<u16, String> {
+    let side = super::args::in_range(text, 8, cell_shared::frames::MAX_MAP_SIDE)?;
+    Ok(side as u16)
 }
 
 #[derive(Debug, Serialize)]

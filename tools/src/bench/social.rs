@@ -24,17 +24,17 @@ pub struct SocialBenchArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Seeds of the teaching comparison (and of the ablation).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = super::args::count::<u64>)]
     pub seeds: u64,
     /// The first of those seeds (the bench's own are 1..=3; others check that a
     /// figure holds beyond them).
     #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
     /// Episodes of each throughput run.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = super::args::count::<u32>)]
     pub episodes: u32,
     /// Real-time tick rate of the throughput runs.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, value_parser = super::args::rate_hz)]
     pub rate_hz: f64,
     /// Instead of teaching and throughput: the teaching cell with the whole
     /// organization and with each of its mechanisms switched off in turn.
@@ -52,8 +52,8 @@ pub struct SocialBenchArgs {
     /// Only the throughput runs (no teaching comparison).
     #[arg(long, conflicts_with = "ablate")]
     pub throughput_only: bool,
-    /// Team sizes of the throughput runs.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+    /// Team sizes of the throughput runs (1 to 8).
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8", value_parser = team_size)]
     pub robots: Vec<usize>,
 }
 
@@ -61,6 +61,11 @@ pub struct SocialBenchArgs {
 /// one); `None` for a team of identical arms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SlowArm(pub Option<(u32, u16)>);
+
+/// A throughput team: 1 robot to as many as the bench has homes for.
+fn team_size(text: &str) -> Result<usize, String> {
+    super::args::in_range(text, 1, HOMES.len())
+}
 
 fn parse_slow_arm(text: &str) -> Result<SlowArm, String> {
     if text == "none" {
@@ -322,6 +327,13 @@ fn bench_prefix() -> String {
 }
 
 pub fn run(args: SocialBenchArgs) -> Result<u8> {
+    if args.first_seed.checked_add(args.seeds).is_none() {
+        bail!(
+            "--first-seed {} with --seeds {}: the last seed is past the largest there is",
+            args.first_seed,
+            args.seeds
+        );
+    }
     let dir = std::env::temp_dir().join(format!("cell-bench-social-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = if args.ablate {

@@ -39,10 +39,10 @@ pub struct TransportArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Frames per repetition.
-    #[arg(long, default_value_t = 2000, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 2000, value_parser = super::args::count::<usize>)]
     pub samples: usize,
     /// Repetitions of each measurement (medians are reported).
-    #[arg(long, default_value_t = 5, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 5, value_parser = super::args::count::<usize>)]
     pub reps: usize,
     /// Seconds of idling to measure the cell's CPU over (0 skips it).
     #[arg(long, default_value_t = 10)]
@@ -68,13 +68,6 @@ pub struct TransportArgs {
 
 /// The largest frame the bench sends (the socket's side holds it in memory).
 const MAX_FRAME: usize = 64 << 20;
-
-fn at_least_one(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
-        _ => Err(format!("{text:?}: expected a whole number of at least 1")),
-    }
-}
 
 fn frame_size(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
