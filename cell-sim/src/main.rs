@@ -33,6 +33,7 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     cell_shared::paths::private_umask();
+    cell_shared::ipc::note_termination_requests();
     let cell = match CellConfig::load_or_default(args.cell.as_deref()) {
         Ok(c) => c,
         Err(e) => {

@@ -631,6 +631,19 @@ fn remove_orphan_monitor(config: &Config, id: u128) -> bool {
         > 0
 }
 
+/// Notes SIGINT and SIGTERM from now on, as iceoryx2 does once a process first
+/// waits (its handler installs itself then): the first WaitSet wait after it
+/// returns a termination request. Called first thing in every process of the
+/// cell, so that a signal during start-up (a Ctrl-C right after `cellctl up`,
+/// the parent-death signal of a child still starting) stops the process at its
+/// first wait, its ports removed, instead of killing it half made, which leaves
+/// its node for others to clean and, half removed, for no one.
+pub fn note_termination_requests() {
+    // Nothing can be pending yet: without the handler a SIGTERM would have
+    // ended the process. (The call takes what it finds.)
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+}
+
 /// A WaitSet that returns on SIGINT and SIGTERM (its run result says which).
 pub fn waitset() -> Result<WaitSet<ipc::Service>, IpcError> {
     WaitSetBuilder::new()

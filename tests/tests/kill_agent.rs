@@ -304,3 +304,34 @@ fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
         assert!(!details.exists(), "the empty details folder goes too");
     }
 }
+
+#[test]
+fn a_cell_stopped_while_it_starts_stops_every_child_and_leaves_nothing() {
+    let cell = TestCell::new("earlystop");
+    let mut cmd = cell.command("cellctl");
+    cmd.args(["up", "--fresh", "--quiet"])
+        .arg(&cell.cell_file)
+        .stderr(Stdio::piped());
+    let mut up = Guarded::spawn("cellctl up", cmd);
+    // The recorder is the first child, and the supervisor waits for its ready
+    // file before it starts the others: a SIGTERM now comes mid start-up.
+    let ready = cell.run_dir().join("record.ready");
+    assert!(
+        wait_for(Duration::from_secs(60), || ready.exists().then_some(())).is_some(),
+        "the recorder got ready"
+    );
+    up.signal(libc::SIGTERM);
+    let status = up.wait(Duration::from_secs(60));
+    let err = up.stderr_text();
+    assert!(
+        status.success(),
+        "stopped cleanly, not by the signal: {status}\n{err}"
+    );
+    let children = run_pids(&cell);
+    assert!(
+        children.iter().all(|(_, p)| !running(*p)),
+        "a child outlived the supervisor: {children:?}"
+    );
+    // No `cellctl down`: every process removed its own ports on the way out.
+    cell.assert_nothing_left();
+}

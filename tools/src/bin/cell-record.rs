@@ -46,6 +46,7 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     cell_shared::paths::private_umask();
+    cell_shared::ipc::note_termination_requests();
     cell_shared::logging::init(None);
     let cell = match &args.cell {
         Some(p) => match cell_shared::config::CellConfig::load(p) {

@@ -320,6 +320,9 @@ fn start_children(
 
 /// Runs `cellctl up`; returns the process exit code.
 pub fn run(args: UpArgs) -> Result<u8> {
+    // A Ctrl-C while the cell starts is taken at the first wait: the children
+    // started by then are stopped in order.
+    ipc::note_termination_requests();
     let cell = effective_cell(&args)?;
     let part = host_part(&args, &cell)?;
     // The agents this process starts: all, or those of its host's part.
