@@ -639,9 +639,18 @@ fn remove_orphan_monitor(config: &Config, id: u128) -> bool {
 /// first wait, its ports removed, instead of killing it half made, which leaves
 /// its node for others to clean and, half removed, for no one.
 pub fn note_termination_requests() {
-    // Nothing can be pending yet: without the handler a SIGTERM would have
-    // ended the process. (The call takes what it finds.)
-    let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+    // The first look installs the handler and then takes what came: a signal
+    // between the two would be lost, so it is sent again, to this process.
+    if termination_requested() {
+        let _ = crate::signals::send(std::process::id() as i32, crate::signals::Signal::TERM);
+    }
+}
+
+/// Whether SIGINT or SIGTERM came since the last look (it takes what it finds,
+/// as a WaitSet's wait does), for a wait that is no WaitSet's. Installs
+/// iceoryx2's handler on the first call.
+pub fn termination_requested() -> bool {
+    iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
 }
 
 /// A WaitSet that returns on SIGINT and SIGTERM (its run result says which).

@@ -308,11 +308,7 @@ fn a_node_that_died_half_removed_is_cleaned_by_cellctl_down() {
 #[test]
 fn a_cell_stopped_while_it_starts_stops_every_child_and_leaves_nothing() {
     let cell = TestCell::new("earlystop");
-    let mut cmd = cell.command("cellctl");
-    cmd.args(["up", "--fresh", "--quiet"])
-        .arg(&cell.cell_file)
-        .stderr(Stdio::piped());
-    let mut up = Guarded::spawn("cellctl up", cmd);
+    let mut up = cell.spawn_up(&[]);
     // The recorder is the first child, and the supervisor waits for its ready
     // file before it starts the others: a SIGTERM now comes mid start-up.
     let ready = cell.run_dir().join("record.ready");

@@ -291,24 +291,53 @@ fn run_iox(
 ) -> Result<Vec<u64>> {
     let cell = format!("bench-{}-{rep}", std::process::id());
     let side = IoxSide::new(&cell, "sender")?;
+    // The frames go over the cell's own topic, or for the semaphore row over a
+    // [`SemaphoreTopic`]; the acknowledgements over the cell's kind of event in
+    // every row.
     if mode == Mode::IoxSemaphore {
-        return run_semaphore(&side, &cell, bytes, samples, gap, cpu);
+        let topic = SemaphoreTopic::open(&cell, "sender-semaphore")?;
+        let (publisher, notifier) = topic.publisher(bytes)?;
+        return exchange(&side, mode, bytes, samples, gap, cpu, |i, measured| {
+            send_frame(&publisher, bytes, i, measured)?;
+            notifier
+                .notify()
+                .map_err(|e| anyhow::anyhow!("notify: {e:?}"))?;
+            Ok(())
+        });
     }
     let out = SliceOutlet::<MapHeader>::open(&side.node, &side.services, bytes)?;
-    let ack = side.ack_event()?;
-    let ack_listener = ack
+    exchange(&side, mode, bytes, samples, gap, cpu, |i, measured| {
+        send_frame(&out.publisher, bytes, i, measured)?;
+        if mode != Mode::IoxPoll {
+            out.notify()?;
+        }
+        Ok(())
+    })
+}
+
+/// Starts the receiver of `mode`, then sends each frame with `send` (frame
+/// number, whether it is measured) and waits for its acknowledgement.
+fn exchange(
+    side: &IoxSide,
+    mode: Mode,
+    bytes: usize,
+    samples: usize,
+    gap: Duration,
+    cpu: Option<usize>,
+    mut send: impl FnMut(usize, bool) -> Result<()>,
+) -> Result<Vec<u64>> {
+    let ack_listener = side
+        .ack_event()?
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let peer = Peer(Some(spawn_peer(mode, bytes, samples, &cell, None, cpu)?));
+    let cell = &side.services.cell;
+    let peer = Peer(Some(spawn_peer(mode, bytes, samples, cell, None, cpu)?));
     wait_ack(&ack_listener)?; // the receiver is ready
     let warmup = samples / 10;
     for i in 0..warmup + samples {
         spin(gap);
-        send_frame(&out.publisher, bytes, i, i >= warmup)?;
-        if mode != Mode::IoxPoll {
-            out.notify()?;
-        }
+        send(i, i >= warmup)?;
         wait_ack(&ack_listener)?;
     }
     collect(peer)
@@ -345,44 +374,6 @@ fn frame_latency(header: &MapHeader, payload: &[u8]) -> Option<u64> {
     let now = monotonic_ns();
     std::hint::black_box(last);
     (header.header.sender == 1).then(|| now.saturating_sub(header.header.stamp_ns))
-}
-
-/// [`run_iox`] with the semaphore event: the frames go over a [`SemaphoreTopic`],
-/// the acknowledgements over the cell's kind of event, as in every other row.
-fn run_semaphore(
-    side: &IoxSide,
-    cell: &str,
-    bytes: usize,
-    samples: usize,
-    gap: Duration,
-    cpu: Option<usize>,
-) -> Result<Vec<u64>> {
-    let topic = SemaphoreTopic::open(cell, "sender-semaphore")?;
-    let (publisher, notifier) = topic.publisher(bytes)?;
-    let ack = side.ack_event()?;
-    let ack_listener = ack
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let peer = Peer(Some(spawn_peer(
-        Mode::IoxSemaphore,
-        bytes,
-        samples,
-        cell,
-        None,
-        cpu,
-    )?));
-    wait_ack(&ack_listener)?; // the receiver is ready
-    let warmup = samples / 10;
-    for i in 0..warmup + samples {
-        spin(gap);
-        send_frame(&publisher, bytes, i, i >= warmup)?;
-        notifier
-            .notify()
-            .map_err(|e| anyhow::anyhow!("notify: {e:?}"))?;
-        wait_ack(&ack_listener)?;
-    }
-    collect(peer)
 }
 
 /// One repetition over a Unix domain socket.
@@ -503,8 +494,11 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
         }
         Mode::IoxSemaphore => {
             // Its wait has no timeout: a SIGTERM (sent when the bench dies)
-            // interrupts it, and the process ends, removing its ports.
-            interrupt_waits_on_sigterm();
+            // interrupts it (`sem_wait` is never restarted after a signal
+            // handler), and the process ends, removing its ports.
+            ipc::note_termination_requests();
+            // SAFETY: prctl with integer arguments, on this process only.
+            unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
             if std::os::unix::process::parent_id() == 1 {
                 bail!("the bench that started this receiver is gone");
             }
@@ -516,7 +510,7 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
             while got < total {
                 // Blocks until notified or terminated (the sender that started
                 // this process kills it, by pid, if it fails first).
-                if TERMINATED.load(std::sync::atomic::Ordering::Relaxed) {
+                if ipc::termination_requested() {
                     bail!("terminated");
                 }
                 listener
@@ -583,27 +577,6 @@ pub fn peer(args: PeerArgs) -> Result<u8> {
     }
     println!("{}", serde_json::to_string(&latencies)?);
     Ok(0)
-}
-
-static TERMINATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-extern "C" fn on_sigterm(_: libc::c_int) {
-    TERMINATED.store(true, std::sync::atomic::Ordering::Relaxed);
-}
-
-/// A SIGTERM sets [`TERMINATED`] and makes a blocked `sem_wait` fail with EINTR
-/// (never restarted, whatever the flags); it is sent to this process when its
-/// parent, the bench, dies.
-fn interrupt_waits_on_sigterm() {
-    // SAFETY: a handler that only stores an atomic; prctl with integer
-    // arguments; both on this process only.
-    unsafe {
-        let mut action: libc::sigaction = std::mem::zeroed();
-        action.sa_sigaction = on_sigterm as extern "C" fn(libc::c_int) as usize;
-        libc::sigemptyset(&mut action.sa_mask);
-        libc::sigaction(libc::SIGTERM, &action, std::ptr::null_mut());
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-    }
 }
 
 fn percentile(sorted: &[u64], p: f64) -> f64 {
